@@ -1,0 +1,3 @@
+"""metah-py: provably on-time robot behaviour software."""
+
+__version__ = "0.1.0"

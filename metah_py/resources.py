@@ -1,0 +1,46 @@
+"""The one place that finds bundled data: ``metamodel/`` (grammars) and ``generators/``
+(templates).
+
+In a wheel they live in ``metah_py/_bundled/``; in a checkout they are the top-level
+folders next to the package. ``importlib.resources`` is tried first so an installed
+wheel never reads from a stray checkout.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from importlib import resources
+from pathlib import Path
+
+_PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+@cache
+def _root(kind: str) -> Path:
+    bundled = resources.files("metah_py") / "_bundled" / kind
+    if bundled.is_dir():
+        return Path(str(bundled))
+    checkout = _PACKAGE_DIR.parent / kind
+    if checkout.is_dir():
+        return checkout
+    raise FileNotFoundError(f"metah-py installation is incomplete: no {kind}/ data found")
+
+
+def metamodel_dir() -> Path:
+    """Folder holding the textX grammars (``*.tx``)."""
+    return _root("metamodel")
+
+
+def generators_dir() -> Path:
+    """Folder holding the Jinja2 templates."""
+    return _root("generators")
+
+
+def grammar(name: str) -> Path:
+    """Path of grammar ``name`` (e.g. ``"metah.tx"``)."""
+    return metamodel_dir() / name
+
+
+def template_dir(kind: str) -> Path:
+    """Folder of one template family (``"graphviz"``, ``"report"``, ``"runtime"``)."""
+    return generators_dir() / kind
