@@ -1,0 +1,1 @@
+"""MissionLab (CDL/CNL) to .mh translation: mlab2mh."""
