@@ -1,0 +1,104 @@
+"""The ``.mh`` language: parse files (with imports) into a :class:`~metah_py.model.System`.
+
+Entry points: :func:`load_file`, :func:`load_text`. Neither raises for bad input: every
+problem goes to the :class:`~metah_py.diagnostics.Diagnostics` passed in, and ``None``
+comes back when nothing usable could be read.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from metah_py import codes
+from metah_py.diagnostics import Diagnostics, Span
+from metah_py.lang.lower import Lowered, lower
+from metah_py.lang.parser import decode, parse_text
+from metah_py.model import System
+
+__all__ = ["load_file", "load_text"]
+
+
+def load_file(path: Path | str, diags: Diagnostics) -> System | None:
+    """Parse ``path`` and, recursively, the files it imports."""
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        diags.error(Span(str(path)), codes.IO_ERROR.code, f"cannot read file: {exc.strerror}")
+        return None
+    return _load(data, str(path), p.parent, diags)
+
+
+def load_text(text: str, path: str = "<string>", diags: Diagnostics | None = None,
+              base: Path | None = None) -> System | None:
+    """Parse model text (imports resolve relative to ``base``, default: the cwd)."""
+    d = diags if diags is not None else Diagnostics()
+    return _load(text.encode("utf-8"), path, base or Path.cwd(), d)
+
+
+def _load(data: bytes, path: str, base: Path, diags: Diagnostics) -> System | None:
+    loader = _Loader(diags)
+    root = loader.file(data, path, base)
+    if root is None:
+        return None
+    files = loader.order
+    return System(
+        types=tuple(t for f in files for t in f.types),
+        processors=tuple(p for f in files for p in f.processors),
+        processes=tuple(p for f in files for p in f.processes),
+        applications=tuple(a for f in files for a in f.applications),
+        imports=tuple(imp for imp, _ in root.imports),
+        path=path,
+    )
+
+
+class _Loader:
+    """Loads a file and its imports depth first; each file once (diamonds are fine)."""
+
+    def __init__(self, diags: Diagnostics) -> None:
+        self.diags = diags
+        self.order: list[Lowered] = []
+        self.done: set[Path] = set()
+        self.active: list[Path] = []
+
+    def file(self, data: bytes, path: str, base: Path) -> Lowered | None:
+        text = decode(data, path, self.diags)
+        if text is None:
+            return None
+        tree = parse_text(text, path, self.diags)
+        if tree is None:
+            return None
+        lowered = lower(tree, path, text, self.diags)
+        key = Path(path).resolve() if not path.startswith("<") else None
+        if key is not None:
+            self.active.append(key)
+            self.done.add(key)
+        for imp, span in lowered.imports:
+            self.imported(imp, span, base)
+        if key is not None:
+            self.active.pop()
+        self.order.append(lowered)
+        return lowered
+
+    def imported(self, imp: str, span: Span, base: Path) -> None:
+        target = (base / imp).resolve()
+        if target in self.active:
+            self.diags.error(span, codes.IMPORT_CYCLE.code, f"import cycle through '{imp}'")
+            return
+        if target in self.done:
+            return
+        try:
+            data = target.read_bytes()
+        except OSError:
+            self.diags.error(
+                span, codes.IMPORT_NOT_FOUND.code, f"imported file '{imp}' not found ({target})"
+            )
+            return
+        self.file(data, _display(target), target.parent)
+
+
+def _display(p: Path) -> str:
+    try:
+        return str(p.relative_to(Path.cwd()))
+    except ValueError:
+        return str(p)

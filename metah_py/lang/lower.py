@@ -1,0 +1,371 @@
+"""Lowering: textX tree -> :mod:`metah_py.model`, with value-level checks.
+
+Lowering checks what can be judged locally (attribute names, value kinds, units,
+enumerations, ``end NAME``); :mod:`metah_py.validate` checks what needs the whole model
+(references, types, bindings, cycles). Both append to one :class:`Diagnostics`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any, TypeVar
+
+from metah_py import codes
+from metah_py.diagnostics import Diagnostics, Span
+from metah_py.lang.parser import location, offset_span
+from metah_py.lang.times import TimeError, checked_ns
+from metah_py.model import (
+    Application,
+    Binding,
+    Connection,
+    ExecTime,
+    Flow,
+    FlowStep,
+    Mode,
+    Node,
+    Overflow,
+    Port,
+    PortDirection,
+    PortKind,
+    Process,
+    Processor,
+    Scheduling,
+    Timing,
+    TypeDef,
+)
+
+E = TypeVar("E", bound=Enum)
+
+
+@dataclass
+class Lowered:
+    """The declarations of one file."""
+
+    path: str
+    imports: list[tuple[str, Span]] = field(default_factory=list)
+    types: list[TypeDef] = field(default_factory=list)
+    processors: list[Processor] = field(default_factory=list)
+    processes: list[Process] = field(default_factory=list)
+    applications: list[Application] = field(default_factory=list)
+
+
+class _Lowerer:
+    def __init__(self, path: str, text: str, diags: Diagnostics) -> None:
+        self.path = path
+        self.text = text
+        self.diags = diags
+
+    # --- helpers ---------------------------------------------------------------------
+
+    def span(self, obj: Any) -> Span:
+        return location(obj, self.path)
+
+    def check_end(self, obj: Any, kind: str) -> None:
+        if obj.end != obj.name:
+            self.diags.error(
+                offset_span(obj, self.path, self.text, obj.end),
+                codes.END_MISMATCH.code,
+                f"'end {obj.end}' closes {kind} '{obj.name}'; write 'end {obj.name}'",
+            )
+
+    def props(self, props: list[Any], known: set[str], owner: str) -> dict[str, Any]:
+        """Attributes by name; unknown or repeated ones are reported and dropped."""
+        out: dict[str, Any] = {}
+        for p in props:
+            if p.name not in known:
+                self.diags.error(
+                    self.span(p),
+                    codes.UNKNOWN_ATTRIBUTE.code,
+                    f"unknown attribute '{p.name}' for {owner}; "
+                    f"expected one of: {', '.join(sorted(known))}",
+                )
+            elif p.name in out:
+                self.diags.error(
+                    self.span(p),
+                    codes.DUPLICATE_ATTRIBUTE.code,
+                    f"attribute '{p.name}' is given twice for {owner}",
+                )
+            else:
+                out[p.name] = p
+        return out
+
+    def kind_error(self, prop: Any, wanted: str) -> None:
+        self.diags.error(
+            self.span(prop.value),
+            codes.BAD_VALUE.code,
+            f"'{prop.name}' needs {wanted}, not {_describe(prop.value)}",
+        )
+
+    def time_value(self, v: Any, prop: Any) -> int | None:
+        try:
+            return checked_ns(v.amount, v.unit)
+        except TimeError as exc:
+            self.diags.error(self.span(v), exc.code, f"'{prop.name}': {exc}")
+            return None
+
+    def time(self, prop: Any | None) -> int | None:
+        if prop is None:
+            return None
+        v = prop.value
+        if _cls(v) == "TimeValue":
+            return self.time_value(v, prop)
+        if _cls(v) == "NumberValue":
+            self.diags.error(
+                self.span(v),
+                codes.BAD_VALUE.code,
+                f"'{prop.name}' needs a unit: write e.g. '{v.amount} ms'",
+            )
+            return None
+        self.kind_error(prop, "a time such as '10 ms'")
+        return None
+
+    def exec_time(self, v: Any, prop: Any) -> ExecTime | None:
+        if _cls(v) == "TimeValue":
+            worst = self.time_value(v, prop)
+            return None if worst is None else ExecTime(worst)
+        if _cls(v) == "RangeValue":
+            best = self.time_value(v.low, prop)
+            worst = self.time_value(v.high, prop)
+            if best is None or worst is None:
+                return None
+            if best > worst:
+                self.diags.error(
+                    self.span(v),
+                    codes.BAD_RANGE.code,
+                    f"'{prop.name}': best case {v.low.amount} {v.low.unit} exceeds "
+                    f"worst case {v.high.amount} {v.high.unit}",
+                )
+                return None
+            return ExecTime(worst, best)
+        if _cls(v) == "NumberValue":
+            self.diags.error(
+                self.span(v),
+                codes.BAD_VALUE.code,
+                f"'{prop.name}' needs a unit: write e.g. '{v.amount} ms'",
+            )
+            return None
+        self.diags.error(
+            self.span(v),
+            codes.BAD_VALUE.code,
+            f"'{prop.name}' needs a time or a range 'best .. worst', not {_describe(v)}",
+        )
+        return None
+
+    def integer(self, prop: Any | None, *, positive: bool = False) -> int | None:
+        if prop is None:
+            return None
+        v = prop.value
+        if _cls(v) != "NumberValue" or "." in v.amount:
+            self.kind_error(prop, "a whole number")
+            return None
+        value = int(v.amount)
+        if positive and value <= 0:
+            self.diags.error(
+                self.span(v),
+                codes.BAD_QUEUE_SIZE.code,
+                f"'{prop.name}' must be a positive whole number, not {value}",
+            )
+            return None
+        return value
+
+    def enum(self, prop: Any | None, enum: type[E]) -> E | None:
+        if prop is None:
+            return None
+        v = prop.value
+        allowed = [e.value for e in enum]
+        if _cls(v) != "NameValue" or v.value not in allowed:
+            shown = v.value if _cls(v) == "NameValue" else _describe(v)
+            self.diags.error(
+                self.span(v),
+                codes.UNKNOWN_ENUM.code,
+                f"'{shown}' is not a valid '{prop.name}'; expected one of: {' | '.join(allowed)}",
+            )
+            return None
+        return enum(v.value)
+
+    # --- declarations ----------------------------------------------------------------
+
+    def processor(self, d: Any) -> Processor:
+        self.check_end(d, "processor")
+        p = self.props(
+            d.props, {"scheduling", "context_switch", "dispatch_overhead"}, "a processor"
+        )
+        return Processor(
+            name=d.name,
+            scheduling=self.enum(p.get("scheduling"), Scheduling) or Scheduling.RATE_MONOTONIC,
+            context_switch_ns=self.time(p.get("context_switch")) or 0,
+            dispatch_overhead_ns=self.time(p.get("dispatch_overhead")) or 0,
+            span=self.span(d),
+        )
+
+    def port(self, d: Any) -> Port:
+        kind = PortKind.EVENT_DATA if d.kind.startswith("event") else PortKind.DATA
+        p = self.props(d.props or [], {"queue_size", "overflow"}, "a port")
+        if kind is PortKind.DATA and p:
+            first = next(iter(p.values()))
+            self.diags.error(
+                self.span(first),
+                codes.QUEUE_ON_DATA_PORT.code,
+                f"port '{d.name}' is a data port; queue settings need an 'event data' port",
+            )
+        return Port(
+            name=d.name,
+            direction=PortDirection(d.direction),
+            kind=kind,
+            type=d.type,
+            queue_size=self.integer(p.get("queue_size"), positive=True),
+            overflow=self.enum(p.get("overflow"), Overflow),
+            span=self.span(d),
+            type_span=offset_span(d, self.path, self.text, d.type),
+        )
+
+    def process(self, d: Any) -> Process:
+        self.check_end(d, "process")
+        known = {"period", "deadline", "offset", "execution_time", "nodes", "priority",
+                 "criticality"}
+        p = self.props(d.props or [], known, "a process")
+        exec_time = None
+        if "execution_time" in p:
+            exec_time = self.exec_time(p["execution_time"].value, p["execution_time"])
+        nodes: tuple[Node, ...] | None = None
+        if "nodes" in p:
+            nodes = self.nodes(p["nodes"])
+        return Process(
+            name=d.name,
+            ports=tuple(self.port(x) for x in d.ports),
+            period_ns=self.time(p.get("period")),
+            deadline_ns=self.time(p.get("deadline")),
+            offset_ns=self.time(p.get("offset")) or 0,
+            execution_time=exec_time,
+            nodes=nodes,
+            priority=self.integer(p.get("priority")),
+            criticality=self.integer(p.get("criticality")),
+            span=self.span(d),
+            attr_spans={k: self.span(v) for k, v in p.items()},
+        )
+
+    def nodes(self, prop: Any) -> tuple[Node, ...] | None:
+        v = prop.value
+        if _cls(v) != "NodeList":
+            self.kind_error(prop, "a node list such as '(a => 1 ms, b => 2 ms)'")
+            return None
+        out = []
+        for item in v.items:
+            t = self.exec_time(item.value, prop)
+            if t is not None:
+                out.append(Node(item.name, t, self.span(item)))
+        return tuple(out)
+
+    def application(self, d: Any) -> Application:
+        self.check_end(d, "application")
+        processes: list[str] = []
+        spans: dict[str, Span] = {}
+        connections: list[Connection] = []
+        bindings: list[Binding] = []
+        modes: list[Mode] = []
+        flows: list[Flow] = []
+        for item in d.items:
+            kind = _cls(item)
+            if kind == "ProcessesClause":
+                for ref in item.names:
+                    processes.append(ref.name)
+                    spans.setdefault(ref.name, self.span(ref))
+            elif kind == "ConnectionsClause":
+                connections.extend(self.connection(c) for c in item.connections)
+            elif kind == "BindClause":
+                names = tuple(r.name for r in item.names) if item.names else None
+                bindings.append(Binding(item.processor.name, names, self.span(item)))
+            elif kind == "ModesClause":
+                modes.extend(self.mode(m) for m in item.modes)
+            elif kind == "FlowsClause":
+                flows.extend(self.flow(f) for f in item.flows)
+        return Application(
+            name=d.name,
+            processes=tuple(processes),
+            connections=tuple(connections),
+            bindings=tuple(bindings),
+            modes=tuple(modes),
+            flows=tuple(flows),
+            span=self.span(d),
+            process_spans=spans,
+        )
+
+    def connection(self, c: Any) -> Connection:
+        p = self.props(
+            c.props or [], {"timing", "queue_size", "overflow", "transfer_time"}, "a connection"
+        )
+        return Connection(
+            src_process=c.src.process,
+            src_port=c.src.port,
+            dst_process=c.dst.process,
+            dst_port=c.dst.port,
+            timing=self.enum(p.get("timing"), Timing) or Timing.DELAYED,
+            queue_size=self.integer(p.get("queue_size"), positive=True),
+            overflow=self.enum(p.get("overflow"), Overflow),
+            transfer_ns=self.time(p.get("transfer_time")) or 0,
+            span=self.span(c),
+        )
+
+    def mode(self, m: Any) -> Mode:
+        self.check_end(m, "mode")
+        processes: list[str] | None = None
+        nodes: list[tuple[str, str]] = []
+        for item in m.items:
+            if _cls(item) == "ModeProcesses":
+                processes = (processes or []) + [r.name for r in item.names]
+            else:
+                nodes.extend((r.process, r.port) for r in item.nodes)
+        return Mode(
+            name=m.name,
+            initial=bool(m.initial),
+            processes=tuple(processes) if processes is not None else None,
+            nodes=tuple(nodes),
+            span=self.span(m),
+        )
+
+    def flow(self, f: Any) -> Flow:
+        p = self.props(f.props or [], {"latency"}, "a flow")
+        steps = tuple(
+            FlowStep(s.src.process, s.src.port, s.dst.process, s.dst.port, self.span(s))
+            for s in f.steps
+        )
+        return Flow(f.name, steps, self.time(p.get("latency")), self.span(f))
+
+
+def lower(tree: Any, path: str, text: str, diags: Diagnostics) -> Lowered:
+    """Lower one parsed file."""
+    lw = _Lowerer(path, text, diags)
+    out = Lowered(path)
+    out.imports = [(imp.path, lw.span(imp)) for imp in tree.imports]
+    handlers: dict[str, Callable[[Any], None]] = {
+        "TypeDecl": lambda d: out.types.append(TypeDef(d.name, lw.span(d))),
+        "ProcessorDecl": lambda d: out.processors.append(lw.processor(d)),
+        "ProcessDecl": lambda d: out.processes.append(lw.process(d)),
+        "ApplicationDecl": lambda d: out.applications.append(lw.application(d)),
+    }
+    for d in tree.decls:
+        handlers[_cls(d)](d)
+    return out
+
+
+def _cls(obj: Any) -> str:
+    return type(obj).__name__
+
+
+def _describe(v: Any) -> str:
+    kind = _cls(v)
+    if kind == "TimeValue":
+        return f"the time '{v.amount} {v.unit}'"
+    if kind == "RangeValue":
+        return "a time range"
+    if kind == "NumberValue":
+        return f"the number '{v.amount}'"
+    if kind == "StrValue":
+        return "a string"
+    if kind == "NameValue":
+        return f"the name '{v.value}'"
+    if kind == "NodeList":
+        return "a node list"
+    return "this value"

@@ -1,0 +1,116 @@
+"""textX front end for ``.mh`` files: bytes in, textX tree or located diagnostics out.
+
+This module and :mod:`metah_py.lang.lower` are the only places that touch textX.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from typing import Any
+
+from textx import TextXError, get_model, metamodel_from_file
+
+from metah_py import codes
+from metah_py.diagnostics import Diagnostics, Span
+from metah_py.resources import grammar
+
+
+@cache
+def metamodel() -> Any:
+    """The textX metamodel of ``metamodel/metah.tx`` (built once per process)."""
+    return metamodel_from_file(
+        str(grammar("metah.tx")),
+        autokwd=True,
+        auto_init_attributes=False,
+        memoization=False,
+    )
+
+
+def decode(data: bytes, path: str, diags: Diagnostics) -> str | None:
+    """UTF-8 text of ``data``, or ``None`` with a located MH102 diagnostic."""
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        diags.error(
+            Span(path, line, col),
+            codes.ENCODING.code,
+            f"file is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})",
+        )
+        return None
+    if "\x00" in text:
+        off = text.index("\x00")
+        line = text.count("\n", 0, off) + 1
+        col = off - (text.rfind("\n", 0, off) + 1) + 1
+        diags.error(Span(path, line, col), codes.ENCODING.code, "file contains a NUL byte")
+        return None
+    return text
+
+
+def parse_text(text: str, path: str, diags: Diagnostics) -> Any | None:
+    """The textX model of ``text``, or ``None`` with an MH101 diagnostic."""
+    try:
+        return metamodel().model_from_str(text, file_name=path)
+    except TextXError as exc:
+        line = int(getattr(exc, "line", 0) or 0)
+        col = int(getattr(exc, "col", 0) or 0)
+        diags.error(Span(path, line, col), codes.SYNTAX.code, _syntax_message(exc))
+    except RecursionError:
+        diags.error(Span(path, 1, 1), codes.SYNTAX.code, "input is nested too deeply to parse")
+    return None
+
+
+def _syntax_message(exc: TextXError) -> str:
+    expected = getattr(exc, "expected_rules", None)
+    if expected:
+        names = sorted({_rule_text(r) for r in expected})
+        shown = ", ".join(names[:8]) + (", ..." if len(names) > 8 else "")
+        return f"syntax error: expected {shown}"
+    msg = str(exc.message if hasattr(exc, "message") else exc)
+    return "syntax error: " + msg.split(" at position")[0].strip()
+
+
+def _rule_text(rule: Any) -> str:
+    to_match = getattr(rule, "to_match", None)
+    if isinstance(to_match, str):
+        if rule.__class__.__name__ == "RegExMatch":
+            return _REGEX_NAMES.get(to_match, rule.rule_name or "token")
+        return f"'{to_match}'"
+    return str(getattr(rule, "rule_name", "") or rule)
+
+
+_REGEX_NAMES = {
+    r"[A-Za-z_][A-Za-z0-9_]*": "a name",
+    r"-?[0-9]+(\.[0-9]+)?": "a number",
+    r"(ns|us|ms|s)\b": "a time unit (ns, us, ms, s)",
+    r"event\s+data\b": "'event data'",
+}
+
+
+def _parser_of(obj: Any) -> Any:
+    return getattr(get_model(obj), "_tx_parser", None)
+
+
+def location(obj: Any, path: str) -> Span:
+    """Span of a textX object."""
+    tx_parser = _parser_of(obj)
+    pos = getattr(obj, "_tx_position", None)
+    if tx_parser is None or pos is None:
+        return Span(path)
+    line, col = tx_parser.pos_to_linecol(pos)
+    return Span(path, line, col)
+
+
+def offset_span(obj: Any, path: str, text: str, needle: str) -> Span:
+    """Span of the last occurrence of ``needle`` inside ``obj``'s text (e.g. ``end X``)."""
+    tx_parser = _parser_of(obj)
+    start = getattr(obj, "_tx_position", None)
+    end = getattr(obj, "_tx_position_end", None)
+    if tx_parser is None or start is None or end is None:
+        return location(obj, path)
+    idx = text.rfind(needle, start, end)
+    if idx < 0:
+        return location(obj, path)
+    line, col = tx_parser.pos_to_linecol(idx)
+    return Span(path, line, col)

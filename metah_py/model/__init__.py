@@ -1,0 +1,50 @@
+"""The domain model: frozen dataclasses that every analysis, translator and generator uses.
+
+The model is produced by :mod:`metah_py.lang` (from ``.mh`` text) or built directly (by
+the MissionLab translator). It holds *names* for references; :mod:`metah_py.validate`
+checks that they resolve, and analyses run only on a model without errors.
+Times are integers in nanoseconds. Spans are excluded from equality, so a model that
+was printed and parsed again compares equal to the original.
+"""
+
+from metah_py.model.system import (
+    Application,
+    Binding,
+    Connection,
+    ExecTime,
+    Flow,
+    FlowStep,
+    Mode,
+    Node,
+    Overflow,
+    Port,
+    PortDirection,
+    PortKind,
+    Process,
+    Processor,
+    Scheduling,
+    System,
+    Timing,
+    TypeDef,
+)
+
+__all__ = [
+    "Application",
+    "Binding",
+    "Connection",
+    "ExecTime",
+    "Flow",
+    "FlowStep",
+    "Mode",
+    "Node",
+    "Overflow",
+    "Port",
+    "PortDirection",
+    "PortKind",
+    "Process",
+    "Processor",
+    "Scheduling",
+    "System",
+    "Timing",
+    "TypeDef",
+]

@@ -1,0 +1,263 @@
+"""Model classes (see the package docstring)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+from metah_py.diagnostics import NO_SPAN, Span
+
+
+class Scheduling(str, Enum):
+    RATE_MONOTONIC = "rate_monotonic"
+    DEADLINE_MONOTONIC = "deadline_monotonic"
+    FIXED_PRIORITY = "fixed_priority"
+    EDF = "edf"
+
+
+class PortDirection(str, Enum):
+    IN = "in"
+    OUT = "out"
+
+
+class PortKind(str, Enum):
+    DATA = "data"
+    EVENT_DATA = "event data"
+
+
+class Overflow(str, Enum):
+    DROP_OLDEST = "drop_oldest"
+    DROP_NEWEST = "drop_newest"
+    ERROR = "error"
+
+
+class Timing(str, Enum):
+    """Connection timing semantics (ENGINEERING.md §5).
+
+    ``delayed``: LET / MetaH single-sample delay, the default; ``immediate``: the consumer
+    runs after the producer in the same frame; ``sampled``: whatever value is there when
+    the consumer reads (non-deterministic).
+    """
+
+    DELAYED = "delayed"
+    IMMEDIATE = "immediate"
+    SAMPLED = "sampled"
+
+
+@dataclass(frozen=True, slots=True)
+class ExecTime:
+    """An execution time: ``worst`` always, ``best`` when a range ``best .. worst`` is given."""
+
+    worst: int
+    best: int | None = None
+
+    @property
+    def best_or_worst(self) -> int:
+        return self.worst if self.best is None else self.best
+
+
+@dataclass(frozen=True, slots=True)
+class TypeDef:
+    name: str
+    span: Span = field(default=NO_SPAN, compare=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Processor:
+    name: str
+    scheduling: Scheduling = Scheduling.RATE_MONOTONIC
+    context_switch_ns: int = 0
+    dispatch_overhead_ns: int = 0
+    span: Span = field(default=NO_SPAN, compare=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Port:
+    name: str
+    direction: PortDirection
+    kind: PortKind
+    type: str
+    queue_size: int | None = None
+    overflow: Overflow | None = None
+    span: Span = field(default=NO_SPAN, compare=False)
+    type_span: Span = field(default=NO_SPAN, compare=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Node:
+    """A node (MissionLab CNL node) inside a process, with its own execution time."""
+
+    name: str
+    time: ExecTime
+    span: Span = field(default=NO_SPAN, compare=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Process:
+    name: str
+    ports: tuple[Port, ...] = ()
+    period_ns: int | None = None
+    deadline_ns: int | None = None  # as declared; see effective_deadline_ns
+    offset_ns: int = 0
+    execution_time: ExecTime | None = None
+    nodes: tuple[Node, ...] | None = None
+    priority: int | None = None
+    criticality: int | None = None
+    span: Span = field(default=NO_SPAN, compare=False)
+    attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
+
+    @property
+    def effective_deadline_ns(self) -> int | None:
+        return self.deadline_ns if self.deadline_ns is not None else self.period_ns
+
+    def port(self, name: str) -> Port | None:
+        for p in self.ports:
+            if p.name == name:
+                return p
+        return None
+
+    def node(self, name: str) -> Node | None:
+        for n in self.nodes or ():
+            if n.name == name:
+                return n
+        return None
+
+    def declared_time(self, active_nodes: frozenset[str] | None = None) -> ExecTime | None:
+        """Worst (and best) execution time: ``execution_time``, or the sum over its nodes.
+
+        ``active_nodes`` restricts the sum to the nodes active in a mode (``None``: all).
+        """
+        if self.nodes is None:
+            return self.execution_time
+        nodes = [n for n in self.nodes if active_nodes is None or n.name in active_nodes]
+        return ExecTime(
+            worst=sum(n.time.worst for n in nodes),
+            best=sum(n.time.best_or_worst for n in nodes)
+            if any(n.time.best is not None for n in nodes)
+            else None,
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class Connection:
+    src_process: str
+    src_port: str
+    dst_process: str
+    dst_port: str
+    timing: Timing = Timing.DELAYED
+    queue_size: int | None = None
+    overflow: Overflow | None = None
+    transfer_ns: int = 0
+    span: Span = field(default=NO_SPAN, compare=False)
+
+    @property
+    def label(self) -> str:
+        return f"{self.src_process}.{self.src_port} -> {self.dst_process}.{self.dst_port}"
+
+
+@dataclass(frozen=True, slots=True)
+class Binding:
+    """``on CPU;`` (all processes not bound otherwise) or ``on CPU (p, q);``."""
+
+    processor: str
+    processes: tuple[str, ...] | None = None  # None: every process not bound explicitly
+    span: Span = field(default=NO_SPAN, compare=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Mode:
+    """A named operating mode: the processes active in it (``None``: all) and, optionally,
+    the nodes active in it (``(process, node)`` pairs; a process with none listed runs all
+    of its nodes)."""
+
+    name: str
+    initial: bool = False
+    processes: tuple[str, ...] | None = None
+    nodes: tuple[tuple[str, str], ...] = ()
+    span: Span = field(default=NO_SPAN, compare=False)
+
+
+@dataclass(frozen=True, slots=True)
+class FlowStep:
+    src_process: str
+    src_port: str
+    dst_process: str
+    dst_port: str
+    span: Span = field(default=NO_SPAN, compare=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Flow:
+    """A named end-to-end chain of connections with an optional latency requirement."""
+
+    name: str
+    steps: tuple[FlowStep, ...]
+    latency_ns: int | None = None
+    span: Span = field(default=NO_SPAN, compare=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Application:
+    name: str
+    processes: tuple[str, ...] = ()
+    connections: tuple[Connection, ...] = ()
+    bindings: tuple[Binding, ...] = ()
+    modes: tuple[Mode, ...] = ()
+    flows: tuple[Flow, ...] = ()
+    span: Span = field(default=NO_SPAN, compare=False)
+    process_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
+
+    def processor_of(self, process: str) -> str | None:
+        """The processor a process is bound to: an explicit ``on CPU (p)`` wins over a
+        blanket ``on CPU;``."""
+        blanket: str | None = None
+        for b in self.bindings:
+            if b.processes is None:
+                blanket = blanket or b.processor
+            elif process in b.processes:
+                return b.processor
+        return blanket
+
+    @property
+    def initial_mode(self) -> Mode | None:
+        for m in self.modes:
+            if m.initial:
+                return m
+        return self.modes[0] if self.modes else None
+
+
+@dataclass(frozen=True, slots=True)
+class System:
+    """Everything one root ``.mh`` file (with its imports) declares."""
+
+    types: tuple[TypeDef, ...] = ()
+    processors: tuple[Processor, ...] = ()
+    processes: tuple[Process, ...] = ()
+    applications: tuple[Application, ...] = ()
+    imports: tuple[str, ...] = ()
+    path: str = field(default="<model>", compare=False)
+
+    def process(self, name: str) -> Process | None:
+        for p in self.processes:
+            if p.name == name:
+                return p
+        return None
+
+    def processor(self, name: str) -> Processor | None:
+        for p in self.processors:
+            if p.name == name:
+                return p
+        return None
+
+    def process_map(self) -> dict[str, Process]:
+        """Name -> process (first declaration wins; duplicates are a validation error)."""
+        out: dict[str, Process] = {}
+        for p in self.processes:
+            out.setdefault(p.name, p)
+        return out
+
+    def processor_map(self) -> dict[str, Processor]:
+        out: dict[str, Processor] = {}
+        for p in self.processors:
+            out.setdefault(p.name, p)
+        return out

@@ -1,0 +1,307 @@
+"""Model checks: ``validate(system) -> list[Diagnostic]``, every problem in one pass.
+
+Each check is a small function over the model; none stops at the first problem.
+Analyses run only on a model for which :func:`validate` found no error.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Iterable
+
+import networkx as nx
+
+from metah_py import codes
+from metah_py.diagnostics import Diagnostic, Diagnostics, Span
+from metah_py.model import (
+    Application,
+    Connection,
+    PortDirection,
+    PortKind,
+    Process,
+    Scheduling,
+    System,
+    Timing,
+)
+
+__all__ = ["validate"]
+
+
+def validate(system: System) -> list[Diagnostic]:
+    diags = Diagnostics()
+    _names(system, diags)
+    types = {t.name for t in system.types}
+    for proc in system.processes:
+        _process(proc, types, diags)
+    procs = system.process_map()
+    processors = system.processor_map()
+    for app in system.applications:
+        _application(app, procs, processors, diags)
+    return diags.items
+
+
+def _dup(diags: Diagnostics, span: Span, kind: str, name: str, first: Span) -> None:
+    diags.error(span, codes.DUPLICATE.code, f"duplicate {kind} '{name}' (first declared at {first})")
+
+
+def _names(system: System, diags: Diagnostics) -> None:
+    seen: dict[str, tuple[str, Span]] = {}
+    decls: Iterable[tuple[str, str, Span]] = (
+        [("type", t.name, t.span) for t in system.types]
+        + [("processor", p.name, p.span) for p in system.processors]
+        + [("process", p.name, p.span) for p in system.processes]
+        + [("application", a.name, a.span) for a in system.applications]
+    )
+    for kind, name, span in sorted(decls, key=lambda d: (d[2].path, d[2].line, d[2].col)):
+        if name in seen:
+            _dup(diags, span, "name", name, seen[name][1])
+        else:
+            seen[name] = (kind, span)
+
+
+def _process(p: Process, types: set[str], diags: Diagnostics) -> None:
+    seen_ports: dict[str, Span] = {}
+    for port in p.ports:
+        if port.name in seen_ports:
+            _dup(diags, port.span, f"port of process '{p.name}'", port.name, seen_ports[port.name])
+        else:
+            seen_ports[port.name] = port.span
+        if port.type not in types:
+            diags.error(
+                port.type_span if port.type_span.line else port.span,
+                codes.UNRESOLVED.code,
+                f"unknown type '{port.type}' for port '{p.name}.{port.name}'; "
+                f"declare it with 'type {port.type};'",
+            )
+    seen_nodes: dict[str, Span] = {}
+    for node in p.nodes or ():
+        if node.name in seen_nodes:
+            _dup(diags, node.span, f"node of process '{p.name}'", node.name, seen_nodes[node.name])
+        else:
+            seen_nodes[node.name] = node.span
+    at = p.attr_spans
+    if p.period_ns is None:
+        if "period" not in at:
+            diags.error(p.span, codes.MISSING_PERIOD.code, f"process '{p.name}' has no period")
+    elif p.period_ns <= 0:
+        diags.error(at.get("period", p.span), codes.NON_POSITIVE_PERIOD.code,
+                    f"period of process '{p.name}' must be positive")
+    if p.deadline_ns is not None and p.deadline_ns <= 0:
+        diags.error(at.get("deadline", p.span), codes.NON_POSITIVE_DEADLINE.code,
+                    f"deadline of process '{p.name}' must be positive")
+    if p.period_ns and p.offset_ns >= p.period_ns:
+        diags.warning(at.get("offset", p.span), codes.OFFSET_TOO_LARGE.code,
+                      f"offset of process '{p.name}' is not smaller than its period")
+    if "execution_time" in at and "nodes" in at:
+        diags.error(at["nodes"], codes.BOTH_EXEC_AND_NODES.code,
+                    f"process '{p.name}' gives both execution_time and nodes; give one")
+    elif "execution_time" not in at and "nodes" not in at:
+        diags.error(p.span, codes.MISSING_EXEC.code,
+                    f"process '{p.name}' has neither execution_time nor nodes")
+    t = p.declared_time()
+    deadline = p.effective_deadline_ns
+    if t is not None and deadline is not None and deadline > 0 and t.worst > deadline:
+        where = at.get("execution_time") or at.get("nodes") or p.span
+        diags.warning(where, codes.EXEC_ABOVE_DEADLINE.code,
+                      f"execution time of process '{p.name}' ({t.worst} ns) exceeds its "
+                      f"deadline ({deadline} ns): it can never meet it")
+
+
+def _application(
+    app: Application,
+    procs: dict[str, Process],
+    processors: dict[str, object],
+    diags: Diagnostics,
+) -> None:
+    members: dict[str, Span] = {}
+    for name in app.processes:
+        span = app.process_spans.get(name, app.span)
+        if name in members:
+            diags.error(span, codes.DUPLICATE.code,
+                        f"process '{name}' listed twice in application '{app.name}'")
+            continue
+        members[name] = span
+        if name not in procs:
+            diags.error(span, codes.UNRESOLVED.code, f"unknown process '{name}'")
+
+    def member(name: str, span: Span, what: str) -> Process | None:
+        if name not in procs:
+            diags.error(span, codes.UNRESOLVED.code, f"unknown process '{name}' in {what}")
+            return None
+        if name not in members:
+            diags.error(span, codes.NOT_IN_APPLICATION.code,
+                        f"process '{name}' is not part of application '{app.name}' "
+                        f"(add it to 'processes')")
+            return None
+        return procs[name]
+
+    _connections(app, member, diags)
+    _bindings(app, procs, processors, members, diags)
+    _modes(app, member, diags)
+    _flows(app, diags)
+    _unconnected(app, procs, members, diags)
+
+
+def _connections(app: Application, member, diags: Diagnostics) -> None:  # type: ignore[no-untyped-def]
+    writers: dict[tuple[str, str], Connection] = {}
+    graph: nx.DiGraph = nx.DiGraph()
+    for c in app.connections:
+        src = member(c.src_process, c.span, "a connection")
+        dst = member(c.dst_process, c.span, "a connection")
+        sp = src.port(c.src_port) if src else None
+        dp = dst.port(c.dst_port) if dst else None
+        if src and sp is None:
+            diags.error(c.span, codes.UNRESOLVED.code,
+                        f"process '{src.name}' has no port '{c.src_port}'")
+        if dst and dp is None:
+            diags.error(c.span, codes.UNRESOLVED.code,
+                        f"process '{dst.name}' has no port '{c.dst_port}'")
+        if c.timing is Timing.SAMPLED:
+            diags.warning(c.span, codes.SAMPLED_CONNECTION.code,
+                          f"connection {c.label} is sampled: what the consumer reads depends "
+                          f"on execution jitter (use delayed for deterministic dataflow)")
+        if c.timing is Timing.IMMEDIATE:
+            graph.add_edge(c.src_process, c.dst_process, span=c.span)
+        if sp is None or dp is None:
+            continue
+        if sp.direction is not PortDirection.OUT:
+            diags.error(c.span, codes.PORT_DIRECTION.code,
+                        f"connection source '{c.src_process}.{c.src_port}' is an in-port")
+        if dp.direction is not PortDirection.IN:
+            diags.error(c.span, codes.PORT_DIRECTION.code,
+                        f"connection destination '{c.dst_process}.{c.dst_port}' is an out-port")
+        if sp.kind is not dp.kind:
+            diags.error(c.span, codes.PORT_KIND.code,
+                        f"connection {c.label} joins a {sp.kind.value} port to a "
+                        f"{dp.kind.value} port")
+        if sp.type != dp.type:
+            diags.error(c.span, codes.PORT_TYPE.code,
+                        f"connection {c.label} joins type '{sp.type}' to type '{dp.type}'")
+        if (c.queue_size is not None or c.overflow is not None) and dp.kind is PortKind.DATA:
+            diags.error(c.span, codes.QUEUE_ON_DATA_PORT.code,
+                        f"connection {c.label} has queue settings but ends at a data port")
+        if dp.kind is PortKind.DATA and dp.direction is PortDirection.IN:
+            key = (c.dst_process, c.dst_port)
+            if key in writers:
+                diags.error(c.span, codes.TWO_WRITERS.code,
+                            f"data in-port '{c.dst_process}.{c.dst_port}' already has a writer "
+                            f"({writers[key].label} at {writers[key].span}); a data port takes "
+                            f"one writer")
+            else:
+                writers[key] = c
+    for comp in nx.strongly_connected_components(graph):
+        if len(comp) > 1 or any(graph.has_edge(n, n) for n in comp):
+            cycle = sorted(comp)
+            edges = [d["span"] for u, v, d in graph.edges(data=True) if u in comp and v in comp]
+            diags.error(min(edges), codes.IMMEDIATE_CYCLE.code,
+                        f"immediate connections form a cycle through {', '.join(cycle)}; "
+                        f"make one of them delayed")
+
+
+def _bindings(app: Application, procs: dict[str, Process], processors: dict[str, object],
+              members: dict[str, Span], diags: Diagnostics) -> None:
+    explicit: dict[str, str] = {}
+    for b in app.bindings:
+        if b.processor not in processors:
+            diags.error(b.span, codes.UNRESOLVED.code, f"unknown processor '{b.processor}'")
+        for name in b.processes or ():
+            if name not in members:
+                code = codes.UNRESOLVED if name not in procs else codes.NOT_IN_APPLICATION
+                diags.error(b.span, code.code,
+                            f"binding names process '{name}', which is not in application "
+                            f"'{app.name}'")
+            elif name in explicit and explicit[name] != b.processor:
+                diags.error(b.span, codes.PROCESS_TWO_PROCESSORS.code,
+                            f"process '{name}' is bound to both '{explicit[name]}' and "
+                            f"'{b.processor}'")
+            else:
+                explicit[name] = b.processor
+    by_cpu: dict[str, list[Process]] = defaultdict(list)
+    for name, span in members.items():
+        cpu = app.processor_of(name)
+        if cpu is None:
+            diags.error(span, codes.UNBOUND_PROCESS.code,
+                        f"process '{name}' is bound to no processor; add 'on CPU;' to "
+                        f"application '{app.name}'")
+        elif name in procs:
+            by_cpu[cpu].append(procs[name])
+    for cpu, plist in by_cpu.items():
+        proc = processors.get(cpu)
+        if getattr(proc, "scheduling", None) is not Scheduling.FIXED_PRIORITY:
+            continue
+        seen: dict[int, str] = {}
+        for p in plist:
+            if p.priority is None:
+                diags.error(p.span, codes.MISSING_PRIORITY.code,
+                            f"process '{p.name}' runs on fixed_priority processor '{cpu}' "
+                            f"but has no priority")
+            elif p.priority in seen:
+                diags.error(p.attr_spans.get("priority", p.span), codes.DUPLICATE_PRIORITY.code,
+                            f"processes '{seen[p.priority]}' and '{p.name}' on '{cpu}' share "
+                            f"priority {p.priority}")
+            else:
+                seen[p.priority] = p.name
+
+
+def _modes(app: Application, member, diags: Diagnostics) -> None:  # type: ignore[no-untyped-def]
+    seen: dict[str, Span] = {}
+    initial = [m for m in app.modes if m.initial]
+    for m in app.modes:
+        if m.name in seen:
+            _dup(diags, m.span, "mode", m.name, seen[m.name])
+        seen[m.name] = m.span
+        active = set(m.processes) if m.processes is not None else set(app.processes)
+        for name in m.processes or ():
+            member(name, m.span, f"mode '{m.name}'")
+        for pname, nname in m.nodes:
+            proc = member(pname, m.span, f"mode '{m.name}'")
+            if proc is None:
+                continue
+            if proc.node(nname) is None:
+                diags.error(m.span, codes.UNRESOLVED.code,
+                            f"process '{pname}' has no node '{nname}' (mode '{m.name}')")
+            elif pname not in active:
+                diags.error(m.span, codes.NODE_NOT_IN_MODE_PROCESS.code,
+                            f"mode '{m.name}' activates node '{pname}.{nname}' but not "
+                            f"process '{pname}'")
+    if app.modes and not initial:
+        diags.error(app.modes[0].span, codes.NO_INITIAL_MODE.code,
+                    f"application '{app.name}' declares modes but none is 'initial'")
+    for m in initial[1:]:
+        diags.error(m.span, codes.TWO_INITIAL_MODES.code,
+                    f"mode '{m.name}' is initial, but so is '{initial[0].name}'")
+
+
+def _flows(app: Application, diags: Diagnostics) -> None:
+    conns = {(c.src_process, c.src_port, c.dst_process, c.dst_port) for c in app.connections}
+    seen: dict[str, Span] = {}
+    for f in app.flows:
+        if f.name in seen:
+            _dup(diags, f.span, "flow", f.name, seen[f.name])
+        seen[f.name] = f.span
+        prev = None
+        for s in f.steps:
+            if (s.src_process, s.src_port, s.dst_process, s.dst_port) not in conns:
+                diags.error(s.span, codes.FLOW_BROKEN.code,
+                            f"flow '{f.name}': {s.src_process}.{s.src_port} -> "
+                            f"{s.dst_process}.{s.dst_port} is not a connection of "
+                            f"application '{app.name}'")
+            if prev is not None and prev.dst_process != s.src_process:
+                diags.error(s.span, codes.FLOW_BROKEN.code,
+                            f"flow '{f.name}': step starts at '{s.src_process}' but the "
+                            f"previous step ends at '{prev.dst_process}'")
+            prev = s
+        if f.latency_ns is not None and f.latency_ns <= 0:
+            diags.error(f.span, codes.BAD_VALUE.code, f"flow '{f.name}': latency must be positive")
+
+
+def _unconnected(app: Application, procs: dict[str, Process], members: dict[str, Span],
+                 diags: Diagnostics) -> None:
+    fed = {(c.dst_process, c.dst_port) for c in app.connections}
+    for name in members:
+        p = procs.get(name)
+        for port in p.ports if p else ():
+            if port.direction is PortDirection.IN and (name, port.name) not in fed:
+                diags.warning(port.span, codes.UNCONNECTED_IN_PORT.code,
+                              f"in-port '{name}.{port.name}' is not connected in application "
+                              f"'{app.name}'")
