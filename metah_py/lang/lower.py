@@ -312,17 +312,23 @@ class _Lowerer:
         self.check_end(m, "mode")
         processes: list[str] | None = None
         nodes: list[tuple[str, str]] = []
+        refs: dict[str, Span] = {}
         for item in m.items:
             if _cls(item) == "ModeProcesses":
                 processes = (processes or []) + [r.name for r in item.names]
+                for r in item.names:
+                    refs.setdefault(r.name, self.span(r))
             else:
                 nodes.extend((r.process, r.port) for r in item.nodes)
+                for r in item.nodes:
+                    refs.setdefault(f"{r.process}.{r.port}", self.span(r))
         return Mode(
             name=m.name,
             initial=bool(m.initial),
             processes=tuple(processes) if processes is not None else None,
             nodes=tuple(nodes),
             span=self.span(m),
+            ref_spans=refs,
         )
 
     def flow(self, f: Any) -> Flow:
@@ -338,6 +344,8 @@ def lower(tree: Any, path: str, text: str, diags: Diagnostics) -> Lowered:
     """Lower one parsed file."""
     lw = _Lowerer(path, text, diags)
     out = Lowered(path)
+    if not hasattr(tree, "decls"):  # textX returns "" for a file with nothing in it
+        return out
     out.imports = [(imp.path, lw.span(imp)) for imp in tree.imports]
     handlers: dict[str, Callable[[Any], None]] = {
         "TypeDecl": lambda d: out.types.append(TypeDef(d.name, lw.span(d))),

@@ -51,7 +51,8 @@ def decode(data: bytes, path: str, diags: Diagnostics) -> str | None:
 def parse_text(text: str, path: str, diags: Diagnostics) -> Any | None:
     """The textX model of ``text``, or ``None`` with an MH101 diagnostic."""
     try:
-        return metamodel().model_from_str(text, file_name=path)
+        # textX reads the file itself when given an empty string: never let it.
+        return metamodel().model_from_str(text or "\n", file_name=path)
     except TextXError as exc:
         line = int(getattr(exc, "line", 0) or 0)
         col = int(getattr(exc, "col", 0) or 0)

@@ -175,6 +175,8 @@ class Mode:
     processes: tuple[str, ...] | None = None
     nodes: tuple[tuple[str, str], ...] = ()
     span: Span = field(default=NO_SPAN, compare=False)
+    # Where each reference was written: key "process" or "process.node".
+    ref_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
 
 
 @dataclass(frozen=True, slots=True)

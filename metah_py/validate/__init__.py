@@ -252,16 +252,17 @@ def _modes(app: Application, member, diags: Diagnostics) -> None:  # type: ignor
         seen[m.name] = m.span
         active = set(m.processes) if m.processes is not None else set(app.processes)
         for name in m.processes or ():
-            member(name, m.span, f"mode '{m.name}'")
+            member(name, m.ref_spans.get(name, m.span), f"mode '{m.name}'")
         for pname, nname in m.nodes:
-            proc = member(pname, m.span, f"mode '{m.name}'")
+            where = m.ref_spans.get(f"{pname}.{nname}", m.span)
+            proc = member(pname, where, f"mode '{m.name}'")
             if proc is None:
                 continue
             if proc.node(nname) is None:
-                diags.error(m.span, codes.UNRESOLVED.code,
+                diags.error(where, codes.UNRESOLVED.code,
                             f"process '{pname}' has no node '{nname}' (mode '{m.name}')")
             elif pname not in active:
-                diags.error(m.span, codes.NODE_NOT_IN_MODE_PROCESS.code,
+                diags.error(where, codes.NODE_NOT_IN_MODE_PROCESS.code,
                             f"mode '{m.name}' activates node '{pname}.{nname}' but not "
                             f"process '{pname}'")
     if app.modes and not initial:

@@ -1,0 +1,169 @@
+"""Whatever the input, ``metah check`` reports located diagnostics and never a traceback."""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from metah_py.cli import main
+from tests.conftest import ROOT
+
+GOTO = (ROOT / "models" / "goto_xy.mh").read_bytes()
+
+
+def run_check(tmp_path: Path, data: bytes, capsys: pytest.CaptureFixture[str],
+              *extra: str) -> tuple[int, str, str]:
+    f = tmp_path / "input.mh"
+    f.write_bytes(data)
+    rc = main(["check", *extra, str(f)])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def _assert_located_failure(rc: int, out: str, err: str, path: Path) -> None:
+    assert rc == 1
+    assert "Traceback" not in out + err
+    first = out.splitlines()[0]
+    assert first.startswith(f"{path}:"), first
+    assert first.rstrip().endswith("]")
+    assert ": error: " in first
+
+
+@pytest.mark.parametrize(
+    "data",
+    [
+        b"",
+        b"   \n\n",
+        b"\x00\x01\x02\xff\xfe",
+        b"process",
+        GOTO[: len(GOTO) // 2],
+        GOTO[:-5],
+        b"\xef\xbb\xbfprocess p is end p;",
+        "type Δ;".encode(),
+        b"process p is\nattributes\n  period => 10 ms;\n",
+        b"(((((((((((((((((((((((((((((((((((((((((((((",
+        b"-- only a comment",
+    ],
+    ids=["empty", "blank", "binary", "keyword", "half", "truncated", "bom", "unicode",
+         "unterminated", "parens", "comment"],
+)
+def test_bad_bytes(tmp_path: Path, capsys: pytest.CaptureFixture[str], data: bytes) -> None:
+    rc, out, err = run_check(tmp_path, data, capsys)
+    assert "Traceback" not in out + err
+    if rc == 0:  # empty or comment-only files are valid (empty) models
+        assert data.strip() == b"" or data.startswith(b"--")
+    else:
+        _assert_located_failure(rc, out, err, tmp_path / "input.mh")
+
+
+def test_megabyte_of_junk(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rng = random.Random(7)
+    junk = bytes(rng.randrange(32, 127) for _ in range(1 << 20))
+    rc, out, err = run_check(tmp_path, junk, capsys)
+    _assert_located_failure(rc, out, err, tmp_path / "input.mh")
+
+
+def test_non_utf8_position(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rc, out, _ = run_check(tmp_path, b"type A;\ntype B\xe9;\n", capsys)
+    assert rc == 1
+    assert out.startswith(f"{tmp_path / 'input.mh'}:2:7: error:")
+    assert "[MH102]" in out
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.binary(max_size=400) | st.text(alphabet="process isend;:=>()-.0123456789msu\n",
+                                        max_size=300).map(str.encode))
+def test_fuzz_never_tracebacks(data: bytes) -> None:
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        f = Path(d) / "x.mh"
+        f.write_bytes(data)
+        import contextlib
+        import io
+
+        out, err = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            rc = main(["check", str(f)])
+        assert rc in (0, 1)
+        assert "Traceback" not in out.getvalue() + err.getvalue()
+        assert "internal error" not in err.getvalue()
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, len(GOTO)), st.integers(0, 255))
+def test_mutated_model_never_tracebacks(pos: int, byte: int) -> None:
+    import contextlib
+    import io
+    import tempfile
+
+    data = GOTO[:pos] + bytes([byte]) + GOTO[pos + 1:]
+    with tempfile.TemporaryDirectory() as d:
+        f = Path(d) / "x.mh"
+        f.write_bytes(data)
+        out, err = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            rc = main(["check", str(f)])
+        assert rc in (0, 1)
+        assert "internal error" not in err.getvalue()
+
+
+def test_every_error_in_one_pass(capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["check", str(ROOT / "tests" / "cases" / "times.mh"),
+               str(ROOT / "tests" / "cases" / "ports.mh")])
+    out, _ = capsys.readouterr()
+    assert rc == 1
+    assert out.count(": error: ") >= 12
+    assert "in 2 of 2 files" in out.splitlines()[-1]
+
+
+def test_clean_model_summary(capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["check", str(ROOT / "models" / "goto_xy.mh")])
+    out, _ = capsys.readouterr()
+    assert rc == 0
+    assert out.strip() == "Success: no errors in 1 file (3 processes)"
+
+
+def test_json_output(capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["check", "--format", "json", str(ROOT / "tests" / "cases" / "binding.mh")])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc == 1
+    assert doc["errors"] == len([d for d in doc["files"][0]["diagnostics"]
+                                 if d["severity"] == "error"])
+    codes = {d["code"] for d in doc["files"][0]["diagnostics"]}
+    assert {"MH310", "MH314", "MH405", "MH201"} <= codes
+    first = doc["files"][0]["diagnostics"][0]
+    assert set(first) == {"path", "line", "col", "severity", "code", "message"}
+
+
+def test_usage_errors(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["check"]) == 2
+    assert main(["frobnicate"]) == 2
+    assert main([]) == 2
+    assert main(["check", "--format", "xml", "a.mh"]) == 2
+
+
+def test_fmt_check_and_in_place(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    src = tmp_path / "m.mh"
+    src.write_bytes(GOTO)
+    assert main(["fmt", "--check", str(src)]) == 1
+    assert "would be reformatted" in capsys.readouterr().out
+    assert main(["fmt", "-i", str(src)]) == 0
+    assert main(["fmt", "--check", str(src)]) == 0
+    assert main(["check", str(src)]) == 0
+
+
+def test_fmt_refuses_broken_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    src = tmp_path / "m.mh"
+    src.write_bytes(b"process p is\nattributes\n  period => 0.5 ns;\nend p;\n")
+    before = src.read_bytes()
+    assert main(["fmt", "-i", str(src)]) == 1
+    assert src.read_bytes() == before
+    assert "[MH304]" in capsys.readouterr().err
+    assert not [p for p in os.listdir(tmp_path) if p != "m.mh"]
