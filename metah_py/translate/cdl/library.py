@@ -1,0 +1,145 @@
+"""Loading the CDL library, with a content-hash cache of the loaded world.
+
+Parsing the 676 KB library with textX takes a few seconds, so the loaded (and
+reference-resolved) :class:`World` is pickled, keyed by a hash of the library files'
+contents and of this package's grammar, in memory and in
+``$XDG_CACHE_HOME/metah-py`` (default ``~/.cache/metah-py``). An unwritable or corrupt
+cache is ignored: the library is then simply parsed again.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import pickle
+import sys
+from pathlib import Path
+
+from metah_py import codes
+from metah_py.diagnostics import Diagnostics, Span
+from metah_py.resources import grammar
+
+from .parse import parse_file
+from .world import ARCHES, World
+
+PREFIXES = ("default", "agents")
+_CACHE_VERSION = "cdl-world-4"
+_memory: dict[str, bytes] = {}
+
+
+def library_files(library: Path) -> list[Path]:
+    """The library files in MissionLab's loading order (FORMATS.md §3)."""
+    out: list[Path] = []
+    for prefix in PREFIXES:
+        out.append(library / f"{prefix}.gen")
+        for arch in ARCHES:
+            f = library / f"{prefix}.{arch}"
+            if f.is_file():
+                out.append(f)
+    return out
+
+
+def _cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "metah-py"
+
+
+def _key(files: list[Path]) -> str:
+    h = hashlib.sha256(_CACHE_VERSION.encode())
+    h.update(grammar("cdl.tx").read_bytes())
+    for name in ("world.py", "parse.py", "ast.py", "library.py"):
+        h.update((Path(__file__).parent / name).read_bytes())
+    for f in files:
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:32]
+
+
+def load_library(library: Path, diags: Diagnostics) -> World | None:
+    """A fresh world holding the loaded library, or None (with ``ML104``) if missing."""
+    if not library.is_dir():
+        diags.error(Span(str(library)), codes.CDL_LIBRARY.code,
+                    f"CDL library folder '{library}' does not exist")
+        return None
+    files = library_files(library)
+    missing = [f for f in files if not f.is_file()]
+    if missing:
+        for f in missing:
+            diags.error(Span(str(f)), codes.CDL_LIBRARY.code,
+                        f"CDL library file '{f.name}' is missing")
+        return None
+    try:
+        key = _key(files)
+    except OSError as exc:
+        diags.error(Span(str(library)), codes.CDL_IO.code, f"cannot read library: {exc}")
+        return None
+    blob = _memory.get(key)
+    if blob is None:
+        blob = _read_disk(key)
+    if blob is not None:
+        try:
+            world: World = _loads(blob)
+            world.diags = diags
+            _memory[key] = blob
+            return world
+        except Exception:  # a corrupt cache: rebuild it
+            blob = None
+    world = World(Diagnostics())
+    for f in files:
+        parsed = parse_file(f, world.diags)
+        if parsed is None:
+            continue
+        world.load_file(parsed)
+    world.resolve_pending()
+    lib_diags = list(world.diags)
+    world.diags = Diagnostics()
+    blob = _dumps(world)
+    diags.extend(lib_diags)
+    if blob is None:
+        world.diags = diags
+        return world
+    if not lib_diags:
+        _memory[key] = blob
+        _write_disk(key, blob)
+    fresh: World = _loads(blob)
+    fresh.diags = diags
+    return fresh
+
+
+def _dumps(world: World) -> bytes | None:
+    limit = sys.getrecursionlimit()
+    try:
+        sys.setrecursionlimit(max(limit, 20000))
+        return pickle.dumps(world, protocol=pickle.HIGHEST_PROTOCOL)
+    except (RecursionError, pickle.PicklingError):
+        return None
+    finally:
+        sys.setrecursionlimit(limit)
+
+
+def _read_disk(key: str) -> bytes | None:
+    try:
+        return (_cache_dir() / f"{key}.pickle").read_bytes()
+    except OSError:
+        return None
+
+
+def _write_disk(key: str, blob: bytes) -> None:
+    try:
+        d = _cache_dir()
+        d.mkdir(parents=True, exist_ok=True)
+        tmp = d / f"{key}.{os.getpid()}.tmp"
+        tmp.write_bytes(blob)
+        tmp.replace(d / f"{key}.pickle")
+    except OSError:
+        pass
+
+
+def _loads(blob: bytes) -> World:
+    limit = sys.getrecursionlimit()
+    try:
+        sys.setrecursionlimit(max(limit, 20000))
+        world: World = pickle.loads(blob)
+        return world
+    finally:
+        sys.setrecursionlimit(limit)

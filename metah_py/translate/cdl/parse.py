@@ -1,0 +1,209 @@
+"""Parse CDL text with textX and lower the tree into :mod:`.ast` dataclasses.
+
+This is the only module that sees textX objects. Syntax errors, unreadable files,
+non-UTF-8 text and binary junk all become located diagnostics (``ML1xx``); nothing
+here raises for bad input.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+from textx import TextXError, metamodel_from_file
+
+from metah_py import codes
+from metah_py.diagnostics import Diagnostics, Span
+from metah_py.resources import grammar
+
+from . import ast
+
+
+@cache
+def _metamodel() -> Any:
+    return metamodel_from_file(str(grammar("cdl.tx")), auto_init_attributes=False)
+
+
+def read_text(path: Path, diags: Diagnostics) -> str | None:
+    """Read ``path`` as UTF-8 text, reporting I/O, encoding and binary problems."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        diags.error(Span(str(path)), codes.CDL_IO.code, f"cannot read CDL file: {exc.strerror}")
+        return None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        diags.error(
+            Span(str(path), line, col),
+            codes.CDL_ENCODING.code,
+            f"CDL file is not valid UTF-8 (byte 0x{data[exc.start]:02x})",
+        )
+        return None
+    nul = text.find("\x00")
+    if nul >= 0:
+        line = text.count("\n", 0, nul) + 1
+        col = nul - (text.rfind("\n", 0, nul) + 1) + 1
+        diags.error(Span(str(path), line, col), codes.CDL_BINARY.code,
+                    "CDL file holds binary data (NUL character)")
+        return None
+    return text
+
+
+def parse_file(path: Path, diags: Diagnostics) -> ast.CdlFile | None:
+    """Read and parse one CDL file; None (with diagnostics) if it cannot be parsed."""
+    text = read_text(path, diags)
+    if text is None:
+        return None
+    return parse_text(text, str(path), diags)
+
+
+def parse_text(text: str, path: str, diags: Diagnostics) -> ast.CdlFile | None:
+    """Parse CDL source ``text`` (reported as coming from ``path``)."""
+    try:
+        model = _metamodel().model_from_str(text, file_name=path)
+    except TextXError as exc:
+        line = int(getattr(exc, "line", 0) or 0)
+        col = int(getattr(exc, "col", 0) or 0)
+        msg = str(getattr(exc, "message", exc)).split(" at position")[0]
+        diags.error(Span(path, line, col), codes.CDL_SYNTAX.code, f"CDL syntax error: {msg}")
+        return None
+    except RecursionError:
+        diags.error(Span(path), codes.CDL_SYNTAX.code, "CDL syntax error: nesting too deep")
+        return None
+    return _Lowerer(path, model).file()
+
+
+def _strip(text: str) -> str:
+    """``|label|`` -> ``label``."""
+    return text[1:-1]
+
+
+class _Lowerer:
+    """Converts one textX model into an :class:`ast.CdlFile`."""
+
+    def __init__(self, path: str, model: Any) -> None:
+        self.path = path
+        self.model = model
+        self.parser = model._tx_parser
+        self.group = 0
+
+    def span(self, obj: Any) -> Span:
+        pos = getattr(obj, "_tx_position", None)
+        if pos is None:
+            return Span(self.path)
+        line, col = self.parser.pos_to_linecol(pos)
+        return Span(self.path, int(line), int(col))
+
+    def file(self) -> ast.CdlFile:
+        return ast.CdlFile(self.path, tuple(self.stmt(s) for s in self.model.stmts))
+
+    def stmt(self, s: Any) -> ast.Stmt:
+        kind = type(s).__name__
+        if kind == "InstStmt" and s.fromkw.lower() != "from" and not s.decos:
+            # ``defType NAME DisplayAs WIDGET;`` has the same shape as an inst statement.
+            v = s.value
+            if type(v.body).__name__ == "Ref" and not v.inlines:
+                words = (s.name, s.fromkw, v.body.name)
+                words += tuple(d.text for d in v.body.decos or ())
+                return ast.Decl(s.kw, None, words, None, self.span(s))
+        if kind == "InstStmt":
+            return ast.InstDecl(
+                kw=s.kw,
+                desc=self.desc(s.decos),
+                name=s.name,
+                value=self.agent(s.value, s.fromkw),
+                span=self.span(s),
+            )
+        if kind == "DeclStmt":
+            words = tuple(w if isinstance(w, str) else w.text for w in s.words or ())
+            params: tuple[ast.ParamDecl | ast.SlotDecl, ...] | None = None
+            if getattr(s, "params", None) is not None and self._has_parens(s):
+                out: list[ast.ParamDecl | ast.SlotDecl] = []
+                for p in s.params:
+                    out.extend(self.param(p))
+                params = tuple(out)
+            return ast.Decl(s.kw, getattr(s, "arch", None), words, params, self.span(s))
+        return ast.AgentStmt(self.agent(s.agent), self.span(s))
+
+    def _has_parens(self, s: Any) -> bool:
+        """Whether the declaration had a ``( ... )`` parameter list (possibly empty)."""
+        text: str = self.parser.input
+        end = getattr(s, "_tx_position_end", None)
+        if end is None:
+            return bool(s.params)
+        return ")" in text[s._tx_position:end]
+
+    def param(self, p: Any) -> list[ast.ParamDecl | ast.SlotDecl]:
+        kind = type(p).__name__
+        if kind == "SlotParam":
+            return [ast.SlotDecl(p.kind, p.slot, p.cls, self.span(p))]
+        if kind == "ListGroupParam":
+            self.group += 1
+            return [self.simple(q, force_list=True, group=self.group) for q in p.params]
+        return [self.simple(p, force_list=False, group=0)]
+
+    def simple(self, p: Any, force_list: bool, group: int) -> ast.ParamDecl:
+        names = list(p.names)
+        is_list = force_list
+        const = False
+        while len(names) > 2 and names[0].lower() in ("list", "const"):
+            if names[0].lower() == "list":
+                is_list = True
+            else:
+                const = True
+            names.pop(0)
+        if len(names) >= 2 and names[0].lower() == "const":
+            const = True
+            names.pop(0)
+        name = names[-1]
+        typ = " ".join(names[:-1])
+        default = p.default.text if getattr(p, "default", None) is not None else None
+        return ast.ParamDecl(name, typ, const, is_list, group, default, self.span(p))
+
+    def desc(self, decos: Any) -> str | None:
+        for d in decos or ():
+            if type(d).__name__ == "Desc":
+                return _strip(d.text)
+        return None
+
+    def agent(self, a: Any, _ctx: str = "") -> ast.Agent:
+        body = a.body
+        kind = type(body).__name__
+        inlines = tuple(i.name for i in a.inlines or ())
+        sp = self.span(a)
+        if kind == "Group":
+            items = tuple(self.item(i) for i in body.items or ())
+            return ast.Agent(inlines, "group", "", items, self.desc(body.decos), sp)
+        if kind == "Call":
+            items = tuple(self.item(i) for i in body.args or ())
+            return ast.Agent(inlines, "call", body.cls, items, self.desc(body.decos), sp)
+        return ast.Agent(inlines, "ref", body.name, (), self.desc(body.decos), sp)
+
+    def item(self, i: Any) -> ast.Item:
+        if type(i).__name__ == "Link":
+            lhs = i.lhs
+            rhs = getattr(i, "rhs", None)
+            value: ast.Const | ast.IfGoto | ast.Agent | None
+            if rhs is None:
+                value = None
+            else:
+                rk = type(rhs).__name__
+                if rk == "Const":
+                    value = ast.Const(rhs.text, self.span(rhs))
+                elif rk == "IfGoto":
+                    value = ast.IfGoto(
+                        tuple(self.item(x) for x in rhs.items or ()),
+                        self.desc(rhs.decos),
+                        rhs.state,
+                        self.span(rhs),
+                    )
+                else:
+                    value = self.agent(rhs)
+            return ast.Link(
+                lhs.name, getattr(lhs, "index", None), self.desc(lhs.decos), value, self.span(i)
+            )
+        return self.agent(i)
