@@ -183,33 +183,19 @@ class Emitter:
 
     # -- inputs ------------------------------------------------------------------------
     def inputs(self, name: str, holder: Inst, cls: ClassDef, path: list[Inst]) -> None:
-        done_groups: set[int] = set()
+        """Links in written argument order, then unwritten inputs in class order."""
+        params = {p.name: p for p in cls.params}
+        given: set[str] = set()
+        for e in holder.entries:
+            if e.name is None or e.name not in params:
+                continue
+            p = params[e.name]
+            if not p.is_list and e.name in given:
+                continue
+            given.add(e.name)
+            self.link(name, p, e.value, holder, path)
         for p in cls.params:
-            if p.is_list and p.group:
-                if p.group in done_groups:
-                    continue
-                done_groups.add(p.group)
-                group = [q for q in cls.params if q.group == p.group]
-                indices: list[str | None] = []
-                for e in holder.entries:
-                    if e.name in {q.name for q in group} and e.index not in indices:
-                        indices.append(e.index)
-                for q in group:
-                    for idx in indices:
-                        es = [e for e in holder.entries if e.name == q.name and e.index == idx]
-                        if es:
-                            self.link(name, q, es[0].value, holder, path)
-                        elif q.default is not None:
-                            self.links[name].append(Link(name, q.name, Source(const=q.default)))
-                continue
-            given = [e for e in holder.entries if e.name == p.name]
-            if p.is_list:
-                for e in given:
-                    self.link(name, p, e.value, holder, path)
-                continue
-            if given:
-                self.link(name, p, given[0].value, holder, path)
-            else:
+            if p.name not in given and not p.is_list:
                 self.missing(name, p, holder, path)
 
     def missing(self, name: str, p: ast.ParamDecl, holder: Inst, path: list[Inst]) -> None:
