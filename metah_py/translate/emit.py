@@ -1,0 +1,320 @@
+"""Robot network -> :class:`~metah_py.model.System` (one ``.mh`` model per robot).
+
+Steps (``docs/mlab2mh.md``):
+
+1. periods (:mod:`.periods`), execution times (profile, per node then per procedure,
+   ``fsa`` for generated FSA procedures, then ``--default-exec-time``);
+2. grouping: one process per distinct period, named ``rate_<period>`` (``rate_100ms``,
+   ``rate_3_25ms``), whose execution time is the sum of its nodes (``nodes => (...)``);
+3. connections: one per (producer node, consumer process) for every link that crosses
+   processes, from out-port ``<node>`` of the producer's process to in-port ``<node>`` of
+   the consumer's process, typed with the producer procedure's output type;
+4. modes: one per state of every recovered FSA (:func:`.periods.active_nodes`); the
+   ``Start`` state of the first top-level FSA is initial.
+
+MissionLab names contain ``$ * - .``: :class:`Namer` maps them deterministically and
+collision-free to ``.mh`` identifiers; :func:`name_map` keeps the originals.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+from metah_py import codes
+from metah_py.diagnostics import Diagnostics
+from metah_py.model import (
+    Application,
+    Binding,
+    Connection,
+    ExecTime,
+    Mode,
+    Node,
+    Port,
+    PortDirection,
+    PortKind,
+    Process,
+    Processor,
+    Scheduling,
+    System,
+    TypeDef,
+)
+from metah_py.translate.cnl import ProcedureIndex
+from metah_py.translate.network import Network
+from metah_py.translate.periods import (
+    Periods,
+    active_nodes,
+    derive_periods,
+    top_level_fsas,
+)
+from metah_py.translate.profile import Profile, format_time
+
+# Words of the .mh language (and time units) that an identifier must not be.
+KEYWORDS = frozenset({
+    "import", "type", "processor", "is", "end", "process", "attributes", "in", "out",
+    "data", "event", "application", "processes", "connections", "on", "modes", "initial",
+    "mode", "nodes", "flows", "flow", "ns", "us", "ms", "s",
+})
+FALLBACK_TYPE = "cnl_value"
+
+# Types whose CDL name differs from the CNL one (FORMATS.md §3).
+CDL_TO_CNL_TYPE = {"boolean": "bool", "location": "Vector", "string": "CNLString_t"}
+
+
+class Namer:
+    """Deterministic, collision-free mapping of MissionLab names to ``.mh`` identifiers.
+
+    ``$`` is dropped, ``*`` becomes ``_star``, every other character outside
+    ``[A-Za-z0-9_]`` becomes ``_``; a leading digit or ``_`` gets the prefix ``n``, a
+    keyword the suffix ``_``. Names that are already identifiers keep themselves; the
+    others are assigned in sorted order and a clash gets ``_2``, ``_3``, ... .
+    """
+
+    def __init__(self, taken: Iterable[str] = ()) -> None:
+        self.taken: set[str] = set(taken)
+        self.table: dict[str, str] = {}
+
+    @staticmethod
+    def base(name: str) -> str:
+        s = name.replace("$", "").replace("*", "_star")
+        s = re.sub(r"[^A-Za-z0-9_]", "_", s)
+        if not s:
+            s = "n"
+        if not re.match(r"[A-Za-z]", s):
+            s = "n" + s
+        if s in KEYWORDS:
+            s += "_"
+        return s
+
+    def assign(self, names: Iterable[str]) -> dict[str, str]:
+        todo = sorted(set(names) - set(self.table))
+        valid = [n for n in todo if self.base(n) == n]
+        for n in valid + [n for n in todo if self.base(n) != n]:
+            b = self.base(n)
+            cand, k = b, 1
+            while cand in self.taken:
+                k += 1
+                cand = f"{b}_{k}"
+            self.taken.add(cand)
+            self.table[n] = cand
+        return self.table
+
+    def __getitem__(self, name: str) -> str:
+        if name not in self.table:
+            self.assign([name])
+        return self.table[name]
+
+
+@dataclass(frozen=True, slots=True)
+class Options:
+    default_period_ns: int | None = None
+    default_exec: ExecTime | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Translation:
+    """The model of one robot plus what a reader needs to map it back."""
+
+    system: System
+    network: Network
+    periods: Periods
+    app_name: str
+    node_names: dict[str, str]  # original -> identifier
+    mode_origin: dict[str, tuple[str, str, str]]  # mode -> (fsa node, state, label)
+    process_members: dict[str, tuple[str, ...]] = field(default_factory=dict)
+
+    def name_map(self) -> dict[str, Any]:
+        """The ``.map.json`` document: identifiers -> original MissionLab names."""
+        procs = {p.name: p for p in self.system.processes}
+        return {
+            "schema": "mlab2mh-map/1",
+            "module": self.network.module,
+            "application": self.app_name,
+            "origin": self.network.origin.path,
+            "processes": {
+                name: {
+                    "period": format_time(procs[name].period_ns or 0),
+                    "nodes": list(members),
+                }
+                for name, members in self.process_members.items()
+            },
+            "nodes": {ident: orig for orig, ident in sorted(self.node_names.items(),
+                                                            key=lambda kv: kv[1])},
+            "modes": {
+                m: {"fsa": f, "state": s, "label": lab}
+                for m, (f, s, lab) in self.mode_origin.items()
+            },
+        }
+
+
+def _exec_of(net: Network, profile: Profile, opts: Options) -> tuple[dict[str, ExecTime],
+                                                                    list[str]]:
+    """Execution time per node, and the procedures that have none (sorted)."""
+    generated = {p.name for p in net.procedures}
+    times: dict[str, ExecTime] = {}
+    missing: set[str] = set()
+    for n in net.nodes:
+        t = profile.exec_nodes.get(n.name) or profile.exec_procs.get(n.proc)
+        if t is None and n.proc in generated:
+            t = profile.fsa_exec
+        if t is None:
+            t = opts.default_exec
+        if t is None:
+            missing.add(n.proc)
+            continue
+        times[n.name] = t
+    return times, sorted(missing)
+
+
+def missing_exec_message(missing_by_net: dict[str, list[str]], generated: set[str]) -> str:
+    procs = sorted({p for ps in missing_by_net.values() for p in ps})
+    fsa = [p for p in procs if p in generated]
+    plain = [p for p in procs if p not in generated]
+    parts = []
+    if plain:
+        parts.append(", ".join(plain))
+    if fsa:
+        parts.append(f"{len(fsa)} generated FSA procedure(s) ({', '.join(fsa)}; key "
+                     "[execution] fsa)")
+    return (f"{len(procs)} procedure(s) have no execution time: {'; '.join(parts)}; add them "
+            "to [execution.procedures] or use --default-exec-time")
+
+
+def output_type(net: Network, index: ProcedureIndex, proc: str) -> str:
+    for p in net.procedures:
+        if p.name == proc:
+            return p.output
+    t = index.output_type(proc)
+    if t is None:
+        return FALLBACK_TYPE
+    return CDL_TO_CNL_TYPE.get(t, t)
+
+
+def _rate_name(period_ns: int) -> str:
+    return "rate_" + format_time(period_ns).replace(" ", "").replace(".", "_")
+
+
+def translate_network(
+    net: Network,
+    profile: Profile,
+    index: ProcedureIndex,
+    opts: Options,
+    diags: Diagnostics,
+    exec_times: dict[str, ExecTime] | None = None,
+) -> Translation | None:
+    """Build the ``.mh`` model of one robot network; ``None`` with diagnostics on error.
+
+    ``exec_times`` (node -> time) may be passed when the caller already checked them.
+    """
+    periods = derive_periods(net, profile, opts.default_period_ns, diags)
+    if exec_times is None:
+        exec_times, missing = _exec_of(net, profile, opts)
+        if missing:
+            diags.error(
+                net.origin, codes.EXEC_MISSING.code,
+                f"network '{net.module}': " + missing_exec_message(
+                    {net.module: missing}, {p.name for p in net.procedures}),
+            )
+            return None
+    if periods is None:
+        return None
+    names = Namer()
+    names.assign(n.name for n in net.nodes)
+    node_id = names.table
+    # 2. grouping
+    by_period: dict[int, list[str]] = {}
+    for n in net.nodes:
+        by_period.setdefault(periods.periods[n.name], []).append(n.name)
+    proc_of: dict[str, str] = {}
+    members: dict[str, tuple[str, ...]] = {}
+    ordered = sorted(by_period)
+    for per in ordered:
+        pname = _rate_name(per)
+        members[pname] = tuple(by_period[per])
+        for member in by_period[per]:
+            proc_of[member] = pname
+    node_by_name = {n.name: n for n in net.nodes}
+    # 3. connections and ports
+    out_ports: dict[str, dict[str, str]] = {p: {} for p in members}  # proc -> port -> type
+    in_ports: dict[str, dict[str, str]] = {p: {} for p in members}
+    conns: set[tuple[str, str, str, str]] = set()
+    for lk in net.links:
+        src = lk.source.node
+        if src is None or src not in proc_of or lk.node not in proc_of:
+            continue
+        a, b = proc_of[src], proc_of[lk.node]
+        if a == b:
+            continue
+        port = node_id[src]
+        ptype = Namer.base(output_type(net, index, node_by_name[src].proc))
+        out_ports[a][port] = ptype
+        in_ports[b][port] = ptype
+        conns.add((a, port, b, port))
+    types = sorted({t for d in (*out_ports.values(), *in_ports.values()) for t in d.values()})
+    fixed_prio = profile.processor.scheduling is Scheduling.FIXED_PRIORITY
+    processes: list[Process] = []
+    for rank, per in enumerate(ordered):
+        pname = _rate_name(per)
+        ports = tuple(
+            [Port(n, PortDirection.IN, PortKind.DATA, t)
+             for n, t in sorted(in_ports[pname].items())]
+            + [Port(n, PortDirection.OUT, PortKind.DATA, t)
+               for n, t in sorted(out_ports[pname].items())]
+        )
+        nodes = tuple(Node(node_id[n], exec_times[n]) for n in members[pname])
+        processes.append(Process(
+            pname, ports=ports, period_ns=per, nodes=nodes,
+            priority=len(ordered) - rank if fixed_prio else None,
+        ))
+    # 4. modes
+    modes: list[Mode] = []
+    mode_origin: dict[str, tuple[str, str, str]] = {}
+    mode_names = Namer()
+    top = top_level_fsas(net)
+    initial_fsa = top[0].node if top else None
+    for fsa in net.fsas:
+        for st in fsa.states:
+            mname = mode_names[f"{fsa.node}_{st.label or st.name}"]
+            active = active_nodes(net, fsa, st)
+            procs_on = [p for p in members if any(n in active for n in members[p])]
+            pairs: list[tuple[str, str]] = []
+            for p in procs_on:
+                if not all(n in active for n in members[p]):
+                    pairs.extend((p, node_id[n]) for n in members[p] if n in active)
+            modes.append(Mode(
+                mname,
+                initial=fsa.node == initial_fsa and st.name.lower() == "start",
+                processes=tuple(procs_on),
+                nodes=tuple(pairs),
+            ))
+            mode_origin[mname] = (fsa.node, st.name, st.label)
+    if modes and not any(m.initial for m in modes):
+        first = modes[0]
+        modes[0] = Mode(first.name, True, first.processes, first.nodes)
+    rank_of = {_rate_name(per): i for i, per in enumerate(ordered)}
+    app_name = Namer([*members, profile.processor.name, *types])[net.module or "robot"]
+    app = Application(
+        app_name,
+        processes=tuple(members),
+        connections=tuple(Connection(*c) for c in sorted(
+            conns, key=lambda c: (rank_of[c[0]], c[1], rank_of[c[2]]))),
+        bindings=(Binding(profile.processor.name),),
+        modes=tuple(modes),
+    )
+    cpu = Processor(
+        profile.processor.name,
+        profile.processor.scheduling,
+        profile.processor.context_switch_ns,
+        profile.processor.dispatch_overhead_ns,
+    )
+    system = System(
+        types=tuple(TypeDef(t) for t in types),
+        processors=(cpu,),
+        processes=tuple(processes),
+        applications=(app,),
+        path=net.origin.path,
+    )
+    return Translation(system, net, periods, app_name, dict(node_id), mode_origin, members)
+
