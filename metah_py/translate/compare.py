@@ -146,12 +146,12 @@ def compare(expected: Network, actual: Network) -> list[str]:
         miss, extra = ge - ga, ga - ge
         ex_e = {se.sig(n.name): n for n in expected.nodes}
         ex_a = {sa.sig(n.name): n for n in actual.nodes}
-        for s, k in sorted(miss.items())[:8]:
-            n = ex_e[s]
-            diffs.append(f"missing {k}x node like expected {n.name} ({n.proc}, {n.desc!r})")
-        for s, k in sorted(extra.items())[:8]:
-            n = ex_a[s]
-            diffs.append(f"unexpected {k}x node like {n.name} ({n.proc}, {n.desc!r})")
+        for s, cnt in sorted(miss.items())[:8]:
+            nd = ex_e[s]
+            diffs.append(f"missing {cnt}x node like expected {nd.name} ({nd.proc}, {nd.desc!r})")
+        for s, cnt in sorted(extra.items())[:8]:
+            nd = ex_a[s]
+            diffs.append(f"unexpected {cnt}x node like {nd.name} ({nd.proc}, {nd.desc!r})")
     diffs.extend(_compare_fsas(expected, actual, se, sa))
     return diffs
 
@@ -173,4 +173,11 @@ def _compare_fsas(expected: Network, actual: Network, se: _Sig, sa: _Sig) -> lis
         ue, ua = state_upstream(expected, f), state_upstream(actual, g)
         if ue != ua:
             diffs.append(f"FSA {f.node}: per-state upstream counts expected {ue}, got {ua}")
+        for st_e, st_a in zip(f.states, g.states, strict=False):
+            be, ba = se.sig(st_e.behaviour), sa.sig(st_a.behaviour)
+            te = [se.sig(t) for t in st_e.triggers]
+            ta = [sa.sig(t) for t in st_a.triggers]
+            if be != ba or te != ta:
+                diffs.append(f"FSA {f.node} state {st_e.label!r}: behaviour or required "
+                             "triggers differ structurally")
     return diffs

@@ -192,7 +192,10 @@ def network_from_json(data: dict[str, Any], origin: Span = NO_SPAN) -> Network:
             p["name"],
             p.get("kind", "nprocedure"),
             p.get("output", "Vector"),
-            tuple(ProcInput(i["name"], i["type"], bool(i.get("list"))) for i in p.get("inputs", [])),
+            tuple(
+                ProcInput(i["name"], i["type"], bool(i.get("list")))
+                for i in p.get("inputs", [])
+            ),
             tuple(p.get("sections", [])),
         )
         for p in data.get("procedures", [])

@@ -19,8 +19,8 @@ from metah_py.translate.network import (
     Link,
     NetNode,
     Network,
-    ProcInput,
     Procedure,
+    ProcInput,
     Source,
 )
 
@@ -48,6 +48,7 @@ class Emitter:
         self.procs: list[Procedure] = []
         self.names: dict[str, int] = {}
         self.reported: set[tuple[int, str]] = set()
+        self.broken: set[int] = set()  # groups with an unresolved member (already reported)
 
     # -- entry point -------------------------------------------------------------------
     def network(self) -> Network:
@@ -115,7 +116,7 @@ class Emitter:
             return None
         if inst.kind == "group":
             return self.group(inst, path)
-        if inst.kind == "bp":
+        if is_bp(self.world, inst):
             return self.bp(inst, path)
         cls = self.cls(inst)
         if cls is None:
@@ -127,12 +128,16 @@ class Emitter:
         if (cls.style or "").lower() == "fsastyle":
             return self.fsa(inst, cls, path)
         name = self.add_node(inst, cls.name, inst.desc)
-        self.inputs(name, inst, cls, path + [inst])
+        self.inputs(name, inst, cls, [*path, inst])
         return name
 
     def group(self, inst: Inst, path: list[Inst]) -> str | None:
+        for e in inst.entries:
+            if isinstance(e.value, Unresolved):
+                self.diags.error(e.value.span, e.value.code, e.value.message)
+                self.broken.add(inst.uid)
         ms = members(inst)
-        sub = path + [inst]
+        sub = [*path, inst]
         names = [(m, self.visit(m, sub)) for m in ms]
         if len(names) == 1:
             result = names[0][1]
@@ -144,7 +149,7 @@ class Emitter:
 
     def group_source(self, inst: Inst, path: list[Inst]) -> str | None:
         name = self.visit(inst, path)
-        if name is None and inst.kind == "group":
+        if name is None and inst.kind == "group" and inst.uid not in self.broken:
             self.error(inst, codes.CDL_GROUP_SOURCE.code,
                        f"group '{inst.label}' used as a source has no single non-void member")
         return name
@@ -164,7 +169,7 @@ class Emitter:
             self.emitted[inst.uid] = None
             return None
         name = self.add_node(inst, cls.name, inst.desc)
-        self.inputs(name, device, cls, path + [inst, device])
+        self.inputs(name, device, cls, [*path, inst, device])
         return name
 
     def robot_device(self, bp: Inst) -> Inst | None:
@@ -249,7 +254,7 @@ class Emitter:
         name = self.add_node(inst, "", inst.desc)
         proc = f"{name}_proc"
         self.order[-1] = NetNode(name, proc, inst.desc, inst.span)
-        sub = path + [inst]
+        sub = [*path, inst]
         states: list[Entry] = [e for e in inst.entries if e.name == "society"]
         rules: list[Entry] = [e for e in inst.entries if e.name == "rules"]
         state_names: dict[str, str] = {}
@@ -312,6 +317,16 @@ class Emitter:
         return name
 
 
+def is_bp(world: World, inst: Inst) -> bool:
+    """A binding point: an ``instBP``, or an inline call of a binding-point class."""
+    if inst.kind == "bp":
+        return True
+    if inst.kind != "call":
+        return False
+    c = world.class_of(inst)
+    return c is not None and c.kind in ("ibp", "obp", "rbp")
+
+
 def members(inst: Inst) -> list[Inst]:
     """The member agents of a group (its items that are agents, not ``name = value``)."""
     return [e.value for e in inst.entries if e.name is None and isinstance(e.value, Inst)]
@@ -327,7 +342,7 @@ def bound_device(bp: Inst) -> Inst | None:
 def task_name(inst: Inst) -> str:
     """The ``task_names`` entry of a state: the agent the state's group stands for."""
     cur = inst
-    while cur.kind == "group" and cur.label.startswith("$AN_") or cur.label == "":
+    while cur.kind == "group" and cur.label.startswith("$"):
         ms = members(cur)
         if len(ms) != 1:
             break

@@ -61,7 +61,7 @@ def find_robots(world: World, root: Inst, diags: Diagnostics) -> list[Robot]:
         if inst.uid in seen:
             return
         seen.add(inst.uid)
-        if inst.kind == "bp":
+        if inst.kind in ("bp", "call"):
             cls = world.class_of(inst)
             if cls is not None and cls.kind == "rbp":
                 robots.append(_robot(world, inst, diags))

@@ -107,8 +107,8 @@ class _Lowerer:
             # ``defType NAME DisplayAs WIDGET;`` has the same shape as an inst statement.
             v = s.value
             if type(v.body).__name__ == "Ref" and not v.inlines:
-                words = (s.name, s.fromkw, v.body.name)
-                words += tuple(d.text for d in v.body.decos or ())
+                words: tuple[str, ...] = (s.name, s.fromkw, v.body.name)
+                words += tuple(str(d.text) for d in v.body.decos or ())
                 return ast.Decl(s.kw, None, words, None, self.span(s))
         if kind == "InstStmt":
             return ast.InstDecl(
@@ -119,14 +119,14 @@ class _Lowerer:
                 span=self.span(s),
             )
         if kind == "DeclStmt":
-            words = tuple(w if isinstance(w, str) else w.text for w in s.words or ())
+            dwords = tuple(w if isinstance(w, str) else str(w.text) for w in s.words or ())
             params: tuple[ast.ParamDecl | ast.SlotDecl, ...] | None = None
             if getattr(s, "params", None) is not None and self._has_parens(s):
                 out: list[ast.ParamDecl | ast.SlotDecl] = []
                 for p in s.params:
                     out.extend(self.param(p))
                 params = tuple(out)
-            return ast.Decl(s.kw, getattr(s, "arch", None), words, params, self.span(s))
+            return ast.Decl(s.kw, getattr(s, "arch", None), dwords, params, self.span(s))
         return ast.AgentStmt(self.agent(s.agent), self.span(s))
 
     def _has_parens(self, s: Any) -> bool:

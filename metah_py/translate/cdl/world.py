@@ -65,8 +65,18 @@ class Ctx:
 class Inst:
     """One agent instance: a group, a class call or a binding point (mutable graph node)."""
 
-    __slots__ = ("cls", "ctx", "desc", "kind", "label", "name", "span", "entries", "uid",
-                 "cls_name")
+    __slots__ = (
+        "cls",
+        "cls_name",
+        "ctx",
+        "desc",
+        "entries",
+        "kind",
+        "label",
+        "name",
+        "span",
+        "uid",
+    )
 
     def __init__(self, uid: int, kind: str, name: str, cls_name: str, ctx: Ctx,
                  desc: str | None, span: Span) -> None:
@@ -241,9 +251,7 @@ class World:
         if kind == "op" and len(words) >= 3:
             style = words[-1]
             words = words[:-1]
-        if kind in ("rbp", "robot") and len(words) == 1:
-            out, name = "void", words[0]
-        elif kind == "actuator" and len(words) == 1:
+        if kind in ("rbp", "robot", "actuator") and len(words) == 1:
             out, name = "void", words[0]
         elif len(words) == 2:
             out, name = words
