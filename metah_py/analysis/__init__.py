@@ -1,0 +1,1 @@
+"""Exact schedulability analysis on a neutral task model (see ``docs/analysis-core.md``)."""

@@ -1,0 +1,90 @@
+"""The one hot loop of the fixed-priority analyses: the request-bound function.
+
+``demand(w, k) = sum_{j < k} ceil(w / T_j) C_j`` over the first ``k`` tasks in priority
+order.  It is evaluated with numpy ``int64`` when numpy is importable *and* the result
+provably fits (``k * (w // T_min + 1) * C_max < 2^62``), otherwise with Python integers.
+Both paths are exact integer arithmetic; numpy only makes long priority levels fast.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+try:  # numpy comes with matplotlib; the pure-Python path is the fallback.
+    import numpy as _np
+except ImportError:  # pragma: no cover - exercised only without numpy
+    _np = None
+
+__all__ = ["Demand"]
+
+_LIMIT = 1 << 62
+_NUMPY_MIN = 24  # below this many terms a Python loop is as fast
+
+
+class Demand:
+    """Request-bound function of a priority-ordered list of ``(period, cost)`` pairs."""
+
+    __slots__ = ("_c_max", "_costs", "_np_c", "_np_t", "_pairs", "_periods", "_t_min")
+
+    def __init__(self, pairs: Sequence[tuple[int, int]]) -> None:
+        self._pairs = list(pairs)
+        self._periods = [t for t, _ in self._pairs]
+        self._costs = [c for _, c in self._pairs]
+        self._t_min = min(self._periods, default=1)
+        self._c_max = max(self._costs, default=0)
+        self._np_t: Any = None
+        self._np_c: Any = None
+        if _np is not None and len(self._pairs) >= _NUMPY_MIN and all(
+            0 < t < _LIMIT for t in self._periods
+        ) and self._c_max < _LIMIT:
+            self._np_t = _np.array(self._periods, dtype=_np.int64)
+            self._np_c = _np.array(self._costs, dtype=_np.int64)
+
+    def __len__(self) -> int:
+        return len(self._pairs)
+
+    def pairs(self, k: int) -> list[tuple[int, int]]:
+        """The first ``k`` ``(period, cost)`` pairs."""
+        return self._pairs[:k]
+
+    def cost_sum(self, k: int) -> int:
+        """``sum_{j<k} C_j``."""
+        return sum(self._costs[:k])
+
+    def _fits(self, w: int, k: int) -> bool:
+        return k * (w // self._t_min + 1) * self._c_max < _LIMIT
+
+    def __call__(self, w: int, k: int) -> int:
+        """``sum_{j<k} ceil(w / T_j) C_j`` (exact)."""
+        if self._np_t is not None and k >= _NUMPY_MIN and 0 <= w < _LIMIT and self._fits(w, k):
+            t = self._np_t[:k]
+            return int(_np.dot(-((-w) // t), self._np_c[:k]))
+        d = 0
+        for t, c in self._pairs[:k]:
+            d += -(-w // t) * c
+        return d
+
+    def jobs(self, w: int, k: int) -> list[int]:
+        """``[ceil(w / T_j) for j < k]``."""
+        if self._np_t is not None and k >= _NUMPY_MIN and 0 <= w < _LIMIT:
+            out: list[int] = (-((-w) // self._np_t[:k])).tolist()
+            return out
+        return [-(-w // t) for t in self._periods[:k]]
+
+    def fixed_point(self, w: int, base: int, k: int, limit: int | None,
+                    max_iterations: int) -> int | None:
+        """Least fixed point ``>= w`` of ``x = base + demand(x, k)``.
+
+        ``w`` must not exceed the least fixed point (the iteration then climbs to it).
+        Returns ``None`` if an iterate exceeds ``limit`` (proof that the fixed point does)
+        and ``-1`` when ``max_iterations`` is reached (callers treat that pessimistically).
+        """
+        for _ in range(max_iterations):
+            d = base + self(w, k)
+            if d == w:
+                return w
+            w = d
+            if limit is not None and w > limit:
+                return None
+        return -1

@@ -1,0 +1,281 @@
+"""Exact worst-case response times for preemptive fixed-priority scheduling.
+
+Theory (see ``docs/analysis-core.md``):
+
+* Joseph & Pandya (1986); Audsley, Burns, Richardson, Tindell & Wellings (1993): the
+  response of the first job after a critical instant is the least fixed point of
+  ``w = C_i + sum_{j in hp(i)} ceil(w / T_j) C_j``.
+* Lehoczky (1990), "Fixed priority scheduling of periodic task sets with arbitrary
+  deadlines", RTSS; Tindell, Burns & Wellings (1994): when a response may exceed the period
+  the worst case need not be the first job.  Job ``q = 0, 1, ...`` of the level-i busy
+  period that starts at the synchronous release completes at the least fixed point of
+  ``w_q = (q + 1) C_i + sum_{j in hp(i)} ceil(w_q / T_j) C_j``, its response is
+  ``w_q - q T_i`` and the busy period ends with the first job for which
+  ``w_q <= (q + 1) T_i``.  The worst-case response is the maximum over those jobs.
+
+Here ``C = wcet_ns + overhead_ns``.  The synchronous release is the critical instant for
+independent periodic or sporadic tasks without release jitter, so the results are exact
+for those; with non-zero offsets they are safe upper bounds.  Jobs of one task run in
+release (FIFO) order.
+
+Boundedness: the level-i busy period is finite iff the level utilization
+``U_i = sum_{j in hp(i) + i} C_j / T_j <= 1`` (with ``U_i = 1`` it is at most the level's
+hyperperiod).  It is checked exactly, lazily (only when the busy period outlives the first
+job).  Every fixed-point iteration is capped; reaching a cap yields the pessimistic
+verdict :attr:`ResponseStatus.ITERATION_CAP` (response ``None``, unschedulable), never an
+optimistic number.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from metah_py.analysis._kernel import Demand
+from metah_py.analysis.taskset import Policy, TaskSet, exact_ratio_sum
+
+__all__ = [
+    "DEFAULT_MAX_ITERATIONS",
+    "DEFAULT_MAX_JOBS",
+    "Interference",
+    "ResponseStatus",
+    "ResponseTime",
+    "RtaResult",
+    "fp_schedulable",
+    "level_schedulable",
+    "response_times",
+]
+
+DEFAULT_MAX_ITERATIONS = 1_000_000
+"""Cap on fixed-point steps per job (each step increases ``w`` by at least 1 ns)."""
+DEFAULT_MAX_JOBS = 1_000_000
+"""Cap on the number of jobs examined in one level-i busy period."""
+
+
+class ResponseStatus(enum.Enum):
+    """How a response-time computation ended."""
+
+    BOUNDED = "bounded"
+    """The exact worst-case response time was computed."""
+    UNBOUNDED = "unbounded"
+    """The level utilization exceeds 1: the busy period, hence the response, is unbounded."""
+    ITERATION_CAP = "iteration-cap"
+    """An iteration cap was reached; treated as unbounded (pessimistic)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Interference:
+    """Interference of one higher-priority task on the critical job's window."""
+
+    task: str
+    jobs: int
+    """Number of its jobs released in the window ``[0, w)`` (each one can preempt)."""
+    cost_ns: int
+    """Its per-job cost (``wcet + overhead``)."""
+
+    @property
+    def total_ns(self) -> int:
+        """``jobs * cost_ns``."""
+        return self.jobs * self.cost_ns
+
+
+@dataclass(frozen=True, slots=True)
+class ResponseTime:
+    """Worst-case response time of one task under fixed priorities, with its explanation."""
+
+    task: str
+    index: int
+    """Declaration index in the task set."""
+    rank: int
+    """Priority rank, 0 = highest."""
+    deadline_ns: int
+    period_ns: int
+    cost_ns: int
+    status: ResponseStatus
+    response_ns: int | None
+    """Worst-case response time, ``None`` if unbounded."""
+    critical_job: int | None
+    """0-based index, within the busy period, of the job attaining :attr:`response_ns`."""
+    completion_ns: int | None
+    """Completion time ``w_q`` of the critical job (its window is ``[0, w_q)``)."""
+    busy_period_ns: int | None
+    """Length of the level-i busy period starting at the synchronous release."""
+    jobs_in_busy_period: int | None
+    hp_tasks: tuple[str, ...]
+    """Higher-priority task names, highest first."""
+    hp_periods: tuple[int, ...]
+    hp_costs: tuple[int, ...]
+
+    @property
+    def interference(self) -> tuple[Interference, ...]:
+        """Per higher-priority task, in priority order, over the critical job's window
+        ``[0, completion)``: ``ceil(completion / T_j)`` jobs of cost ``C_j`` each.
+        Empty when the response is unbounded."""
+        w = self.completion_ns
+        if w is None:
+            return ()
+        return tuple(Interference(n, -(-w // t), c)
+                     for n, t, c in zip(self.hp_tasks, self.hp_periods, self.hp_costs,
+                                        strict=True))
+
+    @property
+    def schedulable(self) -> bool:
+        """Bounded response not exceeding the deadline."""
+        return self.response_ns is not None and self.response_ns <= self.deadline_ns
+
+    @property
+    def lateness_ns(self) -> int | None:
+        """``response - deadline`` (positive = miss), ``None`` if unbounded."""
+        return None if self.response_ns is None else self.response_ns - self.deadline_ns
+
+
+@dataclass(frozen=True, slots=True)
+class RtaResult:
+    """Response times of every task (declaration order) under one fixed-priority order."""
+
+    policy: Policy
+    order: tuple[int, ...]
+    responses: tuple[ResponseTime, ...]
+
+    @property
+    def schedulable(self) -> bool:
+        """All tasks meet their deadlines."""
+        return all(r.schedulable for r in self.responses)
+
+    @property
+    def misses(self) -> tuple[ResponseTime, ...]:
+        """The tasks that may miss, in priority order."""
+        return tuple(sorted((r for r in self.responses if not r.schedulable),
+                            key=lambda r: r.rank))
+
+    def of(self, name: str) -> ResponseTime:
+        """The response of the task called ``name``."""
+        for r in self.responses:
+            if r.task == name:
+                return r
+        raise KeyError(name)
+
+
+def _level_utilization_le_one(cost_i: int, period_i: int, hp: Sequence[tuple[int, int]]) -> bool:
+    pairs = [(c, t) for t, c in hp]
+    pairs.append((cost_i, period_i))
+    return exact_ratio_sum(pairs) <= 1
+
+
+def level_schedulable(cost: int, period: int, deadline: int, demand: Demand, k: int,
+                      start: int = 0, *, max_iterations: int = DEFAULT_MAX_ITERATIONS,
+                      max_jobs: int = DEFAULT_MAX_JOBS) -> tuple[bool, int]:
+    """Verdict-only exact test of one task whose higher-priority tasks are the first ``k``
+    entries of ``demand``.
+
+    Stops as soon as one job's completion exceeds its absolute deadline (the fixed point is
+    reached from below, so an iterate past the deadline proves the miss).  Returns
+    ``(schedulable, w0)`` where ``w0`` is the first job's completion when schedulable
+    (a valid start for the next priority level), else 0.  ``start`` must be a lower bound
+    of ``w0``.  Caps yield ``False`` (pessimistic).
+    """
+    w = max(start, cost + demand.cost_sum(k))
+    q = 0
+    w0 = 0
+    while True:
+        limit = q * period + deadline
+        r = demand.fixed_point(w, (q + 1) * cost, k, limit, max_iterations)
+        if r is None or r < 0:
+            return False, 0
+        if q == 0:
+            w0 = r
+        if r <= (q + 1) * period:
+            return True, w0
+        q += 1
+        if q == 1 and not _level_utilization_le_one(cost, period, demand.pairs(k)):
+            return False, 0
+        if q >= max_jobs:
+            return False, 0
+        w = r + cost
+
+
+def fp_schedulable(ts: TaskSet, order: Sequence[int] | None = None) -> bool:
+    """Exact fixed-priority verdict for ``ts`` (under ``order`` if given), early exit."""
+    order = ts.order if order is None else tuple(order)
+    demand = Demand([(ts.tasks[i].period_ns, ts.tasks[i].cost_ns) for i in order])
+    prev_w0 = 0
+    for k, idx in enumerate(order):
+        t = ts.tasks[idx]
+        ok, w0 = level_schedulable(t.cost_ns, t.period_ns, t.deadline_ns, demand, k,
+                                   prev_w0 + t.cost_ns)
+        if not ok:
+            return False
+        prev_w0 = w0
+    return True
+
+
+def _response_of_level(cost: int, period: int, demand: Demand, k: int, start: int,
+                       max_iterations: int, max_jobs: int
+                       ) -> tuple[ResponseStatus, int, int, int, int, int, int]:
+    """(status, worst response, critical job, its completion, busy period, jobs, w0)."""
+    w = max(start, cost + demand.cost_sum(k))
+    q = 0
+    worst, worst_q, worst_w, w0 = -1, 0, 0, 0
+    while True:
+        r = demand.fixed_point(w, (q + 1) * cost, k, None, max_iterations)
+        if r is None or r < 0:
+            return ResponseStatus.ITERATION_CAP, 0, 0, 0, 0, 0, 0
+        if q == 0:
+            w0 = r
+        resp = r - q * period
+        if resp > worst:
+            worst, worst_q, worst_w = resp, q, r
+        if r <= (q + 1) * period:
+            return ResponseStatus.BOUNDED, worst, worst_q, worst_w, r, q + 1, w0
+        q += 1
+        if q == 1 and not _level_utilization_le_one(cost, period, demand.pairs(k)):
+            return ResponseStatus.UNBOUNDED, 0, 0, 0, 0, 0, 0
+        if q >= max_jobs:
+            return ResponseStatus.ITERATION_CAP, 0, 0, 0, 0, 0, 0
+        w = r + cost
+
+
+def response_times(ts: TaskSet, order: Sequence[int] | None = None, *,
+                   max_iterations: int = DEFAULT_MAX_ITERATIONS,
+                   max_jobs: int = DEFAULT_MAX_JOBS) -> RtaResult:
+    """Exact worst-case response time of every task (Lehoczky 1990; Tindell et al. 1994).
+
+    ``order`` (task indices, highest priority first) overrides the task set's order; an
+    EDF task set needs an explicit ``order`` (otherwise :class:`ValueError`: EDF has no
+    fixed priorities, use :func:`metah_py.analysis.edf.edf_demand_test`).
+
+    The true worst-case response is computed whenever the busy period is bounded, even
+    if it exceeds the deadline (so lateness is reported exactly).  The first job's
+    completion of level ``i - 1`` plus ``C_i`` starts the iteration of level ``i`` (a valid
+    lower bound of the fixed point: ``w0_i >= w0_{i-1} + C_i``), which keeps large sets
+    fast.
+    """
+    if order is None:
+        if ts.policy is Policy.EDF:
+            raise ValueError("response_times needs a fixed-priority policy or an explicit order")
+        order = ts.order
+    order = tuple(order)
+    tasks = [ts.tasks[i] for i in order]
+    names = tuple(t.name for t in tasks)
+    periods = tuple(t.period_ns for t in tasks)
+    costs = tuple(t.cost_ns for t in tasks)
+    demand = Demand(list(zip(periods, costs, strict=True)))
+    out: list[ResponseTime | None] = [None] * len(ts.tasks)
+    prev_w0 = 0
+    prev_ok = True
+    for rank, (idx, t) in enumerate(zip(order, tasks, strict=True)):
+        start = prev_w0 + t.cost_ns if prev_ok else 0
+        status, worst, q, w, busy, jobs, w0 = _response_of_level(
+            t.cost_ns, t.period_ns, demand, rank, start, max_iterations, max_jobs)
+        hp = (names[:rank], periods[:rank], costs[:rank])
+        if status is ResponseStatus.BOUNDED:
+            out[idx] = ResponseTime(t.name, idx, rank, t.deadline_ns, t.period_ns, t.cost_ns,
+                                    status, worst, q, w, busy, jobs, *hp)
+            prev_w0, prev_ok = w0, True
+        else:
+            out[idx] = ResponseTime(t.name, idx, rank, t.deadline_ns, t.period_ns, t.cost_ns,
+                                    status, None, None, None, None, None, *hp)
+            prev_ok = False
+    responses = tuple(r for r in out if r is not None)
+    return RtaResult(ts.policy, order, responses)

@@ -1,0 +1,309 @@
+"""Exact largest parameter for affine execution costs (the engine of breakdown and sensitivity).
+
+Both breakdown scaling and per-task sensitivity ask for the largest ``lam`` such that the
+task set stays schedulable when every job cost becomes ``C_j(lam) = a_j lam + b_j`` with
+``a_j >= 0``:
+
+* breakdown (Lehoczky, Sha & Ding 1989): ``a_j = wcet_j``, ``b_j = overhead_j``;
+* sensitivity of task ``k``: ``a_k = 1``, ``b_k = overhead_k``, ``a_j = 0``, ``b_j = C_j``.
+
+Fixed priority, one task ``i`` (rank ``r``; ``hp`` = ranks ``< r``).  Job ``q`` of the
+level-i busy period meets its deadline iff some ``t`` in ``(q T_i, q T_i + D_i]`` has
+``(q+1) C_i + sum_hp ceil(t/T_j) C_j <= t`` (Lehoczky 1990; the least fixed point lies in
+that window iff such a ``t`` exists).  The left side is constant between consecutive
+multiples of the ``T_j`` and the right side grows, so only the window end and the multiples
+``k T_j`` inside the window need testing (the scheduling points of Lehoczky, Sha & Ding
+1989, per job).  With costs affine in ``lam`` each point gives
+``lam <= g_q(t) = (t - B_q(t)) / A_q(t)``; job ``q`` allows ``lam <= max_t g_q(t)``.
+The task allows the minimum of those over the jobs of its busy period and of the level
+utilization bound ``sum_level C_j(lam)/T_j <= 1``.  The busy period itself depends on
+``lam``; we walk jobs ``q = 0, 1, ...`` keeping the running minimum ``lam_c`` (an upper
+bound of the answer) and stop as soon as the busy period at ``lam_c`` provably ends with
+job ``q`` (some ``t`` in ``(q T_i, (q+1) T_i]`` has ``f_q(t; lam_c) <= t``).  Because the
+busy period is monotone in ``lam`` and every job condition is necessary for every ``q``
+(the actual completion of any later job also satisfies its inequality), the result is the
+exact supremum, and it is attained (all conditions are non-strict).
+
+EDF (Baruah, Rosier & Howell 1990): ``lam`` is feasible iff ``U(lam) <= 1`` and
+``lam A(t) + B(t) <= t`` at every absolute deadline ``t``.  We sweep deadlines in
+increasing order, keep the running minimum and stop at the horizon
+``L_a(lam_c) = sum_{D_j<T_j} (T_j - D_j) U_j(lam_c) / (1 - U(lam_c))`` (non-decreasing in
+``lam``, so it is valid for the answer).  When the answer is exactly the utilization
+limit ``U = 1`` and some deadline is constrained, the horizon is the synchronous busy
+period at ``U = 1`` (up to the hyperperiod); if that exceeds the point cap we fall back to a
+*conservative* answer: the utilization limit times ``1 - 2^-20``, verified exactly, flagged
+``exact=False``.
+"""
+
+from __future__ import annotations
+
+import enum
+import heapq
+from collections.abc import Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+
+from metah_py.analysis.taskset import exact_ratio_sum
+
+__all__ = ["LimitStatus", "ParamLimit", "edf_limit", "fp_level_limit"]
+
+DEFAULT_MAX_POINTS = 20_000_000
+DEFAULT_MAX_JOBS = 100_000
+
+
+class LimitStatus(enum.Enum):
+    """How a parameter limit was found."""
+
+    BOUNDED = "bounded"
+    """Exact finite supremum (attained)."""
+    UNBOUNDED = "unbounded"
+    """Any ``lam`` works (the scaled costs do not enter any binding constraint)."""
+    INFEASIBLE = "infeasible"
+    """Even the smallest allowed ``lam`` (``lower``) is not schedulable."""
+    CAP = "cap"
+    """A point/job cap was reached; no exact answer (callers must be pessimistic)."""
+
+
+@dataclass(frozen=True, slots=True)
+class ParamLimit:
+    """Result of one limit computation."""
+
+    status: LimitStatus
+    value: Fraction | None
+    """The supremum (``None`` unless :attr:`LimitStatus.BOUNDED`)."""
+    point_ns: int | None
+    """The instant ``t`` (absolute, from the critical instant) that attains the limit, or
+    ``None`` when the utilization bound is the limit."""
+    job: int | None
+    """The job (0-based, in the busy period) whose condition is binding (FP only)."""
+    exact: bool = True
+    """False when a conservative (smaller than exact) value was returned."""
+
+
+def _lam_u(a: Sequence[int], b: Sequence[int], periods: Sequence[int]
+           ) -> tuple[bool, Fraction | None]:
+    """``(possible, limit)`` from ``sum (a_j lam + b_j)/T_j <= 1``; limit None = +inf."""
+    ua = exact_ratio_sum(list(zip(a, periods, strict=True)))
+    ub = exact_ratio_sum(list(zip(b, periods, strict=True)))
+    if ua == 0:
+        return ub <= 1, None
+    return True, (1 - ub) / ua
+
+
+def fp_level_limit(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
+                   deadline: int, rank: int, *, cap: Fraction | None = None,
+                   lower: Fraction = Fraction(0), max_points: int = DEFAULT_MAX_POINTS,
+                   max_jobs: int = DEFAULT_MAX_JOBS) -> ParamLimit:
+    """Largest ``lam`` for which the task at ``rank`` meets its deadline (see module doc).
+
+    ``a``, ``b``, ``periods`` are in priority order (index = rank).  ``cap``, if given, is
+    an upper bound the caller already knows (the result is ``min(exact, cap)``, reported
+    as BOUNDED with ``point_ns=None`` when the cap binds); it prunes work.  A limit below
+    ``lower`` is reported INFEASIBLE.
+    """
+    r = rank
+    ai, bi, ti = a[r], b[r], periods[r]
+    hp = [j for j in range(r) if a[j] or b[j]]
+    ok, lam_u = _lam_u(a[: r + 1], b[: r + 1], periods[: r + 1])
+    if not ok or (lam_u is not None and lam_u < lower):
+        return ParamLimit(LimitStatus.INFEASIBLE, None, None, None)
+    # Current upper bound lam_c as (num, den); den == 0 means +inf.
+    src_t: int | None = None
+    src_q: int | None = None
+    if lam_u is None:
+        cn, cd = 1, 0
+    else:
+        cn, cd = lam_u.numerator, lam_u.denominator
+    if cap is not None and (cd == 0 or cap.numerator * cd < cn * cap.denominator):
+        cn, cd = cap.numerator, cap.denominator
+    points = 0
+    q = 0
+    while True:
+        start = q * ti
+        end_d = start + deadline
+        end_b = start + ti
+        end = max(end_d, end_b)
+        big_a = (q + 1) * ai
+        big_b = (q + 1) * bi
+        heap: list[tuple[int, int]] = []
+        for j in hp:
+            n = start // periods[j] + 1
+            big_a += n * a[j]
+            big_b += n * b[j]
+            heap.append((n * periods[j], j))
+        heapq.heapify(heap)
+        # best over the deadline window / the busy window, as (num, den); den 0 = +inf
+        dn, dd, d_set = 0, 1, False
+        bn, bd, b_set = 0, 1, False
+        dt = 0
+        last = start
+        while True:
+            t = heap[0][0] if heap else end
+            if last < end_d < t:
+                t = end_d
+            if last < end_b < t:
+                t = end_b
+            if t > end:
+                t = end
+            points += 1
+            if points > max_points:
+                return ParamLimit(LimitStatus.CAP, None, None, None)
+            # value g(t) = (t - B)/A
+            if big_a == 0:
+                if big_b <= t:
+                    gn, gd = 1, 0
+                else:
+                    gn, gd = -1, -1  # -inf marker
+            else:
+                gn, gd = t - big_b, big_a
+            if gd >= 0:
+                if t <= end_d and (not d_set or _gt(gn, gd, dn, dd)):
+                    dn, dd, d_set, dt = gn, gd, True, t
+                if t <= end_b and (not b_set or _gt(gn, gd, bn, bd)):
+                    bn, bd, b_set = gn, gd, True
+            last = t
+            if t >= end:
+                break
+            if t >= end_d and end_d <= end_b:
+                # constrained window done: best_b >= best_d >= the new lam_c
+                break
+            if d_set and not _gt(cn, cd, dn, dd) and (
+                    t >= end_b or (b_set and not _gt(cn, cd, bn, bd))):
+                # this job can no longer lower lam_c and its busy window is settled
+                break
+            while heap and heap[0][0] == t:
+                _, j = heapq.heappop(heap)
+                big_a += a[j]
+                big_b += b[j]
+                heapq.heappush(heap, (t + periods[j], j))
+        if not d_set:
+            return ParamLimit(LimitStatus.INFEASIBLE, None, None, q)
+        if _gt(cn, cd, dn, dd):
+            cn, cd, src_t, src_q = dn, dd, dt, q
+        if cd != 0 and cn * lower.denominator < lower.numerator * cd:
+            return ParamLimit(LimitStatus.INFEASIBLE, None, src_t, src_q)
+        if cd == 0:
+            # unconstrained so far; lam_u is None here too: any lam keeps the level
+            # bounded only if the busy window closes regardless of lam.
+            if b_set and bd == 0:
+                return ParamLimit(LimitStatus.UNBOUNDED, None, None, None)
+        elif b_set and not _gt(cn, cd, bn, bd):
+            return ParamLimit(LimitStatus.BOUNDED, Fraction(cn, cd), src_t, src_q)
+        q += 1
+        if q >= max_jobs:
+            return ParamLimit(LimitStatus.CAP, None, None, None)
+
+
+def _gt(an: int, ad: int, bn: int, bd: int) -> bool:
+    """``an/ad > bn/bd`` where a den of 0 means +inf (numerators positive then)."""
+    if ad == 0:
+        return bd != 0
+    if bd == 0:
+        return False
+    return an * bd > bn * ad
+
+
+def edf_limit(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
+              deadlines: Sequence[int], *, lower: Fraction = Fraction(0),
+              max_points: int = DEFAULT_MAX_POINTS,
+              saturated_points: int = 200_000) -> ParamLimit:
+    """Largest ``lam`` for which EDF stays feasible with costs ``a_j lam + b_j``.
+
+    ``saturated_points`` bounds the sweep while the running minimum is still the
+    utilization limit (``U = 1``, no finite ``L_a``); past it the conservative fallback of
+    the module docstring is used.
+    """
+    n = len(periods)
+    ok, lam_u = _lam_u(a, b, periods)
+    if not ok or (lam_u is not None and lam_u < lower):
+        return ParamLimit(LimitStatus.INFEASIBLE, None, None, None)
+    constrained = [j for j in range(n) if deadlines[j] < periods[j] and (a[j] or b[j])]
+    if not constrained:
+        # dbf_j(t) <= U_j t for every task: U <= 1 is exact (Baruah et al. 1990).
+        if lam_u is None:
+            return ParamLimit(LimitStatus.UNBOUNDED, None, None, None)
+        return ParamLimit(LimitStatus.BOUNDED, lam_u, None, None)
+    res, reached = _edf_sweep(a, b, periods, deadlines, constrained, lam_u, max_points,
+                              saturated_points)
+    if res.status is not LimitStatus.CAP or lam_u is None or reached <= 0:
+        return _check_lower(res, lower)
+    # Conservative fallback.  All deadlines <= reached allow lam >= lam_u.  Choose
+    # lam' = lam_u (1 - eps) with L_a(lam') <= reached: then lam' is feasible.
+    # L_a(lam') <= N(lam_u) / (1 - U(lam')) and 1 - U(lam') = eps lam_u A_U.
+    ua = exact_ratio_sum(list(zip(a, periods, strict=True)))
+    n_u = sum((Fraction((periods[j] - deadlines[j]) * (a[j] * lam_u + b[j]), periods[j])
+               for j in constrained), Fraction(0))
+    eps = n_u / (reached * lam_u * ua)
+    if eps >= 1:
+        return res
+    return _check_lower(ParamLimit(LimitStatus.BOUNDED, lam_u * (1 - eps), None, None,
+                                   exact=False), lower)
+
+
+def _check_lower(res: ParamLimit, lower: Fraction) -> ParamLimit:
+    if res.status is LimitStatus.BOUNDED and res.value is not None and res.value < lower:
+        return ParamLimit(LimitStatus.INFEASIBLE, None, res.point_ns, None)
+    return res
+
+
+def _edf_sweep(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
+               deadlines: Sequence[int], constrained: Sequence[int], lam_start: Fraction | None,
+               max_points: int, saturated_points: int) -> tuple[ParamLimit, int]:
+    """Sweep deadlines with running minimum starting at ``lam_start`` (None = +inf).
+
+    Returns the limit and the last deadline fully processed.
+    """
+    n = len(periods)
+    if lam_start is None:
+        cn, cd = 1, 0
+    else:
+        cn, cd = lam_start.numerator, lam_start.denominator
+    src_t: int | None = None
+    heap = [(deadlines[j], j) for j in range(n) if a[j] or b[j]]
+    heapq.heapify(heap)
+    big_a = big_b = 0
+    horizon = _edf_horizon(a, b, periods, deadlines, constrained, cn, cd)
+    points = 0
+    reached = 0
+    while heap:
+        t = heap[0][0]
+        if horizon is not None and t > horizon:
+            break
+        points += 1
+        if points > max_points or (horizon is None and points > saturated_points):
+            return ParamLimit(LimitStatus.CAP, None, None, None), reached
+        while heap and heap[0][0] == t:
+            _, j = heapq.heappop(heap)
+            big_a += a[j]
+            big_b += b[j]
+            heapq.heappush(heap, (t + periods[j], j))
+        reached = t
+        if big_a == 0:
+            if big_b > t:
+                return ParamLimit(LimitStatus.INFEASIBLE, None, t, None), reached
+            continue
+        gn, gd = t - big_b, big_a
+        if _gt(cn, cd, gn, gd):
+            cn, cd, src_t = gn, gd, t
+            if cn < 0:
+                return ParamLimit(LimitStatus.INFEASIBLE, None, t, None), reached
+            horizon = _edf_horizon(a, b, periods, deadlines, constrained, cn, cd)
+    if cd == 0:
+        return ParamLimit(LimitStatus.UNBOUNDED, None, None, None), reached
+    return ParamLimit(LimitStatus.BOUNDED, Fraction(cn, cd), src_t, None), reached
+
+
+def _edf_horizon(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
+                 deadlines: Sequence[int], constrained: Sequence[int], cn: int, cd: int
+                 ) -> int | None:
+    """``L_a(lam)`` for ``lam = cn/cd`` (``None`` if ``U(lam) >= 1`` or lam infinite)."""
+    if cd == 0:
+        return None
+    lam = Fraction(cn, cd)
+    u = lam * exact_ratio_sum(list(zip(a, periods, strict=True))) + exact_ratio_sum(
+        list(zip(b, periods, strict=True)))
+    if u >= 1:
+        return None
+    num = sum((Fraction((periods[j] - deadlines[j]) * (a[j] * lam + b[j]), periods[j])
+               for j in constrained), Fraction(0))
+    return int(num / (1 - u)) + 1

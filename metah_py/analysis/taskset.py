@@ -1,0 +1,226 @@
+"""The neutral task model that every analysis in this package consumes.
+
+A :class:`TaskSet` is the set of periodic (or sporadic, with ``period_ns`` the minimum
+inter-arrival time) tasks that share one processor in one mode, plus the scheduling
+:class:`Policy`.  The wiring layer builds one task set per processor and mode from the
+``.mh`` model; nothing here knows about that model.
+
+Conventions (see ``docs/analysis-core.md``):
+
+* All times are ``int`` nanoseconds.  Derived quantities are ``int`` or
+  :class:`fractions.Fraction`; floats never appear inside an analysis.
+* The processor time a job needs is its **cost** ``wcet_ns + overhead_ns``.  The overhead
+  (context switches, dispatch, data transfer) is computed by the caller and is *fixed*:
+  breakdown scaling and sensitivity change ``wcet_ns`` only.
+* **Priorities: a larger number means a higher priority** (as in POSIX ``SCHED_FIFO`` and
+  AADL's ``Priority`` property).  Equal explicit priorities are broken by declaration
+  order: the task declared first gets the higher priority.
+* Rate monotonic (Liu & Layland 1973): shorter period = higher priority; equal periods ->
+  shorter deadline first, then declaration order.
+* Deadline monotonic (Leung & Whitehead 1982): shorter relative deadline = higher priority;
+  equal deadlines -> shorter period first, then declaration order.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from fractions import Fraction
+from math import gcd
+
+__all__ = ["Policy", "Task", "TaskSet", "exact_ratio_sum", "hyperperiod", "priority_order"]
+
+
+class Policy(enum.Enum):
+    """Scheduling policy of one processor (all preemptive)."""
+
+    RATE_MONOTONIC = "rm"
+    """Fixed priority, shorter period first (Liu & Layland 1973)."""
+    DEADLINE_MONOTONIC = "dm"
+    """Fixed priority, shorter relative deadline first (Leung & Whitehead 1982)."""
+    FIXED_PRIORITY = "fp"
+    """Fixed priority from each task's explicit ``priority`` (larger = higher)."""
+    EDF = "edf"
+    """Earliest absolute deadline first (Liu & Layland 1973)."""
+
+    @property
+    def is_fixed_priority(self) -> bool:
+        """True for the three fixed-priority policies."""
+        return self is not Policy.EDF
+
+
+@dataclass(frozen=True, slots=True)
+class Task:
+    """One periodic task.
+
+    ``period_ns`` is the period (or minimum inter-arrival time), ``deadline_ns`` the relative
+    deadline (may be shorter than, equal to or longer than the period), ``wcet_ns`` the
+    worst-case execution time of the task's own code, ``overhead_ns`` the fixed per-job
+    overhead charged by the caller (so a job needs ``cost_ns = wcet_ns + overhead_ns``),
+    ``bcet_ns`` an optional best-case execution time (used by the simulator on request),
+    ``offset_ns`` the release time of the first job and ``priority`` the explicit priority
+    for :attr:`Policy.FIXED_PRIORITY` (larger = higher).
+    """
+
+    name: str
+    period_ns: int
+    deadline_ns: int
+    wcet_ns: int
+    overhead_ns: int = 0
+    bcet_ns: int | None = None
+    offset_ns: int = 0
+    priority: int | None = None
+
+    def __post_init__(self) -> None:
+        for label, value in (
+            ("period_ns", self.period_ns),
+            ("deadline_ns", self.deadline_ns),
+            ("wcet_ns", self.wcet_ns),
+            ("overhead_ns", self.overhead_ns),
+            ("offset_ns", self.offset_ns),
+        ):
+            if not isinstance(value, int) or isinstance(value, bool):
+                raise TypeError(f"{self.name}: {label} must be an int (ns), got {value!r}")
+        if self.period_ns <= 0:
+            raise ValueError(f"{self.name}: period_ns must be > 0")
+        if self.deadline_ns <= 0:
+            raise ValueError(f"{self.name}: deadline_ns must be > 0")
+        if self.wcet_ns < 0 or self.overhead_ns < 0 or self.offset_ns < 0:
+            raise ValueError(f"{self.name}: wcet_ns, overhead_ns, offset_ns must be >= 0")
+        if self.bcet_ns is not None and not 0 <= self.bcet_ns <= self.wcet_ns:
+            raise ValueError(f"{self.name}: bcet_ns must be in [0, wcet_ns]")
+
+    @property
+    def cost_ns(self) -> int:
+        """Processor time per job: ``wcet_ns + overhead_ns``."""
+        return self.wcet_ns + self.overhead_ns
+
+    @property
+    def utilization(self) -> Fraction:
+        """``cost_ns / period_ns`` as an exact fraction."""
+        return Fraction(self.cost_ns, self.period_ns)
+
+    def with_wcet(self, wcet_ns: int) -> Task:
+        """A copy with another ``wcet_ns`` (``bcet_ns`` clipped to stay <= wcet)."""
+        bcet = None if self.bcet_ns is None else min(self.bcet_ns, wcet_ns)
+        return Task(
+            self.name,
+            self.period_ns,
+            self.deadline_ns,
+            wcet_ns,
+            self.overhead_ns,
+            bcet,
+            self.offset_ns,
+            self.priority,
+        )
+
+
+def exact_ratio_sum(pairs: list[tuple[int, int]]) -> Fraction:
+    """``sum a/b`` over ``(a, b)`` pairs, exactly, with one normalisation at the end.
+
+    Summing ``Fraction`` objects one by one re-normalises (a gcd of ever larger numbers)
+    at every step; this builds the common denominator ``lcm(b)`` once instead.
+    """
+    den = 1
+    for _, b in pairs:
+        den = den * b // gcd(den, b)
+    num = sum(a * (den // b) for a, b in pairs)
+    return Fraction(num, den)
+
+
+def _rm_key(index: int, task: Task) -> tuple[int, int, int]:
+    return (task.period_ns, task.deadline_ns, index)
+
+
+def _dm_key(index: int, task: Task) -> tuple[int, int, int]:
+    return (task.deadline_ns, task.period_ns, index)
+
+
+def priority_order(tasks: Sequence[Task], policy: Policy) -> tuple[int, ...]:
+    """Indices of ``tasks`` from highest to lowest fixed priority under ``policy``.
+
+    The order is total and stable (see the module docstring for the tie rules).  For
+    :attr:`Policy.EDF`, which has no fixed priorities, the deadline-monotonic order is
+    returned; it is the order the simulator uses to break ties between equal absolute
+    deadlines.
+    """
+    indexed = list(enumerate(tasks))
+    if policy is Policy.RATE_MONOTONIC:
+        indexed.sort(key=lambda it: _rm_key(*it))
+    elif policy in (Policy.DEADLINE_MONOTONIC, Policy.EDF):
+        indexed.sort(key=lambda it: _dm_key(*it))
+    else:
+        missing = [t.name for t in tasks if t.priority is None]
+        if missing:
+            raise ValueError(f"FIXED_PRIORITY needs an explicit priority on {missing}")
+        indexed.sort(key=lambda it: (-(it[1].priority or 0), it[0]))
+    return tuple(i for i, _ in indexed)
+
+
+def hyperperiod(tasks: Sequence[Task]) -> int:
+    """Least common multiple of the periods (1 for an empty set)."""
+    h = 1
+    for t in tasks:
+        h = h * t.period_ns // gcd(h, t.period_ns)
+    return h
+
+
+@dataclass(frozen=True, slots=True)
+class TaskSet:
+    """The tasks of one processor in one mode and the policy that schedules them.
+
+    Task names must be unique.  ``order`` (highest priority first, indices into ``tasks``)
+    is derived from the policy; :meth:`with_order` builds a copy that uses an explicit
+    fixed-priority order instead (e.g. one found by Audsley's algorithm).
+    """
+
+    tasks: tuple[Task, ...]
+    policy: Policy = Policy.RATE_MONOTONIC
+    order: tuple[int, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.tasks, tuple):
+            object.__setattr__(self, "tasks", tuple(self.tasks))
+        names = [t.name for t in self.tasks]
+        if len(set(names)) != len(names):
+            raise ValueError("task names must be unique")
+        if not self.order:
+            object.__setattr__(self, "order", priority_order(self.tasks, self.policy))
+        elif sorted(self.order) != list(range(len(self.tasks))):
+            raise ValueError("order must be a permutation of the task indices")
+
+    def with_order(self, order: Sequence[int]) -> TaskSet:
+        """Same tasks under an explicit fixed-priority order (highest first)."""
+        return TaskSet(self.tasks, Policy.FIXED_PRIORITY if self.policy is Policy.EDF
+                       else self.policy, tuple(order))
+
+    def with_policy(self, policy: Policy) -> TaskSet:
+        """Same tasks under another policy (order recomputed)."""
+        return TaskSet(self.tasks, policy)
+
+    def with_tasks(self, tasks: Sequence[Task]) -> TaskSet:
+        """Other tasks (same length), same policy and the same explicit order."""
+        return TaskSet(tuple(tasks), self.policy, self.order)
+
+    @property
+    def by_priority(self) -> tuple[Task, ...]:
+        """Tasks from highest to lowest priority."""
+        return tuple(self.tasks[i] for i in self.order)
+
+    def index(self, name: str) -> int:
+        """Declaration index of the task called ``name``."""
+        for i, t in enumerate(self.tasks):
+            if t.name == name:
+                return i
+        raise KeyError(name)
+
+    @property
+    def utilization(self) -> Fraction:
+        """Total utilization ``sum cost/period`` (exact)."""
+        return exact_ratio_sum([(t.cost_ns, t.period_ns) for t in self.tasks])
+
+    @property
+    def hyperperiod_ns(self) -> int:
+        """Least common multiple of the periods."""
+        return hyperperiod(self.tasks)
