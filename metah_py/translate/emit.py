@@ -101,6 +101,17 @@ class Namer:
             self.table[n] = cand
         return self.table
 
+    def fresh(self, name: str) -> str:
+        """A new identifier based on ``name`` at every call (for names that may repeat,
+        such as FSA state labels)."""
+        b = self.base(name)
+        cand, k = b, 1
+        while cand in self.taken:
+            k += 1
+            cand = f"{b}_{k}"
+        self.taken.add(cand)
+        return cand
+
     def __getitem__(self, name: str) -> str:
         if name not in self.table:
             self.assign([name])
@@ -149,7 +160,7 @@ class Translation:
         }
 
 
-def _exec_of(net: Network, profile: Profile, opts: Options) -> tuple[dict[str, ExecTime],
+def exec_times(net: Network, profile: Profile, opts: Options) -> tuple[dict[str, ExecTime],
                                                                     list[str]]:
     """Execution time per node, and the procedures that have none (sorted)."""
     generated = {p.name for p in net.procedures}
@@ -202,15 +213,15 @@ def translate_network(
     index: ProcedureIndex,
     opts: Options,
     diags: Diagnostics,
-    exec_times: dict[str, ExecTime] | None = None,
+    node_times: dict[str, ExecTime] | None = None,
 ) -> Translation | None:
     """Build the ``.mh`` model of one robot network; ``None`` with diagnostics on error.
 
-    ``exec_times`` (node -> time) may be passed when the caller already checked them.
+    ``node_times`` (node -> time) may be passed when the caller already checked them.
     """
     periods = derive_periods(net, profile, opts.default_period_ns, diags)
-    if exec_times is None:
-        exec_times, missing = _exec_of(net, profile, opts)
+    if node_times is None:
+        node_times, missing = exec_times(net, profile, opts)
         if missing:
             diags.error(
                 net.origin, codes.EXEC_MISSING.code,
@@ -263,7 +274,7 @@ def translate_network(
             + [Port(n, PortDirection.OUT, PortKind.DATA, t)
                for n, t in sorted(out_ports[pname].items())]
         )
-        nodes = tuple(Node(node_id[n], exec_times[n]) for n in members[pname])
+        nodes = tuple(Node(node_id[n], node_times[n]) for n in members[pname])
         processes.append(Process(
             pname, ports=ports, period_ns=per, nodes=nodes,
             priority=len(ordered) - rank if fixed_prio else None,
@@ -276,7 +287,7 @@ def translate_network(
     initial_fsa = top[0].node if top else None
     for fsa in net.fsas:
         for st in fsa.states:
-            mname = mode_names[f"{fsa.node}_{st.label or st.name}"]
+            mname = mode_names.fresh(f"{fsa.node}_{st.label or st.name}")
             active = active_nodes(net, fsa, st)
             procs_on = [p for p in members if any(n in active for n in members[p])]
             pairs: list[tuple[str, str]] = []

@@ -1,0 +1,337 @@
+"""``mlab2mh``: MissionLab missions and networks to ``.mh`` models.
+
+::
+
+    mlab2mh translate MISSION.cdl|ROBOT.cnl|NET.json --library DIR --profile P.toml -o OUT
+            [--default-period T] [--default-exec-time T]
+    mlab2mh network MISSION.cdl|ROBOT.cnl|NET.json [--library DIR] [--format json|cnl] [-o DIR]
+
+Exit codes: 0 success, 1 model or input errors (``path:line:col: error: message [MLnnn]``
+on stderr), 2 usage errors, 70 an internal error (a bug; reported, never a traceback).
+Nothing is written unless every robot translated and validated.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import os
+import shutil
+import sys
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import NoReturn, TextIO
+
+from metah_py import codes
+from metah_py.diagnostics import Diagnostics, Span
+from metah_py.model import ExecTime
+from metah_py.translate import cnl
+from metah_py.translate.cnl import ProcedureIndex
+from metah_py.translate.emit import (
+    Options,
+    Translation,
+    exec_times,
+    missing_exec_message,
+    translate_network,
+)
+from metah_py.translate.network import Network, load_network_json
+from metah_py.translate.profile import (
+    Profile,
+    TimeSyntaxError,
+    check_names,
+    load_profile,
+    parse_exec,
+    parse_time,
+)
+
+EXIT_OK, EXIT_MODEL, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 70
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} [{codes.USAGE.code}]\n")
+
+
+def _time_arg(text: str) -> int:
+    try:
+        value = parse_time(text)
+    except TimeSyntaxError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from exc
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"'{text}' must be positive")
+    return value
+
+
+def _exec_arg(text: str) -> ExecTime:
+    try:
+        return parse_exec(text)
+    except TimeSyntaxError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from exc
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="mlab2mh", description="Translate MissionLab missions into .mh models.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    t = sub.add_parser("translate", help="one .mh model (and .map.json) per robot")
+    t.add_argument("input", type=Path, help="mission .cdl, robot .cnl or network .json")
+    t.add_argument("--library", type=Path, help="library folder (CDL library, CNL procedures)")
+    t.add_argument("--profile", type=Path, required=True, help="timing profile (TOML)")
+    t.add_argument("-o", "--output", type=Path, required=True, help="output folder")
+    t.add_argument("--default-period", type=_time_arg, metavar="TIME",
+                   help="period of nodes with no inputs and no profile period, e.g. '1 s'")
+    t.add_argument("--default-exec-time", type=_exec_arg, metavar="TIME",
+                   help="execution time of procedures the profile does not list")
+    n = sub.add_parser("network", help="print the expanded per-robot networks")
+    n.add_argument("input", type=Path, help="mission .cdl, robot .cnl or network .json")
+    n.add_argument("--library", type=Path, help="library folder")
+    n.add_argument("--format", choices=("json", "cnl"), default="json")
+    n.add_argument("-o", "--output", type=Path, help="folder: one file per robot")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "translate":
+            return _translate(args, sys.stdout, sys.stderr)
+        return _network(args, sys.stdout, sys.stderr)
+    except KeyboardInterrupt:
+        return 130
+    except Exception as exc:  # a bug: report it, never a traceback
+        print(f"mlab2mh: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return EXIT_INTERNAL
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _report(diags: Diagnostics, err: TextIO) -> None:
+    for d in diags:
+        print(d.render(), file=err)
+
+
+def _usage(err: TextIO, message: str) -> int:
+    print(f"mlab2mh: error: {message} [{codes.USAGE.code}]", file=err)
+    return EXIT_USAGE
+
+
+def load_networks(path: Path, library: Path | None, diags: Diagnostics) -> list[Network]:
+    """The per-robot networks of a ``.cdl`` mission, a ``.cnl`` file or a ``.json``
+    network (``cnlnet2json/1``, a single network or ``{"networks": [...]}``)."""
+    suffix = path.suffix.lower()
+    if not path.is_file():
+        diags.error(Span(str(path)), codes.CNL_IO.code, "input file not found")
+        return []
+    if suffix == ".cdl":
+        if library is None:
+            diags.error(Span(str(path)), codes.TRANSLATE_BAD_OPTION.code,
+                        "a .cdl mission needs --library DIR")
+            return []
+        from metah_py.translate.cdl import expand_mission
+
+        nets = expand_mission(path, library, diags)
+        if not nets and not diags.has_errors:
+            diags.error(Span(str(path)), codes.TRANSLATE_NO_NETWORK.code,
+                        "the mission has no robot, so there is nothing to translate")
+        return nets
+    if suffix == ".cnl":
+        net = cnl.read_network(path, diags)
+        return [net] if net is not None else []
+    if suffix == ".json":
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+            if isinstance(data, dict) and "networks" in data:
+                from metah_py.translate.network import network_from_json
+
+                return [network_from_json(d, Span(str(path))) for d in data["networks"]]
+            return [load_network_json(path)]
+        except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as exc:
+            diags.error(Span(str(path)), codes.CNL_IO.code,
+                        f"not a network JSON file: {type(exc).__name__}: {exc}")
+            return []
+    diags.error(Span(str(path)), codes.TRANSLATE_INPUT_KIND.code,
+                f"input must be a .cdl mission, a .cnl network or a .json network, not "
+                f"'{path.name}'")
+    return []
+
+
+def file_stem(module: str) -> str:
+    """File name of a robot: its module name without ``$`` (MissionLab's ``AN_7.cnl``),
+    with path separators replaced."""
+    stem = module.replace("$", "").replace("/", "_").replace("\\", "_").strip(". ")
+    return stem or "robot"
+
+
+def _unique_stems(nets: Sequence[Network]) -> list[str]:
+    seen: dict[str, int] = {}
+    out = []
+    for n in nets:
+        s = file_stem(n.module)
+        k = seen.get(s, 0) + 1
+        seen[s] = k
+        out.append(s if k == 1 else f"{s}_{k}")
+    return out
+
+
+def _write_all(out_dir: Path, files: dict[str, str], diags: Diagnostics) -> bool:
+    """Write ``files`` (name -> text) into ``out_dir`` through a temporary folder, so a
+    failure leaves no half-written output."""
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".mlab2mh-", dir=out_dir))
+    except OSError as exc:
+        diags.error(Span(str(out_dir)), codes.TRANSLATE_OUTPUT.code,
+                    f"cannot create output folder: {exc.strerror or exc}")
+        return False
+    try:
+        for name, text in files.items():
+            (tmp / name).write_text(text, encoding="utf-8")
+        for name in files:
+            os.replace(tmp / name, out_dir / name)
+    except OSError as exc:
+        diags.error(Span(str(out_dir)), codes.TRANSLATE_OUTPUT.code,
+                    f"cannot write output: {exc.strerror or exc}")
+        return False
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return True
+
+
+# --------------------------------------------------------------------------- translate
+
+
+def translate_all(
+    nets: Sequence[Network],
+    profile: Profile,
+    index: ProcedureIndex,
+    opts: Options,
+    diags: Diagnostics,
+) -> list[Translation]:
+    """Translate every network; the profile's names are checked against the procedure
+    index (when there is one) and the networks. Returns [] if anything failed."""
+    known = set(index.procedures) | {n.proc for net in nets for n in net.nodes}
+    check_names(profile, known if index.procedures else None,
+                {n.name for net in nets for n in net.nodes}, diags)
+    # Missing execution times: one error listing every procedure of every robot.
+    missing_by_net: dict[str, list[str]] = {}
+    times = {}
+    for net in nets:
+        t, missing = exec_times(net, profile, opts)
+        times[id(net)] = t
+        if missing:
+            missing_by_net[net.module] = missing
+    if missing_by_net:
+        generated = {p.name for net in nets for p in net.procedures}
+        where = nets[0].origin if len(nets) == 1 else Span(nets[0].origin.path)
+        diags.error(where, codes.EXEC_MISSING.code, missing_exec_message(missing_by_net,
+                                                                         generated))
+    if missing_by_net:
+        from metah_py.translate.periods import derive_periods
+
+        for net in nets:  # report period problems too, all in one run
+            derive_periods(net, profile, opts.default_period_ns, diags)
+        return []
+    out = []
+    for net in nets:
+        tr = translate_network(net, profile, index, opts, diags, node_times=times[id(net)])
+        if tr is not None:
+            out.append(tr)
+    if diags.has_errors:
+        return []
+    return out
+
+
+def render(tr: Translation, diags: Diagnostics) -> str | None:
+    """``.mh`` text of a translation through the canonical printer, checked by parsing it
+    back and validating (``metah check``)."""
+    from metah_py.lang import load_text
+    from metah_py.lang.printer import format_system
+    from metah_py.validate import validate
+
+    text = format_system(tr.system)
+    check = Diagnostics()
+    system = load_text(text, f"<{tr.network.module}.mh>", check)
+    if system is not None:
+        check.extend(validate(system))
+    bad = check.errors
+    if bad:
+        for d in bad:
+            diags.error(tr.network.origin, codes.TRANSLATE_INVALID.code,
+                        f"generated model of '{tr.network.module}' does not validate: "
+                        f"{d.render()}")
+        return None
+    return text
+
+
+def _translate(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    diags = Diagnostics()
+    if args.library is not None and not args.library.is_dir():
+        return _usage(err, f"--library {args.library}: not a folder")
+    profile = load_profile(args.profile, diags)
+    index = cnl.library_index(args.library, diags) if args.library else ProcedureIndex()
+    nets = load_networks(args.input, args.library, diags)
+    if profile is None or not nets or diags.has_errors:
+        _report(diags, err)
+        return EXIT_MODEL
+    opts = Options(args.default_period, args.default_exec_time)
+    trs = translate_all(nets, profile, index, opts, diags)
+    files: dict[str, str] = {}
+    for tr, stem in zip(trs, _unique_stems([t.network for t in trs]), strict=True):
+        text = render(tr, diags)
+        if text is None:
+            continue
+        files[f"{stem}.mh"] = text
+        files[f"{stem}.map.json"] = json.dumps(tr.name_map(), indent=2, sort_keys=False) + "\n"
+    if diags.has_errors or not files:
+        _report(diags, err)
+        return EXIT_MODEL
+    if not _write_all(args.output, files, diags):
+        _report(diags, err)
+        return EXIT_MODEL
+    _report(diags, err)
+    for name in files:
+        if name.endswith(".mh"):
+            print(str(args.output / name), file=out)
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- network
+
+
+def _network(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    diags = Diagnostics()
+    if args.library is not None and not args.library.is_dir():
+        return _usage(err, f"--library {args.library}: not a folder")
+    nets = load_networks(args.input, args.library, diags)
+    if not nets or diags.has_errors:
+        _report(diags, err)
+        return EXIT_MODEL
+    _report(diags, err)
+    if args.format == "json":
+        doc = json.dumps({"networks": [n.to_json() for n in nets]}, indent=2) + "\n"
+        if args.output is None:
+            out.write(doc)
+            return EXIT_OK
+        name = file_stem(args.input.stem) + ".json"
+        return EXIT_OK if _write_all(args.output, {name: doc}, diags) else _fail(diags, err)
+    try:
+        write_cnl = importlib.import_module("metah_py.translate.cnl_writer").write_cnl
+    except (ImportError, AttributeError):
+        print("mlab2mh: error: CNL output is not available in this build (no cnl_writer) "
+              f"[{codes.USAGE.code}]", file=err)
+        return EXIT_USAGE
+    texts = {f"{stem}.cnl": str(write_cnl(n)) for n, stem in zip(nets, _unique_stems(nets),
+                                                              strict=True)}
+    if args.output is None:
+        out.write("".join(texts.values()))
+        return EXIT_OK
+    return EXIT_OK if _write_all(args.output, texts, diags) else _fail(diags, err)
+
+
+def _fail(diags: Diagnostics, err: TextIO) -> int:
+    _report(diags, err)
+    return EXIT_MODEL
