@@ -10,6 +10,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
+import bisect
+import re
 from typing import Any, TypeVar
 
 from metah_py import codes
@@ -38,6 +40,31 @@ from metah_py.model import (
 
 E = TypeVar("E", bound=Enum)
 
+_TIME = re.compile(r"(-?[0-9]+(?:\.[0-9]+)?)\s*(ns|us|ms|s)\Z")
+_NUMBER = re.compile(r"-?[0-9]+(?:\.[0-9]+)?\Z")
+
+
+@dataclass(frozen=True, slots=True)
+class _Val:
+    """A lowered attribute value: ``kind`` is TimeValue, NumberValue, StrValue, NameValue,
+    RangeValue (``low``/``high``) or NodeList (``items``)."""
+
+    kind: str
+    span: Span
+    amount: str = ""
+    unit: str = ""
+    value: str = ""
+    low: _Val | None = None
+    high: _Val | None = None
+    items: tuple[tuple[str, _Val, Span], ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class _Prop:
+    name: str
+    value: _Val
+    span: Span
+
 
 @dataclass
 class Lowered:
@@ -56,11 +83,37 @@ class _Lowerer:
         self.path = path
         self.text = text
         self.diags = diags
+        self.line_starts = [0] + [m.end() for m in re.finditer("\n", text)]
 
     # --- helpers ---------------------------------------------------------------------
 
     def span(self, obj: Any) -> Span:
-        return location(obj, self.path)
+        if isinstance(obj, (_Val, _Prop)):
+            return obj.span
+        pos = getattr(obj, "_tx_position", None)
+        if pos is None:
+            return location(obj, self.path)
+        line = bisect.bisect_right(self.line_starts, pos)
+        return Span(self.path, line, pos - self.line_starts[line - 1] + 1)
+
+    def value(self, v: Any, span: Span) -> _Val:
+        if isinstance(v, str):
+            if ".." in v and not v.startswith('"'):
+                low, high = v.split("..", 1)
+                return _Val("RangeValue", span, low=self.value(low.strip(), span),
+                            high=self.value(high.strip(), span))
+            m = _TIME.match(v)
+            if m:
+                return _Val("TimeValue", span, amount=m.group(1), unit=m.group(2))
+            if _NUMBER.match(v):
+                return _Val("NumberValue", span, amount=v)
+            if v.startswith('"'):
+                return _Val("StrValue", span, value=v[1:-1])
+            return _Val("NameValue", span, value=v)
+        items = tuple(
+            (it.name, self.value(it.value, self.span(it)), self.span(it)) for it in v.items
+        )
+        return _Val("NodeList", span, items=items)
 
     def check_end(self, obj: Any, kind: str) -> None:
         if obj.end != obj.name:
@@ -70,10 +123,12 @@ class _Lowerer:
                 f"'end {obj.end}' closes {kind} '{obj.name}'; write 'end {obj.name}'",
             )
 
-    def props(self, props: list[Any], known: set[str], owner: str) -> dict[str, Any]:
+    def props(self, props: list[Any], known: set[str], owner: str) -> dict[str, _Prop]:
         """Attributes by name; unknown or repeated ones are reported and dropped."""
-        out: dict[str, Any] = {}
-        for p in props:
+        out: dict[str, _Prop] = {}
+        for raw in props:
+            sp = self.span(raw)
+            p = _Prop(raw.name, self.value(raw.value, sp), sp)
             if p.name not in known:
                 self.diags.error(
                     self.span(p),
@@ -252,10 +307,10 @@ class _Lowerer:
             self.kind_error(prop, "a node list such as '(a => 1 ms, b => 2 ms)'")
             return None
         out = []
-        for item in v.items:
-            t = self.exec_time(item.value, prop)
+        for name, value, span in v.items:
+            t = self.exec_time(value, prop)
             if t is not None:
-                out.append(Node(item.name, t, self.span(item)))
+                out.append(Node(name, t, span))
         return tuple(out)
 
     def application(self, d: Any) -> Application:
@@ -296,11 +351,12 @@ class _Lowerer:
         p = self.props(
             c.props or [], {"timing", "queue_size", "overflow", "transfer_time"}, "a connection"
         )
+        (sp, so), (dp, do) = _ref(c.src), _ref(c.dst)
         return Connection(
-            src_process=c.src.process,
-            src_port=c.src.port,
-            dst_process=c.dst.process,
-            dst_port=c.dst.port,
+            src_process=sp,
+            src_port=so,
+            dst_process=dp,
+            dst_port=do,
             timing=self.enum(p.get("timing"), Timing) or Timing.DELAYED,
             queue_size=self.integer(p.get("queue_size"), positive=True),
             overflow=self.enum(p.get("overflow"), Overflow),
@@ -319,9 +375,10 @@ class _Lowerer:
                 for r in item.names:
                     refs.setdefault(r.name, self.span(r))
             else:
-                nodes.extend((r.process, r.port) for r in item.nodes)
                 for r in item.nodes:
-                    refs.setdefault(f"{r.process}.{r.port}", self.span(r))
+                    pname, nname = _ref(r)
+                    nodes.append((pname, nname))
+                    refs.setdefault(f"{pname}.{nname}", self.span(item))
         return Mode(
             name=m.name,
             initial=bool(m.initial),
@@ -334,8 +391,7 @@ class _Lowerer:
     def flow(self, f: Any) -> Flow:
         p = self.props(f.props or [], {"latency"}, "a flow")
         steps = tuple(
-            FlowStep(s.src.process, s.src.port, s.dst.process, s.dst.port, self.span(s))
-            for s in f.steps
+            FlowStep(*_ref(s.src), *_ref(s.dst), self.span(s)) for s in f.steps
         )
         return Flow(f.name, steps, self.time(p.get("latency")), self.span(f))
 
@@ -359,7 +415,15 @@ def lower(tree: Any, path: str, text: str, diags: Diagnostics) -> Lowered:
 
 
 def _cls(obj: Any) -> str:
+    if isinstance(obj, _Val):
+        return obj.kind
     return type(obj).__name__
+
+
+def _ref(text: str) -> tuple[str, str]:
+    """``"proc . port"`` -> ``("proc", "port")``."""
+    a, b = text.split(".", 1)
+    return a.strip(), b.strip()
 
 
 def _describe(v: Any) -> str:

@@ -5,25 +5,49 @@ This module and :mod:`metah_py.lang.lower` are the only places that touch textX.
 
 from __future__ import annotations
 
+import re
 from functools import cache
 from typing import Any
 
-from textx import TextXError, get_model, metamodel_from_file
+from textx import TextXError, get_model, metamodel_from_str
 
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span
 from metah_py.resources import grammar
 
 
+_COMMENT_RULE = re.compile(r"^Comment:.*$", re.MULTILINE)
+_COMMENT_OR_STRING = re.compile(r'("[^"\n]*")|--[^\n]*')
+
+
 @cache
-def metamodel() -> Any:
-    """The textX metamodel of ``metamodel/metah.tx`` (built once per process)."""
-    return metamodel_from_file(
-        str(grammar("metah.tx")),
+def metamodel(*, comments: bool = True) -> Any:
+    """The textX metamodel of ``metamodel/metah.tx`` (built once per process).
+
+    ``comments=False`` drops the grammar's ``Comment`` rule: :func:`parse_text` blanks
+    comments out beforehand (keeping every offset), which spares Arpeggio a comment
+    probe before each token and roughly halves parse time on large models. The
+    metamodel registered with textX keeps the rule.
+    """
+    path = grammar("metah.tx")
+    text = path.read_text(encoding="utf-8")
+    if not comments:
+        text = _COMMENT_RULE.sub("", text)
+    return metamodel_from_str(
+        text,
         autokwd=True,
         auto_init_attributes=False,
         memoization=False,
     )
+
+
+def blank_comments(text: str) -> str:
+    """``text`` with every ``-- comment`` replaced by spaces (strings are left alone)."""
+
+    def repl(m: re.Match[str]) -> str:
+        return m.group(0) if m.group(1) else " " * len(m.group(0))
+
+    return _COMMENT_OR_STRING.sub(repl, text)
 
 
 def decode(data: bytes, path: str, diags: Diagnostics) -> str | None:
@@ -52,7 +76,9 @@ def parse_text(text: str, path: str, diags: Diagnostics) -> Any | None:
     """The textX model of ``text``, or ``None`` with an MH101 diagnostic."""
     try:
         # textX reads the file itself when given an empty string: never let it.
-        return metamodel().model_from_str(text or "\n", file_name=path)
+        return metamodel(comments=False).model_from_str(
+            blank_comments(text) or "\n", file_name=path
+        )
     except TextXError as exc:
         line = int(getattr(exc, "line", 0) or 0)
         col = int(getattr(exc, "col", 0) or 0)
