@@ -66,8 +66,8 @@ CDL_TO_CNL_TYPE = {"boolean": "bool", "location": "Vector", "string": "CNLString
 class Namer:
     """Deterministic, collision-free mapping of MissionLab names to ``.mh`` identifiers.
 
-    ``$`` is dropped, ``*`` becomes ``_star``, every other character outside
-    ``[A-Za-z0-9_]`` becomes ``_``; a leading digit or ``_`` gets the prefix ``n``, a
+    ``$`` is dropped, ``*`` becomes ``_star``, every run of other characters outside
+    ``[A-Za-z0-9_]`` becomes one ``_`` (none at the end); a leading digit or ``_`` gets the prefix ``n``, a
     keyword the suffix ``_``. Names that are already identifiers keep themselves; the
     others are assigned in sorted order and a clash gets ``_2``, ``_3``, ... .
     """
@@ -79,7 +79,8 @@ class Namer:
     @staticmethod
     def base(name: str) -> str:
         s = name.replace("$", "").replace("*", "_star")
-        s = re.sub(r"[^A-Za-z0-9_]", "_", s)
+        if s != name or re.search(r"[^A-Za-z0-9_]", s):
+            s = re.sub(r"[^A-Za-z0-9_]+", "_", s).rstrip("_")
         if not s:
             s = "n"
         if not re.match(r"[A-Za-z]", s):
