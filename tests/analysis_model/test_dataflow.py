@@ -1,0 +1,77 @@
+"""Closed-form data ages and queue capacities against a brute-force enumeration."""
+
+from __future__ import annotations
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from metah_py.analysis.dataflow import ProcTiming, Sampling, analyse_connection
+from metah_py.model import Connection, PortKind, Timing
+
+MS = 1_000_000
+
+
+def brute(p: ProcTiming, c: ProcTiming) -> tuple[set[int], int]:
+    """Ages read and max events per consumer window, by enumerating instants in steady
+    state (two hyperperiods after everything has started)."""
+    from math import lcm
+
+    h = lcm(p.period_ns, c.period_ns)
+    start = max(p.offset_ns, c.offset_ns) + p.deadline_ns + 2 * h
+    pubs = [p.offset_ns + j * p.period_ns + p.deadline_ns for j in range((start + 3 * h) // p.period_ns + 2)]
+    ages: set[int] = set()
+    most = 0
+    k0 = (start - c.offset_ns) // c.period_ns + 1
+    for k in range(k0, k0 + h // c.period_ns + 1):
+        a = c.offset_ns + k * c.period_ns
+        latest = max(v for v in pubs if v <= a)
+        ages.add(a - (latest - p.deadline_ns))
+        most = max(most, sum(1 for v in pubs if a - c.period_ns < v <= a))
+    return ages, most
+
+
+periods = st.sampled_from([1, 2, 3, 4, 5, 6, 7, 10, 12, 15, 20, 25]).map(lambda x: x * MS)
+
+
+@settings(max_examples=200, deadline=None)
+@given(periods, periods, st.integers(0, 30), st.integers(0, 30), st.integers(1, 100))
+def test_delayed_ages_and_queue_match_enumeration(tp: int, tc: int, op: int, oc: int,
+                                                   dfrac: int) -> None:
+    dp = max(1, tp * dfrac // 100)
+    p = ProcTiming(tp, dp, op * MS // 3, 0, dp)
+    c = ProcTiming(tc, tc, oc * MS // 7, 0, tc)
+    conn = Connection("p", "o", "c", "i")
+    r = analyse_connection(conn, PortKind.EVENT_DATA, None, None, p, c)
+    ages, most = brute(p, c)
+    assert r.min_age_ns == min(ages)
+    assert r.max_age_ns == max(ages)
+    assert r.queue_needed == max(most, 1)
+
+
+def test_paper_goal_data_age() -> None:
+    """RT-MLab: navigate (100 ms) may act on 500 ms old goal data (500 ms producer)."""
+    goal = ProcTiming(500 * MS, 500 * MS, 0, 1 * MS, 2 * MS)
+    steer = ProcTiming(100 * MS, 100 * MS, 0, 37 * MS, 40 * MS)
+    r = analyse_connection(Connection("goal_input", "goal", "steer", "goal"), PortKind.DATA,
+                           None, None, goal, steer)
+    assert r.sampling is Sampling.OVER_SAMPLING and (r.ratio_num, r.ratio_den) == (5, 1)
+    assert r.slots == 2
+    assert (r.min_age_ns, r.max_age_ns) == (500 * MS, 900 * MS)
+
+
+def test_under_sampling_queue_overflow() -> None:
+    fast = ProcTiming(10 * MS, 10 * MS, 0, 1 * MS, 2 * MS)
+    slow = ProcTiming(35 * MS, 35 * MS, 0, 1 * MS, 2 * MS)
+    conn = Connection("fast", "e", "slow", "e", queue_size=3)
+    r = analyse_connection(conn, PortKind.EVENT_DATA, None, None, fast, slow)
+    assert r.sampling is Sampling.UNDER_SAMPLING
+    assert r.queue_needed == 4 and r.overflow
+
+
+def test_immediate_bounds_use_response() -> None:
+    p = ProcTiming(10 * MS, 10 * MS, 0, 2 * MS, 6 * MS)
+    c = ProcTiming(10 * MS, 10 * MS, 0, 1 * MS, 8 * MS)
+    conn = Connection("p", "o", "c", "i", timing=Timing.IMMEDIATE)
+    r = analyse_connection(conn, PortKind.EVENT_DATA, 1, None, p, c)
+    assert (r.min_age_ns, r.max_age_ns) == (2 * MS, 16 * MS)
+    assert r.queue_needed == 2 and r.overflow and r.slots == 2 and not r.exact_age
