@@ -86,7 +86,8 @@ def mission(behaviour: str, arch: str = "AuRA", robots: int = 1) -> str:
     bps = []
     for k in range(1, robots + 1):
         out.append(f"""
-instBP |Wheels| $W{k} from movement(v = , bound_to = base:DRIVE(v = {behaviour}, max_vel = {{0.3}}));
+instBP |Wheels| $W{k} from movement(v = ,
+    bound_to = base:DRIVE(v = {behaviour}, max_vel = {{0.3}}));
 instBP $R{k} from vehicle(bound_to = Bot{k}:BOT(Bot{k}:[ $W{k} ]));""")
         bps.append(f"$R{k}")
     out.append(f"[ [ {', '.join(bps)} ] ]")
