@@ -226,7 +226,9 @@ def translate_all(
             missing_by_net[net.module] = missing
     if missing_by_net:
         generated = {p.name for net in nets for p in net.procedures}
-        where = nets[0].origin if len(nets) == 1 else Span(nets[0].origin.path)
+        first = next(n for net in nets for n in net.nodes
+                     if n.proc in missing_by_net.get(net.module, ()))
+        where = first.span if first.span.line else nets[0].origin
         diags.error(where, codes.EXEC_MISSING.code, missing_exec_message(missing_by_net,
                                                                          generated))
     if missing_by_net:

@@ -67,9 +67,9 @@ class Namer:
     """Deterministic, collision-free mapping of MissionLab names to ``.mh`` identifiers.
 
     ``$`` is dropped, ``*`` becomes ``_star``, every run of other characters outside
-    ``[A-Za-z0-9_]`` becomes one ``_`` (none at the end); a leading digit or ``_`` gets the prefix ``n``, a
-    keyword the suffix ``_``. Names that are already identifiers keep themselves; the
-    others are assigned in sorted order and a clash gets ``_2``, ``_3``, ... .
+    ``[A-Za-z0-9_]`` becomes one ``_`` (none at the end); a leading digit or ``_`` gets
+    the prefix ``n``, a keyword the suffix ``_``. Names that are already identifiers keep
+    themselves; the others are assigned in sorted order and a clash gets ``_2``, ``_3``.
     """
 
     def __init__(self, taken: Iterable[str] = ()) -> None:
@@ -224,8 +224,9 @@ def translate_network(
     if node_times is None:
         node_times, missing = exec_times(net, profile, opts)
         if missing:
+            culprit = next(n for n in net.nodes if n.proc in missing)
             diags.error(
-                net.origin, codes.EXEC_MISSING.code,
+                culprit.span if culprit.span.line else net.origin, codes.EXEC_MISSING.code,
                 f"network '{net.module}': " + missing_exec_message(
                     {net.module: missing}, {p.name for p in net.procedures}),
             )

@@ -94,7 +94,7 @@ def test_fsa_recovered_from_generated_code() -> None:
 
 def test_library_index_several_procedures_per_file() -> None:
     d = Diagnostics()
-    idx = cnl.read_library([DATA / "lib_sensors.cnl"], d)
+    idx = cnl.read_library([DATA / "lib" / "sensors.cnl"], d)
     assert not d.errors
     assert list(idx.procedures) == ["GET_POSITION", "SONAR_OBSTACLES", "COMBINE", "WHEELS"]
     assert idx.output_type("SONAR_OBSTACLES") == "obs_array"
@@ -109,7 +109,7 @@ def test_library_index_several_procedures_per_file() -> None:
 
 
 def test_prescan_keeps_line_numbers_and_raw_code() -> None:
-    text = (DATA / "lib_sensors.cnl").read_text()
+    text = (DATA / "lib" / "sensors.cnl").read_text()
     masked, raw = cnl.prescan(text, "x", Diagnostics())
     assert masked.count("\n") == text.count("\n")
     assert "read_encoders" not in masked

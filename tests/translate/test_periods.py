@@ -92,7 +92,7 @@ def test_sources_without_period_listed_in_one_error() -> None:
 
 
 def test_default_period_escape_hatch() -> None:
-    per, d = periods_of(net_of([("a", "c"), ("b", "c")]), {"b": 10 * MS}, default=5 * MS)
+    per, _d = periods_of(net_of([("a", "c"), ("b", "c")]), {"b": 10 * MS}, default=5 * MS)
     assert per == {"a": 5 * MS, "b": 10 * MS, "c": 5 * MS}
 
 

@@ -13,7 +13,7 @@ from metah_py.model import ExecTime, Scheduling
 from metah_py.translate import cnl
 from metah_py.translate.emit import Namer, Options, Translation, translate_network
 from metah_py.translate.network import Network
-from metah_py.translate.profile import Profile, ProcessorSpec, parse_profile
+from metah_py.translate.profile import ProcessorSpec, Profile, parse_profile
 from metah_py.validate import validate
 
 DATA = Path(__file__).parent / "data"
@@ -43,7 +43,7 @@ def goto() -> tuple[Network, Profile, cnl.ProcedureIndex]:
     d = Diagnostics()
     net = cnl.read_network(DATA / "goto_xy.cnl", d)
     prof = parse_profile(GOTO_PROFILE, "goto.toml", d)
-    idx = cnl.read_library([DATA / "lib_sensors.cnl"], d)
+    idx = cnl.read_library([DATA / "lib" / "sensors.cnl"], d)
     assert net is not None and prof is not None and not d.errors
     return net, prof, idx
 
