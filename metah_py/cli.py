@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from metah_py import __version__
 
 # Subcommand modules, in the order ``metah --help`` lists them.
-COMMANDS = ("check", "fmt")
+COMMANDS = ("check", "fmt", "analyze")
 
 EXIT_OK = 0
 EXIT_ERRORS = 1

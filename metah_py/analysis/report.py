@@ -1,0 +1,247 @@
+"""The frozen result of :func:`metah_py.analysis.system.analyse_system` and its JSON form.
+
+The JSON names are a contract (``docs/analysis.md``): utilizations are floats (fractions
+of 1), every time is an integer in ns, ``response_time_ns`` is null only when the busy
+period is unbounded, and a model without modes has one mode named ``default``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+from metah_py.analysis.advice import Explanation
+from metah_py.analysis.breakdown import Breakdown
+from metah_py.analysis.dataflow import BufferReport, FlowReport
+from metah_py.analysis.edf import EdfResult
+from metah_py.analysis.utilization import UtilizationInfo
+from metah_py.model import Scheduling
+
+__all__ = ["AppReport", "ModeReport", "ProcessReport", "ProcessorReport", "SystemReport",
+           "to_json"]
+
+
+@dataclass(frozen=True, slots=True)
+class ProcessReport:
+    name: str
+    period_ns: int
+    deadline_ns: int
+    offset_ns: int
+    execution_time_ns: int
+    """Declared worst case (``execution_time``, or the sum of the mode's active nodes)."""
+    best_execution_time_ns: int
+    overhead_ns: int
+    effective_execution_time_ns: int
+    priority: int | None
+    """Priority rank on the processor, 1 = highest (``None`` under EDF)."""
+    declared_priority: int | None
+    response_time_ns: int | None
+    slack_ns: int | None
+    schedulable: bool
+    max_execution_time_ns: int | None
+    """Sensitivity: the largest execution time with everything else unchanged and the
+    processor still feasible (``None``: no value works, or not computed)."""
+    sensitivity_exact: bool
+    detail: object
+    """The analysis' own result object (:class:`~metah_py.analysis.rta.ResponseTime` or
+    the EDF response), for renderers that show more."""
+
+    @property
+    def best_effective_ns(self) -> int:
+        return self.best_execution_time_ns + self.overhead_ns
+
+
+@dataclass(frozen=True, slots=True)
+class ProcessorReport:
+    name: str
+    policy: Scheduling
+    context_switch_ns: int
+    dispatch_overhead_ns: int
+    utilization: UtilizationInfo
+    breakdown: Breakdown
+    feasible: bool
+    processes: tuple[ProcessReport, ...]
+    connections: tuple[BufferReport, ...]
+    """Connections whose consumer runs on this processor."""
+    flows: tuple[FlowReport, ...]
+    """Flows whose last process runs on this processor."""
+    explanation: Explanation | None
+    edf: EdfResult | None
+
+
+@dataclass(frozen=True, slots=True)
+class ModeReport:
+    name: str
+    initial: bool
+    processors: tuple[ProcessorReport, ...]
+
+    @property
+    def feasible(self) -> bool:
+        return all(p.feasible for p in self.processors)
+
+    @property
+    def flows_met(self) -> bool:
+        return all(f.met is not False for p in self.processors for f in p.flows)
+
+
+@dataclass(frozen=True, slots=True)
+class AppReport:
+    name: str
+    modes: tuple[ModeReport, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class SystemReport:
+    applications: tuple[AppReport, ...]
+
+    @property
+    def feasible(self) -> bool:
+        return all(m.feasible for a in self.applications for m in a.modes)
+
+
+# --- JSON -----------------------------------------------------------------------------
+
+
+def _f(x: Fraction | None) -> float | None:
+    return None if x is None else float(x)
+
+
+def _frac(x: Fraction | None) -> str | None:
+    return None if x is None else str(x)
+
+
+def _process(p: ProcessReport) -> dict[str, Any]:
+    return {
+        "name": p.name,
+        "period_ns": p.period_ns,
+        "deadline_ns": p.deadline_ns,
+        "offset_ns": p.offset_ns,
+        "execution_time_ns": p.execution_time_ns,
+        "best_execution_time_ns": p.best_execution_time_ns,
+        "overhead_ns": p.overhead_ns,
+        "effective_execution_time_ns": p.effective_execution_time_ns,
+        "utilization": float(Fraction(p.effective_execution_time_ns, p.period_ns)),
+        "priority": p.priority,
+        "declared_priority": p.declared_priority,
+        "response_time_ns": p.response_time_ns,
+        "slack_ns": p.slack_ns,
+        "schedulable": p.schedulable,
+        "max_execution_time_ns": p.max_execution_time_ns,
+    }
+
+
+def _connection(b: BufferReport) -> dict[str, Any]:
+    c = b.connection
+    return {
+        "source": f"{c.src_process}.{c.src_port}",
+        "destination": f"{c.dst_process}.{c.dst_port}",
+        "timing": c.timing.value,
+        "port_kind": b.port_kind.value,
+        "sampling": b.sampling.value,
+        "rate_ratio": f"{b.ratio_num}:{b.ratio_den}",
+        "slots": b.slots,
+        "queue_needed": b.queue_needed,
+        "queue_declared": b.queue_declared,
+        "overflow_policy": b.overflow_policy.value if b.overflow_policy else None,
+        "overflow": b.overflow,
+        "min_age_ns": b.min_age_ns,
+        "max_age_ns": b.max_age_ns,
+        "ages_exact": b.exact_age,
+        "deterministic": b.deterministic,
+    }
+
+
+def _flow(f: FlowReport) -> dict[str, Any]:
+    return {
+        "name": f.flow.name,
+        "latency_ns": f.latency_ns,
+        "min_latency_ns": f.min_latency_ns,
+        "required_latency_ns": f.required_ns,
+        "met": f.met,
+        "hops": [{"connection": h[0], "min_age_ns": h[1], "max_age_ns": h[2]} for h in f.hops],
+        "last_response_time_ns": f.last_response_ns,
+    }
+
+
+def _explanation(e: Explanation | None) -> dict[str, Any] | None:
+    if e is None:
+        return None
+    return {
+        "verdict": e.verdict.value,
+        "utilization": float(e.utilization),
+        "utilization_exceeds_one": e.utilization_exceeds_one,
+        "misses": [
+            {
+                "process": m.process,
+                "response_time_ns": m.response_ns,
+                "deadline_ns": m.deadline_ns,
+                "lateness_ns": m.lateness_ns,
+                "busy_period_ns": m.busy_period_ns,
+                "critical_job": m.critical_job,
+                "window_ns": m.window_ns,
+                "interference": [
+                    {"process": i.process, "jobs": i.jobs, "cost_ns": i.cost_ns,
+                     "total_ns": i.total_ns}
+                    for i in m.interference
+                ],
+            }
+            for m in e.misses
+        ],
+        "advice": {
+            "scaling_factor": _f(e.scaling_factor),
+            "scaling_factor_exact": _frac(e.scaling_factor),
+            "execution_time_cuts": [
+                {"process": c.process, "execution_time_ns": c.execution_time_ns,
+                 "max_execution_time_ns": c.max_execution_time_ns, "cut_ns": c.cut_ns}
+                for c in e.cuts
+            ],
+            "fixed_priority_order_exists": e.audsley_feasible,
+            "fixed_priority_order": list(e.audsley_order) if e.audsley_order else None,
+            "edf_feasible": e.edf_feasible,
+        },
+    }
+
+
+def _processor(p: ProcessorReport) -> dict[str, Any]:
+    u = p.utilization
+    return {
+        "name": p.name,
+        "policy": p.policy.value,
+        "total_utilization": float(u.utilization),
+        "breakdown_utilization": _f(p.breakdown.breakdown_utilization),
+        "scaling_factor": _f(p.breakdown.scaling_factor),
+        "scaling_factor_exact": _frac(p.breakdown.scaling_factor),
+        "breakdown_exact": p.breakdown.exact,
+        "feasible": p.feasible,
+        "liu_layland_bound": float(u.liu_layland_bound),
+        "liu_layland_ok": u.liu_layland_ok,
+        "hyperbolic_ok": u.hyperbolic_ok,
+        "context_switch_ns": p.context_switch_ns,
+        "dispatch_overhead_ns": p.dispatch_overhead_ns,
+        "processes": [_process(x) for x in p.processes],
+        "connections": [_connection(c) for c in p.connections],
+        "flows": [_flow(f) for f in p.flows],
+        "explanation": _explanation(p.explanation),
+    }
+
+
+def to_json(report: SystemReport) -> dict[str, Any]:
+    return {
+        "applications": [
+            {
+                "name": a.name,
+                "modes": [
+                    {
+                        "name": m.name,
+                        "initial": m.initial,
+                        "feasible": m.feasible,
+                        "processors": [_processor(p) for p in m.processors],
+                    }
+                    for m in a.modes
+                ],
+            }
+            for a in report.applications
+        ],
+        "feasible": report.feasible,
+    }

@@ -1,0 +1,243 @@
+"""System-level analysis: a validated :class:`~metah_py.model.System` in, a frozen
+:class:`~metah_py.analysis.report.SystemReport` out.
+
+For every application, every mode (a model without modes has one mode, ``default``) and
+every processor, this builds the neutral task set (:mod:`.taskset`) and runs the exact
+analyses on it; then it analyses every connection and flow of the mode with the
+computed response times. Formulas: ``docs/analysis.md``.
+
+Effective execution time of a process in a mode (what one job costs the processor)::
+
+    C_eff = C + 2 * context_switch + dispatch_overhead + sum(transfer_time of its inputs)
+
+where ``C`` is the declared worst-case ``execution_time`` or the sum of the worst-case
+times of the process's nodes active in the mode. Context switches are charged twice per
+job (in and out), the dispatch once, and every active connection's ``transfer_time`` to
+the consumer (LET copies inputs at the consumer's dispatch). Breakdown scaling and
+sensitivity scale ``C`` only; the overheads stay fixed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from metah_py.analysis.advice import explain
+from metah_py.analysis.breakdown import breakdown
+from metah_py.analysis.dataflow import (
+    BufferReport,
+    FlowReport,
+    ProcTiming,
+    analyse_connection,
+    analyse_flow,
+)
+from metah_py.analysis.edf import edf_demand_test
+from metah_py.analysis.report import (
+    AppReport,
+    ModeReport,
+    ProcessorReport,
+    ProcessReport,
+    SystemReport,
+)
+from metah_py.analysis.rta import response_times
+from metah_py.analysis.sensitivity import sensitivity
+from metah_py.analysis.taskset import Policy, Task, TaskSet
+from metah_py.analysis.utilization import utilization_info
+from metah_py.model import Application, Connection, Mode, Process, Scheduling, System
+
+__all__ = ["AnalysisConfig", "analyse_system", "mode_tasksets"]
+
+POLICY = {
+    Scheduling.RATE_MONOTONIC: Policy.RATE_MONOTONIC,
+    Scheduling.DEADLINE_MONOTONIC: Policy.DEADLINE_MONOTONIC,
+    Scheduling.FIXED_PRIORITY: Policy.FIXED_PRIORITY,
+    Scheduling.EDF: Policy.EDF,
+}
+
+
+@dataclass(frozen=True, slots=True)
+class AnalysisConfig:
+    """Options of :func:`analyse_system`."""
+
+    modes: tuple[str, ...] | None = None
+    """Analyse only these modes (``None``: all)."""
+    sensitivity: bool = True
+    advice: bool = True
+
+
+DEFAULT_MODE = Mode("default", initial=True)
+
+
+@dataclass(frozen=True, slots=True)
+class _Member:
+    process: Process
+    declared_worst: int
+    declared_best: int
+    transfer: int
+    """Sum of the transfer times of the process's active input connections."""
+
+
+def _active(app: Application, mode: Mode, procs: dict[str, Process]) -> list[_Member]:
+    names = mode.processes if mode.processes is not None else app.processes
+    active = [procs[n] for n in app.processes if n in set(names)]
+    active_names = {p.name for p in active}
+    by_proc: dict[str, set[str]] = {}
+    for pname, nname in mode.nodes:
+        by_proc.setdefault(pname, set()).add(nname)
+    transfer: dict[str, int] = {}
+    for c in app.connections:
+        if c.src_process in active_names and c.dst_process in active_names:
+            transfer[c.dst_process] = transfer.get(c.dst_process, 0) + c.transfer_ns
+    out = []
+    for p in active:
+        t = p.declared_time(frozenset(by_proc[p.name]) if p.name in by_proc else None)
+        assert t is not None and p.period_ns is not None, "analyse a validated model only"
+        out.append(_Member(p, t.worst, t.best_or_worst, transfer.get(p.name, 0)))
+    return out
+
+
+def mode_tasksets(system: System, app: Application, mode: Mode
+                  ) -> dict[str, tuple[TaskSet, list[_Member]]]:
+    """Per processor (declaration order) the task set of ``mode`` and its members."""
+    procs = system.process_map()
+    processors = system.processor_map()
+    members = _active(app, mode, procs)
+    out: dict[str, tuple[TaskSet, list[_Member]]] = {}
+    for cpu in system.processors:
+        on_cpu = [m for m in members if app.processor_of(m.process.name) == cpu.name]
+        if not on_cpu:
+            continue
+        proc = processors[cpu.name]
+        per_job = 2 * proc.context_switch_ns + proc.dispatch_overhead_ns
+        tasks = []
+        for m in on_cpu:
+            p = m.process
+            assert p.period_ns is not None
+            deadline = p.effective_deadline_ns
+            assert deadline is not None
+            tasks.append(Task(p.name, p.period_ns, deadline, m.declared_worst,
+                              per_job + m.transfer, min(m.declared_best, m.declared_worst),
+                              p.offset_ns, p.priority))
+        out[cpu.name] = (TaskSet(tuple(tasks), POLICY[proc.scheduling]), on_cpu)
+    return out
+
+
+def analyse_system(system: System, config: AnalysisConfig | None = None) -> SystemReport:
+    cfg = config or AnalysisConfig()
+    apps = []
+    for app in system.applications:
+        modes = app.modes or (DEFAULT_MODE,)
+        reports = [
+            _mode(system, app, m, cfg)
+            for m in modes
+            if cfg.modes is None or m.name in cfg.modes
+        ]
+        apps.append(AppReport(app.name, tuple(reports)))
+    return SystemReport(tuple(apps))
+
+
+def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> ModeReport:
+    sets = mode_tasksets(system, app, mode)
+    cpu_reports: dict[str, ProcessorReport] = {}
+    timing: dict[str, ProcTiming] = {}
+    for cpu_name, (ts, members) in sets.items():
+        rep = _processor(system, cpu_name, ts, members, cfg)
+        cpu_reports[cpu_name] = rep
+        for pr in rep.processes:
+            timing[pr.name] = ProcTiming(pr.period_ns, pr.deadline_ns, pr.offset_ns,
+                                         pr.best_effective_ns, pr.response_time_ns)
+    procs = system.process_map()
+    buffers: dict[str, list[BufferReport]] = {c: [] for c in cpu_reports}
+    by_conn: dict[tuple[str, str, str, str], BufferReport] = {}
+    for c in app.connections:
+        if c.src_process not in timing or c.dst_process not in timing:
+            continue
+        br = _connection(c, procs, timing)
+        by_conn[(c.src_process, c.src_port, c.dst_process, c.dst_port)] = br
+        cpu = app.processor_of(c.dst_process)
+        if cpu in buffers:
+            buffers[cpu].append(br)
+    flows: dict[str, list[FlowReport]] = {c: [] for c in cpu_reports}
+    for f in app.flows:
+        keys = [(s.src_process, s.src_port, s.dst_process, s.dst_port) for s in f.steps]
+        if not all(k in by_conn for k in keys):
+            continue  # some process of the flow is inactive in this mode
+        last = f.steps[-1].dst_process
+        fr = analyse_flow(f, [by_conn[k] for k in keys], timing[last])
+        cpu = app.processor_of(last)
+        if cpu in flows:
+            flows[cpu].append(fr)
+    final = tuple(
+        replace(r, connections=tuple(buffers[name]), flows=tuple(flows[name]))
+        for name, r in cpu_reports.items()
+    )
+    return ModeReport(mode.name, mode.initial or not app.modes, final)
+
+
+def _connection(c: Connection, procs: dict[str, Process],
+                timing: dict[str, ProcTiming]) -> BufferReport:
+    dst = procs[c.dst_process].port(c.dst_port)
+    src = procs[c.src_process].port(c.src_port)
+    assert dst is not None and src is not None
+    return analyse_connection(c, dst.kind, dst.queue_size, dst.overflow or src.overflow,
+                              timing[c.src_process], timing[c.dst_process])
+
+
+def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[_Member],
+               cfg: AnalysisConfig) -> ProcessorReport:
+    cpu = system.processor_map()[cpu_name]
+    util = utilization_info(ts)
+    bd = breakdown(ts)
+    sens = {s.task: s for s in sensitivity(ts)} if cfg.sensitivity else {}
+    responses: dict[str, tuple[int | None, int | None, object]] = {}
+    edf = None
+    if ts.policy is Policy.EDF:
+        from metah_py.analysis.edf_response import edf_response_times
+
+        edf = edf_demand_test(ts)
+        er = edf_response_times(ts)
+        for r in er.responses:
+            responses[r.task] = (r.response_ns, None, r)
+        feasible = edf.feasible
+    else:
+        rta = response_times(ts)
+        for r in rta.responses:
+            responses[r.task] = (r.response_ns, r.rank + 1, r)
+        feasible = rta.schedulable
+    processes = []
+    for m, task in zip(members, ts.tasks, strict=True):
+        p = m.process
+        resp, rank, detail = responses[task.name]
+        s = sens.get(task.name)
+        processes.append(ProcessReport(
+            name=p.name,
+            period_ns=task.period_ns,
+            deadline_ns=task.deadline_ns,
+            offset_ns=task.offset_ns,
+            execution_time_ns=task.wcet_ns,
+            best_execution_time_ns=task.bcet_ns if task.bcet_ns is not None else task.wcet_ns,
+            overhead_ns=task.overhead_ns,
+            effective_execution_time_ns=task.cost_ns,
+            priority=rank,
+            declared_priority=p.priority,
+            response_time_ns=resp,
+            slack_ns=None if resp is None else task.deadline_ns - resp,
+            schedulable=resp is not None and resp <= task.deadline_ns,
+            max_execution_time_ns=None if s is None else s.max_wcet_ns,
+            sensitivity_exact=True if s is None else s.exact,
+            detail=detail,
+        ))
+    explanation = explain(ts, feasible, bd, edf) if cfg.advice else None
+    return ProcessorReport(
+        name=cpu_name,
+        policy=cpu.scheduling,
+        context_switch_ns=cpu.context_switch_ns,
+        dispatch_overhead_ns=cpu.dispatch_overhead_ns,
+        utilization=util,
+        breakdown=bd,
+        feasible=feasible,
+        processes=tuple(processes),
+        connections=(),
+        flows=(),
+        explanation=explanation,
+        edf=edf,
+    )

@@ -1,0 +1,54 @@
+"""``metah analyze MODEL``: exact schedulability analysis per application, mode and
+processor. Exit status 0 all feasible, 3 some processor infeasible, 1 model errors."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from metah_py.analysis.render import render_text
+from metah_py.analysis.report import to_json
+from metah_py.analysis.system import AnalysisConfig, analyse_system
+from metah_py.commands.common import load_checked, print_diagnostics
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("analyze", help="schedulability analysis with explanations")
+    p.add_argument("file", metavar="MODEL")
+    p.add_argument("--format", choices=("text", "json"), default="text")
+    p.add_argument("--mode", action="append", dest="modes", metavar="MODE",
+                   help="analyse only this mode (repeatable)")
+    p.add_argument("--no-sensitivity", action="store_true",
+                   help="skip the per-process sensitivity analysis")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    loaded = load_checked(args.file)
+    errors = [d for d in loaded.diagnostics if d.severity.value == "error"]
+    if errors or loaded.system is None:
+        print_diagnostics(loaded.diagnostics)
+        return 1
+    system = loaded.system
+    if args.modes:
+        known = {m.name for a in system.applications for m in a.modes} | {"default"}
+        unknown = [m for m in args.modes if m not in known]
+        if unknown:
+            sys.stderr.write(f"metah analyze: error: no mode {', '.join(unknown)} in "
+                             f"{args.file} (modes: {', '.join(sorted(known))}) [MH503]\n")
+            return 2
+    if not system.applications:
+        sys.stderr.write(f"{args.file}: error: the model has no application to analyse\n")
+        return 1
+    print_diagnostics(loaded.diagnostics)  # warnings
+    report = analyse_system(system, AnalysisConfig(
+        modes=tuple(args.modes) if args.modes else None,
+        sensitivity=not args.no_sensitivity,
+    ))
+    if args.format == "json":
+        sys.stdout.write(json.dumps(to_json(report), indent=2) + "\n")
+    else:
+        sys.stdout.write(render_text(report))
+    return 0 if report.feasible else 3
