@@ -181,7 +181,7 @@ def level_schedulable(cost: int, period: int, deadline: int, demand: Demand, k: 
     while True:
         limit = q * period + deadline
         r = demand.fixed_point(w, (q + 1) * cost, k, limit, max_iterations)
-        if r is None or r < 0:
+        if r is None or r < 0 or r > limit:
             return False, 0
         if q == 0:
             w0 = r

@@ -43,6 +43,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 
+from metah_py.analysis._kernel import Demand
 from metah_py.analysis.taskset import exact_ratio_sum
 
 __all__ = ["LimitStatus", "ParamLimit", "edf_limit", "fp_level_limit"]
@@ -263,6 +264,8 @@ def _edf_sweep(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
     heapq.heapify(heap)
     big_a = big_b = 0
     horizon = _edf_horizon(a, b, periods, deadlines, constrained, cn, cd)
+    if horizon is None:
+        horizon = _edf_busy_period(a, b, periods, cn, cd)
     points = 0
     reached = 0
     while heap:
@@ -288,6 +291,8 @@ def _edf_sweep(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
             if cn < 0:
                 return ParamLimit(LimitStatus.INFEASIBLE, None, t, None), reached
             horizon = _edf_horizon(a, b, periods, deadlines, constrained, cn, cd)
+            if horizon is None:
+                horizon = _edf_busy_period(a, b, periods, cn, cd)
     if cd == 0:
         return ParamLimit(LimitStatus.UNBOUNDED, None, None, None), reached
     return ParamLimit(LimitStatus.BOUNDED, Fraction(cn, cd), src_t, None), reached
@@ -307,3 +312,24 @@ def _edf_horizon(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
     num = sum((Fraction((periods[j] - deadlines[j]) * (a[j] * lam + b[j]), periods[j])
                for j in constrained), Fraction(0))
     return int(num / (1 - u)) + 1
+
+
+def _edf_busy_period(a: Sequence[int], b: Sequence[int], periods: Sequence[int], cn: int,
+                     cd: int, max_iterations: int = 100_000) -> int | None:
+    """Synchronous busy period at ``lam = cn/cd`` rounded up to ns (``None``: cap/infinite).
+
+    Used when ``U(lam) = 1``: a demand violation, if any, lies within the busy period
+    (Spuri 1996), which is then at most the hyperperiod.
+    """
+    if cd == 0:
+        return None
+    demand = Demand([(p * cd, aj * cn + bj * cd) for p, aj, bj in zip(periods, a, b,
+                                                                      strict=True)])
+    n = len(periods)
+    w = demand.cost_sum(n)
+    if w <= 0:
+        return 0
+    r = demand.fixed_point(w, 0, n, None, max_iterations)
+    if r is None or r < 0:
+        return None
+    return -(-r // cd)
