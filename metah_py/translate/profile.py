@@ -30,36 +30,31 @@ import re
 import tomllib
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span
+from metah_py.lang.times import TimeError
+from metah_py.lang.times import format_time as _mh_format_time
+from metah_py.lang.times import parse_time as _mh_parse_time
 from metah_py.model import ExecTime, Scheduling
 
 SCHEMA = "mlab2mh-profile/1"
 FSA_KEY = "fsa"
 
-_UNIT_NS = {"ns": 1, "us": 1_000, "ms": 1_000_000, "s": 1_000_000_000}
-_TIME_RE = re.compile(r"\s*([0-9]+(?:\.[0-9]+)?)\s*(ns|us|ms|s)\s*\Z")
-
 
 class TimeSyntaxError(ValueError):
-    """A time string that is malformed or not a whole number of nanoseconds."""
+    """A time string that is malformed, negative or not a whole number of nanoseconds."""
 
 
 def parse_time(text: str) -> int:
-    """``"3.25 ms"`` -> 3_250_000 (exact; non-negative; whole nanoseconds)."""
-    m = _TIME_RE.match(text)
-    if m is None:
-        raise TimeSyntaxError(
-            f"'{text}' is not a time; write a non-negative number and a unit (ns, us, ms, s)"
-        )
-    value = Fraction(m.group(1)) * _UNIT_NS[m.group(2)]
-    if value.denominator != 1:
-        raise TimeSyntaxError(f"'{text}' is not a whole number of nanoseconds")
-    return int(value)
+    """``"3.25 ms"`` -> 3_250_000: the exact ``.mh`` time parser
+    (:func:`metah_py.lang.times.parse_time`), non-negative."""
+    try:
+        return _mh_parse_time(text)
+    except TimeError as exc:
+        raise TimeSyntaxError(str(exc)) from exc
 
 
 def parse_exec(text: str) -> ExecTime:
@@ -74,20 +69,9 @@ def parse_exec(text: str) -> ExecTime:
 
 
 def format_time(ns: int) -> str:
-    """Shortest exact rendering with the largest unit not above the value:
-    3_250_000 -> ``"3.25 ms"``; round-trips through :func:`parse_time`."""
-    if ns == 0:
-        return "0 ms"
-    for unit in ("s", "ms", "us", "ns"):
-        scale = _UNIT_NS[unit]
-        if ns >= scale:
-            whole, frac = divmod(ns, scale)
-            if frac == 0:
-                return f"{whole} {unit}"
-            digits = len(str(scale)) - 1
-            text = f"{whole}.{frac:0{digits}d}".rstrip("0")
-            return f"{text} {unit}"
-    return f"{ns} ns"
+    """The canonical ``.mh`` rendering (``"3.25 ms"``); round-trips through
+    :func:`parse_time`."""
+    return _mh_format_time(ns)
 
 
 def format_exec(t: ExecTime) -> str:
