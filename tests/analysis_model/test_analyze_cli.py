@@ -1,0 +1,115 @@
+"""``metah analyze`` end to end: verdicts in the paper's words, exact numbers, the JSON
+contract and exit codes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from metah_py.cli import main
+from tests.conftest import ROOT
+
+MODELS = ROOT / "models"
+MS, US = 1_000_000, 1_000
+
+
+def analyze(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
+    rc = main(["analyze", *args])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_figure8_verdict_in_words(capsys: pytest.CaptureFixture[str]) -> None:
+    rc, out, _ = analyze(capsys, str(MODELS / "figure8.mh"))
+    assert rc == 3
+    lines = out.splitlines()
+    assert lines[:4] == [
+        "Processor cpu (rate monotonic)",
+        "  Total utilization = 86.4%",
+        "  Breakdown utilization = 83.4%",
+        "  Processor schedule is infeasible: infeasible under any fixed-priority order "
+        "although utilization is 86.4%; feasible under EDF",
+    ]
+    assert "B misses its deadline 7 ms by 250 us: worst response 7.25 ms" in out
+    assert "preempted by A: 2 x 2 ms = 4 ms" in out
+
+
+def test_figure8_json(capsys: pytest.CaptureFixture[str]) -> None:
+    rc, out, _ = analyze(capsys, str(MODELS / "figure8.mh"), "--format", "json")
+    assert rc == 3
+    doc = json.loads(out)
+    (app,) = doc["applications"]
+    (mode,) = app["modes"]
+    assert mode["name"] == "default"
+    (cpu,) = mode["processors"]
+    assert cpu["feasible"] is False
+    assert cpu["total_utilization"] == pytest.approx(2 / 5 + 3.25 / 7)
+    # Lehoczky-Sha-Ding: B's only useful scheduling point is t = 7 ms:
+    # alpha * (3.25 + 2 * 2) <= 7  ->  alpha = 7 / 7.25 = 28 / 29.
+    assert cpu["scaling_factor_exact"] == "28/29"
+    b = next(p for p in cpu["processes"] if p["name"] == "B")
+    assert b["response_time_ns"] == 7_250_000 and b["slack_ns"] == -250_000
+    assert b["schedulable"] is False and b["priority"] == 2
+    advice = cpu["explanation"]["advice"]
+    assert advice["fixed_priority_order_exists"] is False
+    assert advice["edf_feasible"] is True
+    cuts = {c["process"]: c["max_execution_time_ns"] for c in advice["execution_time_cuts"]}
+    assert cuts == {"A": 1_875_000, "B": 3_000_000}
+
+
+def test_goto_exact_numbers_and_contract(capsys: pytest.CaptureFixture[str]) -> None:
+    rc, out, _ = analyze(capsys, str(MODELS / "goto_xy.mh"), "--format", "json")
+    assert rc == 0
+    cpu = json.loads(out)["applications"][0]["modes"][0]["processors"][0]
+    expected_keys = {"name", "policy", "total_utilization", "breakdown_utilization",
+                     "scaling_factor", "feasible", "processes", "connections", "flows",
+                     "explanation"}
+    assert expected_keys <= set(cpu)
+    proc_keys = {"name", "period_ns", "deadline_ns", "execution_time_ns",
+                 "effective_execution_time_ns", "priority", "response_time_ns", "slack_ns",
+                 "schedulable", "max_execution_time_ns"}
+    procs = {p["name"]: p for p in cpu["processes"]}
+    for p in procs.values():
+        assert proc_keys <= set(p)
+        for k, v in p.items():
+            if k.endswith("_ns"):
+                assert v is None or isinstance(v, int), (k, v)
+    # effective = declared + 2 x 20 us context switch + 10 us dispatch
+    assert procs["steer"]["effective_execution_time_ns"] == 37 * MS + 50 * US
+    assert procs["localize"]["effective_execution_time_ns"] == 15 * MS + 50 * US
+    # hand-computed RTA: R_steer = 37.05; R_localize = 15.05 + 37.05; R_goal = 1.05 + both
+    assert procs["steer"]["response_time_ns"] == 37_050_000
+    assert procs["localize"]["response_time_ns"] == 52_100_000
+    assert procs["goal_input"]["response_time_ns"] == 53_150_000
+    assert [procs[n]["priority"] for n in ("steer", "localize", "goal_input")] == [1, 2, 3]
+    conns = {(c["source"], c["destination"]): c for c in cpu["connections"]}
+    goal = conns[("goal_input.goal", "steer.goal")]
+    assert goal["sampling"] == "over-sampling" and goal["slots"] == 2
+    assert (goal["min_age_ns"], goal["max_age_ns"]) == (500 * MS, 900 * MS)
+
+
+def test_paper_header_form(capsys: pytest.CaptureFixture[str]) -> None:
+    rc, out, _ = analyze(capsys, str(MODELS / "goto_xy.mh"))
+    assert rc == 0
+    lines = out.splitlines()
+    assert lines[0] == "Processor robot_cpu (rate monotonic)"
+    assert lines[1].startswith("  Total utilization = ") and lines[1].endswith("%")
+    assert lines[2].startswith("  Breakdown utilization = ")
+    assert lines[3] == "  Processor schedule is feasible"
+
+
+def test_exploring_robot_pair(capsys: pytest.CaptureFixture[str]) -> None:
+    rc, out, _ = analyze(capsys, str(MODELS / "explore_near_moveto.mh"))
+    assert rc == 3 and "home misses its deadline" in out
+    rc, out, _ = analyze(capsys, str(MODELS / "explore_detect_goto.mh"))
+    assert rc == 0 and "Processor schedule is feasible" in out
+
+
+def test_exit_codes(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    assert analyze(capsys, str(ROOT / "tests" / "cases" / "times.mh"))[0] == 1
+    assert analyze(capsys, str(tmp_path / "missing.mh"))[0] == 1
+    assert analyze(capsys)[0] == 2
+    rc, _, err = analyze(capsys, str(MODELS / "goto_xy.mh"), "--mode", "nope")
+    assert rc == 2 and "[MH503]" in err
