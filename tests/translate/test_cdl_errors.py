@@ -163,3 +163,10 @@ def test_mangled_input_never_raises(lib: Path, tmp_path: Path, cut: int, junk: b
     for e in d.errors:
         assert _RENDER.match(e.render()), e.render()
     assert nets == [] or not d.errors
+
+
+def test_misspelled_input_is_a_warning(lib: Path, tmp_path: Path) -> None:
+    text = states("society[Start]|Start| = [ SCALE(v = Stop, k = {2}, kk = {3}) ]")
+    nets, d = expand(lib, tmp_path, text)
+    assert len(nets) == 1 and not d.errors
+    assert [(w.span.line, w.code) for w in d.warnings] == [(3, "ML210")]

@@ -192,7 +192,11 @@ class Emitter:
         params = {p.name: p for p in cls.params}
         given: set[str] = set()
         for e in holder.entries:
-            if e.name is None or e.name not in params:
+            if e.name is None or e.name.startswith("%") or e.name == "bound_to":
+                continue
+            if e.name not in params:
+                self.diags.warning(e.span, codes.CDL_UNKNOWN_INPUT.code,
+                                   f"'{e.name}' is no input of {cls.name}; ignored")
                 continue
             p = params[e.name]
             if not p.is_list and e.name in given:
