@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from metah_py.analysis.system import AnalysisConfig, analyse_system
 from metah_py.diagnostics import Diagnostics
 from metah_py.model import ExecTime
 from metah_py.translate import cnl
@@ -53,6 +54,11 @@ def test_expected_network_translates(cdl: str, robot: str, json_path: str,
     assert len(app.modes) == sum(len(f.states) for f in net.fsas)
     if app.modes:
         assert sum(m.initial for m in app.modes) == 1
+    # metah analyze reports every mode (one "default" mode without FSAs)
+    report = analyse_system(trs[0].system, AnalysisConfig(sensitivity=False, advice=False))
+    (app_report,) = report.applications
+    expected_modes = [m.name for m in app.modes] or ["default"]
+    assert [m.name for m in app_report.modes] == expected_modes
     # every node is in exactly one process
     placed = [n.name for p in trs[0].system.processes for n in p.nodes or ()]
     assert len(placed) == len(set(placed)) == len(net.nodes)
