@@ -52,6 +52,7 @@ def _expand(path: Path, library: Path, diags: Diagnostics) -> list[Network]:
         return []
     fid = world.load_file(parsed)
     world.resolve_pending()
+    world.check_file(fid)
     if diags.has_errors:
         return []
     roots = world.roots[fid]

@@ -360,6 +360,24 @@ class World:
         return Unresolved(name, codes.CDL_UNKNOWN_NAME.code,
                           f"unknown agent, assemblage or class '{name}'", span)
 
+    def check_file(self, fid: int) -> None:
+        """Report every unresolved name and unknown class written in file ``fid``.
+
+        MissionLab resolves names while it parses, so a bad name anywhere in the
+        mission is an error, reachable or not. (Library files are only checked where
+        the expansion reaches them.)
+        """
+        for inst in self.all_insts:
+            if inst.ctx.file != fid:
+                continue
+            if inst.kind != "group" and self.class_of(inst) is None:
+                self.diags.error(inst.span, codes.CDL_UNKNOWN_NAME.code,
+                                 f"unknown agent class '{inst.cls_name}'")
+            for e in inst.entries:
+                v = e.value
+                if isinstance(v, Unresolved):
+                    self.diags.error(v.span, v.code, v.message)
+
     def class_of(self, inst: Inst) -> ClassDef | None:
         """The class of a call / BP instance (looked up once, in the instance's scope)."""
         if inst.cls is None and inst.kind != "group":
