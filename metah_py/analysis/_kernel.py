@@ -11,8 +11,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+_np: Any
 try:  # numpy comes with matplotlib; the pure-Python path is the fallback.
-    import numpy as _np
+    import numpy
+
+    _np = numpy
 except ImportError:  # pragma: no cover - exercised only without numpy
     _np = None
 

@@ -35,9 +35,12 @@ from typing import Any
 from metah_py.analysis._kernel import Demand
 from metah_py.analysis.taskset import TaskSet, exact_ratio_sum
 
-try:
-    import numpy as _np
-except ImportError:  # pragma: no cover
+_np: Any
+try:  # numpy comes with matplotlib; the pure-Python path is the fallback.
+    import numpy
+
+    _np = numpy
+except ImportError:  # pragma: no cover - exercised only without numpy
     _np = None
 
 __all__ = [

@@ -121,12 +121,11 @@ def fp_sensitivity(ts: TaskSet, order: Sequence[int] | None = None,
             ok, _ = level_schedulable(ti.cost_ns, ti.period_ns, ti.deadline_ns, demand, r)
             if ok:
                 continue
-            assert best.value is not None
             res = fp_level_limit(a, b, periods, ti.deadline_ns, r, cap=best.value)
             if res.status is not LimitStatus.BOUNDED or res.value is None or res.value < 0:
                 best, best_name = res, ti.name
                 break
-            if res.value < best.value:
+            if best.value is None or res.value < best.value:
                 best, best_name = res, ti.name
                 x = _floor(res.value)
         out[tk.name] = _make(tk.name, tk.wcet_ns, best, best_name)

@@ -1,0 +1,109 @@
+"""Typed explanations and computed advice for one task set.
+
+:func:`explain` runs the exact test of the set's policy and, when asked, the advice that
+would make an infeasible set feasible: the uniform wcet scaling factor (breakdown,
+Lehoczky, Sha & Ding 1989), the per-task wcet each task could have alone (sensitivity), a
+fixed-priority order found by Audsley's algorithm, and the EDF verdict.  Everything is
+frozen data; rendering is the caller's business.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from metah_py.analysis.audsley import PriorityAssignment, audsley
+from metah_py.analysis.breakdown import Breakdown, edf_breakdown, fp_breakdown
+from metah_py.analysis.edf import EdfResult, edf_demand_test
+from metah_py.analysis.rta import Interference, ResponseTime, RtaResult, response_times
+from metah_py.analysis.sensitivity import Sensitivity, edf_sensitivity, fp_sensitivity
+from metah_py.analysis.taskset import Policy, TaskSet
+from metah_py.analysis.utilization import UtilizationInfo, utilization_info
+
+__all__ = ["Advice", "Explanation", "Miss", "WcetCut", "explain"]
+
+
+@dataclass(frozen=True, slots=True)
+class Miss:
+    """One task that can miss its deadline (fixed priority)."""
+
+    task: str
+    deadline_ns: int
+    response_ns: int | None
+    """Worst-case response; ``None`` when unbounded (level utilization > 1)."""
+    lateness_ns: int | None
+    """``response - deadline`` (> 0), ``None`` when unbounded."""
+    busy_period_ns: int | None
+    critical_job: int | None
+    interference: tuple[Interference, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class WcetCut:
+    """The wcet one task would need, all others unchanged, for the set to be feasible."""
+
+    task: str
+    wcet_ns: int
+    max_wcet_ns: int
+    cut_ns: int
+    """``wcet - max_wcet`` (> 0): how much to remove from this task alone."""
+
+
+@dataclass(frozen=True, slots=True)
+class Advice:
+    """What would make the set schedulable."""
+
+    scaling: Breakdown
+    """Uniform scaling: all wcets times ``scaling.scaling_factor`` (< 1 = a cut)."""
+    wcet_cuts: tuple[WcetCut, ...]
+    """Single-task cuts that suffice, by increasing cut."""
+    audsley: PriorityAssignment | None
+    """For fixed priority: does any fixed-priority order work (and which)?"""
+    edf: EdfResult
+    """Would EDF schedule the set as it is?"""
+
+
+@dataclass(frozen=True, slots=True)
+class Explanation:
+    """Verdict of one task set and its explanation."""
+
+    policy: Policy
+    schedulable: bool
+    utilization: UtilizationInfo
+    rta: RtaResult | None
+    """Fixed priority: all response times (with busy windows and interference)."""
+    edf: EdfResult | None
+    """EDF: the processor-demand verdict (first violating deadline when infeasible)."""
+    misses: tuple[Miss, ...]
+    """Fixed priority: the tasks that may miss, by priority."""
+    advice: Advice | None
+    """Present when the set is infeasible and advice was requested."""
+
+
+def _miss(r: ResponseTime) -> Miss:
+    return Miss(r.task, r.deadline_ns, r.response_ns, r.lateness_ns, r.busy_period_ns,
+                r.critical_job, r.interference)
+
+
+def _cuts(sens: tuple[Sensitivity, ...]) -> tuple[WcetCut, ...]:
+    cuts = [WcetCut(s.task, s.wcet_ns, s.max_wcet_ns, s.wcet_ns - s.max_wcet_ns)
+            for s in sens if s.max_wcet_ns is not None and s.max_wcet_ns < s.wcet_ns]
+    return tuple(sorted(cuts, key=lambda c: (c.cut_ns, c.task)))
+
+
+def explain(ts: TaskSet, *, advice: bool = True) -> Explanation:
+    """Exact verdict of ``ts`` under its policy, with advice when infeasible."""
+    info = utilization_info(ts)
+    edf = edf_demand_test(ts)
+    if ts.policy is Policy.EDF:
+        ok = edf.feasible
+        adv = None
+        if advice and not ok:
+            adv = Advice(edf_breakdown(ts), _cuts(edf_sensitivity(ts)), None, edf)
+        return Explanation(ts.policy, ok, info, None, edf, (), adv)
+    rta = response_times(ts)
+    ok = rta.schedulable
+    misses = tuple(_miss(r) for r in rta.misses)
+    adv = None
+    if advice and not ok:
+        adv = Advice(fp_breakdown(ts), _cuts(fp_sensitivity(ts)), audsley(ts), edf)
+    return Explanation(ts.policy, ok, info, rta, None, misses, adv)

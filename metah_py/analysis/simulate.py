@@ -1,0 +1,293 @@
+"""An exact event-driven uniprocessor schedule simulator (preemptive FP and EDF).
+
+Written independently of the analyses (it shares only the task model) so that property
+tests can check one against the other.  Time jumps from event to event -- releases and
+completions -- with integer nanoseconds; there is no time stepping.
+
+Semantics
+---------
+* Task ``j`` releases job ``k = 0, 1, ...`` at ``offset_j + k T_j`` with absolute deadline
+  ``release + D_j``; the job needs ``wcet + overhead`` (or ``bcet + overhead`` with
+  ``execution="bcet"``; ``bcet`` defaults to ``wcet``) of processor time.
+* Fixed priority: the ready job of the highest-priority task runs (order =
+  ``TaskSet.order``); jobs of one task run in release order.  EDF: the ready job with the
+  earliest absolute deadline runs; equal deadlines -> the task earlier in
+  ``TaskSet.order`` (deadline-monotonic for an EDF set), then the earlier job.  A job
+  released at the instant another completes is considered together with the other ready
+  jobs (no spurious one-instant slices).  Scheduling decisions cost nothing (the
+  per-job overhead models them).
+* A job that misses its deadline keeps running to completion; the miss is recorded.
+* Horizon: jobs released in ``[0, horizon)`` are *measured*.  Default horizon: the
+  hyperperiod ``H`` for synchronous release, ``O_max + 2H`` with offsets (Leung &
+  Whitehead 1982: the schedule is periodic from ``O_max + H`` on, so that window contains
+  every steady-state job pattern).  Releases continue past the horizon (they interfere)
+  until every measured job has completed, or until ``horizon + drain_ns`` (default: one
+  more horizon) -- whichever is first.  With synchronous release and ``U <= 1`` no work is
+  pending at ``H`` (the work released in ``[t0, H)`` after the last idle instant ``t0`` is at
+  most ``U (H - t0)``), so the drain is empty and the result is the exact periodic schedule.
+  Measured jobs still unfinished at the end are reported with ``completion_ns=None``.
+"""
+
+from __future__ import annotations
+
+import enum
+import heapq
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Literal
+
+from metah_py.analysis.taskset import Policy, TaskSet, hyperperiod
+
+__all__ = [
+    "EventKind",
+    "JobRecord",
+    "SimEvent",
+    "SimulationResult",
+    "Slice",
+    "TaskStats",
+    "default_horizon",
+    "simulate",
+]
+
+
+class EventKind(enum.Enum):
+    """Kinds of instantaneous events."""
+
+    RELEASE = "release"
+    MISS = "miss"
+    """At the absolute deadline of a job that had not completed by then."""
+
+
+@dataclass(frozen=True, slots=True)
+class Slice:
+    """A maximal interval during which one job ran without interruption."""
+
+    task: str
+    job: int
+    start_ns: int
+    end_ns: int
+
+
+@dataclass(frozen=True, slots=True)
+class SimEvent:
+    """A release or a deadline miss."""
+
+    kind: EventKind
+    task: str
+    job: int
+    time_ns: int
+
+
+@dataclass(frozen=True, slots=True)
+class JobRecord:
+    """One measured job."""
+
+    task: str
+    job: int
+    release_ns: int
+    deadline_ns: int
+    """Absolute deadline."""
+    completion_ns: int | None
+    """``None`` if still unfinished when the simulation stopped."""
+
+    @property
+    def response_ns(self) -> int | None:
+        """``completion - release``."""
+        return None if self.completion_ns is None else self.completion_ns - self.release_ns
+
+    @property
+    def missed(self) -> bool:
+        """Completed after its deadline, or unfinished past it."""
+        return self.completion_ns is None or self.completion_ns > self.deadline_ns
+
+
+@dataclass(frozen=True, slots=True)
+class TaskStats:
+    """Per-task summary over the measured jobs."""
+
+    task: str
+    jobs: int
+    completed: int
+    misses: int
+    """Measured jobs that completed late or are unfinished."""
+    max_response_ns: int | None
+    mean_response_ns: Fraction | None
+    """Exact mean over completed jobs."""
+
+
+@dataclass(frozen=True, slots=True)
+class SimulationResult:
+    """Everything the simulator observed; slices/events/jobs empty unless recorded."""
+
+    policy: Policy
+    horizon_ns: int
+    end_ns: int
+    """Time the simulation stopped (>= horizon when draining)."""
+    complete: bool
+    """All measured jobs completed."""
+    stats: tuple[TaskStats, ...]
+    """Declaration order."""
+    jobs_simulated: int
+    """All jobs released (measured or not)."""
+    slices: tuple[Slice, ...]
+    events: tuple[SimEvent, ...]
+    """Releases and misses, by time."""
+    jobs: tuple[JobRecord, ...]
+    """Measured jobs, by (release, declaration index)."""
+
+    @property
+    def misses(self) -> int:
+        """Total measured jobs that missed."""
+        return sum(s.misses for s in self.stats)
+
+    def of(self, name: str) -> TaskStats:
+        """Stats of the task called ``name``."""
+        for s in self.stats:
+            if s.task == name:
+                return s
+        raise KeyError(name)
+
+
+def default_horizon(ts: TaskSet) -> int:
+    """``H`` for synchronous release, ``O_max + 2H`` with offsets (see module docstring)."""
+    h = hyperperiod(ts.tasks)
+    o = max((t.offset_ns for t in ts.tasks), default=0)
+    return h if o == 0 else o + 2 * h
+
+
+def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None = None,
+             record: bool = True, execution: Literal["wcet", "bcet"] = "wcet"
+             ) -> SimulationResult:
+    """Simulate ``ts`` under its policy (see the module docstring for the exact rules).
+
+    ``record=False`` skips slices, events and job records (statistics only; fastest).
+    """
+    tasks = ts.tasks
+    n = len(tasks)
+    horizon = default_horizon(ts) if horizon_ns is None else horizon_ns
+    stop = horizon + (horizon if drain_ns is None else drain_ns)
+    rank = [0] * n
+    for r, idx in enumerate(ts.order):
+        rank[idx] = r
+    edf = ts.policy is Policy.EDF
+    periods = [t.period_ns for t in tasks]
+    rel_dl = [t.deadline_ns for t in tasks]
+    if execution == "bcet":
+        costs = [(t.wcet_ns if t.bcet_ns is None else t.bcet_ns) + t.overhead_ns
+                 for t in tasks]
+    else:
+        costs = [t.cost_ns for t in tasks]
+    names = [t.name for t in tasks]
+
+    n_jobs = [0] * n
+    n_done = [0] * n
+    n_miss = [0] * n
+    max_resp = [-1] * n
+    sum_resp = [0] * n
+    pending = 0  # measured jobs not yet complete
+    released = 0
+    slices: list[Slice] = []
+    events: list[SimEvent] = []
+    records: list[JobRecord] = []
+    # release heap: (time, rank, task)
+    rel: list[tuple[int, int, int]] = [(t.offset_ns, rank[i], i) for i, t in enumerate(tasks)]
+    heapq.heapify(rel)
+    job_idx = [0] * n
+    # ready heap entries: [key0, key1, key2, task, release, deadline, remaining, measured,
+    # job]; FP key (rank, job, 0), EDF key (deadline, rank, job) -- unique per job.
+    ready: list[list[int]] = []
+    cur_task, cur_job, cur_start = -1, -1, 0
+    now = 0
+    inf = stop + 1
+
+    def done(entry: list[int], at: int) -> None:
+        i = entry[3]
+        resp = at - entry[4]
+        n_done[i] += 1
+        sum_resp[i] += resp
+        if resp > max_resp[i]:
+            max_resp[i] = resp
+        late = at > entry[5]
+        if late:
+            n_miss[i] += 1
+        if record:
+            records.append(JobRecord(names[i], entry[8], entry[4], entry[5], at))
+            if late:
+                events.append(SimEvent(EventKind.MISS, names[i], entry[8], entry[5]))
+
+    while True:
+        # release everything due now
+        while rel and rel[0][0] <= now:
+            rt, _, i = heapq.heappop(rel)
+            k = job_idx[i]
+            job_idx[i] = k + 1
+            d = rt + rel_dl[i]
+            released += 1
+            measured = rt < horizon
+            if record:
+                events.append(SimEvent(EventKind.RELEASE, names[i], k, rt))
+            entry = [d, rank[i], k] if edf else [rank[i], k, 0]
+            entry += (i, rt, d, costs[i], 1 if measured else 0, k)
+            if measured:
+                n_jobs[i] += 1
+                if costs[i] == 0:
+                    done(entry, rt)
+                else:
+                    pending += 1
+            if costs[i] != 0:
+                heapq.heappush(ready, entry)
+            nxt = rt + periods[i]
+            if nxt < stop:
+                heapq.heappush(rel, (nxt, rank[i], i))
+        if pending == 0 and now >= horizon:
+            break
+        next_rel = rel[0][0] if rel else inf
+        if not ready:
+            if next_rel >= inf:
+                break
+            if record and cur_task >= 0:
+                slices.append(Slice(names[cur_task], cur_job, cur_start, now))
+            cur_task = -1
+            now = next_rel
+            continue
+        top = ready[0]
+        i = top[3]
+        if record and (i != cur_task or top[8] != cur_job):
+            if cur_task >= 0 and now > cur_start:
+                slices.append(Slice(names[cur_task], cur_job, cur_start, now))
+            cur_task, cur_job, cur_start = i, top[8], now
+        finish = now + top[6]
+        limit = next_rel if next_rel < stop else stop
+        if finish > limit:
+            top[6] -= limit - now
+            now = limit
+            if limit >= stop:
+                break
+            continue
+        now = finish
+        heapq.heappop(ready)
+        top[6] = 0
+        if top[7]:
+            done(top, now)
+            pending -= 1
+    if record and cur_task >= 0 and now > cur_start:
+        slices.append(Slice(names[cur_task], cur_job, cur_start, now))
+    for e in ready:
+        if e[7]:
+            n_miss[e[3]] += 1
+            if record:
+                records.append(JobRecord(names[e[3]], e[8], e[4], e[5], None))
+                if e[5] < now:
+                    events.append(SimEvent(EventKind.MISS, names[e[3]], e[8], e[5]))
+    stats = tuple(
+        TaskStats(names[i], n_jobs[i], n_done[i], n_miss[i],
+                  max_resp[i] if max_resp[i] >= 0 else None,
+                  Fraction(sum_resp[i], n_done[i]) if n_done[i] else None)
+        for i in range(n)
+    )
+    if record:
+        pos = {name: i for i, name in enumerate(names)}
+        events.sort(key=lambda e: (e.time_ns, e.kind is EventKind.RELEASE, rank[pos[e.task]]))
+        records.sort(key=lambda r: (r.release_ns, pos[r.task]))
+    return SimulationResult(ts.policy, horizon, now, pending == 0, stats, released,
+                            tuple(slices), tuple(events), tuple(records))
