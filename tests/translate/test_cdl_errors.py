@@ -95,6 +95,10 @@ CASES = [
                                                         " w = FSA("), (2, 42, "ML207")),
     ("instantiation cycle", "instGroup $G from [ $G ];\n" + states("society[Start] = $G"),
      (1, 1, "ML211")),
+    ("cycle through a copied sub-tree",
+     "instGroup $G from [ %k = {1}, [ $G ] ];\n"
+     + states("society[Start] = [ %k = {2}, $G ], society[S2] = [ %k = {3}, $G ]"),
+     (1, 1, "ML211")),
     ("broken nesting", states("society[Start]|Start| = [ [ Stop ]"), (3, 35, "ML101")),
     ("truncated file", states(GOOD_STATES)[:70], (2, 56, "ML101")),
     ("unknown statement keyword", "defWidget number X();\n" + states(GOOD_STATES),

@@ -25,7 +25,7 @@ from metah_py.translate.network import (
 )
 
 from . import ast
-from .expand import Robot
+from .expand import Robot, bound_device
 from .world import ClassDef, Entry, Inst, Rule, Unresolved, Value, World
 
 _FSA_SECTIONS = ("once", "header", "body")
@@ -334,13 +334,6 @@ def is_bp(world: World, inst: Inst) -> bool:
 def members(inst: Inst) -> list[Inst]:
     """The member agents of a group (its items that are agents, not ``name = value``)."""
     return [e.value for e in inst.entries if e.name is None and isinstance(e.value, Inst)]
-
-
-def bound_device(bp: Inst) -> Inst | None:
-    for e in bp.entries:
-        if e.name == "bound_to" and isinstance(e.value, Inst):
-            return e.value
-    return None
 
 
 def task_name(inst: Inst) -> str:

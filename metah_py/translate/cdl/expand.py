@@ -19,7 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from metah_py import codes
-from metah_py.diagnostics import Diagnostics, Span
+from metah_py.diagnostics import Diagnostics
 
 from . import ast
 from .world import Entry, Inst, Rule, Unresolved, World
@@ -75,7 +75,7 @@ def find_robots(world: World, root: Inst, diags: Diagnostics) -> list[Robot]:
 
 
 def _robot(world: World, bp: Inst, diags: Diagnostics) -> Robot:
-    call = _bound_device(bp)
+    call = bound_device(bp)
     if call is None:
         diags.error(bp.span, codes.CDL_UNBOUND_BP.code,
                     f"robot binding point '{bp.label}' is not bound to a robot")
@@ -96,7 +96,7 @@ def _robot(world: World, bp: Inst, diags: Diagnostics) -> Robot:
     return Robot(name, bp, call, tuple(members))
 
 
-def _bound_device(bp: Inst) -> Inst | None:
+def bound_device(bp: Inst) -> Inst | None:
     for e in bp.entries:
         if e.name == "bound_to" and isinstance(e.value, Inst):
             return e.value
@@ -142,31 +142,34 @@ class Duplicator:
         else:
             e.value = dup
 
-    def copy(self, inst: Inst, depth: int = 0) -> Inst:
-        """A complete deep copy (tree copy) with fresh anonymous names."""
-        w = self.world
-        dup = w.new_inst(inst.kind, None, inst.cls_name, inst.ctx, inst.desc, inst.span)
-        dup.cls = inst.cls
-        dup.label = inst.label if not inst.label.startswith("$") else dup.name
-        if depth > 200:  # a cycle; the emitter reports it
+    def copy(self, inst: Inst) -> Inst:
+        """A complete deep copy (a tree copy) with fresh anonymous names.
+
+        A reference back into the sub-tree being copied (an instantiation cycle) keeps
+        pointing at the original, so the emitter still sees and reports the cycle.
+        """
+        active: set[int] = set()
+
+        def rec(node: Inst) -> Inst:
+            if node.uid in active:
+                return node
+            active.add(node.uid)
+            w = self.world
+            dup = w.new_inst(node.kind, None, node.cls_name, node.ctx, node.desc, node.span)
+            dup.cls = node.cls
+            dup.label = node.label if not node.label.startswith("$") else dup.name
+            for e in node.entries:
+                v = e.value
+                nv: ast.Const | Inst | Rule | Unresolved | None = v
+                if isinstance(v, Inst):
+                    nv = rec(v)
+                    self.users[nv.uid] = self.users.get(nv.uid, 0) + 1
+                elif isinstance(v, Rule):
+                    g = rec(v.group)
+                    self.users[g.uid] = self.users.get(g.uid, 0) + 1
+                    nv = Rule(g, v.state, v.desc, v.span)
+                dup.entries.append(Entry(e.name, e.index, nv, e.desc, e.span))
+            active.discard(node.uid)
             return dup
-        for e in inst.entries:
-            v = e.value
-            nv: ast.Const | Inst | Rule | Unresolved | None = v
-            if isinstance(v, Inst):
-                nv = self.copy(v, depth + 1)
-                self.users[nv.uid] = 1
-            elif isinstance(v, Rule):
-                g = self.copy(v.group, depth + 1)
-                self.users[g.uid] = 1
-                nv = Rule(g, v.state, v.desc, v.span)
-            dup.entries.append(Entry(e.name, e.index, nv, e.desc, e.span))
-        return dup
 
-
-def report_unresolved(v: Unresolved, diags: Diagnostics) -> None:
-    diags.error(v.span, v.code, v.message)
-
-
-def span_of(inst: Inst) -> Span:
-    return inst.span
+        return rec(inst)

@@ -141,7 +141,6 @@ class _Pending:
     name: str
     ctx: Ctx
     span: Span
-    holder: Inst | None
 
 
 @dataclass
@@ -300,7 +299,7 @@ class World:
         if a.kind == "ref":
             # Placeholder; the caller's entry is patched after loading.
             assert entry is not None
-            self.pending.append(_Pending(entry, a.name, ctx, a.span, None))
+            self.pending.append(_Pending(entry, a.name, ctx, a.span))
             return _PLACEHOLDER
         name = a.inlines[-1] if a.inlines else None
         inst = self.new_inst(a.kind, name, a.name, ctx, a.desc, a.span)
