@@ -45,6 +45,7 @@ from metah_py.translate.network import (
 SECTION_WORDS = ("once", "header", "body")
 _END_WORDS = ("header", "body", "pend")
 _PROC_START = re.compile(r"^\s*(nprocedure|procedure)\b")
+_LINE_COMMENT = re.compile(r"\s*//.*$")
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,7 +85,8 @@ def prescan(text: str, path: str, diags: Diagnostics) -> tuple[str, list[RawProc
     A procedure starts at a line whose first word is ``procedure`` or ``nprocedure``
     (outside a ``/* */`` comment). Its signature runs until a line whose first word is a
     section keyword (``once``, ``header``, ``body``) or ``pend``; from there every line is
-    raw C++ until a line holding only ``header``, ``body`` or ``pend``. Code written on a
+    raw C++ until a line holding only ``header``, ``body`` or ``pend`` (a trailing ``//``
+    comment allowed). Code written on a
     section keyword's own line (``body x = 1;``) is raw code of that section.
     """
     lines = text.split("\n")
@@ -125,6 +127,7 @@ def prescan(text: str, path: str, diags: Diagnostics) -> tuple[str, list[RawProc
             out.append(line)
             continue
         # raw C++
+        stripped = _LINE_COMMENT.sub("", stripped).rstrip()
         if stripped in _END_WORDS:
             if stripped == "pend":
                 procs.append(RawProcedure(start_line, _freeze(current)))
@@ -214,7 +217,7 @@ class _Parsed:
 
     def span(self, obj: Any) -> Span:
         pos = getattr(obj, "_tx_position", None)
-        if pos is None:
+        if pos is None or self.parser is None:
             return Span(self.path)
         line, col = self.parser.pos_to_linecol(pos)
         return Span(self.path, line, col)
@@ -239,7 +242,8 @@ def _parse_text(text: str, path: str, diags: Diagnostics) -> _Parsed | None:
     if len(diags.errors) > before:
         return None
     try:
-        tree = _metamodel().model_from_str(masked, file_name=path)
+        # textX reads ``file_name`` from disk when the string is empty: never pass one.
+        tree = _metamodel().model_from_str(masked or "\n", file_name=path)
     except TextXError as exc:
         line = int(getattr(exc, "line", 0) or 0)
         col = int(getattr(exc, "col", 0) or 0)
@@ -248,7 +252,15 @@ def _parse_text(text: str, path: str, diags: Diagnostics) -> _Parsed | None:
     except RecursionError:
         diags.error(Span(path, 1, 1), codes.CNL_SYNTAX.code, "input is nested too deeply")
         return None
+    if not hasattr(tree, "items"):  # textX gives a bare string for an empty model
+        return _Parsed(path, _Empty(), raw, None)
     return _Parsed(path, tree, raw, tree._tx_parser)
+
+
+class _Empty:
+    """Stand-in for the textX model of a file with no statements."""
+
+    items: list[Any] = []  # noqa: RUF012 - never mutated
 
 
 def _syntax_message(exc: TextXError) -> str:

@@ -26,14 +26,20 @@ def require_mlab() -> Path:
     return d
 
 
-def ok_rows() -> list[tuple[str, str, str]]:
-    """(cdl_path, robot, json path) of every network MissionLab produced; [] if absent."""
+def rows(result: str = "ok") -> list[tuple[str, str, str]]:
+    """(cdl_path, robot, json path) of every INDEX.tsv row whose ``mlab_result`` is
+    ``result`` (``ok``, ``fails``, ``no-robot``); [] if the corpus is absent."""
     index = mlab_dir() / "expected" / "INDEX.tsv"
     if not index.is_file():
         return []
-    rows = []
+    out = []
     for line in index.read_text(encoding="utf-8").splitlines()[1:]:
-        cols = line.split("\t")
-        if len(cols) >= 8 and cols[6] == "ok":
-            rows.append((cols[0], cols[1], cols[7]))
-    return rows
+        cols = line.split("\t") + [""] * 8
+        if cols[6] == result:
+            out.append((cols[0], cols[1], cols[7]))
+    return out
+
+
+def ok_rows() -> list[tuple[str, str, str]]:
+    """(cdl_path, robot, json path) of every network MissionLab produced; [] if absent."""
+    return rows("ok")

@@ -263,3 +263,22 @@ def test_network_json_from_cdl_matches_expected_counts(
         .read_text())
     assert len(net["nodes"]) == expected["counts"]["nodes"]
     assert len(net["links"]) == expected["counts"]["links"]
+
+
+NOT_OK = ([r[0] for r in mlab_paths.rows("fails") + mlab_paths.rows("no-robot")]
+          or ["<corpus absent>"])
+
+
+@pytest.mark.parametrize("mission", NOT_OK)
+def test_missions_without_network_exit_1(mission: str, tmp_path: Path,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    """MissionLab itself rejects these (``fails``) or they have no robot (``no-robot``)."""
+    d = mlab_paths.require_mlab()
+    out_dir = tmp_path / "out"
+    rc, out, err = run(capsys, "translate", d / "cdl" / mission, "--library", d / "library",
+                       "--profile", mlab_paths.ROOT / "models" / "profiles" / "pioneer.toml",
+                       "-o", out_dir)
+    assert rc == 1, err
+    assert located(err)
+    assert out == ""
+    assert not out_dir.exists()
