@@ -273,3 +273,27 @@ def test_group_source_is_its_single_non_void_member(lib: Path, tmp_path: Path) -
     (net,) = nets
     assert [n.proc for n in net.nodes] == ["DRIVE", "NOOP"]
     assert net.inputs_of(net.nodes[0].name)[0].source.node == net.nodes[1].name
+
+
+def test_library_cache_unwritable_or_corrupt(lib: Path, tmp_path: Path,
+                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    """The library cache is an optimisation only: a bad cache folder changes nothing."""
+    from metah_py.translate.cdl import library
+
+    text = mission(fsa("society[Start]|Start| = [ Go ]"))
+    blocker = tmp_path / "not-a-dir"
+    blocker.write_text("x", encoding="utf-8")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocker))
+    monkeypatch.setattr(library, "_memory", {})
+    nets, d = run(lib, tmp_path, text)
+    assert len(nets) == 1 and not d.items
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("XDG_CACHE_HOME", str(cache))
+    monkeypatch.setattr(library, "_memory", {})
+    run(lib, tmp_path, text)
+    (written,) = (cache / "metah-py").glob("*.pickle")
+    written.write_bytes(b"not a pickle")
+    monkeypatch.setattr(library, "_memory", {})
+    nets2, d2 = run(lib, tmp_path, text)
+    assert len(nets2) == 1 and not d2.items
+    assert [n.proc for n in nets2[0].nodes] == [n.proc for n in nets[0].nodes]
