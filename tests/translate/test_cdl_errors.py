@@ -130,7 +130,7 @@ def test_binary_junk(lib: Path, tmp_path: Path) -> None:
 def test_missing_mission_file(lib: Path, tmp_path: Path) -> None:
     d = Diagnostics()
     assert expand_mission(tmp_path / "nope.cdl", lib, d) == []
-    assert [e.code for e in d.errors] == ["ML103"]
+    assert located(d) == [(1, 1, "ML103")]
 
 
 def test_missing_library_dir(tmp_path: Path) -> None:
@@ -138,7 +138,7 @@ def test_missing_library_dir(tmp_path: Path) -> None:
     p.write_text(states(GOOD_STATES), encoding="utf-8")
     d = Diagnostics()
     assert expand_mission(p, tmp_path / "no-library", d) == []
-    assert [e.code for e in d.errors] == ["ML104"]
+    assert located(d) == [(1, 1, "ML104")]
     assert str(tmp_path / "no-library") in d.errors[0].render()
 
 
@@ -150,6 +150,11 @@ def test_library_without_gen_file(tmp_path: Path) -> None:
     d = Diagnostics()
     assert expand_mission(p, tmp_path / "lib", d) == []
     assert [e.code for e in d.errors] == ["ML104"]
+
+
+def test_absurd_nesting(lib: Path, tmp_path: Path) -> None:
+    nets, d = expand(lib, tmp_path, "[" * 5000 + "Stop" + "]" * 5000)
+    assert nets == [] and located(d) == [(1, 1, "ML101")]
 
 
 def test_good_mission_is_clean(lib: Path, tmp_path: Path) -> None:

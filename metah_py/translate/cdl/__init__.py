@@ -35,7 +35,7 @@ def expand_mission(path: Path, library: Path, diags: Diagnostics) -> list[Networ
         sys.setrecursionlimit(max(limit, 20000))
         nets = _expand(path, library, mine)
     except RecursionError:
-        mine.error(Span(str(path)), codes.CDL_CYCLE.code, "mission nests too deeply")
+        mine.error(Span(str(path), 1, 1), codes.CDL_CYCLE.code, "mission nests too deeply")
         nets = []
     finally:
         sys.setrecursionlimit(limit)

@@ -58,20 +58,20 @@ def _key(files: list[Path]) -> str:
 def load_library(library: Path, diags: Diagnostics) -> World | None:
     """A fresh world holding the loaded library, or None (with ``ML104``) if missing."""
     if not library.is_dir():
-        diags.error(Span(str(library)), codes.CDL_LIBRARY.code,
+        diags.error(Span(str(library), 1, 1), codes.CDL_LIBRARY.code,
                     f"CDL library folder '{library}' does not exist")
         return None
     files = library_files(library)
     missing = [f for f in files if not f.is_file()]
     if missing:
         for f in missing:
-            diags.error(Span(str(f)), codes.CDL_LIBRARY.code,
+            diags.error(Span(str(f), 1, 1), codes.CDL_LIBRARY.code,
                         f"CDL library file '{f.name}' is missing")
         return None
     try:
         key = _key(files)
     except OSError as exc:
-        diags.error(Span(str(library)), codes.CDL_IO.code, f"cannot read library: {exc}")
+        diags.error(Span(str(library), 1, 1), codes.CDL_IO.code, f"cannot read library: {exc}")
         return None
     blob = _memory.get(key)
     if blob is None:

@@ -30,7 +30,8 @@ def read_text(path: Path, diags: Diagnostics) -> str | None:
     try:
         data = path.read_bytes()
     except OSError as exc:
-        diags.error(Span(str(path)), codes.CDL_IO.code, f"cannot read CDL file: {exc.strerror}")
+        diags.error(Span(str(path), 1, 1), codes.CDL_IO.code,
+                    f"cannot read CDL file: {exc.strerror}")
         return None
     try:
         text = data.decode("utf-8")
@@ -69,10 +70,11 @@ def parse_text(text: str, path: str, diags: Diagnostics) -> ast.CdlFile | None:
         line = int(getattr(exc, "line", 0) or 0)
         col = int(getattr(exc, "col", 0) or 0)
         msg = str(getattr(exc, "message", exc)).split(" at position")[0]
-        diags.error(Span(path, line, col), codes.CDL_SYNTAX.code, f"CDL syntax error: {msg}")
+        diags.error(Span(path, max(line, 1), max(col, 1)), codes.CDL_SYNTAX.code,
+                    f"CDL syntax error: {msg}")
         return None
     except RecursionError:
-        diags.error(Span(path), codes.CDL_SYNTAX.code, "CDL syntax error: nesting too deep")
+        diags.error(Span(path, 1, 1), codes.CDL_SYNTAX.code, "CDL syntax error: nesting too deep")
         return None
     return _Lowerer(path, model).file()
 
