@@ -43,19 +43,20 @@ def generate(n: int, seed: int = 1) -> str:
 def main() -> None:
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 5000
     text = generate(n)
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     diags = Diagnostics()
     system = load_text(text, "<bench>", diags)
-    t1 = time.perf_counter()
+    c1, t1 = time.process_time(), time.perf_counter()
     assert system is not None
     problems = validate(system)
-    t2 = time.perf_counter()
+    c2, t2 = time.process_time(), time.perf_counter()
     errors = [d for d in diags.items + problems if d.severity.value == "error"]
     print(f"model: {n} processes, {2 * n} connections, {len(text.splitlines())} lines, "
           f"{len(text) / 1e6:.2f} MB")
-    print(f"parse+lower: {t1 - t0:.3f} s")
-    print(f"validate:    {t2 - t1:.3f} s")
-    print(f"total:       {t2 - t0:.3f} s  (target <= 3 s)  errors: {len(errors)}")
+    print(f"parse+lower: {t1 - t0:.3f} s wall, {c1 - c0:.3f} s cpu")
+    print(f"validate:    {t2 - t1:.3f} s wall, {c2 - c1:.3f} s cpu")
+    print(f"total:       {t2 - t0:.3f} s wall, {c2 - c0:.3f} s cpu  (target <= 3 s)  "
+          f"errors: {len(errors)}")
 
 
 if __name__ == "__main__":
