@@ -69,7 +69,7 @@ def parse_text(text: str, path: str, diags: Diagnostics) -> ast.CdlFile | None:
     except TextXError as exc:
         line = int(getattr(exc, "line", 0) or 0)
         col = int(getattr(exc, "col", 0) or 0)
-        msg = str(getattr(exc, "message", exc)).split(" at position")[0]
+        msg = _friendly(str(getattr(exc, "message", exc)).split(" at position")[0])
         diags.error(Span(path, max(line, 1), max(col, 1)), codes.CDL_SYNTAX.code,
                     f"CDL syntax error: {msg}")
         return None
@@ -77,6 +77,25 @@ def parse_text(text: str, path: str, diags: Diagnostics) -> ast.CdlFile | None:
         diags.error(Span(path, 1, 1), codes.CDL_SYNTAX.code, "CDL syntax error: nesting too deep")
         return None
     return _Lowerer(path, model).file()
+
+
+_RULE_WORDS = {
+    "LocText": "<x,y>",
+    "DescText": "|description|",
+    "ConstText": "{constant}",
+    "NumberText": "number",
+    "LhsName": "name",
+    "Name": "name",
+}
+
+
+def _friendly(msg: str) -> str:
+    """textX's rule names -> CDL words ("Expected LocText or ']'" -> "Expected <x,y> ...")."""
+    head, sep, alts = msg.partition("Expected ")
+    if not sep:
+        return msg
+    words = [_RULE_WORDS.get(a.strip(), a.strip()) for a in alts.split(" or ")]
+    return head + sep + " or ".join(dict.fromkeys(words))
 
 
 def _strip(text: str) -> str:
