@@ -61,7 +61,11 @@ def mlab_index() -> list[tuple[str, str, list[dict[str, str]]]]:
 
 
 def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
-    """Parametrize ``mlab_case`` over the corpus index (one case per mission)."""
+    """Parametrize ``mlab_case`` over the corpus index (one case per mission) and
+    ``mlab_ok_case`` over the missions MissionLab compiled."""
     if "mlab_case" in metafunc.fixturenames:
         cases = mlab_index()
         metafunc.parametrize("mlab_case", cases, ids=[c[0] for c in cases])
+    if "mlab_ok_case" in metafunc.fixturenames:
+        ok = [c for c in mlab_index() if c[1] in ("ok", "missing")]
+        metafunc.parametrize("mlab_ok_case", ok, ids=[c[0] for c in ok])

@@ -11,8 +11,6 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-import pytest
-
 from metah_py.diagnostics import Diagnostics
 from metah_py.translate.cdl import expand_mission
 from metah_py.translate.compare import compare
@@ -86,15 +84,13 @@ def test_sample_coc_duplication_counts(mlab: Path) -> None:
     assert "{1.0}" in weights  # the mission's %avoid_obstacle_gain overrides GoTo's 0.03
 
 
-def test_written_cnl_reads_back(mlab: Path, mlab_case: tuple[str, str, list[dict[str, str]]]
-                                ) -> None:
+def test_written_cnl_reads_back(mlab: Path,
+                                mlab_ok_case: tuple[str, str, list[dict[str, str]]]) -> None:
     """``write_cnl`` output parses with the CNL reader into the same structure."""
     from metah_py.translate.cnl import read_network_text
     from metah_py.translate.cnl_writer import write_cnl
 
-    cdl, kind, _rows = mlab_case
-    if kind != "ok":
-        pytest.skip("no network")
+    cdl, _kind, _rows = mlab_ok_case
     nets, _d = expand(mlab, cdl)
     for net in nets:
         d = Diagnostics()
