@@ -97,13 +97,14 @@ class Emitter:
         return self.world.arch_class(c, self.arch)
 
     def is_void(self, inst: Inst) -> bool:
+        """Whether the agent has no output: actuators, output BPs, robots (or all void)."""
         if inst.kind == "group":
             return all(self.is_void(m) for m in members(inst))
         c = self.world.class_of(inst)
         if c is None:
             return False
-        if inst.kind == "bp" or c.kind in ("actuator", "obp", "rbp", "robot"):
-            return c.out == "void" or c.kind in ("obp", "rbp", "robot", "actuator")
+        if c.kind in ("actuator", "obp", "rbp", "robot"):
+            return True
         return self.world.arch_class(c, self.arch).out == "void"
 
     # -- traversal ---------------------------------------------------------------------
@@ -271,7 +272,7 @@ class Emitter:
         fsa_rules: list[FsaRule] = []
         trig_of: dict[str, list[str]] = {}
         prio: dict[str, int] = {}
-        for i, e in enumerate(rules):
+        for e in rules:
             r = e.value
             if not isinstance(r, Rule):
                 self.diags.error(e.span, codes.CDL_STATEMENT.code,
@@ -292,7 +293,6 @@ class Emitter:
             prio[frm] = pr + 1
             fsa_rules.append(FsaRule(frm, to, trig, len(fsa_rules), pr))
             trig_of.setdefault(frm, []).append(trig)
-            del i
         fsa_states: list[FsaState] = []
         for k, e in enumerate(states):
             beh = e.value
