@@ -2,10 +2,11 @@
 
 The emitter walks the robot from its binding points, depth first and in written
 order, and emits each primitive agent, bound binding point and FSA the first time it
-is reached. Groups, robots and robot binding points are transparent. Inputs follow the
-(architecture) class's parameter order; list inputs repeat in list order. Pushed-up
-values are resolved along the instantiation path, and the candidate closest to the
-root wins (FORMATS.md §4).
+is reached. Groups, robots and robot binding points are transparent. A node's links
+are its written arguments in written order (list inputs repeat), then the class's
+unwritten inputs in class order; this is the order MissionLab writes. Pushed-up values
+are resolved along the instantiation path, and the candidate closest to the root wins
+(FORMATS.md §4).
 """
 
 from __future__ import annotations
@@ -133,6 +134,7 @@ class Emitter:
         return name
 
     def group(self, inst: Inst, path: list[Inst]) -> str | None:
+        """Visit every member; the group stands for its single (non-void) member."""
         for e in inst.entries:
             if isinstance(e.value, Unresolved):
                 self.diags.error(e.value.span, e.value.code, e.value.message)
@@ -156,6 +158,7 @@ class Emitter:
         return name
 
     def bp(self, inst: Inst, path: list[Inst]) -> str | None:
+        """A bound BP: one node named after the BP, with its device's class and inputs."""
         device = bound_device(inst)
         if device is None:
             device = self.robot_device(inst)
@@ -209,6 +212,7 @@ class Emitter:
                 self.missing(name, p, holder, path)
 
     def missing(self, name: str, p: ast.ParamDecl, holder: Inst, path: list[Inst]) -> None:
+        """An unwritten input: the pushed-up parameter of its name, else the default."""
         found = resolve(p.name, path)
         if found is not None:
             self.link(name, p, found[0], holder, path[: found[1] + 1])
@@ -227,6 +231,7 @@ class Emitter:
 
     def source(self, p: ast.ParamDecl, value: Value, holder: Inst,
                path: list[Inst]) -> Source | None:
+        """The link source for one written value (constant, ``{^...}`` or agent)."""
         if isinstance(value, ast.Const):
             if not value.is_up:
                 return Source(const=value.text)
@@ -256,6 +261,7 @@ class Emitter:
 
     # -- FSAs --------------------------------------------------------------------------
     def fsa(self, inst: Inst, cls: ClassDef, path: list[Inst]) -> str | None:
+        """An FSA node, its generated procedure and its state / rule table (§6)."""
         name = self.add_node(inst, "", inst.desc)
         proc = f"{name}_proc"
         self.order[-1] = NetNode(name, proc, inst.desc, inst.span)
