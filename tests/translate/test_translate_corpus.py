@@ -69,3 +69,22 @@ def test_profile_names_are_library_procedures(setup: tuple[Profile, cnl.Procedur
     names = set(prof.exec_procs) | set(prof.period_procs)
     missing = sorted(names - set(index.procedures))
     assert missing == []
+
+
+def test_illustrative_profile_covers_the_corpus(setup: tuple[Profile, cnl.ProcedureIndex]
+                                                ) -> None:
+    """Every corpus robot translates with the illustrative profile alone (no defaults)."""
+    prof, _index = setup
+    no_exec: set[str] = set()
+    no_period: set[str] = set()
+    for _cdl, _robot, json_path in mlab_paths.ok_rows():
+        net = load_network_json(mlab_paths.mlab_dir() / "expected" / json_path)
+        generated = {p.name for p in net.procedures}
+        fed = {lk.node for lk in net.links if lk.source.node is not None}
+        for n in net.nodes:
+            if n.proc not in generated and n.proc not in prof.exec_procs:
+                no_exec.add(n.proc)
+            if n.name not in fed and n.proc not in prof.period_procs:
+                no_period.add(n.proc)
+    assert sorted(no_exec) == []
+    assert sorted(no_period) == []
