@@ -44,8 +44,8 @@ from metah_py.model import (
 from metah_py.translate.cnl import ProcedureIndex
 from metah_py.translate.network import Network
 from metah_py.translate.periods import (
+    Activation,
     Periods,
-    active_nodes,
     derive_periods,
     top_level_fsas,
 )
@@ -287,10 +287,11 @@ def translate_network(
     mode_names = Namer()
     top = top_level_fsas(net)
     initial_fsa = top[0].node if top else None
+    activation = Activation(net)
     for fsa in net.fsas:
         for st in fsa.states:
             mname = mode_names.fresh(f"{fsa.node}_{st.label or st.name}")
-            active = active_nodes(net, fsa, st)
+            active = activation.active(fsa, st)
             procs_on = [p for p in members if any(n in active for n in members[p])]
             pairs: list[tuple[str, str]] = []
             for p in procs_on:

@@ -172,15 +172,26 @@ def _sink_nodes(preds: dict[str, list[str]]) -> list[str]:
     return out
 
 
+class Activation:
+    """The activation rule on one network, with its link graph computed once."""
+
+    def __init__(self, net: Network) -> None:
+        self.preds = node_predecessors(net)
+        self.roots = _sink_nodes(self.preds)
+
+    def active(self, fsa: Fsa | None = None, state: FsaState | None = None) -> set[str]:
+        """Nodes that may run while ``fsa`` is in ``state`` (every node that feeds a
+        consumer-less node when no FSA is constrained)."""
+        preds = self.preds
+        if fsa is not None and state is not None:
+            gated = set(fsa.society) | set(fsa.triggers)
+            keep = {state.behaviour, *state.triggers}
+            inputs = preds[fsa.node]
+            preds = dict(preds)
+            preds[fsa.node] = [p for p in inputs if p in keep or p not in gated]
+        return _closure(preds, self.roots)
+
+
 def active_nodes(net: Network, fsa: Fsa | None = None, state: FsaState | None = None) -> set[str]:
-    """Nodes that may run while ``fsa`` is in ``state`` (all nodes reachable upstream of the
-    consumer-less nodes when no FSA is constrained)."""
-    preds = node_predecessors(net)
-    roots = _sink_nodes(preds)
-    if fsa is not None and state is not None:
-        gated = set(fsa.society) | set(fsa.triggers)
-        keep = {state.behaviour, *state.triggers}
-        others = [p for p in preds[fsa.node] if p not in gated]
-        preds = dict(preds)
-        preds[fsa.node] = [p for p in preds[fsa.node] if p in keep] + others
-    return _closure(preds, roots)
+    """Nodes that may run while ``fsa`` is in ``state`` (see :class:`Activation`)."""
+    return Activation(net).active(fsa, state)

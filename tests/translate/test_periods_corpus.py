@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from metah_py.translate.network import network_from_json
-from metah_py.translate.periods import active_nodes, node_predecessors
+from metah_py.translate.periods import Activation, node_predecessors
 
 _spec = importlib.util.spec_from_file_location(
     "mlab_paths", Path(__file__).with_name("mlab_paths.py"))
@@ -40,8 +40,9 @@ def test_state_upstream_counts(cdl: str, robot: str, json_path: str) -> None:
     data = json.loads((d / "expected" / json_path).read_text(encoding="utf-8"))
     net = network_from_json(data)
     preds = node_predecessors(net)
+    activation = Activation(net)
     for fj, fsa in zip(data["fsas"], net.fsas, strict=True):
         for sj, st in zip(fj["states"], fsa.states, strict=True):
             upstream = closure(preds, [st.behaviour, *st.triggers]) | {fsa.node}
             assert len(upstream) == sj["upstream_nodes"], (fsa.node, st.name)
-            assert upstream <= active_nodes(net, fsa, st)
+            assert upstream <= activation.active(fsa, st)
