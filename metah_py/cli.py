@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from metah_py import __version__
 
 # Subcommand modules, in the order ``metah --help`` lists them.
-COMMANDS = ("check", "fmt", "analyze")
+COMMANDS = ("check", "fmt", "analyze", "gen", "simulate", "report")
 
 EXIT_OK = 0
 EXIT_ERRORS = 1

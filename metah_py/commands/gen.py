@@ -1,0 +1,197 @@
+"""``metah gen dot``: Graphviz diagrams.
+
+::
+
+    metah gen dot MODEL.mh -o DIR [--mode M]... [--png]
+    metah gen dot --network NET.json|ROBOT.cnl|MISSION.cdl [--library DIR]
+                  [--profile P.toml] [--default-period T] -o DIR [--mode M]... [--png]
+
+A model gives one architecture view per application and mode
+(``<app>.<mode>.architecture.dot``); a MissionLab network gives, per robot, the dataflow
+network (``<robot>.dataflow.dot``), one dataflow view per FSA state
+(``<robot>.<mode>.dataflow.dot``) and the behaviour structure (``<robot>.behaviour.dot``).
+Every ``.dot`` is also rendered to ``.svg`` (and ``.png`` with ``--png``) when Graphviz's
+``dot`` is installed; without it only ``.dot`` files are written, with a warning.
+
+Exit status: 0 written, 1 model/input errors or output not writable, 2 usage errors.
+Nothing is written unless every file could be produced.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from metah_py.commands.common import load_checked, print_diagnostics
+from metah_py.diagnostics import Diagnostics, render_text
+from metah_py.generate.dot import architecture_views, behaviour_view, dataflow_views, file_part
+from metah_py.generate.dotgraph import DotError, dot_program, run_dot
+from metah_py.generate.output import OutputError, write_outputs
+from metah_py.lang.times import TimeError, parse_time
+
+EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("gen", help="generate artefacts from a model (gen dot: diagrams)")
+    targets = p.add_subparsers(dest="target", metavar="TARGET", required=True,
+                               parser_class=type(p))
+    d = targets.add_parser(
+        "dot", help="Graphviz diagrams: architecture per mode, MissionLab dataflow and "
+        "behaviours",
+        description="Write Graphviz diagrams (.dot, plus .svg/.png when 'dot' is installed).")
+    d.add_argument("file", metavar="MODEL", nargs="?", help="a .mh model")
+    d.add_argument("--network", metavar="NET", type=Path,
+                   help="a MissionLab network (.json, .cnl) or mission (.cdl, needs "
+                   "--library) instead of a model")
+    d.add_argument("--library", type=Path, metavar="DIR",
+                   help="MissionLab library folder (for a .cdl mission)")
+    d.add_argument("--profile", type=Path, metavar="P.toml",
+                   help="mlab2mh timing profile: periods of critical nodes (colours, groups)")
+    d.add_argument("--default-period", metavar="TIME",
+                   help="period of source nodes the profile does not list, e.g. '1 s'")
+    d.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
+                   help="output folder")
+    d.add_argument("--mode", action="append", dest="modes", metavar="MODE",
+                   help="only this mode (repeatable)")
+    d.add_argument("--png", action="store_true", help="also render PNG images")
+    d.set_defaults(run=run)
+
+
+def _err(message: str) -> None:
+    sys.stderr.write(f"metah gen dot: error: {message}\n")
+
+
+def run(args: argparse.Namespace) -> int:
+    if (args.file is None) == (args.network is None):
+        _err("give either a MODEL or --network NET (not both) [MH501]")
+        return EXIT_USAGE
+    default_period: int | None = None
+    if args.default_period is not None:
+        try:
+            default_period = parse_time(args.default_period)
+        except TimeError as exc:
+            _err(f"--default-period: {exc} [{exc.code}]")
+            return EXIT_USAGE
+        if default_period <= 0:
+            _err("--default-period must be positive [MH501]")
+            return EXIT_USAGE
+    result = (_model_views(args) if args.file is not None
+              else _network_views(args, default_period))
+    if isinstance(result, int):
+        return result
+    return emit(result, args.output, args.png, "metah gen dot")
+
+
+def _model_views(args: argparse.Namespace) -> dict[str, str] | int:
+    loaded = load_checked(args.file)
+    errors = [d for d in loaded.diagnostics if d.severity.value == "error"]
+    if errors or loaded.system is None:
+        print_diagnostics(loaded.diagnostics)
+        return EXIT_ERRORS
+    print_diagnostics(loaded.diagnostics)  # warnings
+    system = loaded.system
+    if not system.applications:
+        sys.stderr.write(f"{args.file}: error: the model has no application to draw\n")
+        return EXIT_ERRORS
+    if args.modes:
+        known = {m.name for a in system.applications for m in a.modes} | {"default"}
+        unknown = [m for m in args.modes if m not in known]
+        if unknown:
+            _err(f"no mode {', '.join(unknown)} in {args.file} (modes: "
+                 f"{', '.join(sorted(known))}) [MH503]")
+            return EXIT_USAGE
+    return architecture_views(system, modes=args.modes)
+
+
+def _network_views(args: argparse.Namespace, default_period: int | None
+                   ) -> dict[str, str] | int:
+    from metah_py.model import ExecTime
+    from metah_py.translate.cli import load_networks
+    from metah_py.translate.cnl import ProcedureIndex
+    from metah_py.translate.emit import Options, translate_network
+    from metah_py.translate.periods import derive_periods
+    from metah_py.translate.profile import Profile, load_profile
+
+    diags = Diagnostics()
+    profile = Profile()
+    if args.profile is not None:
+        loaded = load_profile(args.profile, diags)
+        if loaded is None:
+            sys.stderr.write(render_text(diags.sorted()))
+            return EXIT_ERRORS
+        profile = loaded
+    nets = load_networks(args.network, args.library, diags)
+    if diags.has_errors or not nets:
+        sys.stderr.write(render_text(diags.sorted()))
+        return EXIT_ERRORS
+    out: dict[str, str] = {}
+    stems: dict[str, int] = {}
+    known_modes: set[str] = set()
+    for net in nets:
+        stem = file_part(net.module.replace("$", ""))
+        stems[stem] = stems.get(stem, 0) + 1
+        if stems[stem] > 1:
+            stem = f"{stem}_{stems[stem]}"
+        periods = derive_periods(net, profile, default_period, diags)
+        if periods is None:
+            sys.stderr.write(render_text(diags.sorted()))
+            if args.profile is None and default_period is None:
+                _err("give the periods of the source nodes with --profile P.toml or "
+                     "--default-period TIME")
+            return EXIT_ERRORS
+        # The translation's grouping (one process per period) and mode names; execution
+        # times do not matter for the drawing, so missing ones count as zero.
+        tr = translate_network(net, profile, ProcedureIndex(),
+                               Options(default_period, ExecTime(0)), diags)
+        if tr is None:
+            sys.stderr.write(render_text(diags.sorted()))
+            return EXIT_ERRORS
+        known_modes |= set(tr.mode_origin)
+        out.update(dataflow_views(net, periods.periods, tr, modes=args.modes, stem=stem))
+        if not args.modes:
+            out.update(behaviour_view(net, tr, periods.periods, stem=stem))
+    if args.modes:
+        unknown = [m for m in args.modes if m not in known_modes]
+        if unknown:
+            _err(f"no mode {', '.join(unknown)} in {args.network} (modes: "
+                 f"{', '.join(sorted(known_modes)) or 'none'}) [MH503]")
+            return EXIT_USAGE
+    return out
+
+
+def render_images(views: dict[str, str], png: bool, program: str | None
+                  ) -> dict[str, str | bytes]:
+    """The ``.dot`` texts plus their SVG (and PNG) renderings (``program`` = ``dot``)."""
+    files: dict[str, str | bytes] = {}
+    for name, text in views.items():
+        files[name] = text
+        if program is None:
+            continue
+        stem = name[: -len(".dot")] if name.endswith(".dot") else name
+        files[stem + ".svg"] = run_dot(text, "svg", program).decode("utf-8")
+        if png:
+            files[stem + ".png"] = run_dot(text, "png", program)
+    return files
+
+
+def emit(views: dict[str, str], out_dir: Path, png: bool, who: str) -> int:
+    program = dot_program()
+    if program is None:
+        sys.stderr.write(f"{who}: warning: Graphviz 'dot' not found; writing .dot files "
+                         "only (install graphviz for SVG/PNG)\n")
+    try:
+        files = render_images(views, png, program)
+    except DotError as exc:
+        sys.stderr.write(f"{who}: error: {exc}\n")
+        return EXIT_ERRORS
+    try:
+        write_outputs({out_dir / name: data for name, data in sorted(files.items())})
+    except OutputError as exc:
+        sys.stderr.write(f"{who}: error: {exc}\n")
+        return EXIT_ERRORS
+    for name in sorted(files):
+        sys.stdout.write(f"{out_dir / name}\n")
+    return EXIT_OK

@@ -1,0 +1,94 @@
+"""A tiny, ordered intermediate form of a Graphviz graph, and its rendering.
+
+Generators build a :class:`Graph` (nodes, edges, nested clusters, each with an attribute
+dict) and render it through a template of ``generators/graphviz/``. Identifiers and
+labels stay plain ``str`` until the template environment quotes them
+(:mod:`metah_py.generate.templates`), so no model text reaches DOT unescaped.
+
+:func:`run_dot` renders DOT text to SVG or PNG with the ``dot`` program.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from dataclasses import dataclass, field
+
+from metah_py.generate.templates import dot_environment
+
+__all__ = ["Cluster", "DotError", "Edge", "Graph", "Node", "dot_program", "render_graph",
+           "run_dot"]
+
+Attrs = dict[str, str | int | None]
+"""Attribute values: ``str`` (quoted), ``int``, :class:`~metah_py.generate.templates.HtmlLabel`
+(constant HTML-like labels) or ``None`` (left out)."""
+
+
+@dataclass(slots=True)
+class Node:
+    id: str
+    attrs: Attrs = field(default_factory=dict)
+
+
+@dataclass(slots=True)
+class Edge:
+    src: str
+    dst: str
+    attrs: Attrs = field(default_factory=dict)
+
+
+@dataclass(slots=True)
+class Cluster:
+    id: str
+    """Without the ``cluster`` prefix; :attr:`dot_id` adds it (Graphviz draws a box only
+    for subgraphs whose name starts with ``cluster``)."""
+    attrs: Attrs = field(default_factory=dict)
+    nodes: list[Node] = field(default_factory=list)
+    clusters: list[Cluster] = field(default_factory=list)
+
+    @property
+    def dot_id(self) -> str:
+        return "cluster_" + self.id
+
+
+@dataclass(slots=True)
+class Graph:
+    name: str
+    comment: list[str] = field(default_factory=list)
+    attrs: Attrs = field(default_factory=dict)
+    node_defaults: Attrs = field(default_factory=dict)
+    edge_defaults: Attrs = field(default_factory=dict)
+    nodes: list[Node] = field(default_factory=list)
+    clusters: list[Cluster] = field(default_factory=list)
+    edges: list[Edge] = field(default_factory=list)
+    legend: Cluster | None = None
+    legend_edges: list[Edge] = field(default_factory=list)
+
+
+def render_graph(graph: Graph, template: str) -> str:
+    """DOT text of ``graph`` through ``generators/graphviz/<template>``."""
+    return dot_environment().get_template(template).render(g=graph)
+
+
+class DotError(RuntimeError):
+    """``dot`` failed on a generated graph (a bug: generated DOT must always render)."""
+
+
+def dot_program() -> str | None:
+    """Path of Graphviz's ``dot``, or ``None`` when it is not installed."""
+    return shutil.which("dot")
+
+
+def run_dot(text: str, fmt: str, program: str | None = None, timeout_s: float = 120) -> bytes:
+    """Render DOT ``text`` with ``dot -T<fmt>``; raise :class:`DotError` on failure."""
+    exe = program or dot_program()
+    if exe is None:
+        raise DotError("Graphviz 'dot' is not installed")
+    try:
+        proc = subprocess.run([exe, f"-T{fmt}"], input=text.encode("utf-8"),
+                              capture_output=True, timeout=timeout_s, check=False)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise DotError(f"cannot run dot: {exc}") from exc
+    if proc.returncode != 0:
+        raise DotError(f"dot -T{fmt} failed: {proc.stderr.decode('utf-8', 'replace').strip()}")
+    return proc.stdout

@@ -1,0 +1,58 @@
+"""The one writer of generated files that may be binary (PNG next to DOT and SVG).
+
+Same contract as :func:`metah_py.commands.common.write_files` (all files or none: each
+goes to a temporary sibling first and is renamed only when every file is staged), with
+``bytes`` allowed and errors reported as :class:`OutputError` with the path.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+from metah_py.commands.common import write_files
+
+__all__ = ["OutputError", "write_outputs"]
+
+
+class OutputError(RuntimeError):
+    """An output file could not be written (message names the path and the reason)."""
+
+
+def _check_dirs(paths: list[Path]) -> None:
+    """Fail before anything is staged when a folder cannot be created or written."""
+    for d in sorted({p.parent for p in paths}):
+        probe = d
+        while not probe.exists():
+            probe = probe.parent
+        if not probe.is_dir():
+            raise OutputError(f"cannot write into {d}: {probe} is not a folder")
+        if not os.access(probe, os.W_OK | os.X_OK):
+            raise OutputError(f"cannot write into {d}: permission denied")
+
+
+def write_outputs(files: dict[Path, str | bytes]) -> None:
+    """Write every file or none (see the module docstring)."""
+    paths = list(files)
+    _check_dirs(paths)
+    text = {p: v for p, v in files.items() if isinstance(v, str)}
+    binary = {p: v for p, v in files.items() if isinstance(v, bytes)}
+    staged: list[tuple[str, Path]] = []
+    try:
+        for path, data in binary.items():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+            staged.append((tmp, path))
+        write_files(text)
+        for tmp, path in staged:
+            os.replace(tmp, path)
+    except OSError as exc:
+        where = exc.filename or (paths[0].parent if paths else "")
+        raise OutputError(f"cannot write {where}: {exc.strerror or exc}") from exc
+    finally:
+        for tmp, _ in staged:
+            if os.path.exists(tmp):
+                os.unlink(tmp)

@@ -1,0 +1,159 @@
+"""The Jinja2 environments of the generators (one place; ENGINEERING.md §1).
+
+* DOT templates (``generators/graphviz/``): every ``{{ value }}`` that is a plain ``str``
+  is emitted as a quoted, escaped DOT string by the environment's ``finalize`` hook, so a
+  name from a model can never close a string or inject DOT statements, whatever the
+  template does. Text that is DOT syntax on purpose (attribute lists the generator
+  built from constants) is wrapped in :class:`Raw`. Integers pass through.
+* HTML templates (``generators/report/``): autoescape on; SVG produced by Graphviz or
+  matplotlib is inserted as :class:`markupsafe.Markup`.
+
+Both use ``StrictUndefined`` (a typo in a template is an error, not an empty string) and
+``keep_trailing_newline``.
+"""
+
+from __future__ import annotations
+
+import re
+from functools import cache
+from typing import Any
+
+import jinja2
+
+from metah_py.resources import template_dir
+
+__all__ = ["HtmlLabel", "Raw", "dot_attrs", "dot_environment", "dot_quote", "html_environment",
+           "html_text"]
+
+
+class Raw(str):
+    """DOT text emitted verbatim (built by the generator from constants, never from a
+    model)."""
+
+    __slots__ = ()
+
+
+class HtmlLabel(str):
+    """A Graphviz HTML-like label (``<...>``) built by the generator from constants only
+    (the legends); emitted between angle brackets instead of quotes. Model text must be
+    passed through :func:`html_text` before it goes into one."""
+
+    __slots__ = ()
+
+
+def html_text(text: str) -> str:
+    """``text`` escaped for a Graphviz HTML-like label."""
+    return (text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+            .replace('"', "&quot;"))
+
+
+def dot_quote(text: str) -> str:
+    """``text`` as a DOT double-quoted string.
+
+    Backslashes are doubled (so ``\\N`` or ``\\G`` in a name stay literal instead of
+    becoming Graphviz label escapes), double quotes escaped, and line breaks become
+    DOT's centred ``\\n``; other control characters are dropped. The result is a single
+    token that ends where it should.
+    """
+    out = ['"']
+    for ch in text:
+        if ch == "\\":
+            out.append("\\\\")
+        elif ch == '"':
+            out.append('\\"')
+        elif ch == "\n":
+            out.append("\\n")
+        elif ord(ch) < 0x20 or ch == "\x7f":
+            continue
+        else:
+            out.append(ch)
+    out.append('"')
+    return "".join(out)
+
+
+def dot_attrs(**attrs: str | int | float | None) -> Raw:
+    """`` [key="value", ...]`` (leading space; empty without attributes), every value
+    quoted (an :class:`HtmlLabel` in angle brackets), ``None`` values skipped, keys
+    sorted for deterministic output."""
+    parts = []
+    for key in sorted(attrs):
+        value = attrs[key]
+        if value is None:
+            continue
+        if isinstance(value, HtmlLabel):
+            parts.append(f"{key}=<{value}>")
+            continue
+        if isinstance(value, bool):
+            value = "true" if value else "false"
+        parts.append(f"{key}={dot_quote(str(value))}")
+    return Raw(" [" + ", ".join(parts) + "]") if parts else Raw("")
+
+
+def _dot_finalize(value: Any) -> Any:
+    if isinstance(value, Raw):
+        return str(value)
+    if isinstance(value, bool):
+        raise TypeError("booleans have no DOT form; convert them in the generator")
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, str):
+        return dot_quote(value)
+    raise TypeError(f"cannot emit {type(value).__name__} into DOT")
+
+
+_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
+def _attrs_key(key: str) -> Raw:
+    """An attribute name: a plain identifier (they come from the generator, never from a
+    model; anything else is a bug)."""
+    if not _KEY.match(key):
+        raise ValueError(f"not a DOT attribute name: {key!r}")
+    return Raw(key)
+
+
+def _attrs_filter(attrs: dict[str, str | int | float | None]) -> Raw:
+    for key in attrs:
+        _attrs_key(key)
+    return dot_attrs(**attrs)
+
+
+def _comment(line: str) -> Raw:
+    """A ``//`` comment line; control characters are dropped so nothing escapes it."""
+    return Raw("// " + "".join(ch for ch in line if ch >= " " and ch != "\x7f"))
+
+
+def _verbatim(text: str) -> Raw:
+    """Output of a template macro (already DOT), emitted as is (final newlines dropped:
+    the template places line breaks)."""
+    return Raw(text.rstrip("\n"))
+
+
+@cache
+def dot_environment() -> jinja2.Environment:
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(template_dir("graphviz"))),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        autoescape=False,
+        finalize=_dot_finalize,
+    )
+    env.filters["attrs"] = _attrs_filter
+    env.filters["attrs_key"] = _attrs_key
+    env.filters["comment"] = _comment
+    env.filters["verbatim"] = _verbatim
+    return env
+
+
+@cache
+def html_environment() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(template_dir("report"))),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        autoescape=True,
+    )
