@@ -212,12 +212,17 @@ class Emitter:
                 self.missing(name, p, holder, path)
 
     def missing(self, name: str, p: ast.ParamDecl, holder: Inst, path: list[Inst]) -> None:
-        """An unwritten input: the pushed-up parameter of its name, else the default."""
-        found = resolve(p.name, path)
-        if found is not None:
-            self.link(name, p, found[0], holder, path[: found[1] + 1])
-        elif p.default is not None:
+        """An unwritten input: the class default, else the pushed-up parameter of its name.
+
+        cfgedit writes every input, so this only serves hand-written CDL and devices
+        bound through a robot class's slot. The library spells out ``input = {^}``
+        wherever it wants a pushed-up value, so the default comes first.
+        """
+        found = resolve(p.name, path) if p.default is None else None
+        if p.default is not None:
             self.links[name].append(Link(name, p.name, Source(const=p.default)))
+        elif found is not None:
+            self.link(name, p, found[0], holder, path[: found[1] + 1])
         else:
             self.error(holder, codes.CDL_UNCONNECTED.code,
                        f"input '{p.name}' of '{holder.label}' ({holder.cls_name}) is not "
