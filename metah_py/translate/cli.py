@@ -37,6 +37,7 @@ from metah_py.translate.emit import (
     translate_network,
 )
 from metah_py.translate.network import Network, load_network_json
+from metah_py.translate.periods import located
 from metah_py.translate.profile import (
     Profile,
     TimeSyntaxError,
@@ -124,18 +125,18 @@ def load_networks(path: Path, library: Path | None, diags: Diagnostics) -> list[
     network (``cnlnet2json/1``, a single network or ``{"networks": [...]}``)."""
     suffix = path.suffix.lower()
     if not path.is_file():
-        diags.error(Span(str(path)), codes.CNL_IO.code, "input file not found")
+        diags.error(Span(str(path), 1, 1), codes.CNL_IO.code, "input file not found")
         return []
     if suffix == ".cdl":
         if library is None:
-            diags.error(Span(str(path)), codes.TRANSLATE_BAD_OPTION.code,
+            diags.error(Span(str(path), 1, 1), codes.TRANSLATE_BAD_OPTION.code,
                         "a .cdl mission needs --library DIR")
             return []
         from metah_py.translate.cdl import expand_mission
 
         nets = expand_mission(path, library, diags)
         if not nets and not diags.has_errors:
-            diags.error(Span(str(path)), codes.TRANSLATE_NO_NETWORK.code,
+            diags.error(Span(str(path), 1, 1), codes.TRANSLATE_NO_NETWORK.code,
                         "the mission has no robot, so there is nothing to translate")
         return nets
     if suffix == ".cnl":
@@ -150,10 +151,10 @@ def load_networks(path: Path, library: Path | None, diags: Diagnostics) -> list[
                 return [network_from_json(d, Span(str(path))) for d in data["networks"]]
             return [load_network_json(path)]
         except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as exc:
-            diags.error(Span(str(path)), codes.CNL_IO.code,
+            diags.error(Span(str(path), 1, 1), codes.CNL_IO.code,
                         f"not a network JSON file: {type(exc).__name__}: {exc}")
             return []
-    diags.error(Span(str(path)), codes.TRANSLATE_INPUT_KIND.code,
+    diags.error(Span(str(path), 1, 1), codes.TRANSLATE_INPUT_KIND.code,
                 f"input must be a .cdl mission, a .cnl network or a .json network, not "
                 f"'{path.name}'")
     return []
@@ -184,7 +185,7 @@ def _write_all(out_dir: Path, files: dict[str, str], diags: Diagnostics) -> bool
         out_dir.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=".mlab2mh-", dir=out_dir))
     except OSError as exc:
-        diags.error(Span(str(out_dir)), codes.TRANSLATE_OUTPUT.code,
+        diags.error(Span(str(out_dir), 1, 1), codes.TRANSLATE_OUTPUT.code,
                     f"cannot create output folder: {exc.strerror or exc}")
         return False
     try:
@@ -193,7 +194,7 @@ def _write_all(out_dir: Path, files: dict[str, str], diags: Diagnostics) -> bool
         for name in files:
             os.replace(tmp / name, out_dir / name)
     except OSError as exc:
-        diags.error(Span(str(out_dir)), codes.TRANSLATE_OUTPUT.code,
+        diags.error(Span(str(out_dir), 1, 1), codes.TRANSLATE_OUTPUT.code,
                     f"cannot write output: {exc.strerror or exc}")
         return False
     finally:
@@ -228,7 +229,7 @@ def translate_all(
         generated = {p.name for net in nets for p in net.procedures}
         first = next(n for net in nets for n in net.nodes
                      if n.proc in missing_by_net.get(net.module, ()))
-        where = first.span if first.span.line else nets[0].origin
+        where = located(first.span, nets[0].origin)
         diags.error(where, codes.EXEC_MISSING.code, missing_exec_message(missing_by_net,
                                                                          generated))
     if missing_by_net:
@@ -262,7 +263,7 @@ def render(tr: Translation, diags: Diagnostics) -> str | None:
     bad = check.errors
     if bad:
         for d in bad:
-            diags.error(tr.network.origin, codes.TRANSLATE_INVALID.code,
+            diags.error(located(tr.network.origin), codes.TRANSLATE_INVALID.code,
                         f"generated model of '{tr.network.module}' does not validate: "
                         f"{d.render()}")
         return None

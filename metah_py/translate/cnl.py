@@ -228,7 +228,8 @@ def _parse(path: Path, diags: Diagnostics) -> _Parsed | None:
     try:
         data = path.read_bytes()
     except OSError as exc:
-        diags.error(Span(spath), codes.CNL_IO.code, f"cannot read file: {exc.strerror or exc}")
+        diags.error(Span(spath, 1, 1), codes.CNL_IO.code,
+                    f"cannot read file: {exc.strerror or exc}")
         return None
     text = _decode(data, spath, diags)
     if text is None:

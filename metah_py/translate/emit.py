@@ -47,6 +47,7 @@ from metah_py.translate.periods import (
     Activation,
     Periods,
     derive_periods,
+    located,
     top_level_fsas,
 )
 from metah_py.translate.profile import Profile, format_time
@@ -226,7 +227,7 @@ def translate_network(
         if missing:
             culprit = next(n for n in net.nodes if n.proc in missing)
             diags.error(
-                culprit.span if culprit.span.line else net.origin, codes.EXEC_MISSING.code,
+                located(culprit.span, net.origin), codes.EXEC_MISSING.code,
                 f"network '{net.module}': " + missing_exec_message(
                     {net.module: missing}, {p.name for p in net.procedures}),
             )

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import networkx as nx
 
 from metah_py import codes
-from metah_py.diagnostics import Diagnostics
+from metah_py.diagnostics import NO_SPAN, Diagnostics, Span
 from metah_py.translate.network import Fsa, FsaState, Network
 from metah_py.translate.profile import Profile, format_time
 
@@ -43,6 +43,17 @@ class Periods:
 
     periods: dict[str, int]
     critical: dict[str, str]  # node -> "node" | "procedure" | "default"
+
+
+def located(span: Span, fallback: Span | None = None) -> Span:
+    """``span`` if it has a line, else ``fallback`` if it has one, else line 1 of the file:
+    every diagnostic renders as ``path:line:col`` (a network read from JSON has no lines)."""
+    if span.line > 0:
+        return span
+    if fallback is not None and fallback.line > 0:
+        return fallback
+    path = fallback.path if fallback is not None and span == NO_SPAN else span.path
+    return Span(path, 1, 1)
 
 
 def node_predecessors(net: Network) -> dict[str, list[str]]:
@@ -73,7 +84,7 @@ def derive_periods(
             procs = sorted({n.proc for n in missing})
             listing = ", ".join(f"{n.name} ({n.proc})" for n in missing)
             diags.error(
-                missing[0].span if missing[0].span.line else net.origin,
+                located(missing[0].span, net.origin),
                 codes.PERIOD_MISSING.code,
                 f"network '{net.module}': {len(missing)} node(s) with no inputs have no period: "
                 f"{listing}; give them one in the profile ([periods.procedures] "
@@ -111,7 +122,7 @@ def derive_periods(
     if unreached:
         first = net.node(unreached[0])
         diags.error(
-            first.span if first.span.line else net.origin,
+            located(first.span, net.origin),
             codes.PERIOD_UNREACHED.code,
             f"network '{net.module}': no critical node reaches {len(unreached)} node(s) (a "
             f"cycle with no period source): {', '.join(unreached)}; give one of them a "

@@ -102,7 +102,7 @@ class Profile:
     spans: dict[tuple[str, ...], Span] = field(default_factory=dict, compare=False)
 
     def span(self, *key: str) -> Span:
-        return self.spans.get(key) or self.spans.get(key[:-1]) or Span(self.path)
+        return self.spans.get(key) or self.spans.get(key[:-1]) or Span(self.path, 1, 1)
 
 
 # --------------------------------------------------------------------------- reading
@@ -114,7 +114,8 @@ def load_profile(path: Path, diags: Diagnostics) -> Profile | None:
     try:
         data = path.read_bytes()
     except OSError as exc:
-        diags.error(Span(spath), codes.CNL_IO.code, f"cannot read profile: {exc.strerror or exc}")
+        diags.error(Span(spath, 1, 1), codes.CNL_IO.code,
+                    f"cannot read profile: {exc.strerror or exc}")
         return None
     try:
         text = data.decode("utf-8")

@@ -19,7 +19,7 @@ DATA = Path(__file__).parent / "data"
 LIB = DATA / "lib"
 GOTO = DATA / "goto_xy.cnl"
 GOTO_PROFILE = DATA / "goto_xy.toml"
-LOCATED = re.compile(r"^(.+?)(?::(\d+):(\d+))?: error: .+ \[(ML\d{3})\]$")
+LOCATED = re.compile(r"^(.+?):(\d+):(\d+): error: .+ \[(ML\d{3})\]$")
 
 _spec = importlib.util.spec_from_file_location(
     "mlab_paths", Path(__file__).with_name("mlab_paths.py"))
@@ -42,7 +42,7 @@ def located(err: str) -> list[tuple[str, int, int, str]]:
             continue
         m = LOCATED.match(line)
         assert m is not None, line
-        out.append((m.group(1), int(m.group(2) or 0), int(m.group(3) or 0), m.group(4)))
+        out.append((m.group(1), int(m.group(2)), int(m.group(3)), m.group(4)))
     return out
 
 
