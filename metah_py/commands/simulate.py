@@ -1,17 +1,231 @@
-"""``metah simulate``: work in progress."""
+"""``metah simulate MODEL``: the exact event-driven schedule simulator on every processor
+of a mode, cross-checked against the analysis.
+
+::
+
+    metah simulate MODEL [--mode M] [--horizon T] [--format text|json]
+                   [--trace F.json] [--gantt F.svg]
+
+Default mode: each application's initial mode; default horizon: the hyperperiod
+(``O_max + 2H`` with offsets). The task sets are the analysis' own, overheads included.
+
+Exit status: 0 no deadline missed and the cross-check holds; 3 some deadline missed
+(as the analysis predicts); 4 the cross-check failed -- the simulator saw a response
+above the analysed worst case, or (synchronous fixed priority, implicit deadlines) not
+equal to it, or missed a deadline the analysis says is met (or the reverse): a bug in
+metah-py, reported loudly on stderr; 1 model errors or output not writable; 2 usage
+errors (unknown mode, bad horizon).
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import sys
+from fractions import Fraction
+from pathlib import Path
 from typing import Any
+
+from metah_py.analysis.render import policy_name
+from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
+from metah_py.commands.common import load_checked, print_diagnostics
+from metah_py.generate.output import OutputError, write_outputs
+from metah_py.generate.timeline import (
+    ProcessorRun,
+    chrome_trace,
+    estimated_jobs,
+    gantt_svg,
+    run_json,
+    simulate_mode,
+)
+from metah_py.lang.times import TimeError, format_time, parse_time
+from metah_py.model import Application, Mode, System
+
+EXIT_OK, EXIT_ERRORS, EXIT_USAGE, EXIT_MISSES, EXIT_MISMATCH = 0, 1, 2, 3, 4
+MAX_JOBS = 5_000_000
+"""Refuse (usage error) to simulate more jobs than this without an explicit horizon."""
 
 
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser("simulate", help="(in progress)")
+    p = sub.add_parser("simulate", help="simulate the schedule and cross-check the analysis")
+    p.add_argument("file", metavar="MODEL")
+    p.add_argument("--mode", metavar="MODE", help="mode to simulate (default: initial mode)")
+    p.add_argument("--horizon", metavar="TIME",
+                   help="simulated time, e.g. '2 s' (default: the hyperperiod)")
+    p.add_argument("--format", choices=("text", "json"), default="text")
+    p.add_argument("--trace", metavar="F.json", type=Path,
+                   help="write a Chrome trace (opens in Perfetto / chrome://tracing)")
+    p.add_argument("--gantt", metavar="F.svg", type=Path, help="write a Gantt chart (SVG)")
     p.set_defaults(run=run)
 
 
+def _err(message: str) -> None:
+    sys.stderr.write(f"metah simulate: error: {message}\n")
+
+
+def select_modes(system: System, mode: str | None) -> list[tuple[Application, Mode]] | str:
+    """(application, mode) pairs to simulate, or an error message (unknown mode)."""
+    out: list[tuple[Application, Mode]] = []
+    for app in system.applications:
+        if mode is None:
+            out.append((app, app.initial_mode or DEFAULT_MODE))
+            continue
+        if not app.modes and mode == "default":
+            out.append((app, DEFAULT_MODE))
+        for m in app.modes:
+            if m.name == mode:
+                out.append((app, m))
+    if not out:
+        known = sorted({m.name for a in system.applications for m in a.modes} | {"default"})
+        return f"no mode {mode} in the model (modes: {', '.join(known)}) [MH503]"
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
-    sys.stderr.write("metah simulate: not implemented yet\n")
-    return 2
+    horizon: int | None = None
+    if args.horizon is not None:
+        try:
+            horizon = parse_time(args.horizon)
+        except TimeError as exc:
+            _err(f"--horizon: {exc} [{exc.code}]")
+            return EXIT_USAGE
+        if horizon <= 0:
+            _err("--horizon must be positive [MH501]")
+            return EXIT_USAGE
+    loaded = load_checked(args.file)
+    errors = [d for d in loaded.diagnostics if d.severity.value == "error"]
+    if errors or loaded.system is None:
+        print_diagnostics(loaded.diagnostics)
+        return EXIT_ERRORS
+    system = loaded.system
+    if not system.applications:
+        sys.stderr.write(f"{args.file}: error: the model has no application to simulate\n")
+        return EXIT_ERRORS
+    selected = select_modes(system, args.mode)
+    if isinstance(selected, str):
+        _err(selected)
+        return EXIT_USAGE
+    print_diagnostics(loaded.diagnostics)  # warnings
+    runs = simulate_system(system, selected, horizon, record=bool(args.trace or args.gantt))
+    if isinstance(runs, str):
+        _err(runs)
+        return EXIT_USAGE
+    files: dict[Path, str | bytes] = {}
+    if args.trace:
+        files[args.trace] = json.dumps(chrome_trace(runs), indent=1) + "\n"
+    if args.gantt:
+        files[args.gantt] = gantt_svg(runs, f"metah simulate {Path(args.file).name}")
+    if files:
+        try:
+            write_outputs(files)
+        except OutputError as exc:
+            _err(str(exc))
+            return EXIT_ERRORS
+    if args.format == "json":
+        sys.stdout.write(json.dumps(to_json(args.file, runs), indent=2) + "\n")
+    else:
+        sys.stdout.write(render_text(runs))
+    bad = [r for r in runs if not r.check.ok]
+    for r in bad:
+        sys.stderr.write(f"metah simulate: CROSS-CHECK FAILED on {r.app}, mode {r.mode}, "
+                         f"processor {r.processor}: the simulation contradicts the "
+                         "analysis (a bug in metah-py; please report it with this model)\n")
+        for prob in r.check.problems:
+            sys.stderr.write(f"metah simulate:   {prob}\n")
+    if bad:
+        return EXIT_MISMATCH
+    return EXIT_MISSES if any(r.result.misses for r in runs) else EXIT_OK
+
+
+def simulate_system(system: System, selected: list[tuple[Application, Mode]],
+                    horizon: int | None, record: bool) -> list[ProcessorRun] | str:
+    """Analyse and simulate the selected modes; an error message if the run is too big."""
+    from metah_py.analysis.system import mode_tasksets
+
+    for app, mode in selected:
+        for cpu, (ts, _) in mode_tasksets(system, app, mode).items():
+            n = estimated_jobs(ts, horizon)
+            if n > MAX_JOBS:
+                return (f"{app.name}, mode {mode.name}, processor {cpu}: the "
+                        f"{'horizon' if horizon else 'hyperperiod'} "
+                        f"{format_time(horizon or ts.hyperperiod_ns)} holds {n} jobs (more "
+                        f"than {MAX_JOBS}); give a shorter --horizon")
+    names = tuple(sorted({m.name for _, m in selected}))
+    report = analyse_system(system, AnalysisConfig(modes=names, sensitivity=False,
+                                                   advice=False))
+    by_app = {a.name: a for a in report.applications}
+    runs: list[ProcessorRun] = []
+    for app, mode in selected:
+        mrep = next(m for m in by_app[app.name].modes if m.name == mode.name)
+        runs += simulate_mode(system, app, mode, mrep, horizon, record)
+    return runs
+
+
+def to_json(path: str, runs: list[ProcessorRun]) -> dict[str, Any]:
+    apps: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in runs:
+        apps.setdefault((r.app, r.mode), []).append(run_json(r))
+    return {
+        "schema": "metah-simulate/1",
+        "model": path,
+        "applications": [{"name": a, "mode": m, "processors": ps}
+                         for (a, m), ps in apps.items()],
+        "misses": sum(r.result.misses for r in runs),
+        "cross_check_ok": all(r.check.ok for r in runs),
+    }
+
+
+def _t(ns: int | None) -> str:
+    return "-" if ns is None else format_time(ns)
+
+
+def render_text(runs: list[ProcessorRun]) -> str:
+    lines: list[str] = []
+    for r in runs:
+        res = r.result
+        release = "synchronous release" if r.synchronous else "declared offsets"
+        hz = format_time(res.horizon_ns)
+        if r.default_horizon:
+            hz += " (hyperperiod)" if r.synchronous else " (max offset + 2 hyperperiods)"
+        lines.append(f"{r.app}, mode {r.mode}: processor {r.processor} "
+                     f"({policy_name(r.scheduling)}), {release}")
+        lines.append(f"  horizon {hz}, {res.jobs_simulated} jobs simulated, stopped at "
+                     f"{format_time(res.end_ns)}")
+        analysed = {p.name: p for p in r.analysis.processes}
+        head = ["process", "jobs", "worst response", "mean response", "analysed", "deadline",
+                "misses"]
+        rows = [head]
+        for st in res.stats:
+            a = analysed[st.task]
+            mean = None if st.mean_response_ns is None else math.floor(
+                st.mean_response_ns + Fraction(1, 2))
+            rows.append([st.task, str(st.jobs), _t(st.max_response_ns), _t(mean),
+                         "unbounded" if a.response_time_ns is None
+                         else format_time(a.response_time_ns),
+                         format_time(a.deadline_ns),
+                         str(st.misses) if not st.misses else f"{st.misses} MISS"])
+        widths = [max(len(x[i]) for x in rows) for i in range(len(head))]
+        for k, row in enumerate(rows):
+            cells = [row[0].ljust(widths[0])] + [c.rjust(w) for c, w in
+                                                 zip(row[1:], widths[1:], strict=True)]
+            lines.append("    " + "  ".join(cells).rstrip())
+            if k == 0:
+                lines.append("    " + "  ".join("-" * w for w in widths))
+        chk = r.check
+        if not chk.ok:
+            lines.append("  Cross-check: FAILED -- " + "; ".join(chk.problems))
+        else:
+            rel = ("observed = analysed for every process (synchronous fixed priority, "
+                   "implicit deadlines)" if chk.expect_equal
+                   else "observed <= analysed for every process")
+            miss = ""
+            if r.synchronous and r.implicit_deadlines and res.horizon_ns >= \
+                    r.taskset.hyperperiod_ns:
+                miss = ("; deadline misses observed, as the analysis predicts"
+                        if res.misses else "; no deadline missed, as the analysis predicts")
+            elif res.misses:
+                miss = "; deadline misses observed"
+            lines.append(f"  Cross-check: {rel}{miss}: OK")
+        lines.append("")
+    return "\n".join(lines).rstrip() + "\n"

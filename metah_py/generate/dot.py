@@ -253,9 +253,9 @@ def architecture_graph(system: System, app: Application, mode: Mode,
             colour = RED
         else:
             colour = SAMPLING_COLOURS[b.sampling]
-        ports = c.src_port if c.src_port == c.dst_port else f"{c.src_port} -> {c.dst_port}"
+        port = c.src_port if c.src_port == c.dst_port else f"{c.src_port} -> {c.dst_port}"
         key = (c.src_process, c.dst_process, _connection_label(b, c.timing), c.timing, colour)
-        merged.setdefault(key, []).append(ports)
+        merged.setdefault(key, []).append(port)
     for (src, dst, body, timing, colour), ports in merged.items():
         style = dict(TIMING_STYLES[timing])
         if colour == GREY:
