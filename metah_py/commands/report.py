@@ -1,17 +1,131 @@
-"""``metah report``: work in progress."""
+"""``metah report MODEL -o report.html``: one self-contained HTML report (verdicts, tables,
+explanations and advice, buffers and flows, architecture diagram and simulated Gantt
+chart per application and mode).
+
+::
+
+    metah report MODEL -o report.html [--mode M]... [--horizon T]
+
+Exit status: 0 written and every processor feasible; 3 written, some processor
+infeasible (as ``metah analyze``); 4 written, but a simulation contradicts the analysis
+(a bug; details on stderr); 1 model errors or output not writable; 2 usage errors.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
+
+from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
+from metah_py.commands.common import load_checked, print_diagnostics
+from metah_py.generate.dotgraph import DotError, dot_program, run_dot
+from metah_py.generate.output import OutputError, write_outputs
+from metah_py.generate.report import ModeRuns, render_report
+from metah_py.generate.timeline import estimated_jobs, simulate_mode
+from metah_py.lang.times import TimeError, format_time, parse_time
+from metah_py.model import System
+
+EXIT_OK, EXIT_ERRORS, EXIT_USAGE, EXIT_INFEASIBLE, EXIT_MISMATCH = 0, 1, 2, 3, 4
+MAX_GANTT_JOBS = 200_000
+"""Modes whose simulation would release more jobs are reported without a Gantt chart."""
 
 
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser("report", help="(in progress)")
+    p = sub.add_parser("report", help="self-contained HTML report with diagrams and Gantt")
+    p.add_argument("file", metavar="MODEL")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="report.html")
+    p.add_argument("--mode", action="append", dest="modes", metavar="MODE",
+                   help="report only this mode (repeatable)")
+    p.add_argument("--horizon", metavar="TIME",
+                   help="simulated time of the Gantt charts (default: the hyperperiod)")
     p.set_defaults(run=run)
 
 
+def _err(message: str) -> None:
+    sys.stderr.write(f"metah report: error: {message}\n")
+
+
+def simulate_all(system: System, modes: tuple[str, ...] | None, horizon: int | None,
+                 report: Any) -> list[ModeRuns]:
+    from metah_py.analysis.system import mode_tasksets
+
+    by_app = {a.name: a for a in report.applications}
+    out: list[ModeRuns] = []
+    for app in system.applications:
+        for mode in app.modes or (DEFAULT_MODE,):
+            if modes is not None and mode.name not in modes:
+                continue
+            sets = mode_tasksets(system, app, mode)
+            jobs = max((estimated_jobs(ts, horizon) for ts, _ in sets.values()), default=0)
+            if jobs > MAX_GANTT_JOBS:
+                out.append(ModeRuns(app.name, mode.name, (), (
+                    f"Not simulated: {jobs} jobs in the "
+                    f"{'horizon' if horizon else 'hyperperiod'}; use metah simulate "
+                    "--horizon for a shorter window.")))
+                continue
+            mrep = next(m for m in by_app[app.name].modes if m.name == mode.name)
+            runs = simulate_mode(system, app, mode, mrep, horizon, record=True)
+            out.append(ModeRuns(app.name, mode.name, tuple(runs)))
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
-    sys.stderr.write("metah report: not implemented yet\n")
-    return 2
+    horizon: int | None = None
+    if args.horizon is not None:
+        try:
+            horizon = parse_time(args.horizon)
+        except TimeError as exc:
+            _err(f"--horizon: {exc} [{exc.code}]")
+            return EXIT_USAGE
+        if horizon <= 0:
+            _err("--horizon must be positive [MH501]")
+            return EXIT_USAGE
+    loaded = load_checked(args.file)
+    errors = [d for d in loaded.diagnostics if d.severity.value == "error"]
+    if errors or loaded.system is None:
+        print_diagnostics(loaded.diagnostics)
+        return EXIT_ERRORS
+    system = loaded.system
+    if not system.applications:
+        sys.stderr.write(f"{args.file}: error: the model has no application to report on\n")
+        return EXIT_ERRORS
+    if args.modes:
+        known = {m.name for a in system.applications for m in a.modes} | {"default"}
+        unknown = [m for m in args.modes if m not in known]
+        if unknown:
+            _err(f"no mode {', '.join(unknown)} in {args.file} (modes: "
+                 f"{', '.join(sorted(known))}) [MH503]")
+            return EXIT_USAGE
+    print_diagnostics(loaded.diagnostics)  # warnings
+    modes = tuple(args.modes) if args.modes else None
+    report = analyse_system(system, AnalysisConfig(modes=modes, sensitivity=True))
+    sims = simulate_all(system, modes, horizon, report)
+    program = dot_program()
+    if program is None:
+        sys.stderr.write("metah report: warning: Graphviz 'dot' not found; the report has no "
+                         "architecture diagrams\n")
+
+    def svg(text: str) -> str:
+        return run_dot(text, "svg", program).decode("utf-8")
+
+    try:
+        html = render_report(system, args.file, report, sims, svg if program else None)
+    except DotError as exc:
+        _err(str(exc))
+        return EXIT_ERRORS
+    try:
+        write_outputs({args.output: html})
+    except OutputError as exc:
+        _err(str(exc))
+        return EXIT_ERRORS
+    sys.stdout.write(f"{args.output}\n")
+    bad = [r for m in sims for r in m.runs if not r.check.ok]
+    for r in bad:
+        sys.stderr.write(f"metah report: CROSS-CHECK FAILED on {r.app}, mode {r.mode}, "
+                         f"processor {r.processor} (horizon {format_time(r.result.horizon_ns)})"
+                         ": " + "; ".join(r.check.problems) + "\n")
+    if bad:
+        return EXIT_MISMATCH
+    return EXIT_OK if report.feasible else EXIT_INFEASIBLE

@@ -1,8 +1,10 @@
-"""The one writer of generated files that may be binary (PNG next to DOT and SVG).
+"""The writer of generated files, text or binary (PNG next to DOT and SVG).
 
 Same contract as :func:`metah_py.commands.common.write_files` (all files or none: each
-goes to a temporary sibling first and is renamed only when every file is staged), with
-``bytes`` allowed and errors reported as :class:`OutputError` with the path.
+goes to a temporary sibling first and is renamed only when every file is staged), plus:
+``bytes`` allowed, files get the usual permissions (``0666 & ~umask``, where
+``mkstemp`` alone would leave ``0600``), output folders are checked before anything is
+staged, and errors are reported as :class:`OutputError` naming the path.
 """
 
 from __future__ import annotations
@@ -10,8 +12,6 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
-
-from metah_py.commands.common import write_files
 
 __all__ = ["OutputError", "write_outputs"]
 
@@ -32,21 +32,26 @@ def _check_dirs(paths: list[Path]) -> None:
             raise OutputError(f"cannot write into {d}: permission denied")
 
 
+def _umask() -> int:
+    current = os.umask(0o022)
+    os.umask(current)
+    return current
+
+
 def write_outputs(files: dict[Path, str | bytes]) -> None:
     """Write every file or none (see the module docstring)."""
     paths = list(files)
     _check_dirs(paths)
-    text = {p: v for p, v in files.items() if isinstance(v, str)}
-    binary = {p: v for p, v in files.items() if isinstance(v, bytes)}
+    mode = 0o666 & ~_umask()
     staged: list[tuple[str, Path]] = []
     try:
-        for path, data in binary.items():
+        for path, data in files.items():
             path.parent.mkdir(parents=True, exist_ok=True)
             fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(data)
             staged.append((tmp, path))
-        write_files(text)
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data.encode("utf-8") if isinstance(data, str) else data)
+            os.chmod(tmp, mode)
         for tmp, path in staged:
             os.replace(tmp, path)
     except OSError as exc:

@@ -1,0 +1,240 @@
+"""The HTML report: one self-contained file (inline CSS and SVG, no scripts, nothing
+fetched) with, per application and mode, the verdict in the paper's words, the
+per-process table with the simulated responses next to the analysed ones, the
+explanation and advice, buffers and flows, the architecture diagram and the Gantt chart.
+
+:func:`render_report` is pure apart from calling the SVG renderer it is given (``dot``);
+the command writes the result.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from markupsafe import Markup
+
+from metah_py import __version__
+from metah_py.analysis.advice import Explanation
+from metah_py.analysis.render import pct, policy_name, verdict_sentence
+from metah_py.analysis.report import ModeReport, ProcessorReport, SystemReport
+from metah_py.generate.dot import architecture_graph
+from metah_py.generate.dotgraph import render_graph
+from metah_py.generate.templates import html_environment
+from metah_py.generate.timeline import ProcessorRun, gantt_svg
+from metah_py.lang.times import format_time
+from metah_py.model import Mode, Scheduling, System
+
+__all__ = ["ModeRuns", "inline_svg", "render_report"]
+
+
+@dataclass(frozen=True, slots=True)
+class ModeRuns:
+    """Simulation of one mode (``runs`` empty when it was skipped, with the reason)."""
+
+    app: str
+    mode: str
+    runs: tuple[ProcessorRun, ...]
+    skipped: str | None = None
+
+
+def _t(ns: int | None) -> str:
+    return "unbounded" if ns is None else format_time(ns)
+
+
+_PROLOGUE = re.compile(r"\A(?:\s|<\?xml[^>]*\?>|<!DOCTYPE[^>]*>|<!--.*?-->)*", re.S)
+_IDS = re.compile(r'(\bid=")([^"]+)(")|(url\(#)([^)]+)(\))|(href=")#([^"]+)(")')
+
+
+def inline_svg(svg: str, prefix: str) -> Markup:
+    """An SVG document as an element to inline into HTML: the XML prologue, doctype and
+    leading comments dropped, every id (and reference to one) prefixed so several SVGs
+    can share a page. The SVG comes from Graphviz or matplotlib, which escape the text
+    they draw."""
+    body = _PROLOGUE.sub("", svg, count=1)
+
+    def fix(m: re.Match[str]) -> str:
+        if m.group(1):
+            return f"{m.group(1)}{prefix}-{m.group(2)}{m.group(3)}"
+        if m.group(4):
+            return f"{m.group(4)}{prefix}-{m.group(5)}{m.group(6)}"
+        return f"{m.group(7)}#{prefix}-{m.group(8)}{m.group(9)}"
+
+    return Markup(_IDS.sub(fix, body))  # trusted: Graphviz/matplotlib output
+
+
+def _explanation(e: Explanation, p: ProcessorReport) -> dict[str, list[str]]:
+    why: list[str] = []
+    for m in e.misses:
+        if p.policy is Scheduling.EDF:
+            why.append(f"The demand of {m.process} due by t = {_t(m.deadline_ns)} exceeds "
+                       f"the time available by {_t(m.lateness_ns)}.")
+            continue
+        if m.response_ns is None:
+            why.append(f"{m.process}: the busy period is unbounded (the processes at its "
+                       "priority level and above need more than 100% of the processor).")
+            continue
+        text = (f"{m.process} misses its deadline {_t(m.deadline_ns)} by "
+                f"{_t(m.lateness_ns)}: worst response {_t(m.response_ns)} (job "
+                f"{m.critical_job} of a busy period of {_t(m.busy_period_ns)}).")
+        parts = [f"{i.process}: {i.jobs} \u00d7 {_t(i.cost_ns)} = {_t(i.total_ns)}"
+                 for i in m.interference]
+        if parts:
+            text += f" Preempted in [0, {_t(m.window_ns)}) by " + "; ".join(parts) + "."
+        why.append(text)
+    advice: list[str] = []
+    if e.scaling_factor is not None and e.scaling_factor < 1:
+        cut = (1 - e.scaling_factor) * 100
+        advice.append(f"Scale every execution time by {float(e.scaling_factor):.4f} "
+                      f"(cut {float(cut):.2f}%).")
+    for c in e.cuts:
+        if c.max_execution_time_ns is not None:
+            advice.append(f"Or cut {c.process} alone from {_t(c.execution_time_ns)} to "
+                          f"{_t(c.max_execution_time_ns)} (\u2212{_t(c.cut_ns)}).")
+    if e.audsley_feasible and e.audsley_order:
+        advice.append("Or use explicit priorities (fixed_priority), highest first: "
+                      + ", ".join(e.audsley_order) + ".")
+    if e.edf_feasible:
+        advice.append("Or schedule the processor with EDF (scheduling => edf).")
+    if e.edf_feasible is False or p.policy is Scheduling.EDF:
+        advice.append("No scheduling policy can help on one processor (EDF is optimal): "
+                      "cut execution time or lengthen periods.")
+    return {"why": why, "advice": advice}
+
+
+def _processor(p: ProcessorReport, run: ProcessorRun | None) -> dict[str, Any]:
+    sim = {s.task: s for s in run.result.stats} if run is not None else {}
+    rows = []
+    for x in p.processes:
+        st = sim.get(x.name)
+        rows.append({
+            "name": x.name, "period": _t(x.period_ns), "deadline": _t(x.deadline_ns),
+            "exec": _t(x.execution_time_ns), "effective": _t(x.effective_execution_time_ns),
+            "priority": "-" if x.priority is None else str(x.priority),
+            "response": _t(x.response_time_ns),
+            "slack": "-" if x.slack_ns is None else _t(x.slack_ns),
+            "max_exec": "-" if x.max_execution_time_ns is None else _t(x.max_execution_time_ns),
+            "observed": "-" if st is None or st.max_response_ns is None
+            else _t(st.max_response_ns),
+            "misses": "-" if st is None else str(st.misses),
+            "ok": x.schedulable,
+        })
+    conns = []
+    for b in p.connections:
+        c = b.connection
+        if b.queue_needed is not None or b.queue_declared is not None:
+            buf = f"queue {b.queue_needed if b.queue_needed is not None else 'unbounded'} needed"
+            if b.queue_declared is not None:
+                buf += f", {b.queue_declared} declared"
+            if b.overflow_policy is not None:
+                buf += f" ({b.overflow_policy.value})"
+        else:
+            buf = f"{b.slots} slot{'s' if b.slots != 1 else ''}"
+        conns.append({
+            "label": f"{c.src_process}.{c.src_port} \u2192 {c.dst_process}.{c.dst_port}",
+            "timing": c.timing.value, "sampling": b.sampling.value,
+            "ratio": f"{b.ratio_num}:{b.ratio_den}", "buffer": buf,
+            "ages": f"{_t(b.min_age_ns)} .. {_t(b.max_age_ns)}"
+            + ("" if b.exact_age else " (bounds)"),
+            "deterministic": b.deterministic, "overflow": b.overflow,
+        })
+    flows = []
+    for f in p.flows:
+        flows.append({
+            "name": f.flow.name,
+            "latency": f"{_t(f.min_latency_ns)} .. {_t(f.latency_ns)}",
+            "required": "-" if f.required_ns is None else _t(f.required_ns),
+            "met": f.met,
+        })
+    check = None
+    if run is not None:
+        chk = run.check
+        if chk.ok:
+            check = ("Simulation: observed worst responses equal the analysed ones "
+                     "(synchronous fixed priority, implicit deadlines)" if chk.expect_equal
+                     else "Simulation: observed worst responses are within the analysed "
+                     "ones")
+            check += f"; {run.result.misses} deadline miss" + (
+                "es" if run.result.misses != 1 else "") + f" in {_t(run.result.horizon_ns)}."
+        else:
+            check = "Simulation CONTRADICTS the analysis: " + "; ".join(chk.problems)
+    return {
+        "name": p.name,
+        "policy": policy_name(p.policy),
+        "utilization": pct(p.utilization.utilization),
+        "breakdown": pct(p.breakdown.breakdown_utilization)
+        + ("" if p.breakdown.exact else " (lower bound)"),
+        "verdict": verdict_sentence(p),
+        "feasible": p.feasible,
+        "rows": rows,
+        "explanation": _explanation(p.explanation, p)
+        if p.explanation is not None and not p.feasible else None,
+        "connections": conns,
+        "flows": flows,
+        "check": check,
+        "check_ok": run is None or run.check.ok,
+    }
+
+
+def _anchor(*parts: str) -> str:
+    return "-".join(re.sub(r"[^A-Za-z0-9_]", "_", p) for p in parts)
+
+
+def render_report(system: System, model_path: str, report: SystemReport,
+                  sims: list[ModeRuns], svg: Callable[[str], str] | None) -> str:
+    """The HTML text. ``svg`` renders DOT text to SVG (``None``: Graphviz missing, the
+    diagrams are left out with a note)."""
+    sim_of = {(m.app, m.mode): m for m in sims}
+    apps = {a.name: a for a in system.applications}
+    sections = []
+    for a in report.applications:
+        app = apps[a.name]
+        decl = {m.name: m for m in app.modes}
+        for mrep in a.modes:
+            mode = decl.get(mrep.name, Mode(mrep.name, initial=True))
+            mr = sim_of.get((a.name, mrep.name))
+            runs = {r.processor: r for r in mr.runs} if mr is not None else {}
+            sections.append(_section(system, app.name, mode, mrep, mr, runs, svg))
+    infeasible = sum(1 for a in report.applications for m in a.modes for p in m.processors
+                     if not p.feasible)
+    summary = ("Every processor schedule is feasible in every mode" if infeasible == 0
+               else f"{infeasible} processor schedule{'s are' if infeasible != 1 else ' is'} "
+                    "infeasible")
+    tpl = html_environment().get_template("report.html.j2")
+    return tpl.render(
+        title=f"metah report: {model_path}",
+        model=model_path,
+        version=__version__,
+        feasible=report.feasible,
+        summary=summary,
+        sections=sections,
+        graphviz=svg is not None,
+    )
+
+
+def _section(system: System, app_name: str, mode: Mode, mrep: ModeReport,
+             mr: ModeRuns | None, runs: dict[str, ProcessorRun],
+             svg: Callable[[str], str] | None) -> dict[str, Any]:
+    anchor = _anchor(app_name, mrep.name)
+    diagram = None
+    if svg is not None:
+        app = next(x for x in system.applications if x.name == app_name)
+        dot = render_graph(architecture_graph(system, app, mode, mrep), "architecture.dot.j2")
+        diagram = inline_svg(svg(dot), f"arch-{anchor}")
+    gantt = None
+    if mr is not None and mr.runs:
+        gantt = inline_svg(gantt_svg(list(mr.runs), f"{app_name}, mode {mrep.name}: "
+                                     "simulated schedule"), f"gantt-{anchor}")
+    return {
+        "anchor": anchor,
+        "app": app_name,
+        "mode": mrep.name,
+        "initial": mrep.initial,
+        "feasible": mrep.feasible,
+        "processors": [_processor(p, runs.get(p.name)) for p in mrep.processors],
+        "diagram": diagram,
+        "gantt": gantt,
+        "gantt_note": None if mr is None else mr.skipped,
+    }
