@@ -1,0 +1,50 @@
+"""``textx generate model.mh --target dot``: the architecture diagrams as a textX generator.
+
+Registered in ``pyproject.toml`` (``[project.entry-points.textx_generators]``). textX
+hands over its own model object; it is used only for the file name: the file is loaded
+again through :func:`metah_py.lang.load_file` and validated, so no textX object reaches
+the generators (ENGINEERING.md §1). Writes ``<app>.<mode>.architecture.dot`` (and
+``.svg`` when Graphviz is installed) into ``output_path`` (default: next to the model);
+existing files are kept unless ``--overwrite`` is given.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from textx import generator
+
+from metah_py.diagnostics import render_text
+
+__all__ = ["dot_generator"]
+
+
+class GenerationError(RuntimeError):
+    """The model has errors (the message holds the located diagnostics)."""
+
+
+@generator("metah", "dot")
+def dot_generator(metamodel: Any, model: Any, output_path: str | None, overwrite: bool,
+                  debug: bool, **custom_args: Any) -> None:
+    """Graphviz architecture diagrams (one per application and mode) of a .mh model"""
+    from metah_py.commands.common import load_checked
+    from metah_py.commands.gen import render_images
+    from metah_py.generate.dot import architecture_views
+    from metah_py.generate.dotgraph import dot_program
+    from metah_py.generate.output import write_outputs
+
+    source = getattr(model, "_tx_filename", None)
+    if not source:
+        raise GenerationError("the textX model has no file name to load")
+    loaded = load_checked(str(source))
+    errors = [d for d in loaded.diagnostics if d.severity.value == "error"]
+    if errors or loaded.system is None:
+        raise GenerationError(render_text(loaded.diagnostics).rstrip())
+    out_dir = Path(output_path) if output_path else Path(str(source)).parent
+    files = render_images(architecture_views(loaded.system), False, dot_program())
+    todo = {out_dir / name: data for name, data in sorted(files.items())
+            if overwrite or not (out_dir / name).exists()}
+    write_outputs(todo)
+    for path in todo:
+        print(f"-> {path}")
