@@ -24,8 +24,7 @@ class GenerationError(RuntimeError):
     """The model has errors (the message holds the located diagnostics)."""
 
 
-@generator("metah", "dot")
-def dot_generator(metamodel: Any, model: Any, output_path: str | None, overwrite: bool,
+def _generate(metamodel: Any, model: Any, output_path: str | None, overwrite: bool,
                   debug: bool, **custom_args: Any) -> None:
     """Graphviz architecture diagrams (one per application and mode) of a .mh model"""
     from metah_py.commands.common import load_checked
@@ -48,3 +47,7 @@ def dot_generator(metamodel: Any, model: Any, output_path: str | None, overwrite
     write_outputs(todo)
     for path in todo:
         print(f"-> {path}")
+
+
+# The registered generator (textX takes the description from the docstring).
+dot_generator: Any = generator("metah", "dot")(_generate)
