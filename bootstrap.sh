@@ -8,7 +8,7 @@ if ! command -v dot >/dev/null 2>&1; then
     echo "bootstrap: installing graphviz (dot) with apt-get" >&2
     SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
     $SUDO apt-get update -qq >/dev/null
-    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq graphviz >/dev/null
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq graphviz $(command -v chromium >/dev/null 2>&1 || echo chromium) >/dev/null
   else
     echo "bootstrap: warning: Graphviz 'dot' not found; diagrams will be written as .dot only" >&2
   fi
