@@ -26,7 +26,7 @@ from typing import Any
 
 from metah_py.commands.common import load_checked, print_diagnostics
 from metah_py.diagnostics import Diagnostics, render_text
-from metah_py.generate.dot import architecture_views, behaviour_view, dataflow_views, file_part
+from metah_py.generate.dot import architecture_views, file_part, network_diagrams
 from metah_py.generate.dotgraph import DotError, dot_program, run_dot
 from metah_py.generate.output import OutputError, write_outputs
 from metah_py.lang.times import TimeError, parse_time
@@ -108,11 +108,7 @@ def _model_views(args: argparse.Namespace) -> dict[str, str] | int:
 
 def _network_views(args: argparse.Namespace, default_period: int | None
                    ) -> dict[str, str] | int:
-    from metah_py.model import ExecTime
     from metah_py.translate.cli import load_networks
-    from metah_py.translate.cnl import ProcedureIndex
-    from metah_py.translate.emit import Options, translate_network
-    from metah_py.translate.periods import derive_periods
     from metah_py.translate.profile import Profile, load_profile
 
     diags = Diagnostics()
@@ -135,24 +131,16 @@ def _network_views(args: argparse.Namespace, default_period: int | None
         stems[stem] = stems.get(stem, 0) + 1
         if stems[stem] > 1:
             stem = f"{stem}_{stems[stem]}"
-        periods = derive_periods(net, profile, default_period, diags)
-        if periods is None:
+        got = network_diagrams(net, profile, default_period, diags, args.modes, stem)
+        if got is None:
             sys.stderr.write(render_text(diags.sorted()))
             if args.profile is None and default_period is None:
                 _err("give the periods of the source nodes with --profile P.toml or "
                      "--default-period TIME")
             return EXIT_ERRORS
-        # The translation's grouping (one process per period) and mode names; execution
-        # times do not matter for the drawing, so missing ones count as zero.
-        tr = translate_network(net, profile, ProcedureIndex(),
-                               Options(default_period, ExecTime(0)), diags)
-        if tr is None:
-            sys.stderr.write(render_text(diags.sorted()))
-            return EXIT_ERRORS
-        known_modes |= set(tr.mode_origin)
-        out.update(dataflow_views(net, periods.periods, tr, modes=args.modes, stem=stem))
-        if not args.modes:
-            out.update(behaviour_view(net, tr, periods.periods, stem=stem))
+        views, names = got
+        known_modes |= set(names)
+        out.update(views)
     if args.modes:
         unknown = [m for m in args.modes if m not in known_modes]
         if unknown:
