@@ -1,0 +1,215 @@
+"""metah gen dot: golden architecture / dataflow / behaviour diagrams, escaping of hostile
+names, rendering with Graphviz, the CLI's outputs and errors, the textX generator."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from metah_py.diagnostics import Diagnostics
+from metah_py.generate.dot import architecture_views, file_part, network_diagrams
+from metah_py.generate.templates import dot_quote
+from metah_py.lang import load_file
+from metah_py.translate.profile import Profile
+from tests.generate.conftest import tiny_network
+from tests.generate.helpers import GOLDEN, MODELS, ROOT, check_golden, dot_objects, metah, need
+
+MS = 1_000_000
+PROFILE = Profile(period_procs={"DETECT_OBSTACLES": 100 * MS, "CONSTANT": 1000 * MS,
+                                "NOOP": 500 * MS})
+
+
+def _model_views(name: str) -> dict[str, str]:
+    d = Diagnostics()
+    system = load_file(MODELS / name, d)
+    assert system is not None and not d.has_errors
+    return architecture_views(system)
+
+
+def _tiny_views(nasty: bool = False) -> dict[str, str]:
+    d = Diagnostics()
+    got = network_diagrams(tiny_network(nasty), PROFILE, None, d, stem="tiny")
+    assert got is not None, [x.render() for x in d]
+    return got[0]
+
+
+ARCH_MODELS = ["goto_xy.mh", "figure8.mh", "multimode_robot.mh", "explore_near_moveto.mh"]
+
+
+@pytest.mark.parametrize("model", ARCH_MODELS)
+def test_architecture_golden(model: str, update_golden: bool) -> None:
+    views = _model_views(model)
+    assert views
+    for name, text in views.items():
+        check_golden(name, text, update_golden)
+
+
+def test_network_golden(update_golden: bool) -> None:
+    views = _tiny_views()
+    assert sorted(views) == ["tiny.AN_fsa_Done.dataflow.dot", "tiny.AN_fsa_GoTo.dataflow.dot",
+                             "tiny.AN_fsa_Start.dataflow.dot", "tiny.behaviour.dot",
+                             "tiny.dataflow.dot"]
+    for name, text in views.items():
+        check_golden(name, text, update_golden)
+
+
+def test_every_golden_renders_with_dot() -> None:
+    goldens = sorted(GOLDEN.glob("*.dot"))
+    assert len(goldens) >= 10
+    for path in goldens:
+        dot_objects(path.read_text(encoding="utf-8"))
+
+
+def test_output_is_deterministic() -> None:
+    assert _model_views("multimode_robot.mh") == _model_views("multimode_robot.mh")
+    assert _tiny_views(True) == _tiny_views(True)
+
+
+def test_architecture_marks_misses_and_sampling() -> None:
+    f8 = _model_views("figure8.mh")["figure8.default.architecture.dot"]
+    assert "MISS: R 7.25 ms > D 7 ms" in f8
+    assert '"cluster_proc:B"' in f8 and 'fillcolor="#fadbd8"' in f8
+    patrol = _model_views("multimode_robot.mh")
+    assert sorted(patrol) == ["patrol.explore.architecture.dot",
+                              "patrol.return_home.architecture.dot",
+                              "patrol.track.architecture.dot"]
+    explore = patrol["patrol.explore.architecture.dot"]
+    assert "tracker\\ninactive in this mode" in explore
+    assert "queue 1 needed, 4 declared (drop_oldest)" in explore
+    assert "immediate, 1:1 same rate" in explore
+    assert 'style="bold"' in explore  # immediate
+    track = patrol["patrol.track.architecture.dot"]
+    assert "sampled, 4:1 over-sampling" in track and 'style="dashed"' in track
+
+
+def test_dot_quote_escapes() -> None:
+    assert dot_quote('a"b') == '"a\\"b"'
+    assert dot_quote("a\\N") == '"a\\\\N"'
+    assert dot_quote("x\ny\x00z") == '"x\\nyz"'
+    assert file_part("$AN_7*a/b") == "_AN_7_a_b"
+    assert file_part("..x") == "x"
+
+
+def _as_read(name: str) -> str:
+    return name.replace("\\", "\\\\").replace("\n", "\\n")
+
+
+def test_hostile_names_cannot_inject_dot() -> None:
+    """Names with quotes, brackets, semicolons, backslash escapes and newlines end up as
+    exactly the node names and labels they are -- Graphviz reads no extra statement."""
+    net = tiny_network(nasty=True)
+    views = _tiny_views(nasty=True)
+    for name, text in views.items():
+        objects = dot_objects(text).get("objects", [])
+        graph_nodes = {o["name"] for o in objects if "nodes" not in o and "edges" not in o}
+        assert all('evil[label="' in n or not n.startswith("evil") for n in graph_nodes)
+        if name.endswith("dataflow.dot"):
+            # DOT keeps backslashes in names literally (only \" is an escape), so a name
+            # reads back with our doubled backslashes and \n for a line break: injective.
+            assert {_as_read(n.name) for n in net.nodes} <= graph_nodes
+            assert not any(n.startswith("evil") for n in graph_nodes), name
+            labels = {o["name"]: o.get("label", "") for o in objects}
+            # the backslash of \N stays literal (Graphviz would put the node name there)
+            assert "\\\\N" in labels[_as_read(net.nodes[0].name)]
+
+
+def test_cli_model_writes_dot_and_svg(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                      ) -> None:
+    need("dot")
+    assert metah("gen", "dot", MODELS / "goto_xy.mh", "-o", tmp_path, "--png") == 0
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["goto_xy.default.architecture.dot", "goto_xy.default.architecture.png",
+                     "goto_xy.default.architecture.svg"]
+    svg = (tmp_path / "goto_xy.default.architecture.svg").read_text()
+    assert svg.lstrip().startswith("<?xml") and "<svg" in svg and "steer" in svg
+    assert (tmp_path / "goto_xy.default.architecture.png").read_bytes()[:4] == b"\x89PNG"
+    assert "goto_xy.default.architecture.svg" in capsys.readouterr().out
+
+
+def test_cli_mode_filter(tmp_path: Path) -> None:
+    assert metah("gen", "dot", MODELS / "multimode_robot.mh", "-o", tmp_path,
+                 "--mode", "track") == 0
+    assert sorted(p.name for p in tmp_path.glob("*.dot")) == ["patrol.track.architecture.dot"]
+
+
+def test_cli_network(tmp_path: Path) -> None:
+    net_file = tmp_path / "tiny.json"
+    net_file.write_text(json.dumps(tiny_network(nasty=True).to_json()))
+    prof = tmp_path / "p.toml"
+    prof.write_text('[periods.procedures]\nDETECT_OBSTACLES = "100 ms"\nCONSTANT = "1 s"\n'
+                    'NOOP = "500 ms"\n')
+    out = tmp_path / "out"
+    assert metah("gen", "dot", "--network", net_file, "--profile", prof, "-o", out) == 0
+    dots = sorted(p.name for p in out.glob("*.dot"))
+    assert len(dots) == 5 and any(n.endswith(".behaviour.dot") for n in dots)
+    for p in out.glob("*.dot"):
+        assert p.with_suffix(".svg").exists() or not need("dot")
+
+
+def test_cli_network_without_periods_says_how(tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    net_file = tmp_path / "tiny.json"
+    net_file.write_text(json.dumps(tiny_network().to_json()))
+    assert metah("gen", "dot", "--network", net_file, "-o", tmp_path / "o") == 1
+    err = capsys.readouterr().err
+    assert "ML401" in err and "--default-period" in err
+    assert not (tmp_path / "o").exists()
+    assert metah("gen", "dot", "--network", net_file, "--default-period", "1 s",
+                 "-o", tmp_path / "o") == 0
+
+
+def test_cli_without_dot_writes_dot_only(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.setenv("PATH", str(tmp_path / "nothing"))
+    assert metah("gen", "dot", MODELS / "figure8.mh", "-o", tmp_path / "o") == 0
+    assert sorted(p.name for p in (tmp_path / "o").iterdir()) == [
+        "figure8.default.architecture.dot"]
+    assert "warning: Graphviz 'dot' not found" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("argv", "code", "needle"), [
+    (["gen", "dot", "missing.mh", "-o", "{out}"], 1, "missing.mh: error: cannot read file"),
+    (["gen", "dot", str(ROOT / "tests/cases/syntax_error.mh"), "-o", "{out}"], 1,
+     "syntax_error.mh:4:1: error:"),
+    (["gen", "dot", str(MODELS / "figure8.mh"), "-o", "{out}", "--mode", "nope"], 2,
+     "no mode nope"),
+    (["gen", "dot", "-o", "{out}"], 2, "give either a MODEL or --network"),
+    (["gen", "dot", "--network", "nowhere.json", "-o", "{out}"], 1, "input file not found"),
+    (["gen", "dot", "--network", "x.json", "--default-period", "3 parsecs", "-o", "{out}"],
+     2, "--default-period"),
+    (["gen", "nothing"], 2, "invalid choice"),
+])
+def test_cli_errors(argv: list[str], code: int, needle: str, tmp_path: Path,
+                    capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out"
+    assert metah(*[a.replace("{out}", str(out)) for a in argv]) == code
+    err = capsys.readouterr().err
+    assert needle in err
+    assert "Traceback" not in err
+    assert not out.exists()
+
+
+def test_cli_unwritable_output(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    assert metah("gen", "dot", MODELS / "multimode_robot.mh", "-o", blocker / "sub") == 1
+    err = capsys.readouterr().err
+    assert "cannot write into" in err and "Traceback" not in err
+    assert blocker.read_text() == "not a folder"
+
+
+def test_textx_generator(tmp_path: Path) -> None:
+    textx = Path(sys.executable).with_name("textx")
+    if not textx.exists():
+        pytest.skip("textx console script not installed")
+    proc = subprocess.run([str(textx), "generate", str(MODELS / "figure8.mh"), "--target",
+                           "dot", "-o", str(tmp_path)], capture_output=True, text=True,
+                          timeout=120, check=False, env={**os.environ})
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    text = (tmp_path / "figure8.default.architecture.dot").read_text()
+    assert text == (GOLDEN / "figure8.default.architecture.dot").read_text()
