@@ -16,7 +16,8 @@ Theory (see ``docs/analysis-core.md``):
 Here ``C = wcet_ns + overhead_ns``.  The synchronous release is the critical instant for
 independent periodic or sporadic tasks without release jitter, so the results are exact
 for those; with non-zero offsets they are safe upper bounds.  Jobs of one task run in
-release (FIFO) order.
+release (FIFO) order.  A job of cost 0 needs no processor time and completes at its
+release (response 0), as in the simulator.
 
 Boundedness: the level-i busy period is finite iff the level utilization
 ``U_i = sum_{j in hp(i) + i} C_j / T_j <= 1`` (with ``U_i = 1`` it is at most the level's
@@ -175,6 +176,8 @@ def level_schedulable(cost: int, period: int, deadline: int, demand: Demand, k: 
     (a valid start for the next priority level), else 0.  ``start`` must be a lower bound
     of ``w0``.  Caps yield ``False`` (pessimistic).
     """
+    if cost == 0:
+        return True, 0  # a job without work completes at its release
     w = max(start, cost + demand.cost_sum(k))
     q = 0
     w0 = 0
@@ -214,6 +217,8 @@ def _response_of_level(cost: int, period: int, demand: Demand, k: int, start: in
                        max_iterations: int, max_jobs: int
                        ) -> tuple[ResponseStatus, int, int, int, int, int, int]:
     """(status, worst response, critical job, its completion, busy period, jobs, w0)."""
+    if cost == 0:
+        return ResponseStatus.BOUNDED, 0, 0, 0, 0, 1, 0  # no work: done at release
     w = max(start, cost + demand.cost_sum(k))
     q = 0
     worst, worst_q, worst_w, w0 = -1, 0, 0, 0

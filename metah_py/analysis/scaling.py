@@ -102,6 +102,19 @@ def fp_level_limit(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
     as BOUNDED with ``point_ns=None`` when the cap binds); it prunes work.  A limit below
     ``lower`` is reported INFEASIBLE.
     """
+    if a[rank] == 0 and b[rank] == 0:
+        # the job has no work: it completes at release whatever lam is
+        return ParamLimit(LimitStatus.UNBOUNDED, None, None, None)
+    res = _fp_level_limit(a, b, periods, deadline, rank, cap, lower, max_points, max_jobs)
+    if res.status is LimitStatus.INFEASIBLE and b[rank] == 0 and lower <= 0:
+        # lam = 0 gives the task cost 0, which is trivially schedulable
+        return ParamLimit(LimitStatus.BOUNDED, Fraction(0), None, None)
+    return res
+
+
+def _fp_level_limit(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
+                    deadline: int, rank: int, cap: Fraction | None, lower: Fraction,
+                    max_points: int, max_jobs: int) -> ParamLimit:
     r = rank
     ai, bi, ti = a[r], b[r], periods[r]
     hp = [j for j in range(r) if a[j] or b[j]]
