@@ -220,8 +220,10 @@ def _levels(periods: list[int], deadlines: list[int], costs: list[int], busy: in
     ``B(d)`` is the least positive fixed point of
     ``t = sum_{D_j <= d} min(ceil(t / T_j), 1 + floor((d - D_j) / T_j)) C_j`` (every task
     released at 0); it is non-decreasing in ``d``, at most ``L`` and changes only at the
-    deadlines of jobs released before ``L``.  Returns the sorted distinct deadlines ``t_k``
-    of those jobs and ``B(t_k)``, or ``None`` if more than ``max_points`` steps are needed.
+    deadlines of jobs released before the current window.  Returns the increasing
+    deadlines ``t_k`` at which it was evaluated (every point where it changes is among
+    them; ``B`` is constant from one to the next and after the last) and ``B(t_k)``, or
+    ``None`` if more than ``max_points`` steps are needed.
 
     One sweep over ``d``, each fixed point starting from the previous one (a lower bound,
     ``B`` being non-decreasing).  Invariant: ``count[j] = min(ceil(w / T_j),

@@ -35,16 +35,18 @@ from metah_py.analysis.taskset import Policy, Task, TaskSet
 
 
 def _simulate(tasks: list[tuple[int, int, int]], i: int, phase: int, horizon: int, *,
-              i_loses_ties: bool = True) -> int:
+              i_loses_ties: bool = True, offsets: list[int] | None = None) -> int:
     """Largest response of a job of task ``i`` under preemptive EDF, integer time.
 
     ``tasks`` are ``(T, D, C)``.  Task ``i`` is released at ``phase + k T_i``, every other
-    task at ``k T_j``; only releases ``< horizon`` happen, and the simulation runs until all
-    released work is done.  Event-driven: the running job is the pending job with the
-    smallest key until it finishes or the next release arrives.
+    task at ``k T_j`` (or at ``offsets[j] + k T_j``); only releases ``< horizon`` happen,
+    and the simulation runs until all released work is done.  Event-driven: the running
+    job is the pending job with the smallest key until it finishes or the next release
+    arrives.
     """
+    first = [phase if j == i else (offsets[j] if offsets else 0) for j in range(len(tasks))]
     releases = sorted((r, j) for j, (t, _, _) in enumerate(tasks)
-                      for r in range(phase if j == i else 0, horizon, t))
+                      for r in range(first[j], horizon, t))
     ready: list[tuple[int, int, int, int, int]] = []
     left: dict[int, int] = {}
     now = nxt = worst = seq = 0
@@ -240,6 +242,23 @@ def test_schedulable_iff_processor_demand(raw: list[tuple[int, int, int]]) -> No
         assert r.response_ns <= (res.busy_period_ns or 0)
         # Not better than one synchronous release of every task (a legal pattern).
         assert r.response_ns >= _simulate(tasks, r.index, 0, 1)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.integers(1, 40), st.integers(1, 100), st.integers(0, 12),
+                          st.integers(0, 60)), min_size=1, max_size=7))
+def test_upper_bound_under_arbitrary_offsets(raw: list[tuple[int, int, int, int]]) -> None:
+    # Safety beyond Spuri's patterns: every task released at its own offset.
+    tasks = [(t, d, min(c, t)) for t, d, c, _ in raw]
+    while sum(Fraction(c, t) for t, _, c in tasks) > 1:
+        k = max(range(len(tasks)), key=lambda j: tasks[j][2])
+        t, d, c = tasks[k]
+        tasks[k] = (t, d, c - 1)
+    offsets = [o for *_, o in raw]
+    res = edf_response_times(_taskset(tasks))
+    for i, r in enumerate(res.responses):
+        sim = _simulate(tasks, i, offsets[i], 300, offsets=offsets)
+        assert r.response_ns is not None and sim <= r.response_ns, (tasks, offsets, i)
 
 
 def test_hundred_tasks() -> None:
