@@ -53,7 +53,7 @@ __all__ = [
 ]
 
 _LIMIT = 1 << 62
-DEFAULT_MAX_POINTS = 5_000_000
+DEFAULT_MAX_POINTS = 2_000_000
 """Cap on the number of test points / iterations of one EDF test."""
 
 
@@ -213,7 +213,7 @@ def edf_demand_test(ts: TaskSet, *, max_points: int = DEFAULT_MAX_POINTS) -> Edf
                   for j in constrained)
         la = int(num / (1 - u)) + 1
     demand = Demand(list(zip(periods, costs, strict=True)))
-    lb = _busy_period(demand, len(tasks), la, max_points)
+    lb = _busy_period(demand, len(tasks), la, 100_000)
     if lb is None and la is None:
         return EdfResult(EdfStatus.ITERATION_CAP, u, None, None, 0, None)
     horizon = lb if la is None else (la if lb is None else min(la, lb))

@@ -181,9 +181,18 @@ def level_schedulable(cost: int, period: int, deadline: int, demand: Demand, k: 
     w = max(start, cost + demand.cost_sum(k))
     q = 0
     w0 = 0
+    checked = False
     while True:
         limit = q * period + deadline
-        r = demand.fixed_point(w, (q + 1) * cost, k, limit, max_iterations)
+        if not checked and limit > (q + 1) * period:
+            r = demand.fixed_point(w, (q + 1) * cost, k, (q + 1) * period, max_iterations)
+            if r is None:
+                if not _level_utilization_le_one(cost, period, demand.pairs(k)):
+                    return False, 0
+                checked = True
+                r = demand.fixed_point(w, (q + 1) * cost, k, limit, max_iterations)
+        else:
+            r = demand.fixed_point(w, (q + 1) * cost, k, limit, max_iterations)
         if r is None or r < 0 or r > limit:
             return False, 0
         if q == 0:
@@ -191,8 +200,10 @@ def level_schedulable(cost: int, period: int, deadline: int, demand: Demand, k: 
         if r <= (q + 1) * period:
             return True, w0
         q += 1
-        if q == 1 and not _level_utilization_le_one(cost, period, demand.pairs(k)):
-            return False, 0
+        if not checked:
+            if not _level_utilization_le_one(cost, period, demand.pairs(k)):
+                return False, 0
+            checked = True
         if q >= max_jobs:
             return False, 0
         w = r + cost
@@ -222,8 +233,20 @@ def _response_of_level(cost: int, period: int, demand: Demand, k: int, start: in
     w = max(start, cost + demand.cost_sum(k))
     q = 0
     worst, worst_q, worst_w, w0 = -1, 0, 0, 0
+    checked = False
     while True:
-        r = demand.fixed_point(w, (q + 1) * cost, k, None, max_iterations)
+        if not checked:
+            # Climb only up to the end of this job's period first: past it the busy period
+            # continues, and the level utilization must be checked before iterating on
+            # (with U > 1 the iteration would diverge).
+            r = demand.fixed_point(w, (q + 1) * cost, k, (q + 1) * period, max_iterations)
+            if r is None:
+                if not _level_utilization_le_one(cost, period, demand.pairs(k)):
+                    return ResponseStatus.UNBOUNDED, 0, 0, 0, 0, 0, 0
+                checked = True
+                r = demand.fixed_point(w, (q + 1) * cost, k, None, max_iterations)
+        else:
+            r = demand.fixed_point(w, (q + 1) * cost, k, None, max_iterations)
         if r is None or r < 0:
             return ResponseStatus.ITERATION_CAP, 0, 0, 0, 0, 0, 0
         if q == 0:
@@ -234,8 +257,10 @@ def _response_of_level(cost: int, period: int, demand: Demand, k: int, start: in
         if r <= (q + 1) * period:
             return ResponseStatus.BOUNDED, worst, worst_q, worst_w, r, q + 1, w0
         q += 1
-        if q == 1 and not _level_utilization_le_one(cost, period, demand.pairs(k)):
-            return ResponseStatus.UNBOUNDED, 0, 0, 0, 0, 0, 0
+        if not checked:
+            if not _level_utilization_le_one(cost, period, demand.pairs(k)):
+                return ResponseStatus.UNBOUNDED, 0, 0, 0, 0, 0, 0
+            checked = True
         if q >= max_jobs:
             return ResponseStatus.ITERATION_CAP, 0, 0, 0, 0, 0, 0
         w = r + cost
