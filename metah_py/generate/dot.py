@@ -20,6 +20,7 @@ Output is deterministic: declaration or sorted order everywhere, no timestamps.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -549,6 +550,11 @@ def behaviour_graph(net: Network, translation: Translation | None,
         for m in members:
             pcl.nodes.append(Node(f"N:{m}", {"label": f"{m}\n{net.node(m).proc}"}))
         g.clusters.append(pcl)
+        # A grid rather than one endless row: node i sits above node i + cols.
+        cols = max(3, math.isqrt(len(members) - 1) + 1) if members else 1
+        for i in range(len(members) - cols):
+            g.edges.append(Edge(f"N:{members[i]}", f"N:{members[i + cols]}",
+                                {"style": "invis"}))
     for bid, req, colour in needs:
         g.edges.append(Edge(bid, f"N:{req}", {"color": colour, "arrowsize": "0.5",
                                               "penwidth": "0.7"}))
