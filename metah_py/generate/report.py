@@ -17,15 +17,14 @@ from typing import Any
 from markupsafe import Markup
 
 from metah_py import __version__
-from metah_py.analysis.advice import Explanation
-from metah_py.analysis.render import pct, policy_name, verdict_sentence
+from metah_py.analysis.render import pct, policy_name, render_processor, verdict_sentence
 from metah_py.analysis.report import ModeReport, ProcessorReport, SystemReport
 from metah_py.generate.dot import architecture_graph
 from metah_py.generate.dotgraph import render_graph
 from metah_py.generate.templates import html_environment
 from metah_py.generate.timeline import ProcessorRun, gantt_svg
 from metah_py.lang.times import format_time
-from metah_py.model import Mode, Scheduling, System
+from metah_py.model import Mode, System
 
 __all__ = ["ModeRuns", "inline_svg", "render_report"]
 
@@ -65,43 +64,27 @@ def inline_svg(svg: str, prefix: str) -> Markup:
     return Markup(_IDS.sub(fix, body))  # trusted: Graphviz/matplotlib output
 
 
-def _explanation(e: Explanation, p: ProcessorReport) -> dict[str, list[str]]:
-    why: list[str] = []
-    for m in e.misses:
-        if p.policy is Scheduling.EDF:
-            why.append(f"The demand of {m.process} due by t = {_t(m.deadline_ns)} exceeds "
-                       f"the time available by {_t(m.lateness_ns)}.")
+def _explanation(p: ProcessorReport) -> dict[str, list[list[str]]]:
+    """The *Why* and *Advice* blocks of ``metah analyze`` for this processor, as items
+    (each a list of lines: the item, then its details). Taken from the text renderer so
+    the report and the command line always say the same thing."""
+    blocks: dict[str, list[list[str]]] = {"why": [], "advice": []}
+    current: list[list[str]] | None = None
+    for line in render_processor(p):
+        if line == "  Why:":
+            current = blocks["why"]
+        elif line == "  Advice:":
+            current = blocks["advice"]
+        elif current is None:
             continue
-        if m.response_ns is None:
-            why.append(f"{m.process}: the busy period is unbounded (the processes at its "
-                       "priority level and above need more than 100% of the processor).")
-            continue
-        text = (f"{m.process} misses its deadline {_t(m.deadline_ns)} by "
-                f"{_t(m.lateness_ns)}: worst response {_t(m.response_ns)} (job "
-                f"{m.critical_job} of a busy period of {_t(m.busy_period_ns)}).")
-        parts = [f"{i.process}: {i.jobs} \u00d7 {_t(i.cost_ns)} = {_t(i.total_ns)}"
-                 for i in m.interference]
-        if parts:
-            text += f" Preempted in [0, {_t(m.window_ns)}) by " + "; ".join(parts) + "."
-        why.append(text)
-    advice: list[str] = []
-    if e.scaling_factor is not None and e.scaling_factor < 1:
-        cut = (1 - e.scaling_factor) * 100
-        advice.append(f"Scale every execution time by {float(e.scaling_factor):.4f} "
-                      f"(cut {float(cut):.2f}%).")
-    for c in e.cuts:
-        if c.max_execution_time_ns is not None:
-            advice.append(f"Or cut {c.process} alone from {_t(c.execution_time_ns)} to "
-                          f"{_t(c.max_execution_time_ns)} (\u2212{_t(c.cut_ns)}).")
-    if e.audsley_feasible and e.audsley_order:
-        advice.append("Or use explicit priorities (fixed_priority), highest first: "
-                      + ", ".join(e.audsley_order) + ".")
-    if e.edf_feasible:
-        advice.append("Or schedule the processor with EDF (scheduling => edf).")
-    if e.edf_feasible is False or p.policy is Scheduling.EDF:
-        advice.append("No scheduling policy can help on one processor (EDF is optimal): "
-                      "cut execution time or lengthen periods.")
-    return {"why": why, "advice": advice}
+        elif line.startswith("      ") and current:
+            current[-1].append(line.strip())
+        elif line.startswith("    "):
+            text = line.strip()
+            current.append([text[:1].upper() + text[1:]])
+        else:
+            current = None  # the next block (connections, flows)
+    return blocks
 
 
 def _processor(p: ProcessorReport, run: ProcessorRun | None) -> dict[str, Any]:
@@ -169,8 +152,7 @@ def _processor(p: ProcessorReport, run: ProcessorRun | None) -> dict[str, Any]:
         "verdict": verdict_sentence(p),
         "feasible": p.feasible,
         "rows": rows,
-        "explanation": _explanation(p.explanation, p)
-        if p.explanation is not None and not p.feasible else None,
+        "explanation": None if p.feasible else _explanation(p),
         "connections": conns,
         "flows": flows,
         "check": check,
