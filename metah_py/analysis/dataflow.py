@@ -64,7 +64,7 @@ class ProcTiming:
     """Worst-case response time; ``None`` if unbounded (latency then unbounded too)."""
 
 
-class Sampling(str, enum.Enum):
+class Sampling(enum.StrEnum):
     SAME_RATE = "same rate"
     OVER_SAMPLING = "over-sampling"
     """The consumer is faster: it reads the same value several times."""

@@ -15,9 +15,9 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-from metah_py.analysis.advice import Explanation
 from metah_py.analysis.dataflow import BufferReport, FlowReport
-from metah_py.analysis.report import ModeReport, ProcessorReport, SystemReport
+from metah_py.analysis.explain import Explanation
+from metah_py.analysis.report import ModeReport, ProcessorReport, SystemReport, window_ns
 from metah_py.lang.times import format_time
 from metah_py.model import Scheduling
 
@@ -51,36 +51,34 @@ def verdict_sentence(p: ProcessorReport) -> str:
     """The one-line verdict with its reason."""
     if p.feasible:
         return "Processor schedule is feasible"
-    e = p.explanation
-    if e is None:
-        return "Processor schedule is infeasible"
-    return "Processor schedule is infeasible: " + _reason(e, p)
+    return "Processor schedule is infeasible: " + _reason(p.explanation, p)
 
 
 def _reason(e: Explanation, p: ProcessorReport) -> str:
-    u = pct(e.utilization)
-    if e.utilization_exceeds_one:
+    u_frac = e.utilization.utilization
+    u = pct(u_frac)
+    if u_frac > 1:
         return f"the processes need {u} of the processor"
-    parts = []
     if p.policy is Scheduling.EDF:
-        if e.misses:
-            m = e.misses[0]
-            parts.append(f"processor demand exceeds the time available by {_t(m.lateness_ns)} "
-                         f"at t = {_t(m.deadline_ns)}")
-        return "; ".join(parts) or "the processor demand test fails"
-    if e.audsley_feasible is False:
+        v = e.edf.first_violation if e.edf is not None else None
+        if v is None:
+            return "the processor-demand test did not complete (treated as infeasible)"
+        return (f"processor demand exceeds the time available by {_t(v.excess_ns)} "
+                f"at t = {_t(v.t_ns)}")
+    parts = []
+    aud = e.advice.audsley if e.advice is not None else None
+    if aud is not None and not aud.feasible:
         parts.append(f"infeasible under any fixed-priority order although utilization is {u}")
-    elif e.audsley_feasible:
+    elif aud is not None:
         parts.append(f"infeasible under {policy_name(p.policy)} priorities, but a feasible "
                      f"fixed-priority order exists")
     else:
         n = len(e.misses)
         parts.append(f"{n} process{'es' if n != 1 else ''} can miss "
                      f"{'their deadlines' if n != 1 else 'its deadline'}")
-    if e.edf_feasible is True:
-        parts.append("feasible under EDF")
-    elif e.edf_feasible is False:
-        parts.append("infeasible under EDF too, so under every policy")
+    if e.advice is not None:
+        parts.append("feasible under EDF" if e.advice.edf.feasible
+                     else "infeasible under EDF too, so under every policy")
     return "; ".join(parts)
 
 
@@ -111,36 +109,40 @@ def _table(p: ProcessorReport) -> list[str]:
 
 def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
     out = ["  Why:"]
+    v = e.edf.first_violation if e.edf is not None else None
+    if p.policy is Scheduling.EDF and v is not None:
+        jobs = ", ".join(f"{k} x {n}" for n, k in v.jobs)
+        out.append(f"    jobs due by t = {_t(v.t_ns)} need {_t(v.demand_ns)} ({jobs}): "
+                   f"{_t(v.excess_ns)} more than the time available")
     for m in e.misses:
-        if p.policy is Scheduling.EDF:
-            out.append(f"    demand of {m.process} due by t = {_t(m.deadline_ns)} exceeds it by "
-                       f"{_t(m.lateness_ns)}")
-            continue
         if m.response_ns is None:
-            out.append(f"    {m.process}: busy period unbounded (level utilization > 100%)")
+            out.append(f"    {m.task}: busy period unbounded (level utilization above 100%)")
             continue
-        out.append(f"    {m.process} misses its deadline {_t(m.deadline_ns)} by "
+        out.append(f"    {m.task} misses its deadline {_t(m.deadline_ns)} by "
                    f"{_t(m.lateness_ns)}: worst response {_t(m.response_ns)} "
                    f"(job {m.critical_job} of a busy period of {_t(m.busy_period_ns)})")
+        w = window_ns(e, m.task)
         for i in m.interference:
-            out.append(f"      preempted by {i.process}: {i.jobs} x {_t(i.cost_ns)} = "
-                       f"{_t(i.total_ns)} in the window [0, {_t(m.window_ns)})")
+            out.append(f"      preempted by {i.task}: {i.jobs} x {_t(i.cost_ns)} = "
+                       f"{_t(i.total_ns)} in the window [0, {_t(w)})")
+    a = e.advice
+    if a is None:
+        return out
     out.append("  Advice:")
-    if e.scaling_factor is not None and e.scaling_factor < 1:
-        cut = (1 - e.scaling_factor) * 100
-        out.append(f"    scale every execution time by {float(e.scaling_factor):.4f} "
+    alpha = a.scaling.scaling_factor
+    if alpha is not None and alpha < 1:
+        cut = (1 - alpha) * 100
+        out.append(f"    scale every execution time by {float(alpha):.4f} "
                    f"(cut {float(cut):.2f}%)")
-    for c in e.cuts:
-        if c.max_execution_time_ns is None:
-            continue
-        out.append(f"    or cut {c.process} alone from {_t(c.execution_time_ns)} to "
-                   f"{_t(c.max_execution_time_ns)} (-{_t(c.cut_ns)})")
-    if e.audsley_feasible and e.audsley_order:
+    for c in a.wcet_cuts:
+        out.append(f"    or cut {c.task} alone from {_t(c.wcet_ns)} to "
+                   f"{_t(c.max_wcet_ns)} (-{_t(c.cut_ns)})")
+    if a.audsley is not None and a.audsley.feasible and a.audsley.names:
         out.append("    or use explicit priorities (fixed_priority), highest first: "
-                   + ", ".join(e.audsley_order))
-    if e.edf_feasible:
+                   + ", ".join(a.audsley.names))
+    if p.policy is not Scheduling.EDF and a.edf.feasible:
         out.append("    or schedule the processor with EDF (scheduling => edf)")
-    if e.edf_feasible is False or (p.policy is Scheduling.EDF):
+    elif not a.edf.feasible:
         out.append("    no scheduling policy can help on one processor (EDF is optimal): "
                    "cut execution time or lengthen periods")
     return out
@@ -190,7 +192,7 @@ def render_processor(p: ProcessorReport) -> list[str]:
     if p.breakdown.scaling_factor is not None:
         lines.append(f"  Scaling factor = {float(p.breakdown.scaling_factor):.6f} "
                      f"({p.breakdown.scaling_factor})")
-    if p.explanation is not None and not p.feasible:
+    if not p.feasible:
         lines += _explanation(p.explanation, p)
     lines += _connections(p.connections)
     lines += _flows(p.flows)

@@ -11,11 +11,13 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
-from metah_py.analysis.advice import Explanation
 from metah_py.analysis.breakdown import Breakdown
 from metah_py.analysis.dataflow import BufferReport, FlowReport
-from metah_py.analysis.edf import EdfResult
+from metah_py.analysis.explain import Explanation
 from metah_py.analysis.utilization import UtilizationInfo
+from metah_py.analysis.edf_response import EdfResponse
+from metah_py.analysis.rta import ResponseTime
+from metah_py.analysis.taskset import Policy
 from metah_py.model import Scheduling
 
 __all__ = ["AppReport", "ModeReport", "ProcessReport", "ProcessorReport", "SystemReport",
@@ -43,9 +45,8 @@ class ProcessReport:
     """Sensitivity: the largest execution time with everything else unchanged and the
     processor still feasible (``None``: no value works, or not computed)."""
     sensitivity_exact: bool
-    detail: object
-    """The analysis' own result object (:class:`~metah_py.analysis.rta.ResponseTime` or
-    the EDF response), for renderers that show more."""
+    detail: ResponseTime | EdfResponse
+    """The analysis' own result (busy window, interference), for renderers that show more."""
 
     @property
     def best_effective_ns(self) -> int:
@@ -66,8 +67,8 @@ class ProcessorReport:
     """Connections whose consumer runs on this processor."""
     flows: tuple[FlowReport, ...]
     """Flows whose last process runs on this processor."""
-    explanation: Explanation | None
-    edf: EdfResult | None
+    explanation: Explanation
+    """Verdict, misses and (when infeasible) computed advice."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -164,43 +165,60 @@ def _flow(f: FlowReport) -> dict[str, Any]:
     }
 
 
-def _explanation(e: Explanation | None) -> dict[str, Any] | None:
-    if e is None:
-        return None
-    return {
-        "verdict": e.verdict.value,
-        "utilization": float(e.utilization),
-        "utilization_exceeds_one": e.utilization_exceeds_one,
+def _explanation(e: Explanation) -> dict[str, Any]:
+    u = e.utilization.utilization
+    out: dict[str, Any] = {
+        "verdict": "feasible" if e.schedulable else "infeasible",
+        "utilization": float(u),
+        "utilization_exceeds_one": u > 1,
         "misses": [
             {
-                "process": m.process,
+                "process": m.task,
                 "response_time_ns": m.response_ns,
                 "deadline_ns": m.deadline_ns,
                 "lateness_ns": m.lateness_ns,
                 "busy_period_ns": m.busy_period_ns,
                 "critical_job": m.critical_job,
-                "window_ns": m.window_ns,
+                "window_ns": window_ns(e, m.task),
                 "interference": [
-                    {"process": i.process, "jobs": i.jobs, "cost_ns": i.cost_ns,
+                    {"process": i.task, "jobs": i.jobs, "cost_ns": i.cost_ns,
                      "total_ns": i.total_ns}
                     for i in m.interference
                 ],
             }
             for m in e.misses
         ],
-        "advice": {
-            "scaling_factor": _f(e.scaling_factor),
-            "scaling_factor_exact": _frac(e.scaling_factor),
-            "execution_time_cuts": [
-                {"process": c.process, "execution_time_ns": c.execution_time_ns,
-                 "max_execution_time_ns": c.max_execution_time_ns, "cut_ns": c.cut_ns}
-                for c in e.cuts
-            ],
-            "fixed_priority_order_exists": e.audsley_feasible,
-            "fixed_priority_order": list(e.audsley_order) if e.audsley_order else None,
-            "edf_feasible": e.edf_feasible,
-        },
+        "demand_violation": None,
+        "advice": None,
     }
+    v = e.edf.first_violation if e.edf is not None else None
+    if v is not None:
+        out["demand_violation"] = {"t_ns": v.t_ns, "demand_ns": v.demand_ns,
+                                   "excess_ns": v.excess_ns,
+                                   "jobs": [{"process": n, "jobs": k} for n, k in v.jobs]}
+    a = e.advice
+    if a is not None:
+        out["advice"] = {
+            "scaling_factor": _f(a.scaling.scaling_factor),
+            "scaling_factor_exact": _frac(a.scaling.scaling_factor),
+            "execution_time_cuts": [
+                {"process": c.task, "execution_time_ns": c.wcet_ns,
+                 "max_execution_time_ns": c.max_wcet_ns, "cut_ns": c.cut_ns}
+                for c in a.wcet_cuts
+            ],
+            "fixed_priority_order_exists": None if a.audsley is None else a.audsley.feasible,
+            "fixed_priority_order": list(a.audsley.names)
+            if a.audsley is not None and a.audsley.names else None,
+            "edf_feasible": None if e.policy is Policy.EDF else a.edf.feasible,
+        }
+    return out
+
+
+def window_ns(e: Explanation, task: str) -> int | None:
+    """Completion of the critical job of ``task`` (its interference window is [0, w))."""
+    if e.rta is None:
+        return None
+    return e.rta.of(task).completion_ns
 
 
 def _processor(p: ProcessorReport) -> dict[str, Any]:

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from metah_py.analysis.advice import explain
 from metah_py.analysis.breakdown import breakdown
 from metah_py.analysis.dataflow import (
     BufferReport,
@@ -30,7 +29,8 @@ from metah_py.analysis.dataflow import (
     analyse_connection,
     analyse_flow,
 )
-from metah_py.analysis.edf import edf_demand_test
+from metah_py.analysis.edf_response import EdfResponse, edf_response_times
+from metah_py.analysis.explain import explain
 from metah_py.analysis.report import (
     AppReport,
     ModeReport,
@@ -38,10 +38,9 @@ from metah_py.analysis.report import (
     ProcessReport,
     SystemReport,
 )
-from metah_py.analysis.rta import response_times
+from metah_py.analysis.rta import ResponseTime
 from metah_py.analysis.sensitivity import sensitivity
 from metah_py.analysis.taskset import Policy, Task, TaskSet
-from metah_py.analysis.utilization import utilization_info
 from metah_py.model import Application, Connection, Mode, Process, Scheduling, System
 
 __all__ = ["AnalysisConfig", "analyse_system", "mode_tasksets"]
@@ -185,24 +184,17 @@ def _connection(c: Connection, procs: dict[str, Process],
 def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[_Member],
                cfg: AnalysisConfig) -> ProcessorReport:
     cpu = system.processor_map()[cpu_name]
-    util = utilization_info(ts)
     bd = breakdown(ts)
     sens = {s.task: s for s in sensitivity(ts)} if cfg.sensitivity else {}
-    responses: dict[str, tuple[int | None, int | None, object]] = {}
-    edf = None
+    why = explain(ts, advice=cfg.advice)
+    responses: dict[str, tuple[int | None, int | None, ResponseTime | EdfResponse]] = {}
     if ts.policy is Policy.EDF:
-        from metah_py.analysis.edf_response import edf_response_times
-
-        edf = edf_demand_test(ts)
-        er = edf_response_times(ts)
-        for r in er.responses:
-            responses[r.task] = (r.response_ns, None, r)
-        feasible = edf.feasible
+        for er in edf_response_times(ts).responses:
+            responses[er.task] = (er.response_ns, None, er)
     else:
-        rta = response_times(ts)
-        for r in rta.responses:
+        assert why.rta is not None
+        for r in why.rta.responses:
             responses[r.task] = (r.response_ns, r.rank + 1, r)
-        feasible = rta.schedulable
     processes = []
     for m, task in zip(members, ts.tasks, strict=True):
         p = m.process
@@ -226,18 +218,16 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[_Member
             sensitivity_exact=True if s is None else s.exact,
             detail=detail,
         ))
-    explanation = explain(ts, feasible, bd, edf) if cfg.advice else None
     return ProcessorReport(
         name=cpu_name,
         policy=cpu.scheduling,
         context_switch_ns=cpu.context_switch_ns,
         dispatch_overhead_ns=cpu.dispatch_overhead_ns,
-        utilization=util,
+        utilization=why.utilization,
         breakdown=bd,
-        feasible=feasible,
+        feasible=why.schedulable,
         processes=tuple(processes),
         connections=(),
         flows=(),
-        explanation=explanation,
-        edf=edf,
+        explanation=why,
     )

@@ -3,35 +3,35 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 
 from metah_py.diagnostics import NO_SPAN, Span
 
 
-class Scheduling(str, Enum):
+class Scheduling(StrEnum):
     RATE_MONOTONIC = "rate_monotonic"
     DEADLINE_MONOTONIC = "deadline_monotonic"
     FIXED_PRIORITY = "fixed_priority"
     EDF = "edf"
 
 
-class PortDirection(str, Enum):
+class PortDirection(StrEnum):
     IN = "in"
     OUT = "out"
 
 
-class PortKind(str, Enum):
+class PortKind(StrEnum):
     DATA = "data"
     EVENT_DATA = "event data"
 
 
-class Overflow(str, Enum):
+class Overflow(StrEnum):
     DROP_OLDEST = "drop_oldest"
     DROP_NEWEST = "drop_newest"
     ERROR = "error"
 
 
-class Timing(str, Enum):
+class Timing(StrEnum):
     """Connection timing semantics (ENGINEERING.md §5).
 
     ``delayed``: LET / MetaH single-sample delay, the default; ``immediate``: the consumer

@@ -7,7 +7,7 @@ Analyses run only on a model for which :func:`validate` found no error.
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 
 import networkx as nx
 
@@ -41,7 +41,8 @@ def validate(system: System) -> list[Diagnostic]:
 
 
 def _dup(diags: Diagnostics, span: Span, kind: str, name: str, first: Span) -> None:
-    diags.error(span, codes.DUPLICATE.code, f"duplicate {kind} '{name}' (first declared at {first})")
+    diags.error(span, codes.DUPLICATE.code,
+                f"duplicate {kind} '{name}' (first declared at {first})")
 
 
 def _names(system: System, diags: Diagnostics) -> None:
@@ -110,7 +111,7 @@ def _process(p: Process, types: set[str], diags: Diagnostics) -> None:
 def _application(
     app: Application,
     procs: dict[str, Process],
-    processors: dict[str, object],
+    processors: Mapping[str, object],
     diags: Diagnostics,
 ) -> None:
     members: dict[str, Span] = {}
@@ -198,7 +199,7 @@ def _connections(app: Application, member, diags: Diagnostics) -> None:  # type:
                         f"make one of them delayed")
 
 
-def _bindings(app: Application, procs: dict[str, Process], processors: dict[str, object],
+def _bindings(app: Application, procs: dict[str, Process], processors: Mapping[str, object],
               members: dict[str, Span], diags: Diagnostics) -> None:
     explicit: dict[str, str] = {}
     for b in app.bindings:

@@ -18,7 +18,8 @@ def brute(p: ProcTiming, c: ProcTiming) -> tuple[set[int], int]:
 
     h = lcm(p.period_ns, c.period_ns)
     start = max(p.offset_ns, c.offset_ns) + p.deadline_ns + 2 * h
-    pubs = [p.offset_ns + j * p.period_ns + p.deadline_ns for j in range((start + 3 * h) // p.period_ns + 2)]
+    count = (start + 3 * h) // p.period_ns + 2
+    pubs = [p.offset_ns + j * p.period_ns + p.deadline_ns for j in range(count)]
     ages: set[int] = set()
     most = 0
     k0 = (start - c.offset_ns) // c.period_ns + 1

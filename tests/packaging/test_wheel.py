@@ -41,8 +41,9 @@ def test_installed_wheel_checks_model(wheel: Path, tmp_path: Path) -> None:
     env_dir = tmp_path / "venv"
     venv.EnvBuilder(with_pip=False).create(env_dir)
     py = env_dir / "bin" / "python"
-    purelib = subprocess.run([str(py), "-c", "import sysconfig;print(sysconfig.get_path('purelib'))"],
-                             check=True, capture_output=True, text=True).stdout.strip()
+    purelib = subprocess.run(
+        [str(py), "-c", "import sysconfig;print(sysconfig.get_path('purelib'))"],
+        check=True, capture_output=True, text=True).stdout.strip()
     # Dependencies come from the development venv; metah-py itself only from the wheel.
     deps = [p for p in site.getsitepackages() if Path(p).is_dir()]
     Path(purelib, "_dev_deps.pth").write_text("\n".join(deps) + "\n")
