@@ -145,9 +145,17 @@ def _network_views(args: argparse.Namespace, default_period: int | None
         unknown = [m for m in args.modes if m not in known_modes]
         if unknown:
             _err(f"no mode {', '.join(unknown)} in {args.network} (modes: "
-                 f"{', '.join(sorted(known_modes)) or 'none'}) [MH503]")
+                 f"{_listing(sorted(known_modes))}) [MH503]")
             return EXIT_USAGE
     return out
+
+
+def _listing(names: list[str], limit: int = 12) -> str:
+    if not names:
+        return "none"
+    if len(names) <= limit:
+        return ", ".join(names)
+    return ", ".join(names[:limit]) + f", ... ({len(names)} modes)"
 
 
 def render_images(views: dict[str, str], png: bool, program: str | None

@@ -213,3 +213,49 @@ def test_textx_generator(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stdout + proc.stderr
     text = (tmp_path / "figure8.default.architecture.dot").read_text()
     assert text == (GOLDEN / "figure8.default.architecture.dot").read_text()
+
+
+def _corpus_rows() -> list[tuple[str, str, str]]:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "mlab_paths", ROOT / "tests" / "translate" / "mlab_paths.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    rows: list[tuple[str, str, str]] = mod.ok_rows()
+    return rows
+
+
+def test_corpus_networks_draw(tmp_path: Path) -> None:
+    """Every robot of the MissionLab corpus with at most 130 nodes gets its diagrams; the
+    small ones are rendered by Graphviz."""
+    from metah_py.translate.network import load_network_json
+    from metah_py.translate.profile import load_profile
+
+    rows = _corpus_rows()
+    if not rows:
+        msg = "MissionLab corpus not found (../shared/mlab)"
+        if os.environ.get("CI") == "true":
+            pytest.fail(msg)
+        pytest.skip(msg)
+    mlab = ROOT.parent / "shared" / "mlab"
+    d = Diagnostics()
+    prof = load_profile(MODELS / "profiles" / "pioneer.toml", d)
+    assert prof is not None
+    drawn = rendered = 0
+    for _cdl, _robot, json_path in rows:
+        net = load_network_json(Path(os.environ.get("METAH_MLAB_DIR", str(mlab)))
+                                / "expected" / json_path)
+        if len(net.nodes) > 130:
+            continue
+        got = network_diagrams(net, prof, 1_000_000_000, d, stem="r")
+        assert got is not None, [x.render() for x in d]
+        views, modes = got
+        assert len(views) == 2 + len(modes) == 2 + sum(len(f.states) for f in net.fsas)
+        drawn += 1
+        if len(net.nodes) <= 30:
+            for name in ("r.dataflow.dot", "r.behaviour.dot"):
+                dot_objects(views[name])
+            rendered += 1
+    assert drawn >= 30 and rendered >= 5
