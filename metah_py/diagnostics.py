@@ -107,6 +107,29 @@ class DiagnosticError(Exception):
         super().__init__("\n".join(d.render() for d in self.diagnostics))
 
 
+def decode_source(data: bytes, path: str, diags: Diagnostics, code: str,
+                  binary_code: str | None = None, what: str = "file") -> str | None:
+    """UTF-8 text of a source file, or ``None`` with one located diagnostic: ``code`` for
+    bytes that are not UTF-8, ``binary_code`` (default ``code``) for a NUL character."""
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        diags.error(Span(path, line, col), code,
+                    f"{what} is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
+                    f"{exc.start})")
+        return None
+    nul = text.find("\x00")
+    if nul >= 0:
+        line = text.count("\n", 0, nul) + 1
+        col = nul - (text.rfind("\n", 0, nul) + 1) + 1
+        diags.error(Span(path, line, col), binary_code or code,
+                    f"{what} holds binary data (a NUL character)")
+        return None
+    return text
+
+
 def render_text(diags: Iterable[Diagnostic]) -> str:
     return "".join(d.render() + "\n" for d in diags)
 

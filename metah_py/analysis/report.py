@@ -13,11 +13,11 @@ from typing import Any
 
 from metah_py.analysis.breakdown import Breakdown
 from metah_py.analysis.dataflow import BufferReport, FlowReport
-from metah_py.analysis.explain import Explanation
-from metah_py.analysis.utilization import UtilizationInfo
 from metah_py.analysis.edf_response import EdfResponse
+from metah_py.analysis.explain import Explanation
 from metah_py.analysis.rta import ResponseTime
 from metah_py.analysis.taskset import Policy
+from metah_py.analysis.utilization import UtilizationInfo
 from metah_py.model import Scheduling
 
 __all__ = ["AppReport", "ModeReport", "ProcessReport", "ProcessorReport", "SystemReport",

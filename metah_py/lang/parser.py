@@ -12,9 +12,8 @@ from typing import Any
 from textx import TextXError, get_model, metamodel_from_str
 
 from metah_py import codes
-from metah_py.diagnostics import Diagnostics, Span
+from metah_py.diagnostics import Diagnostics, Span, decode_source
 from metah_py.resources import grammar
-
 
 _COMMENT_RULE = re.compile(r"^Comment:.*$", re.MULTILINE)
 _COMMENT_OR_STRING = re.compile(r'("[^"\n]*")|--[^\n]*')
@@ -52,24 +51,7 @@ def blank_comments(text: str) -> str:
 
 def decode(data: bytes, path: str, diags: Diagnostics) -> str | None:
     """UTF-8 text of ``data``, or ``None`` with a located MH102 diagnostic."""
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = data.count(b"\n", 0, exc.start) + 1
-        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
-        diags.error(
-            Span(path, line, col),
-            codes.ENCODING.code,
-            f"file is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})",
-        )
-        return None
-    if "\x00" in text:
-        off = text.index("\x00")
-        line = text.count("\n", 0, off) + 1
-        col = off - (text.rfind("\n", 0, off) + 1) + 1
-        diags.error(Span(path, line, col), codes.ENCODING.code, "file contains a NUL byte")
-        return None
-    return text
+    return decode_source(data, path, diags, codes.ENCODING.code)
 
 
 def parse_text(text: str, path: str, diags: Diagnostics) -> Any | None:

@@ -28,7 +28,7 @@ from typing import Any
 from textx import TextXError, metamodel_from_file
 
 from metah_py import codes
-from metah_py.diagnostics import Diagnostics, Span
+from metah_py.diagnostics import Diagnostics, Span, decode_source
 from metah_py.resources import grammar
 from metah_py.translate.network import (
     Fsa,
@@ -188,24 +188,7 @@ def _metamodel() -> Any:
 
 
 def _decode(data: bytes, path: str, diags: Diagnostics) -> str | None:
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = data.count(b"\n", 0, exc.start) + 1
-        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
-        diags.error(
-            Span(path, line, col),
-            codes.CNL_ENCODING.code,
-            f"file is not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})",
-        )
-        return None
-    if "\x00" in text:
-        off = text.index("\x00")
-        line = text.count("\n", 0, off) + 1
-        col = off - (text.rfind("\n", 0, off) + 1) + 1
-        diags.error(Span(path, line, col), codes.CNL_ENCODING.code, "file contains a NUL byte")
-        return None
-    return text
+    return decode_source(data, path, diags, codes.CNL_ENCODING.code)
 
 
 @dataclass

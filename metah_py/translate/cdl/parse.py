@@ -14,7 +14,7 @@ from typing import Any
 from textx import TextXError, metamodel_from_file
 
 from metah_py import codes
-from metah_py.diagnostics import Diagnostics, Span
+from metah_py.diagnostics import Diagnostics, Span, decode_source
 from metah_py.resources import grammar
 
 from . import ast
@@ -33,25 +33,8 @@ def read_text(path: Path, diags: Diagnostics) -> str | None:
         diags.error(Span(str(path), 1, 1), codes.CDL_IO.code,
                     f"cannot read CDL file: {exc.strerror}")
         return None
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = data.count(b"\n", 0, exc.start) + 1
-        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
-        diags.error(
-            Span(str(path), line, col),
-            codes.CDL_ENCODING.code,
-            f"CDL file is not valid UTF-8 (byte 0x{data[exc.start]:02x})",
-        )
-        return None
-    nul = text.find("\x00")
-    if nul >= 0:
-        line = text.count("\n", 0, nul) + 1
-        col = nul - (text.rfind("\n", 0, nul) + 1) + 1
-        diags.error(Span(str(path), line, col), codes.CDL_BINARY.code,
-                    "CDL file holds binary data (NUL character)")
-        return None
-    return text
+    return decode_source(data, str(path), diags, codes.CDL_ENCODING.code,
+                         codes.CDL_BINARY.code, what="CDL file")
 
 
 def parse_file(path: Path, diags: Diagnostics) -> ast.CdlFile | None:
