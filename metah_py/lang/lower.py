@@ -7,11 +7,11 @@ enumerations, ``end NAME``); :mod:`metah_py.validate` checks what needs the whol
 
 from __future__ import annotations
 
+import bisect
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import Enum
-import bisect
-import re
 from typing import Any, TypeVar
 
 from metah_py import codes
@@ -153,60 +153,44 @@ class _Lowerer:
             f"'{prop.name}' needs {wanted}, not {_describe(prop.value)}",
         )
 
-    def time_value(self, v: Any, prop: Any) -> int | None:
-        try:
-            return checked_ns(v.amount, v.unit)
-        except TimeError as exc:
-            self.diags.error(self.span(v), exc.code, f"'{prop.name}': {exc}")
-            return None
+    def time_value(self, v: Any, prop: Any, wanted: str = "a time such as '10 ms'"
+                   ) -> int | None:
+        """Integer ns of a time value; a located error for anything else."""
+        kind = _cls(v)
+        if kind == "TimeValue":
+            try:
+                return checked_ns(v.amount, v.unit)
+            except TimeError as exc:
+                self.diags.error(self.span(v), exc.code, f"'{prop.name}': {exc}")
+                return None
+        if kind == "NumberValue":
+            self.diags.error(self.span(v), codes.BAD_VALUE.code,
+                             f"'{prop.name}' needs a unit: write e.g. '{v.amount} ms'")
+        else:
+            self.diags.error(self.span(v), codes.BAD_VALUE.code,
+                             f"'{prop.name}' needs {wanted}, not {_describe(v)}")
+        return None
 
     def time(self, prop: Any | None) -> int | None:
-        if prop is None:
-            return None
-        v = prop.value
-        if _cls(v) == "TimeValue":
-            return self.time_value(v, prop)
-        if _cls(v) == "NumberValue":
-            self.diags.error(
-                self.span(v),
-                codes.BAD_VALUE.code,
-                f"'{prop.name}' needs a unit: write e.g. '{v.amount} ms'",
-            )
-            return None
-        self.kind_error(prop, "a time such as '10 ms'")
-        return None
+        return None if prop is None else self.time_value(prop.value, prop)
 
     def exec_time(self, v: Any, prop: Any) -> ExecTime | None:
-        if _cls(v) == "TimeValue":
-            worst = self.time_value(v, prop)
+        if _cls(v) != "RangeValue":
+            worst = self.time_value(v, prop, "a time or a range 'best .. worst'")
             return None if worst is None else ExecTime(worst)
-        if _cls(v) == "RangeValue":
-            best = self.time_value(v.low, prop)
-            worst = self.time_value(v.high, prop)
-            if best is None or worst is None:
-                return None
-            if best > worst:
-                self.diags.error(
-                    self.span(v),
-                    codes.BAD_RANGE.code,
-                    f"'{prop.name}': best case {v.low.amount} {v.low.unit} exceeds "
-                    f"worst case {v.high.amount} {v.high.unit}",
-                )
-                return None
-            return ExecTime(worst, best)
-        if _cls(v) == "NumberValue":
+        best = self.time_value(v.low, prop)
+        worst = self.time_value(v.high, prop)
+        if best is None or worst is None:
+            return None
+        if best > worst:
             self.diags.error(
                 self.span(v),
-                codes.BAD_VALUE.code,
-                f"'{prop.name}' needs a unit: write e.g. '{v.amount} ms'",
+                codes.BAD_RANGE.code,
+                f"'{prop.name}': best case {v.low.amount} {v.low.unit} exceeds "
+                f"worst case {v.high.amount} {v.high.unit}",
             )
             return None
-        self.diags.error(
-            self.span(v),
-            codes.BAD_VALUE.code,
-            f"'{prop.name}' needs a time or a range 'best .. worst', not {_describe(v)}",
-        )
-        return None
+        return ExecTime(worst, best)
 
     def integer(self, prop: Any | None, *, positive: bool = False) -> int | None:
         if prop is None:

@@ -167,3 +167,24 @@ def test_fmt_refuses_broken_input(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert src.read_bytes() == before
     assert "[MH304]" in capsys.readouterr().err
     assert not [p for p in os.listdir(tmp_path) if p != "m.mh"]
+
+
+_VALUE = st.text(alphabet="0123456789 .-msun()=>,xy\"", min_size=0, max_size=24)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.sampled_from(["period", "deadline", "offset", "execution_time", "nodes",
+                        "priority", "criticality", "queue_size"]), _VALUE)
+def test_attribute_values_never_crash(attr: str, value: str) -> None:
+    """Any text in an attribute position gives diagnostics, never an exception."""
+    from metah_py.commands.common import load_checked
+
+    text = (f"type T;\nprocess p is\n  o : out event data T {{ queue_size => {value}; }};\n"
+            f"attributes\n  period => 10 ms;\n  {attr} => {value};\nend p;\n")
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        f = Path(d) / "v.mh"
+        f.write_text(text, encoding="utf-8")
+        loaded = load_checked(str(f))  # must not raise
+        assert all(x.span.line >= 1 for x in loaded.diagnostics)
