@@ -81,6 +81,8 @@ SELF_CONNECTION = _c("MH414", "process connected to itself")
 PROCESS_TWO_PROCESSORS = _c("MH415", "process bound to two processors")
 SAMPLED_CONNECTION = _c("MH416", "sampled connection is non-deterministic")
 NODE_NOT_IN_MODE_PROCESS = _c("MH417", "mode names a node no active process contains")
+IMMEDIATE_RATES = _c("MH418", "immediate connection between different processors or periods")
+IMMEDIATE_PRECEDENCE = _c("MH419", "immediate connection against the processor's priorities")
 
 # --- MH5xx: analysis and usage ----------------------------------------------------------
 USAGE = _c("MH501", "command-line usage error")

@@ -138,6 +138,7 @@ def _application(
 
     _connections(app, member, diags)
     _bindings(app, procs, processors, members, diags)
+    _immediate(app, procs, processors, members, diags)
     _modes(app, member, diags)
     _flows(app, diags)
     _unconnected(app, procs, members, diags)
@@ -242,6 +243,62 @@ def _bindings(app: Application, procs: dict[str, Process], processors: Mapping[s
                             f"priority {p.priority}")
             else:
                 seen[p.priority] = p.name
+
+
+def _immediate(app: Application, procs: dict[str, Process], processors: Mapping[str, object],
+               members: dict[str, Span], diags: Diagnostics) -> None:
+    """Immediate connections need precedence: the consumer job runs after the producer job
+    of the same frame. The analysis accounts for no precedence blocking, so it must come
+    for free from the schedule: same processor, same period and offset, and the producer
+    ahead of the consumer in the processor's own order (higher fixed priority, or a
+    strictly earlier deadline under EDF)."""
+    from metah_py.analysis.taskset import Policy, Task, priority_order
+
+    for c in app.connections:
+        if c.timing is not Timing.IMMEDIATE:
+            continue
+        src, dst = procs.get(c.src_process), procs.get(c.dst_process)
+        if src is None or dst is None or src.name not in members or dst.name not in members:
+            continue
+        cpu_s, cpu_d = app.processor_of(src.name), app.processor_of(dst.name)
+        if cpu_s != cpu_d:
+            diags.error(c.span, codes.IMMEDIATE_RATES.code,
+                        f"immediate connection {c.label} joins processes on different "
+                        f"processors; make it delayed")
+            continue
+        if src.period_ns != dst.period_ns or src.offset_ns != dst.offset_ns:
+            diags.error(c.span, codes.IMMEDIATE_RATES.code,
+                        f"immediate connection {c.label} joins processes of different periods "
+                        f"or offsets; make it delayed (LET) or give both the same rate")
+            continue
+        cpu = processors.get(cpu_s or "")
+        sched = getattr(cpu, "scheduling", None)
+        if sched is None or src.period_ns is None or src.period_ns <= 0:
+            continue
+        if sched is Scheduling.EDF:
+            ds, dd = src.effective_deadline_ns, dst.effective_deadline_ns
+            if ds is not None and dd is not None and ds >= dd:
+                diags.error(c.span, codes.IMMEDIATE_PRECEDENCE.code,
+                            f"immediate connection {c.label} on EDF processor '{cpu_s}': "
+                            f"give '{src.name}' a shorter deadline than '{dst.name}' so "
+                            f"that it always runs first")
+            continue
+        if sched is Scheduling.FIXED_PRIORITY and (src.priority is None or dst.priority is None):
+            continue  # reported as MH310
+        on_cpu = [procs[n] for n in members if n in procs and app.processor_of(n) == cpu_s]
+        idx = {p.name: i for i, p in enumerate(on_cpu)}
+        tasks = [Task(p.name, max(1, p.period_ns or 1), max(1, p.effective_deadline_ns or 1),
+                      0, priority=p.priority if p.priority is not None else 0)
+                 for p in on_cpu]
+        policy = {Scheduling.RATE_MONOTONIC: Policy.RATE_MONOTONIC,
+                  Scheduling.DEADLINE_MONOTONIC: Policy.DEADLINE_MONOTONIC,
+                  Scheduling.FIXED_PRIORITY: Policy.FIXED_PRIORITY}[sched]
+        rank = {i: r for r, i in enumerate(priority_order(tasks, policy))}
+        if rank[idx[src.name]] > rank[idx[dst.name]]:
+            diags.error(c.span, codes.IMMEDIATE_PRECEDENCE.code,
+                        f"immediate connection {c.label}: producer '{src.name}' has a lower "
+                        f"priority than consumer '{dst.name}' on '{cpu_s}', so the consumer "
+                        f"could run first; swap their priorities or make it delayed")
 
 
 def _modes(app: Application, member, diags: Diagnostics) -> None:  # type: ignore[no-untyped-def]
