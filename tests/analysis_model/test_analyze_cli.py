@@ -113,3 +113,40 @@ def test_exit_codes(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     assert analyze(capsys)[0] == 2
     rc, _, err = analyze(capsys, str(MODELS / "goto_xy.mh"), "--mode", "nope")
     assert rc == 2 and "[MH503]" in err
+
+
+def test_every_mode_analysed_on_its_own(capsys: pytest.CaptureFixture[str]) -> None:
+    rc, out, _ = analyze(capsys, str(MODELS / "multimode_robot.mh"), "--format", "json")
+    assert rc == 0
+    (app,) = json.loads(out)["applications"]
+    modes = {m["name"]: m for m in app["modes"]}
+    assert list(modes) == ["explore", "track", "return_home"]
+    assert [m["initial"] for m in modes.values()] == [True, False, False]
+
+    def proc(mode: str, cpu: str, name: str) -> dict[str, object]:
+        (c,) = [c for c in modes[mode]["processors"] if c["name"] == cpu]
+        (p,) = [p for p in c["processes"] if p["name"] == name]
+        return p
+
+    # pilot's execution time is the sum of the nodes active in the mode
+    assert proc("explore", "nav_cpu", "pilot")["execution_time_ns"] == 6 * MS
+    assert proc("track", "nav_cpu", "pilot")["execution_time_ns"] == 9 * MS
+    assert proc("return_home", "nav_cpu", "pilot")["execution_time_ns"] == 7 * MS
+    # effective: + 2 x 25 us context switch + 10 us dispatch
+    assert proc("track", "nav_cpu", "pilot")["effective_execution_time_ns"] == 9 * MS + 60 * US
+    # the tracker is active only in 'track' (no process list there: all processes)
+    explore_vision = [c for c in modes["explore"]["processors"] if c["name"] == "vision_cpu"]
+    assert [p["name"] for p in explore_vision[0]["processes"]] == ["operator"]
+    track_vision = [c for c in modes["track"]["processors"] if c["name"] == "vision_cpu"][0]
+    assert [p["name"] for p in track_vision["processes"]] == ["tracker", "operator"]
+    assert track_vision["policy"] == "edf"
+    # the target flow exists only where the tracker runs
+    flows = {m: [f["name"] for c in modes[m]["processors"] for f in c["flows"]] for m in modes}
+    assert "target_following" in flows["track"] and "target_following" not in flows["explore"]
+
+
+def test_mode_filter(capsys: pytest.CaptureFixture[str]) -> None:
+    rc, out, _ = analyze(capsys, str(MODELS / "multimode_robot.mh"), "--mode", "track",
+                         "--format", "json")
+    assert rc == 0
+    assert [m["name"] for m in json.loads(out)["applications"][0]["modes"]] == ["track"]
