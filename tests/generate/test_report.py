@@ -110,3 +110,14 @@ def test_unwritable_output(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     blocker.write_text("x")
     assert metah("report", MODELS / "figure8.mh", "-o", blocker / "r.html") == 1
     assert "cannot write into" in capsys.readouterr().err
+
+
+def test_report_without_graphviz(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                 capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.setenv("PATH", str(tmp_path / "nothing"))
+    out = tmp_path / "r.html"
+    assert metah("report", MODELS / "goto_xy.mh", "-o", out) == 0
+    html = out.read_text()
+    assert "the architecture diagram is left out" in html
+    assert html.count("<svg") == 1  # the Gantt chart needs no Graphviz
+    assert "warning: Graphviz 'dot' not found" in capsys.readouterr().err

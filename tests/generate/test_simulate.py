@@ -207,3 +207,17 @@ def test_renderers_on_a_random_like_model() -> None:
     assert runs[0].result.misses > 0 and runs[0].check.ok  # U = 7/6 > 1
     assert "deadline miss" in gantt_svg(runs, "overload")
     assert any(e.get("cat") == "miss" for e in chrome_trace(runs)["traceEvents"])
+
+
+def test_huge_hyperperiod_needs_a_horizon(tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    model = tmp_path / "huge.mh"
+    model.write_text(
+        "processor cpu is\nend cpu;\n"
+        "process fast is\nattributes\n  period => 1 us;\n  execution_time => 100 ns;\n"
+        "end fast;\n"
+        "process slow is\nattributes\n  period => 9.999991 s;\n  execution_time => 1 ms;\n"
+        "end slow;\n"
+        "application a is\n  processes fast, slow;\n  on cpu;\nend a;\n")
+    assert metah("simulate", model) == 2
+    assert "give a shorter --horizon" in capsys.readouterr().err
