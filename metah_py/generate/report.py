@@ -44,15 +44,16 @@ def _t(ns: int | None) -> str:
 
 
 _PROLOGUE = re.compile(r"\A(?:\s|<\?xml[^>]*\?>|<!DOCTYPE[^>]*>|<!--.*?-->)*", re.S)
+_METADATA = re.compile(r"<metadata>.*?</metadata>\s*", re.S)
 _IDS = re.compile(r'(\bid=")([^"]+)(")|(url\(#)([^)]+)(\))|(href=")#([^"]+)(")')
 
 
 def inline_svg(svg: str, prefix: str) -> Markup:
-    """An SVG document as an element to inline into HTML: the XML prologue, doctype and
-    leading comments dropped, every id (and reference to one) prefixed so several SVGs
-    can share a page. The SVG comes from Graphviz or matplotlib, which escape the text
-    they draw."""
-    body = _PROLOGUE.sub("", svg, count=1)
+    """An SVG document as an element to inline into HTML: the XML prologue, doctype,
+    leading comments and RDF metadata dropped, every id (and reference to one) prefixed
+    so several SVGs can share a page. The SVG comes from Graphviz or matplotlib, which
+    escape the text they draw."""
+    body = _METADATA.sub("", _PROLOGUE.sub("", svg, count=1))
 
     def fix(m: re.Match[str]) -> str:
         if m.group(1):

@@ -56,6 +56,10 @@ def test_report_multimode_has_a_section_per_mode(tmp_path: Path) -> None:
     assert "queue 1 needed, 4 declared (drop_oldest)" in html
     assert "obstacle_reaction" in html
     assert out.stat().st_mode & 0o044 == 0o044  # readable like any other file
+    again = tmp_path / "again.html"
+    assert metah("report", MODELS / "multimode_robot.mh", "-o", again) == 0
+    assert again.read_bytes() == out.read_bytes()  # deterministic
+    assert "<metadata>" not in html
 
 
 def test_report_in_headless_chromium(figure8_report: Path, tmp_path: Path) -> None:
