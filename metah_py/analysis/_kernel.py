@@ -38,11 +38,29 @@ class Demand:
         self._c_max = max(self._costs, default=0)
         self._np_t: Any = None
         self._np_c: Any = None
-        if _np is not None and len(self._pairs) >= _NUMPY_MIN and all(
-            0 < t < _LIMIT for t in self._periods
-        ) and self._c_max < _LIMIT:
+        if _np is not None and len(self._pairs) >= _NUMPY_MIN and \
+                self._t_min > 0 and max(self._periods) < _LIMIT and self._c_max < _LIMIT:
             self._np_t = _np.array(self._periods, dtype=_np.int64)
             self._np_c = _np.array(self._costs, dtype=_np.int64)
+
+    def with_cost(self, k: int, cost: int) -> Demand:
+        """A copy in which entry ``k`` has cost ``cost`` (cheap: no re-validation)."""
+        new = Demand.__new__(Demand)
+        new._pairs = list(self._pairs)
+        new._pairs[k] = (self._periods[k], cost)
+        new._periods = self._periods
+        new._costs = list(self._costs)
+        new._costs[k] = cost
+        new._t_min = self._t_min
+        new._c_max = max(self._c_max, cost)
+        new._np_t = self._np_t
+        new._np_c = None
+        if self._np_t is not None and new._c_max < _LIMIT:
+            new._np_c = self._np_c.copy()
+            new._np_c[k] = cost
+        else:
+            new._np_t = None
+        return new
 
     def __len__(self) -> int:
         return len(self._pairs)

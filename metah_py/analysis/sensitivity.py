@@ -4,31 +4,34 @@ For task ``k`` the cost becomes ``C_k(x) = x + overhead_k`` and every other cost
 an affine family handled exactly by :mod:`metah_py.analysis.scaling`:
 
 * fixed priority: the limit is the minimum over task ``k`` and **every lower-priority
-  task** ``i`` (which ``k`` preempts) of the exact per-task limit (the scheduling-point
-  characterization of Lehoczky, Sha & Ding 1989 applied per job of the busy period,
-  Lehoczky 1990); higher-priority tasks are unaffected.  This is the exact form of the
-  sensitivity analysis of Bini, Di Natale & Buttazzo (2008), "Sensitivity analysis for
-  fixed-priority real-time systems", Real-Time Systems 39.
+  task** ``i`` (which ``k`` preempts) of the largest wcet keeping that task schedulable;
+  higher-priority tasks are unaffected.  Each is found by binary search over integer ns
+  against the exact busy-period test (Lehoczky 1990), which is exact because the test is
+  monotone in every cost.  (Bini, Di Natale & Buttazzo 2008, "Sensitivity analysis for
+  fixed-priority real-time systems", Real-Time Systems 39, give the closed form; the
+  integer search gives the same integer.)
 * EDF: the largest ``x`` keeping ``U <= 1`` and ``dbf(t) <= t`` (Baruah et al. 1990).
 
 The answer is an integer number of nanoseconds ``floor(lam*)`` (feasibility is monotone in
 ``x``), so ``max_wcet_ns`` is feasible and ``max_wcet_ns + 1`` is not.
 
 Pruning for fixed priority (does not change the answer): a lower-priority task is
-swept only if it fails a sufficient check at the current candidate -- first
-``demand_i(D_i) + (x - wcet_k) ceil(D_i / T_k) <= D_i``, then the exact integer RTA.
+searched only if it fails at the current candidate -- first the sufficient check
+``demand_i(D_i) + (x - wcet_k) ceil(D_i / T_k) <= D_i`` (constrained deadlines), then the
+exact test.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import partial
 
 from metah_py.analysis._kernel import Demand
 from metah_py.analysis.rta import level_schedulable
-from metah_py.analysis.scaling import LimitStatus, ParamLimit, edf_limit, fp_level_limit
-from metah_py.analysis.taskset import Policy, TaskSet
+from metah_py.analysis.scaling import LimitStatus, ParamLimit, edf_limit
+from metah_py.analysis.taskset import Policy, Task, TaskSet, exact_ratio_sum
 
 __all__ = ["Sensitivity", "edf_sensitivity", "fp_sensitivity", "sensitivity"]
 
@@ -70,66 +73,127 @@ def _make(name: str, wcet: int, res: ParamLimit, limiting: str | None) -> Sensit
 
 def fp_sensitivity(ts: TaskSet, order: Sequence[int] | None = None,
                    tasks: Sequence[str] | None = None) -> tuple[Sensitivity, ...]:
-    """Exact wcet sensitivity of every task (or of ``tasks``) under fixed priorities."""
+    """Exact wcet sensitivity of every task (or of ``tasks``) under fixed priorities.
+
+    Binary search over integer ns against the exact per-level test (feasibility is monotone
+    in the wcet), own level first, then every lower-priority level that fails at the
+    current candidate.  Upper bound: ``wcet_k + overhead_k <= D_k`` and total ``U <= 1``.
+    """
     order = ts.order if order is None else tuple(order)
     by_prio = [ts.tasks[i] for i in order]
     n = len(by_prio)
     periods = [t.period_ns for t in by_prio]
     costs = [t.cost_ns for t in by_prio]
     base = Demand(list(zip(periods, costs, strict=True)))
-    # demand of level i at its own deadline (for the sufficient check)
+    # demand of level i at its own deadline (for the sufficient check) and the first-job
+    # completion of the unchanged set (a lower bound once a wcet grows)
     dem_at_d = [base(t.deadline_ns, r) + t.cost_ns for r, t in enumerate(by_prio)]
-    wanted = None if tasks is None else set(tasks)
-    # First unschedulable rank of the unchanged set: no wcet of a lower-priority task can
-    # repair it, so every task below it gets INFEASIBLE.
+    base_w0 = [0] * n
     first_bad = n
+    prev = 0
     for r, t in enumerate(by_prio):
-        if not level_schedulable(t.cost_ns, t.period_ns, t.deadline_ns, base, r)[0]:
+        ok, w0 = level_schedulable(t.cost_ns, t.period_ns, t.deadline_ns, base, r,
+                                   prev + t.cost_ns)
+        if not ok:
             first_bad = r
             break
+        base_w0[r] = prev = w0
+    u_total = exact_ratio_sum(list(zip(costs, periods, strict=True)))
+    wanted = None if tasks is None else set(tasks)
     out: dict[str, Sensitivity] = {}
     for rk, tk in enumerate(by_prio):
         if wanted is not None and tk.name not in wanted:
             continue
         if first_bad < rk:
+            # no wcet of a lower-priority task can repair a higher-priority miss
             out[tk.name] = Sensitivity(tk.name, tk.wcet_ns, LimitStatus.INFEASIBLE, None,
                                        by_prio[first_bad].name, None)
             continue
-        a = [0] * n
-        a[rk] = 1
-        b = list(costs)
-        b[rk] = tk.overhead_ns
-        res = fp_level_limit(a, b, periods, tk.deadline_ns, rk)
-        if res.status is not LimitStatus.BOUNDED or res.value is None or res.value < 0:
-            out[tk.name] = _make(tk.name, tk.wcet_ns, res, tk.name)
-            continue
-        best, best_name = res, tk.name
-        x = _floor(res.value)
-        demand: Demand | None = None
-        demand_x = -1
+        # necessary: own job fits its deadline; total utilization <= 1 (a condition of
+        # the lowest-priority level)
+        u_rest = u_total - Fraction(tk.cost_ns, tk.period_ns)
+        hi_u = _floor((1 - u_rest) * tk.period_ns) - tk.overhead_ns
+        hi_d = tk.deadline_ns - tk.overhead_ns
+        hi = min(hi_u, hi_d)
+        limiting = by_prio[-1].name if hi_u < hi_d else tk.name
+        # cheap per-level bounds when the unchanged set is schedulable down to level r and
+        # r has a constrained deadline (one job): with delta = x - wcet_k,
+        #   sufficient  delta <= (D_r - f(D_r)) / ceil(D_r / T_k)
+        #   necessary   delta <= (D_r - w_r) / ceil(w_r / T_k)   (w_r: unchanged completion)
+        suff: dict[int, int] = {}
         for r in range(rk + 1, n):
             ti = by_prio[r]
-            delta = x - tk.wcet_ns
-            if ti.deadline_ns <= ti.period_ns and \
-                    dem_at_d[r] + delta * -(-ti.deadline_ns // tk.period_ns) <= ti.deadline_ns:
+            if ti.cost_ns == 0:
+                suff[r] = 1 << 62  # no work: always done at release
                 continue
-            if demand is None or demand_x != x:
-                cs = list(costs)
-                cs[rk] = x + tk.overhead_ns
-                demand = Demand(list(zip(periods, cs, strict=True)))
-                demand_x = x
-            ok, _ = level_schedulable(ti.cost_ns, ti.period_ns, ti.deadline_ns, demand, r)
-            if ok:
+            if r >= first_bad or ti.deadline_ns > ti.period_ns:
                 continue
-            res = fp_level_limit(a, b, periods, ti.deadline_ns, r, cap=best.value)
-            if res.status is not LimitStatus.BOUNDED or res.value is None or res.value < 0:
-                best, best_name = res, ti.name
+            suff[r] = (ti.deadline_ns - dem_at_d[r]) // -(-ti.deadline_ns // tk.period_ns)
+            nec = (ti.deadline_ns - base_w0[r]) // -(-base_w0[r] // tk.period_ns)
+            if tk.wcet_ns + nec < hi:
+                hi = tk.wcet_ns + nec
+                limiting = ti.name
+        cache: dict[int, Demand] = {}
+
+        def demand_for(x: int, rk: int = rk, tk: Task = tk,
+                       cache: dict[int, Demand] = cache) -> Demand:
+            d = cache.get(x)
+            if d is None:
+                d = base.with_cost(rk, x + tk.overhead_ns)
+                cache.clear()
+                cache[x] = d
+            return d
+
+        def level_ok(r: int, x: int, rk: int = rk, tk: Task = tk) -> bool:
+            t = by_prio[r]
+            cost = x + tk.overhead_ns if r == rk else t.cost_ns
+            start = base_w0[r] if x >= tk.wcet_ns and r < first_bad else 0
+            return level_schedulable(cost, t.period_ns, t.deadline_ns, demand_for(x), r,
+                                     start)[0]
+
+        x = hi
+        floor_ok = tk.wcet_ns if first_bad == n else 0  # known feasible (unchanged set)
+        if x >= 0 and not level_ok(rk, x):
+            x = _search(partial(level_ok, rk), min(floor_ok, x - 1), x)
+            limiting = tk.name
+        for r in range(rk + 1, n):
+            if x < 0:
                 break
-            if best.value is None or res.value < best.value:
-                best, best_name = res, ti.name
-                x = _floor(res.value)
-        out[tk.name] = _make(tk.name, tk.wcet_ns, best, best_name)
+            ti = by_prio[r]
+            s_r = suff.get(r)
+            if s_r is not None and x - tk.wcet_ns <= s_r:
+                continue
+            if not level_ok(r, x):
+                lo = floor_ok if s_r is None else max(floor_ok, tk.wcet_ns + s_r)
+                x = _search(partial(level_ok, r), min(lo, x - 1), x)
+                limiting = ti.name
+        if x < 0:
+            out[tk.name] = Sensitivity(tk.name, tk.wcet_ns, LimitStatus.INFEASIBLE, None,
+                                       limiting, None)
+        else:
+            out[tk.name] = Sensitivity(tk.name, tk.wcet_ns, LimitStatus.BOUNDED, x, limiting,
+                                       None)
     return tuple(out[t.name] for t in ts.tasks if t.name in out)
+
+
+def _search(ok: Callable[[int], bool], good: int, bad: int) -> int:
+    """Largest ``x`` in ``[0, bad)`` with ``ok(x)`` (monotone), ``-1`` if none.
+
+    ``good`` is a hint believed feasible; it is verified (and the search widened to 0
+    otherwise)."""
+    lo = max(good, 0)
+    if not ok(lo):
+        if lo == 0 or not ok(0):
+            return -1
+        bad, lo = lo, 0
+    hi = bad  # ok(lo), not ok(hi)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if ok(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
 
 
 def edf_sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None
