@@ -1,16 +1,23 @@
 #!/usr/bin/env bash
-# Sets up metah-py on a fresh machine: Graphviz's `dot` (Debian package), a virtualenv in
-# .venv and the package with its development dependencies. Idempotent and quiet when done.
+# Sets up metah-py on a fresh machine: Graphviz's `dot` and Chromium (Debian packages), a
+# virtualenv in .venv and the package with its development dependencies. Idempotent and
+# quiet when everything is already there.
 set -euo pipefail
 cd "$(dirname "$0")"
-if ! command -v dot >/dev/null 2>&1; then
+# System packages: Graphviz (diagrams) and Chromium (the report test opens the HTML).
+missing=""
+command -v dot >/dev/null 2>&1 || missing="$missing graphviz"
+command -v chromium >/dev/null 2>&1 || missing="$missing chromium"
+if [ -n "$missing" ]; then
   if command -v apt-get >/dev/null 2>&1; then
-    echo "bootstrap: installing graphviz (dot) with apt-get" >&2
+    echo "bootstrap: installing$missing with apt-get" >&2
     SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
     $SUDO apt-get update -qq >/dev/null
-    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq graphviz $(command -v chromium >/dev/null 2>&1 || echo chromium) >/dev/null
+    # shellcheck disable=SC2086
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq $missing >/dev/null
   else
-    echo "bootstrap: warning: Graphviz 'dot' not found; diagrams will be written as .dot only" >&2
+    echo "bootstrap: warning: no apt-get; missing:$missing (diagrams are then written as" \
+         ".dot only, and the report test skips outside CI)" >&2
   fi
 fi
 PY="${PYTHON:-python3}"

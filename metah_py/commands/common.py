@@ -1,12 +1,9 @@
-"""Helpers shared by subcommands: loading models with diagnostics, writing files."""
+"""Helpers shared by subcommands: loading models with diagnostics."""
 
 from __future__ import annotations
 
-import os
 import sys
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 
 from metah_py.diagnostics import Diagnostic, Diagnostics, render_text
 from metah_py.lang import load_file
@@ -41,21 +38,3 @@ def load_checked(path: str) -> Loaded:
 
 def print_diagnostics(diags: list[Diagnostic]) -> None:
     sys.stderr.write(render_text(diags))
-
-
-def write_files(files: dict[Path, str]) -> None:
-    """Write all files or none: each goes to a temporary sibling first, then is renamed."""
-    staged: list[tuple[str, Path]] = []
-    try:
-        for path, text in files.items():
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                fh.write(text)
-            staged.append((tmp, path))
-        for tmp, path in staged:
-            os.replace(tmp, path)
-    finally:
-        for tmp, _ in staged:
-            if os.path.exists(tmp):
-                os.unlink(tmp)

@@ -28,8 +28,8 @@ from metah_py.commands.common import load_checked, print_diagnostics
 from metah_py.diagnostics import Diagnostics, render_text
 from metah_py.generate.dot import architecture_views, file_part, network_diagrams
 from metah_py.generate.dotgraph import DotError, dot_program, run_dot
-from metah_py.generate.output import OutputError, write_outputs
 from metah_py.lang.times import TimeError, parse_time
+from metah_py.output import OutputError, write_outputs
 
 EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
 

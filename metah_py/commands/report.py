@@ -21,11 +21,11 @@ from typing import Any
 from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
 from metah_py.commands.common import load_checked, print_diagnostics
 from metah_py.generate.dotgraph import DotError, dot_program, run_dot
-from metah_py.generate.output import OutputError, write_outputs
 from metah_py.generate.report import ModeRuns, render_report
 from metah_py.generate.timeline import estimated_jobs, simulate_mode
 from metah_py.lang.times import TimeError, format_time, parse_time
 from metah_py.model import System
+from metah_py.output import OutputError, write_outputs
 
 EXIT_OK, EXIT_ERRORS, EXIT_USAGE, EXIT_INFEASIBLE, EXIT_MISMATCH = 0, 1, 2, 3, 4
 MAX_GANTT_JOBS = 200_000

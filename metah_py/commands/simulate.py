@@ -30,7 +30,6 @@ from typing import Any
 from metah_py.analysis.render import policy_name
 from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
 from metah_py.commands.common import load_checked, print_diagnostics
-from metah_py.generate.output import OutputError, write_outputs
 from metah_py.generate.timeline import (
     ProcessorRun,
     chrome_trace,
@@ -41,6 +40,7 @@ from metah_py.generate.timeline import (
 )
 from metah_py.lang.times import TimeError, format_time, parse_time
 from metah_py.model import Application, Mode, System
+from metah_py.output import OutputError, write_outputs
 
 EXIT_OK, EXIT_ERRORS, EXIT_USAGE, EXIT_MISSES, EXIT_MISMATCH = 0, 1, 2, 3, 4
 MAX_JOBS = 5_000_000

@@ -31,7 +31,7 @@ def _generate(metamodel: Any, model: Any, output_path: str | None, overwrite: bo
     from metah_py.commands.gen import render_images
     from metah_py.generate.dot import architecture_views
     from metah_py.generate.dotgraph import dot_program
-    from metah_py.generate.output import write_outputs
+    from metah_py.output import write_outputs
 
     source = getattr(model, "_tx_filename", None)
     if not source:

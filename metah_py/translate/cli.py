@@ -16,10 +16,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
-import os
-import shutil
 import sys
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn, TextIO
@@ -27,6 +24,7 @@ from typing import NoReturn, TextIO
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span
 from metah_py.model import ExecTime
+from metah_py.output import OutputError, write_outputs
 from metah_py.translate import cnl
 from metah_py.translate.cnl import ProcedureIndex
 from metah_py.translate.emit import (
@@ -179,26 +177,12 @@ def _unique_stems(nets: Sequence[Network]) -> list[str]:
 
 
 def _write_all(out_dir: Path, files: dict[str, str], diags: Diagnostics) -> bool:
-    """Write ``files`` (name -> text) into ``out_dir`` through a temporary folder, so a
-    failure leaves no half-written output."""
+    """Write ``files`` (name -> text) into ``out_dir``, all or nothing."""
     try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=".mlab2mh-", dir=out_dir))
-    except OSError as exc:
-        diags.error(Span(str(out_dir), 1, 1), codes.TRANSLATE_OUTPUT.code,
-                    f"cannot create output folder: {exc.strerror or exc}")
+        write_outputs({out_dir / name: text for name, text in files.items()})
+    except OutputError as exc:
+        diags.error(Span(str(out_dir), 1, 1), codes.TRANSLATE_OUTPUT.code, str(exc))
         return False
-    try:
-        for name, text in files.items():
-            (tmp / name).write_text(text, encoding="utf-8")
-        for name in files:
-            os.replace(tmp / name, out_dir / name)
-    except OSError as exc:
-        diags.error(Span(str(out_dir), 1, 1), codes.TRANSLATE_OUTPUT.code,
-                    f"cannot write output: {exc.strerror or exc}")
-        return False
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return True
 
 

@@ -137,7 +137,7 @@ def test_every_mode_analysed_on_its_own(capsys: pytest.CaptureFixture[str]) -> N
     # the tracker is active only in 'track' (no process list there: all processes)
     explore_vision = [c for c in modes["explore"]["processors"] if c["name"] == "vision_cpu"]
     assert [p["name"] for p in explore_vision[0]["processes"]] == ["operator"]
-    track_vision = [c for c in modes["track"]["processors"] if c["name"] == "vision_cpu"][0]
+    track_vision = next(c for c in modes["track"]["processors"] if c["name"] == "vision_cpu")
     assert [p["name"] for p in track_vision["processes"]] == ["tracker", "operator"]
     assert track_vision["policy"] == "edf"
     # the target flow exists only where the tracker runs

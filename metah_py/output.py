@@ -1,10 +1,11 @@
-"""The writer of generated files, text or binary (PNG next to DOT and SVG).
+"""The one writer that touches the disk (``metah fmt -i``, ``gen``, ``simulate``,
+``report``, ``mlab2mh``, the textX generator).
 
-Same contract as :func:`metah_py.commands.common.write_files` (all files or none: each
-goes to a temporary sibling first and is renamed only when every file is staged), plus:
-``bytes`` allowed, files get the usual permissions (``0666 & ~umask``, where
-``mkstemp`` alone would leave ``0600``), output folders are checked before anything is
-staged, and errors are reported as :class:`OutputError` naming the path.
+All files or none: each goes to a temporary sibling first and is renamed only when every
+file is staged. Text or ``bytes`` (PNG next to DOT and SVG); files get the usual
+permissions (``0666 & ~umask``, where ``mkstemp`` alone would leave ``0600``); output
+folders are checked before anything is staged; errors are reported as
+:class:`OutputError` naming the path.
 """
 
 from __future__ import annotations
