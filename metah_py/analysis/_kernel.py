@@ -9,6 +9,7 @@ Both paths are exact integer arithmetic; numpy only makes long priority levels f
 from __future__ import annotations
 
 from collections.abc import Sequence
+from math import gcd
 from typing import Any
 
 _np: Any
@@ -22,13 +23,15 @@ except ImportError:  # pragma: no cover - exercised only without numpy
 __all__ = ["Demand"]
 
 _LIMIT = 1 << 62
+_SHIFT = 96  # fixed-point bits of the utilization filter
 _NUMPY_MIN = 24  # below this many terms a Python loop is as fast
 
 
 class Demand:
     """Request-bound function of a priority-ordered list of ``(period, cost)`` pairs."""
 
-    __slots__ = ("_c_max", "_costs", "_np_c", "_np_t", "_pairs", "_periods", "_t_min")
+    __slots__ = ("_c_max", "_costs", "_np_c", "_np_t", "_pairs", "_periods", "_t_min",
+                 "_u_hi", "_u_lo")
 
     def __init__(self, pairs: Sequence[tuple[int, int]]) -> None:
         self._pairs = list(pairs)
@@ -38,6 +41,8 @@ class Demand:
         self._c_max = max(self._costs, default=0)
         self._np_t: Any = None
         self._np_c: Any = None
+        self._u_lo: list[int] | None = None
+        self._u_hi: list[int] | None = None
         if _np is not None and len(self._pairs) >= _NUMPY_MIN and \
                 self._t_min > 0 and max(self._periods) < _LIMIT and self._c_max < _LIMIT:
             self._np_t = _np.array(self._periods, dtype=_np.int64)
@@ -52,6 +57,7 @@ class Demand:
         new._costs = list(self._costs)
         new._costs[k] = cost
         new._t_min = self._t_min
+        new._u_lo = new._u_hi = None
         new._c_max = max(self._c_max, cost)
         new._np_t = self._np_t
         new._np_c = None
@@ -61,6 +67,32 @@ class Demand:
         else:
             new._np_t = None
         return new
+
+    def level_utilization_le_one(self, k: int, cost: int, period: int) -> bool:
+        """Exactly: ``cost/period + sum_{j<k} C_j/T_j <= 1``.
+
+        Decided with integer fixed-point bounds (``floor`` and ``ceil`` of
+        ``C_j 2^S / T_j``, prefix sums cached) and, only when those cannot decide, with
+        exact rational arithmetic.  No floating point.
+        """
+        if self._u_lo is None or self._u_hi is None:
+            lo, hi = [0], [0]
+            for t, c in self._pairs:
+                q, r = divmod(c << _SHIFT, t)
+                lo.append(lo[-1] + q)
+                hi.append(hi[-1] + q + (1 if r else 0))
+            self._u_lo, self._u_hi = lo, hi
+        q, r = divmod(cost << _SHIFT, period)
+        one = 1 << _SHIFT
+        if self._u_hi[k] + q + (1 if r else 0) <= one:
+            return True
+        if self._u_lo[k] + q > one:
+            return False
+        den = period
+        for t, _ in self._pairs[:k]:
+            den = den * t // gcd(den, t)
+        num = cost * (den // period) + sum(c * (den // t) for t, c in self._pairs[:k])
+        return num <= den
 
     def __len__(self) -> int:
         return len(self._pairs)

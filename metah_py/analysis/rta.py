@@ -34,7 +34,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from metah_py.analysis._kernel import Demand
-from metah_py.analysis.taskset import Policy, TaskSet, exact_ratio_sum
+from metah_py.analysis.taskset import Policy, TaskSet
 
 __all__ = [
     "DEFAULT_MAX_ITERATIONS",
@@ -158,12 +158,6 @@ class RtaResult:
         raise KeyError(name)
 
 
-def _level_utilization_le_one(cost_i: int, period_i: int, hp: Sequence[tuple[int, int]]) -> bool:
-    pairs = [(c, t) for t, c in hp]
-    pairs.append((cost_i, period_i))
-    return exact_ratio_sum(pairs) <= 1
-
-
 def level_schedulable(cost: int, period: int, deadline: int, demand: Demand, k: int,
                       start: int = 0, *, max_iterations: int = DEFAULT_MAX_ITERATIONS,
                       max_jobs: int = DEFAULT_MAX_JOBS) -> tuple[bool, int]:
@@ -187,7 +181,7 @@ def level_schedulable(cost: int, period: int, deadline: int, demand: Demand, k: 
         if not checked and limit > (q + 1) * period:
             r = demand.fixed_point(w, (q + 1) * cost, k, (q + 1) * period, max_iterations)
             if r is None:
-                if not _level_utilization_le_one(cost, period, demand.pairs(k)):
+                if not demand.level_utilization_le_one(k, cost, period):
                     return False, 0
                 checked = True
                 r = demand.fixed_point(w, (q + 1) * cost, k, limit, max_iterations)
@@ -201,7 +195,7 @@ def level_schedulable(cost: int, period: int, deadline: int, demand: Demand, k: 
             return True, w0
         q += 1
         if not checked:
-            if not _level_utilization_le_one(cost, period, demand.pairs(k)):
+            if not demand.level_utilization_le_one(k, cost, period):
                 return False, 0
             checked = True
         if q >= max_jobs:
@@ -241,7 +235,7 @@ def _response_of_level(cost: int, period: int, demand: Demand, k: int, start: in
             # (with U > 1 the iteration would diverge).
             r = demand.fixed_point(w, (q + 1) * cost, k, (q + 1) * period, max_iterations)
             if r is None:
-                if not _level_utilization_le_one(cost, period, demand.pairs(k)):
+                if not demand.level_utilization_le_one(k, cost, period):
                     return ResponseStatus.UNBOUNDED, 0, 0, 0, 0, 0, 0
                 checked = True
                 r = demand.fixed_point(w, (q + 1) * cost, k, None, max_iterations)
@@ -258,7 +252,7 @@ def _response_of_level(cost: int, period: int, demand: Demand, k: int, start: in
             return ResponseStatus.BOUNDED, worst, worst_q, worst_w, r, q + 1, w0
         q += 1
         if not checked:
-            if not _level_utilization_le_one(cost, period, demand.pairs(k)):
+            if not demand.level_utilization_le_one(k, cost, period):
                 return ResponseStatus.UNBOUNDED, 0, 0, 0, 0, 0, 0
             checked = True
         if q >= max_jobs:

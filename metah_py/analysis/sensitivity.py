@@ -144,12 +144,23 @@ def fp_sensitivity(ts: TaskSet, order: Sequence[int] | None = None,
                 cache[x] = d
             return d
 
-        def level_ok(r: int, x: int, rk: int = rk, tk: Task = tk) -> bool:
+        hints: dict[int, tuple[int, int]] = {}
+
+        def level_ok(r: int, x: int, rk: int = rk, tk: Task = tk,
+                     hints: dict[int, tuple[int, int]] = hints) -> bool:
+            # The first-job completion is monotone in x: the completion at a smaller
+            # feasible x is a valid starting point (fewer iterations).
             t = by_prio[r]
             cost = x + tk.overhead_ns if r == rk else t.cost_ns
             start = base_w0[r] if x >= tk.wcet_ns and r < first_bad else 0
-            return level_schedulable(cost, t.period_ns, t.deadline_ns, demand_for(x), r,
-                                     start)[0]
+            hint = hints.get(r)
+            if hint is not None and hint[0] <= x:
+                start = max(start, hint[1])
+            ok, w0 = level_schedulable(cost, t.period_ns, t.deadline_ns, demand_for(x), r,
+                                       start)
+            if ok and (hint is None or hint[0] < x):
+                hints[r] = (x, w0)
+            return ok
 
         x = hi
         floor_ok = tk.wcet_ns if first_bad == n else 0  # known feasible (unchanged set)
