@@ -34,7 +34,7 @@ import enum
 import heapq
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Literal
+from typing import Literal, NamedTuple
 
 from metah_py.analysis.taskset import Policy, TaskSet, hyperperiod
 
@@ -58,9 +58,12 @@ class EventKind(enum.Enum):
     """At the absolute deadline of a job that had not completed by then."""
 
 
-@dataclass(frozen=True, slots=True)
-class Slice:
-    """A maximal interval during which one job ran without interruption."""
+class Slice(NamedTuple):
+    """A maximal interval during which one job ran without interruption.
+
+    (Slices, events and job records are immutable ``NamedTuple`` s rather than frozen
+    dataclasses: a simulation creates hundreds of thousands and tuples are twice as cheap.)
+    """
 
     task: str
     job: int
@@ -68,8 +71,7 @@ class Slice:
     end_ns: int
 
 
-@dataclass(frozen=True, slots=True)
-class SimEvent:
+class SimEvent(NamedTuple):
     """A release or a deadline miss."""
 
     kind: EventKind
@@ -78,8 +80,7 @@ class SimEvent:
     time_ns: int
 
 
-@dataclass(frozen=True, slots=True)
-class JobRecord:
+class JobRecord(NamedTuple):
     """One measured job."""
 
     task: str
@@ -130,10 +131,19 @@ class SimulationResult:
     jobs_simulated: int
     """All jobs released (measured or not)."""
     slices: tuple[Slice, ...]
-    events: tuple[SimEvent, ...]
-    """Releases and misses, by time."""
+    """In time order."""
+    release_events: tuple[SimEvent, ...]
+    """All releases, by time (then priority)."""
+    miss_events: tuple[SimEvent, ...]
+    """Deadline misses of measured jobs, by time (the event is at the absolute deadline)."""
     jobs: tuple[JobRecord, ...]
-    """Measured jobs, by (release, declaration index)."""
+    """Measured jobs in completion order, then the unfinished ones."""
+
+    @property
+    def events(self) -> tuple[SimEvent, ...]:
+        """Releases and misses merged by time (a miss before a release at the same time)."""
+        return tuple(heapq.merge(self.miss_events, self.release_events,
+                                 key=lambda e: e.time_ns))
 
     @property
     def misses(self) -> int:
@@ -187,7 +197,8 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
     pending = 0  # measured jobs not yet complete
     released = 0
     slices: list[Slice] = []
-    events: list[SimEvent] = []
+    events: list[SimEvent] = []  # releases, already in time order
+    missed: list[SimEvent] = []
     records: list[JobRecord] = []
     # release heap: (time, rank, task)
     rel: list[tuple[int, int, int]] = [(t.offset_ns, rank[i], i) for i, t in enumerate(tasks)]
@@ -213,7 +224,7 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
         if record:
             records.append(JobRecord(names[i], entry[8], entry[4], entry[5], at))
             if late:
-                events.append(SimEvent(EventKind.MISS, names[i], entry[8], entry[5]))
+                missed.append(SimEvent(EventKind.MISS, names[i], entry[8], entry[5]))
 
     while True:
         # release everything due now
@@ -278,7 +289,7 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
             if record:
                 records.append(JobRecord(names[e[3]], e[8], e[4], e[5], None))
                 if e[5] < now:
-                    events.append(SimEvent(EventKind.MISS, names[e[3]], e[8], e[5]))
+                    missed.append(SimEvent(EventKind.MISS, names[e[3]], e[8], e[5]))
     stats = tuple(
         TaskStats(names[i], n_jobs[i], n_done[i], n_miss[i],
                   max_resp[i] if max_resp[i] >= 0 else None,
@@ -287,7 +298,6 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
     )
     if record:
         pos = {name: i for i, name in enumerate(names)}
-        events.sort(key=lambda e: (e.time_ns, e.kind is EventKind.RELEASE, rank[pos[e.task]]))
-        records.sort(key=lambda r: (r.release_ns, pos[r.task]))
+        missed.sort(key=lambda e: (e.time_ns, rank[pos[e.task]]))
     return SimulationResult(ts.policy, horizon, now, pending == 0, stats, released,
-                            tuple(slices), tuple(events), tuple(records))
+                            tuple(slices), tuple(events), tuple(missed), tuple(records))
