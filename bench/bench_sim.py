@@ -17,9 +17,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_analysis import random_taskset  # noqa: E402
+from bench_analysis import random_taskset
 
-from metah_py.analysis import Policy, simulate  # noqa: E402
+from metah_py.analysis import Policy, simulate
 
 
 def main(argv: list[str] | None = None) -> int:
