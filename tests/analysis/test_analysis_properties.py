@@ -15,6 +15,7 @@ periodic schedule and contains the critical instant, so:
 from __future__ import annotations
 
 import itertools
+import os
 from fractions import Fraction
 
 from hypothesis import HealthCheck, given, settings
@@ -23,6 +24,7 @@ from hypothesis import strategies as st
 from metah_py.analysis import (
     LimitStatus,
     Policy,
+    Task,
     TaskSet,
     audsley,
     edf_breakdown,
@@ -36,7 +38,9 @@ from metah_py.analysis import (
 )
 from tests.analysis._strategies import scaled, sim_feasible, tasksets, with_wcet
 
-FAST = settings(max_examples=150, deadline=None,
+# METAH_HYPOTHESIS_EXAMPLES=2000 for a deep run; the default keeps the suite fast.
+EXAMPLES = int(os.environ.get("METAH_HYPOTHESIS_EXAMPLES", "150"))
+FAST = settings(max_examples=EXAMPLES, deadline=None,
                 suppress_health_check=[HealthCheck.too_slow])
 EPS = Fraction(1, 10**6)
 
@@ -182,3 +186,25 @@ def test_simulator_slices_are_consistent(ts: TaskSet) -> None:
             assert busy[(job.task, job.job)] == cost[job.task]
     releases = [e for e in sim.events if e.kind.value == "release"]
     assert len(releases) == sim.jobs_simulated
+
+
+@settings(max_examples=max(20, EXAMPLES // 5), deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(["implicit", "arbitrary"]).flatmap(
+    lambda d: tasksets(Policy.RATE_MONOTONIC, min_n=24, max_n=40, deadlines=d,
+                       overhead=True)),
+       st.sampled_from([1, 1000, 1_000_003]))
+def test_large_sets_use_the_vectorised_kernel_exactly(ts: TaskSet, scale: int) -> None:
+    # >= 24 tasks switches the request-bound and demand-bound sums to numpy int64; scaling
+    # time keeps the schedule's shape, so responses scale exactly.
+    big = TaskSet(tuple(Task(t.name, t.period_ns * scale, t.deadline_ns * scale,
+                             t.wcet_ns * scale, t.overhead_ns * scale) for t in ts.tasks),
+                  ts.policy)
+    rta = response_times(big)
+    sim = simulate(ts, record=False)
+    for r, s in zip(rta.responses, sim.stats, strict=True):
+        assert r.response_ns == (None if s.max_response_ns is None
+                                 else s.max_response_ns * scale)
+    edf = big.with_policy(Policy.EDF)
+    assert edf_demand_test(edf).feasible == (simulate(ts.with_policy(Policy.EDF),
+                                                      record=False).misses == 0)
