@@ -220,12 +220,14 @@ def _gt(an: int, ad: int, bn: int, bd: int) -> bool:
 def edf_limit(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
               deadlines: Sequence[int], *, lower: Fraction = Fraction(0),
               max_points: int = DEFAULT_MAX_POINTS,
-              saturated_points: int = 200_000) -> ParamLimit:
+              saturated_points: int = 200_000, busy_iterations: int = 100_000
+              ) -> ParamLimit:
     """Largest ``lam`` for which EDF stays feasible with costs ``a_j lam + b_j``.
 
     ``saturated_points`` bounds the sweep while the running minimum is still the
-    utilization limit (``U = 1``, no finite ``L_a``); past it the conservative fallback of
-    the module docstring is used.
+    utilization limit (``U = 1``, no finite ``L_a``) and the busy period at ``U = 1`` could
+    not be computed within ``busy_iterations``; past it the conservative fallback of the
+    module docstring is used.
     """
     n = len(periods)
     ok, lam_u = _lam_u(a, b, periods)
@@ -238,7 +240,7 @@ def edf_limit(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
             return ParamLimit(LimitStatus.UNBOUNDED, None, None, None)
         return ParamLimit(LimitStatus.BOUNDED, lam_u, None, None)
     res, reached = _edf_sweep(a, b, periods, deadlines, constrained, lam_u, max_points,
-                              saturated_points)
+                              saturated_points, busy_iterations)
     if res.status is not LimitStatus.CAP or lam_u is None or reached <= 0:
         return _check_lower(res, lower)
     # Conservative fallback.  All deadlines <= reached allow lam >= lam_u.  Choose
@@ -262,7 +264,8 @@ def _check_lower(res: ParamLimit, lower: Fraction) -> ParamLimit:
 
 def _edf_sweep(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
                deadlines: Sequence[int], constrained: Sequence[int], lam_start: Fraction | None,
-               max_points: int, saturated_points: int) -> tuple[ParamLimit, int]:
+               max_points: int, saturated_points: int, busy_iterations: int
+               ) -> tuple[ParamLimit, int]:
     """Sweep deadlines with running minimum starting at ``lam_start`` (None = +inf).
 
     Returns the limit and the last deadline fully processed.
@@ -278,7 +281,7 @@ def _edf_sweep(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
     big_a = big_b = 0
     horizon = _edf_horizon(a, b, periods, deadlines, constrained, cn, cd)
     if horizon is None:
-        horizon = _edf_busy_period(a, b, periods, cn, cd)
+        horizon = _edf_busy_period(a, b, periods, cn, cd, busy_iterations)
     points = 0
     reached = 0
     while heap:
@@ -305,7 +308,7 @@ def _edf_sweep(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
                 return ParamLimit(LimitStatus.INFEASIBLE, None, t, None), reached
             horizon = _edf_horizon(a, b, periods, deadlines, constrained, cn, cd)
             if horizon is None:
-                horizon = _edf_busy_period(a, b, periods, cn, cd)
+                horizon = _edf_busy_period(a, b, periods, cn, cd, busy_iterations)
     if cd == 0:
         return ParamLimit(LimitStatus.UNBOUNDED, None, None, None), reached
     return ParamLimit(LimitStatus.BOUNDED, Fraction(cn, cd), src_t, None), reached

@@ -107,3 +107,24 @@ def test_breakdown_infeasible_with_fixed_overhead() -> None:
     # the overhead alone (6 per 5 ns) exceeds the processor: no alpha >= 0 helps
     ts = TaskSet((Task("a", 5, 5, 1, 6),))
     assert fp_breakdown(ts).status is LimitStatus.INFEASIBLE
+
+
+def test_edf_conservative_fallback_is_feasible_and_flagged() -> None:
+    from metah_py.analysis.scaling import edf_limit
+
+    # a (C 1, D 3, T 4) constrained, b (C 2, D 12, T 6), U = 7/12: the exact EDF breakdown
+    # is the utilization limit 12/7 (scaled costs 12/7 and 24/7; the busy period at U = 1
+    # is the hyperperiod 12 and every dbf(t) <= t there).  Starving the busy-period
+    # computation forces the conservative fallback.
+    periods, deadlines, wcets = [4, 6], [3, 12], [1, 2]
+    exact = edf_limit(wcets, [0, 0], periods, deadlines)
+    assert exact.exact and exact.value == Fraction(12, 7)
+    cons = edf_limit(wcets, [0, 0], periods, deadlines, saturated_points=50,
+                     busy_iterations=1)
+    assert cons.status is LimitStatus.BOUNDED and not cons.exact
+    assert cons.value is not None and 0 < cons.value < exact.value
+    # verified: the scaled set is EDF-feasible (exact time scaling)
+    p, q = cons.value.numerator, cons.value.denominator
+    ts = TaskSet(tuple(Task(f"t{i}", periods[i] * q, deadlines[i] * q, wcets[i] * p)
+                       for i in range(2)), Policy.EDF)
+    assert edf_demand_test(ts).feasible
