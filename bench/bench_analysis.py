@@ -2,8 +2,8 @@
 
 Task sets: UUniFast utilizations (Bini & Buttazzo 2005) for U = 0.7 and 0.9, periods
 log-uniform in [10 ms, 1 s], integer ns, implicit deadlines, rate monotonic.  Reported:
-wall time of the full response-time analysis, the exact breakdown factor, and the
-exact wcet sensitivity of every task (for 1000 tasks: of a sample, stated).
+wall time of the full response-time analysis, the exact breakdown factor (FP and EDF),
+and the exact wcet sensitivity of every task.
 
 Targets: 1000 tasks RTA <= 0.1 s, breakdown <= 1 s.
 
@@ -66,8 +66,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--sets", type=int, default=3, help="task sets per (n, U)")
-    ap.add_argument("--sens-sample", type=int, default=50,
-                    help="tasks whose sensitivity is timed for n = 1000")
+    ap.add_argument("--sens-sample", type=int, default=0,
+                    help="for n = 1000 time the sensitivity of this many tasks only (0: all)")
     args = ap.parse_args(argv)
     print(f"{'n':>5} {'U':>4} {'sched':>6} {'RTA s':>8} {'bd FP s':>8} {'alpha':>8} "
           f"{'bd EDF s':>8} {'sens s':>8} {'sens/task ms':>12}")
@@ -80,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
                 bd, t_bd = timed(fp_breakdown, ts)
                 _, t_edf = timed(edf_breakdown, ts.with_policy(Policy.EDF))
                 names = None
-                if n >= 1000:
+                if n >= 1000 and args.sens_sample:
                     names = [t.name for t in ts.tasks[: args.sens_sample]]
                 sens, t_sens = timed(fp_sensitivity, ts, None, names)
                 per = t_sens / len(sens) * 1e3
@@ -91,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
                 label = f"{t_sens:8.3f}" + ("*" if names else " ")
                 print(f"{n:>5} {u:>4} {rta.schedulable!s:>6} {t_rta:8.4f} {t_bd:8.4f} "
                       f"{alpha:>8} {t_edf:8.4f} {label} {per:12.2f}")
-    print(f"* sensitivity of the first {args.sens_sample} tasks only")
+    if args.sens_sample:
+        print(f"* sensitivity of the first {args.sens_sample} tasks only")
     print(f"1000 tasks: worst RTA {worst_rta:.4f} s (target 0.1), "
           f"worst breakdown {worst_bd:.4f} s (target 1.0)")
     return 0

@@ -167,13 +167,22 @@ def fp_sensitivity(ts: TaskSet, order: Sequence[int] | None = None,
         if x >= 0 and not level_ok(rk, x):
             x = _search(partial(level_ok, rk), min(floor_ok, x - 1), x)
             limiting = tk.name
-        for r in range(rk + 1, n):
+        # lowest priority first: the lowest levels usually bind, after which most
+        # higher levels pass the sufficient checks without a search
+        for r in range(n - 1, rk, -1):
             if x < 0:
                 break
             ti = by_prio[r]
             s_r = suff.get(r)
-            if s_r is not None and x - tk.wcet_ns <= s_r:
-                continue
+            if s_r is not None:
+                if x - tk.wcet_ns <= s_r:
+                    continue
+                # second sufficient point: the last release of k before D_r (one job of k
+                # fewer than at D_r); f(t) <= t there proves w <= t <= D_r.
+                t_star = ti.deadline_ns // tk.period_ns * tk.period_ns
+                if t_star >= base_w0[r] > 0 and base(t_star, r) + ti.cost_ns + (
+                        x - tk.wcet_ns) * (t_star // tk.period_ns) <= t_star:
+                    continue
             if not level_ok(r, x):
                 lo = floor_ok if s_r is None else max(floor_ok, tk.wcet_ns + s_r)
                 x = _search(partial(level_ok, r), min(lo, x - 1), x)
