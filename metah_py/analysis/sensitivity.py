@@ -15,10 +15,11 @@ an affine family handled exactly by :mod:`metah_py.analysis.scaling`:
 The answer is an integer number of nanoseconds ``floor(lam*)`` (feasibility is monotone in
 ``x``), so ``max_wcet_ns`` is feasible and ``max_wcet_ns + 1`` is not.
 
-Pruning for fixed priority (does not change the answer): a lower-priority task is
-searched only if it fails at the current candidate -- first the sufficient check
-``demand_i(D_i) + (x - wcet_k) ceil(D_i / T_k) <= D_i`` (constrained deadlines), then the
-exact test.
+Pruning for fixed priority (does not change the answer): lower-priority tasks are
+visited lowest first, and one is searched only if it fails at the current candidate --
+first the sufficient checks ``f_i(t) + (x - wcet_k) ceil(t / T_k) <= t`` at ``t = D_i``
+and at the last release of ``k`` before ``D_i`` (constrained deadlines), then the exact
+test.
 """
 
 from __future__ import annotations
