@@ -46,10 +46,15 @@ from fractions import Fraction
 from metah_py.analysis._kernel import Demand
 from metah_py.analysis.taskset import exact_ratio_sum
 
-__all__ = ["LimitStatus", "ParamLimit", "edf_limit", "fp_level_limit"]
+__all__ = ["LimitStatus", "ParamLimit", "edf_limit", "fp_level_limit", "fp_level_limit_pruned"]
 
 DEFAULT_MAX_POINTS = 20_000_000
 DEFAULT_MAX_JOBS = 100_000
+PRUNE_ABOVE_POINTS = 50_000
+"""Use the reduced scheduling-point set (Bini & Buttazzo 2004) when the plain sweep of a
+constrained-deadline level would visit more points than this (very disharmonic periods,
+e.g. 1 us next to 10 s)."""
+PRUNED_MAX_POINTS = 200_000
 
 
 class LimitStatus(enum.Enum):
@@ -105,7 +110,13 @@ def fp_level_limit(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
     if a[rank] == 0 and b[rank] == 0:
         # the job has no work: it completes at release whatever lam is
         return ParamLimit(LimitStatus.UNBOUNDED, None, None, None)
-    res = _fp_level_limit(a, b, periods, deadline, rank, cap, lower, max_points, max_jobs)
+    res = None
+    if deadline <= periods[rank] and a[rank] > 0:
+        hp = [j for j in range(rank) if a[j] or b[j]]
+        if sum(-(-deadline // periods[j]) for j in hp) > PRUNE_ABOVE_POINTS:
+            res = fp_level_limit_pruned(a, b, periods, deadline, rank, cap=cap, lower=lower)
+    if res is None:
+        res = _fp_level_limit(a, b, periods, deadline, rank, cap, lower, max_points, max_jobs)
     if res.status is LimitStatus.INFEASIBLE and b[rank] == 0 and lower <= 0:
         # lam = 0 gives the task cost 0, which is trivially schedulable
         return ParamLimit(LimitStatus.BOUNDED, Fraction(0), None, None)
@@ -206,6 +217,52 @@ def _fp_level_limit(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
         q += 1
         if q >= max_jobs:
             return ParamLimit(LimitStatus.CAP, None, None, None)
+
+
+def fp_level_limit_pruned(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
+                          deadline: int, rank: int, *, cap: Fraction | None = None,
+                          lower: Fraction = Fraction(0),
+                          max_points: int = PRUNED_MAX_POINTS) -> ParamLimit | None:
+    """:func:`fp_level_limit` for a constrained deadline (``D_i <= T_i``, ``a_i > 0``) over
+    the reduced scheduling-point set of Bini & Buttazzo (2004), "Schedulability analysis
+    of periodic fixed priority systems", IEEE Trans. Computers 53(11):
+    ``P_0(t) = {t}``, ``P_j(t) = P_{j-1}(floor(t/T_j) T_j) + P_{j-1}(t)``, over the
+    higher-priority tasks. Their theorem: the task is schedulable iff
+    ``W_i(t) <= t`` for some ``t`` in ``P_{i-1}(D_i)``, whatever the costs; with costs
+    ``a_j lam + b_j`` each point gives ``lam <= (t - B(t)) / A(t)``, so the limit is the
+    maximum of that over the set (exact; it is the approach of Bini, Di Natale & Buttazzo
+    2006 for sensitivity). With ``D_i <= T_i`` the first job after the critical instant
+    is the worst, and meeting its deadline closes the busy period.
+
+    Returns ``None`` when the set would exceed ``max_points`` (use the sweep instead).
+    """
+    r = rank
+    hp = [j for j in range(r) if a[j] or b[j]]
+    points = {deadline}
+    for j in reversed(hp):  # lowest-priority interferer first, as in the recursion
+        tj = periods[j]
+        points |= {t // tj * tj for t in points}
+        if len(points) > max_points:
+            return None
+    best: tuple[int, int] | None = None  # (num, den) with den > 0
+    best_t: int | None = None
+    for t in sorted(p for p in points if p > 0):
+        big_a, big_b = a[r], b[r]
+        for j in hp:
+            n = -(-t // periods[j])
+            big_a += n * a[j]
+            big_b += n * b[j]
+        gn, gd = t - big_b, big_a
+        if best is None or gn * best[1] > best[0] * gd:
+            best, best_t = (gn, gd), t
+    if best is None or best[0] < 0:
+        return ParamLimit(LimitStatus.INFEASIBLE, None, best_t, 0)
+    value = Fraction(best[0], best[1])
+    if cap is not None and cap < value:
+        return ParamLimit(LimitStatus.BOUNDED, cap, None, None)
+    if value < lower:
+        return ParamLimit(LimitStatus.INFEASIBLE, None, best_t, 0)
+    return ParamLimit(LimitStatus.BOUNDED, value, best_t, 0)
 
 
 def _gt(an: int, ad: int, bn: int, bd: int) -> bool:
