@@ -14,6 +14,7 @@ from metah_py.diagnostics import Diagnostics, Span
 from metah_py.lang.lower import Lowered, lower
 from metah_py.lang.parser import decode, parse_text
 from metah_py.model import System
+from metah_py.perf import gc_paused
 
 __all__ = ["load_file", "load_text"]
 
@@ -38,7 +39,8 @@ def load_text(text: str, path: str = "<string>", diags: Diagnostics | None = Non
 
 def _load(data: bytes, path: str, base: Path, diags: Diagnostics) -> System | None:
     loader = _Loader(diags)
-    root = loader.file(data, path, base)
+    with gc_paused():
+        root = loader.file(data, path, base)
     if root is None:
         return None
     files = loader.order

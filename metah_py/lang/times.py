@@ -38,6 +38,14 @@ def parse_time(text: str, *, allow_negative: bool = False) -> int:
 
 
 def checked_ns(amount: str, unit: str, *, allow_negative: bool = False) -> int:
+    """Integer ns of ``amount unit``, exactly; :class:`TimeError` when negative (unless
+    allowed) or not a whole number of ns."""
+    whole, _, frac = amount.partition(".")
+    size = UNIT_NS[unit]
+    digits = len(str(size)) - 1
+    if len(frac.rstrip("0")) <= digits and not whole.startswith("-"):
+        # fast path, integers only: "3.25" ms -> 3 * 10^6 + 25 * 10^4
+        return int(whole) * size + (int(frac.ljust(digits, "0")[:digits]) if frac else 0)
     value = to_ns(amount, unit)
     if value < 0 and not allow_negative:
         raise TimeError(f"time {amount} {unit} is negative", "MH303")

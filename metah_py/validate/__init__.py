@@ -23,11 +23,17 @@ from metah_py.model import (
     System,
     Timing,
 )
+from metah_py.perf import gc_paused
 
 __all__ = ["validate"]
 
 
 def validate(system: System) -> list[Diagnostic]:
+    with gc_paused():
+        return _validate(system)
+
+
+def _validate(system: System) -> list[Diagnostic]:
     diags = Diagnostics()
     _names(system, diags)
     types = {t.name for t in system.types}
