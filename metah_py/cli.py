@@ -14,6 +14,7 @@ import sys
 from collections.abc import Sequence
 
 from metah_py import __version__
+from metah_py.commands.common import UsageError, usage_error
 
 # Subcommand modules, in the order ``metah --help`` lists them.
 COMMANDS = ("check", "fmt", "analyze", "gen", "simulate", "report")
@@ -56,6 +57,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     try:
         return int(args.run(args))
+    except UsageError as exc:
+        return usage_error(exc.command, str(exc))
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:

@@ -11,7 +11,7 @@ from typing import Any
 from metah_py.analysis.render import render_text
 from metah_py.analysis.report import to_json
 from metah_py.analysis.system import AnalysisConfig, analyse_system
-from metah_py.commands.common import load_checked, print_diagnostics
+from metah_py.commands.common import check_modes, load_model
 
 
 def add_parser(sub: Any) -> None:
@@ -26,23 +26,12 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    loaded = load_checked(args.file)
-    errors = [d for d in loaded.diagnostics if d.severity.value == "error"]
-    if errors or loaded.system is None:
-        print_diagnostics(loaded.diagnostics)
-        return 1
-    system = loaded.system
-    if args.modes:
-        known = {m.name for a in system.applications for m in a.modes} | {"default"}
-        unknown = [m for m in args.modes if m not in known]
-        if unknown:
-            sys.stderr.write(f"metah analyze: error: no mode {', '.join(unknown)} in "
-                             f"{args.file} (modes: {', '.join(sorted(known))}) [MH503]\n")
-            return 2
-    if not system.applications:
-        sys.stderr.write(f"{args.file}: error: the model has no application to analyse\n")
-        return 1
-    print_diagnostics(loaded.diagnostics)  # warnings
+    system = load_model(args.file, "analyse")
+    if isinstance(system, int):
+        return system
+    bad = check_modes("analyze", system, args.modes, args.file)
+    if bad is not None:
+        return bad
     report = analyse_system(system, AnalysisConfig(
         modes=tuple(args.modes) if args.modes else None,
         sensitivity=not args.no_sensitivity,

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from metah_py.diagnostics import Diagnostic, Diagnostics, render_text
 from metah_py.lang import load_file
+from metah_py.lang.times import TimeError, parse_time
 from metah_py.model import System
 from metah_py.validate import validate
 
@@ -38,3 +39,63 @@ def load_checked(path: str) -> Loaded:
 
 def print_diagnostics(diags: list[Diagnostic]) -> None:
     sys.stderr.write(render_text(diags))
+
+
+EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
+
+
+def usage_error(command: str, message: str) -> int:
+    """Print ``metah COMMAND: error: message`` and return the usage exit status."""
+    sys.stderr.write(f"metah {command}: error: {message}\n")
+    return EXIT_USAGE
+
+
+def load_model(path: str, purpose: str) -> System | int:
+    """The validated model of ``path`` (warnings printed), or the exit status after
+    printing its errors. ``purpose`` completes "the model has no application to ..."."""
+    loaded = load_checked(path)
+    print_diagnostics(loaded.diagnostics)
+    if not loaded.ok or loaded.system is None:
+        return EXIT_ERRORS
+    if not loaded.system.applications:
+        sys.stderr.write(f"{path}: error: the model has no application to {purpose}\n")
+        return EXIT_ERRORS
+    return loaded.system
+
+
+def known_modes(system: System) -> set[str]:
+    return {m.name for a in system.applications for m in a.modes} | {"default"}
+
+
+def check_modes(command: str, system: System, modes: list[str] | None, path: str) -> int | None:
+    """``None`` if every requested mode exists, else the usage exit status (printed)."""
+    if not modes:
+        return None
+    known = known_modes(system)
+    unknown = [m for m in modes if m not in known]
+    if not unknown:
+        return None
+    return usage_error(command, f"no mode {', '.join(unknown)} in {path} (modes: "
+                                f"{', '.join(sorted(known))}) [MH503]")
+
+
+class UsageError(Exception):
+    """A bad command-line value; ``metah`` prints it and exits with status 2."""
+
+    def __init__(self, command: str, message: str) -> None:
+        super().__init__(message)
+        self.command = command
+
+
+def positive_time(command: str, option: str, text: str | None) -> int | None:
+    """Parse a positive time option exactly (ns); ``None`` when not given;
+    :class:`UsageError` when malformed or not positive."""
+    if text is None:
+        return None
+    try:
+        value = parse_time(text)
+    except TimeError as exc:
+        raise UsageError(command, f"{option}: {exc} [{exc.code}]") from None
+    if value <= 0:
+        raise UsageError(command, f"{option} must be positive [MH501]")
+    return value

@@ -24,14 +24,18 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from metah_py.commands.common import load_checked, print_diagnostics
+from metah_py.commands.common import (
+    EXIT_ERRORS,
+    EXIT_OK,
+    EXIT_USAGE,
+    check_modes,
+    load_model,
+    positive_time,
+)
 from metah_py.diagnostics import Diagnostics, render_text
 from metah_py.generate.dot import architecture_views, file_part, network_diagrams
 from metah_py.generate.dotgraph import DotError, dot_program, run_dot
-from metah_py.lang.times import TimeError, parse_time
 from metah_py.output import OutputError, write_outputs
-
-EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
 
 
 def add_parser(sub: Any) -> None:
@@ -68,16 +72,7 @@ def run(args: argparse.Namespace) -> int:
     if (args.file is None) == (args.network is None):
         _err("give either a MODEL or --network NET (not both) [MH501]")
         return EXIT_USAGE
-    default_period: int | None = None
-    if args.default_period is not None:
-        try:
-            default_period = parse_time(args.default_period)
-        except TimeError as exc:
-            _err(f"--default-period: {exc} [{exc.code}]")
-            return EXIT_USAGE
-        if default_period <= 0:
-            _err("--default-period must be positive [MH501]")
-            return EXIT_USAGE
+    default_period = positive_time("gen dot", "--default-period", args.default_period)
     result = (_model_views(args) if args.file is not None
               else _network_views(args, default_period))
     if isinstance(result, int):
@@ -86,23 +81,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _model_views(args: argparse.Namespace) -> dict[str, str] | int:
-    loaded = load_checked(args.file)
-    errors = [d for d in loaded.diagnostics if d.severity.value == "error"]
-    if errors or loaded.system is None:
-        print_diagnostics(loaded.diagnostics)
-        return EXIT_ERRORS
-    print_diagnostics(loaded.diagnostics)  # warnings
-    system = loaded.system
-    if not system.applications:
-        sys.stderr.write(f"{args.file}: error: the model has no application to draw\n")
-        return EXIT_ERRORS
-    if args.modes:
-        known = {m.name for a in system.applications for m in a.modes} | {"default"}
-        unknown = [m for m in args.modes if m not in known]
-        if unknown:
-            _err(f"no mode {', '.join(unknown)} in {args.file} (modes: "
-                 f"{', '.join(sorted(known))}) [MH503]")
-            return EXIT_USAGE
+    system = load_model(args.file, "draw")
+    if isinstance(system, int):
+        return system
+    bad = check_modes("gen dot", system, args.modes, args.file)
+    if bad is not None:
+        return bad
     return architecture_views(system, modes=args.modes)
 
 

@@ -19,15 +19,15 @@ from pathlib import Path
 from typing import Any
 
 from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
-from metah_py.commands.common import load_checked, print_diagnostics
+from metah_py.commands.common import EXIT_ERRORS, EXIT_OK, check_modes, load_model, positive_time
 from metah_py.generate.dotgraph import DotError, dot_program, run_dot
 from metah_py.generate.report import ModeRuns, render_report
 from metah_py.generate.timeline import estimated_jobs, simulate_mode
-from metah_py.lang.times import TimeError, format_time, parse_time
+from metah_py.lang.times import format_time
 from metah_py.model import System
 from metah_py.output import OutputError, write_outputs
 
-EXIT_OK, EXIT_ERRORS, EXIT_USAGE, EXIT_INFEASIBLE, EXIT_MISMATCH = 0, 1, 2, 3, 4
+EXIT_INFEASIBLE, EXIT_MISMATCH = 3, 4
 MAX_GANTT_JOBS = 200_000
 """Modes whose simulation would release more jobs are reported without a Gantt chart."""
 
@@ -72,33 +72,13 @@ def simulate_all(system: System, modes: tuple[str, ...] | None, horizon: int | N
 
 
 def run(args: argparse.Namespace) -> int:
-    horizon: int | None = None
-    if args.horizon is not None:
-        try:
-            horizon = parse_time(args.horizon)
-        except TimeError as exc:
-            _err(f"--horizon: {exc} [{exc.code}]")
-            return EXIT_USAGE
-        if horizon <= 0:
-            _err("--horizon must be positive [MH501]")
-            return EXIT_USAGE
-    loaded = load_checked(args.file)
-    errors = [d for d in loaded.diagnostics if d.severity.value == "error"]
-    if errors or loaded.system is None:
-        print_diagnostics(loaded.diagnostics)
-        return EXIT_ERRORS
-    system = loaded.system
-    if not system.applications:
-        sys.stderr.write(f"{args.file}: error: the model has no application to report on\n")
-        return EXIT_ERRORS
-    if args.modes:
-        known = {m.name for a in system.applications for m in a.modes} | {"default"}
-        unknown = [m for m in args.modes if m not in known]
-        if unknown:
-            _err(f"no mode {', '.join(unknown)} in {args.file} (modes: "
-                 f"{', '.join(sorted(known))}) [MH503]")
-            return EXIT_USAGE
-    print_diagnostics(loaded.diagnostics)  # warnings
+    horizon = positive_time("report", "--horizon", args.horizon)
+    system = load_model(args.file, "report on")
+    if isinstance(system, int):
+        return system
+    bad = check_modes("report", system, args.modes, args.file)
+    if bad is not None:
+        return bad
     modes = tuple(args.modes) if args.modes else None
     report = analyse_system(system, AnalysisConfig(modes=modes, sensitivity=True))
     sims = simulate_all(system, modes, horizon, report)
@@ -121,11 +101,11 @@ def run(args: argparse.Namespace) -> int:
         _err(str(exc))
         return EXIT_ERRORS
     sys.stdout.write(f"{args.output}\n")
-    bad = [r for m in sims for r in m.runs if not r.check.ok]
-    for r in bad:
+    failed = [r for m in sims for r in m.runs if not r.check.ok]
+    for r in failed:
         sys.stderr.write(f"metah report: CROSS-CHECK FAILED on {r.app}, mode {r.mode}, "
                          f"processor {r.processor} (horizon {format_time(r.result.horizon_ns)})"
                          ": " + "; ".join(r.check.problems) + "\n")
-    if bad:
+    if failed:
         return EXIT_MISMATCH
     return EXIT_OK if report.feasible else EXIT_INFEASIBLE

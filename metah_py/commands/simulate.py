@@ -29,7 +29,7 @@ from typing import Any
 
 from metah_py.analysis.render import policy_name
 from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
-from metah_py.commands.common import load_checked, print_diagnostics
+from metah_py.commands.common import EXIT_ERRORS, EXIT_OK, EXIT_USAGE, load_model, positive_time
 from metah_py.generate.timeline import (
     ProcessorRun,
     chrome_trace,
@@ -38,11 +38,11 @@ from metah_py.generate.timeline import (
     run_json,
     simulate_mode,
 )
-from metah_py.lang.times import TimeError, format_time, parse_time
+from metah_py.lang.times import format_time
 from metah_py.model import Application, Mode, System
 from metah_py.output import OutputError, write_outputs
 
-EXIT_OK, EXIT_ERRORS, EXIT_USAGE, EXIT_MISSES, EXIT_MISMATCH = 0, 1, 2, 3, 4
+EXIT_MISSES, EXIT_MISMATCH = 3, 4
 MAX_JOBS = 5_000_000
 """Refuse (usage error) to simulate more jobs than this without an explicit horizon."""
 
@@ -83,30 +83,14 @@ def select_modes(system: System, mode: str | None) -> list[tuple[Application, Mo
 
 
 def run(args: argparse.Namespace) -> int:
-    horizon: int | None = None
-    if args.horizon is not None:
-        try:
-            horizon = parse_time(args.horizon)
-        except TimeError as exc:
-            _err(f"--horizon: {exc} [{exc.code}]")
-            return EXIT_USAGE
-        if horizon <= 0:
-            _err("--horizon must be positive [MH501]")
-            return EXIT_USAGE
-    loaded = load_checked(args.file)
-    errors = [d for d in loaded.diagnostics if d.severity.value == "error"]
-    if errors or loaded.system is None:
-        print_diagnostics(loaded.diagnostics)
-        return EXIT_ERRORS
-    system = loaded.system
-    if not system.applications:
-        sys.stderr.write(f"{args.file}: error: the model has no application to simulate\n")
-        return EXIT_ERRORS
+    horizon = positive_time("simulate", "--horizon", args.horizon)
+    system = load_model(args.file, "simulate")
+    if isinstance(system, int):
+        return system
     selected = select_modes(system, args.mode)
     if isinstance(selected, str):
         _err(selected)
         return EXIT_USAGE
-    print_diagnostics(loaded.diagnostics)  # warnings
     runs = simulate_system(system, selected, horizon, record=bool(args.trace or args.gantt))
     if isinstance(runs, str):
         _err(runs)
