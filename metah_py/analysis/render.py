@@ -203,6 +203,8 @@ def render_mode(app: str, m: ModeReport, multi: bool) -> list[str]:
     lines: list[str] = []
     if multi:
         lines.append(f"== {app}, mode {m.name}{' (initial)' if m.initial else ''}")
+    if not m.processors:
+        lines += ["  No process is active in this mode: nothing to schedule.", ""]
     for p in m.processors:
         lines += render_processor(p)
         lines.append("")
