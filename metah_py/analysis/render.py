@@ -179,6 +179,18 @@ def _flows(fs: tuple[FlowReport, ...]) -> list[str]:
     return out
 
 
+def _bounds(p: ProcessorReport) -> list[str]:
+    """The sufficient utilization bounds, as information (fixed priority, implicit
+    deadlines: Liu & Layland 1973; Bini, Buttazzo & Buttazzo 2003)."""
+    u = p.utilization
+    if p.policy is Scheduling.EDF or not u.implicit_deadlines or not p.processes:
+        return []
+    ll = "met" if u.liu_layland_ok else "not met"
+    hb = "met" if u.hyperbolic_ok else "not met"
+    return [f"  Sufficient bounds (information): Liu & Layland {pct(u.liu_layland_bound)} "
+            f"{ll}; hyperbolic {hb}"]
+
+
 def render_processor(p: ProcessorReport) -> list[str]:
     lines = [
         f"Processor {p.name} ({policy_name(p.policy)})",
@@ -192,6 +204,7 @@ def render_processor(p: ProcessorReport) -> list[str]:
     if p.breakdown.scaling_factor is not None:
         lines.append(f"  Scaling factor = {float(p.breakdown.scaling_factor):.6f} "
                      f"({p.breakdown.scaling_factor})")
+    lines += _bounds(p)
     if not p.feasible:
         lines += _explanation(p.explanation, p)
     lines += _connections(p.connections)
