@@ -76,8 +76,7 @@ TWO_INITIAL_MODES = _c("MH409", "more than one initial mode")
 NOT_IN_APPLICATION = _c("MH410", "process is not part of the application")
 FLOW_BROKEN = _c("MH411", "flow step is not a connection")
 QUEUE_ON_DATA_PORT = _c("MH412", "queue settings on a data port")
-NO_APPLICATION = _c("MH413", "model has no application")
-SELF_CONNECTION = _c("MH414", "process connected to itself")
+NO_APPLICATION = _c("MH413", "model has no application to analyse, simulate or draw")
 PROCESS_TWO_PROCESSORS = _c("MH415", "process bound to two processors")
 SAMPLED_CONNECTION = _c("MH416", "sampled connection is non-deterministic")
 NODE_NOT_IN_MODE_PROCESS = _c("MH417", "mode names a node no active process contains")
@@ -86,7 +85,6 @@ IMMEDIATE_PRECEDENCE = _c("MH419", "immediate connection against the processor's
 
 # --- MH5xx: analysis and usage ----------------------------------------------------------
 USAGE = _c("MH501", "command-line usage error")
-INFEASIBLE = _c("MH502", "processor schedule is infeasible")
 UNKNOWN_MODE = _c("MH503", "no such mode")
 
 # --- ML1xx-ML2xx: CDL front end and expansion -------------------------------------------

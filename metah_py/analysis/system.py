@@ -67,7 +67,9 @@ DEFAULT_MODE = Mode("default", initial=True)
 
 
 @dataclass(frozen=True, slots=True)
-class _Member:
+class Member:
+    """One process active in a mode: its declared times there and its input transfers."""
+
     process: Process
     declared_worst: int
     declared_best: int
@@ -75,7 +77,7 @@ class _Member:
     """Sum of the transfer times of the process's active input connections."""
 
 
-def _active(app: Application, mode: Mode, procs: dict[str, Process]) -> list[_Member]:
+def _active(app: Application, mode: Mode, procs: dict[str, Process]) -> list[Member]:
     names = mode.processes if mode.processes is not None else app.processes
     active = [procs[n] for n in app.processes if n in set(names)]
     active_names = {p.name for p in active}
@@ -90,17 +92,17 @@ def _active(app: Application, mode: Mode, procs: dict[str, Process]) -> list[_Me
     for p in active:
         t = p.declared_time(frozenset(by_proc[p.name]) if p.name in by_proc else None)
         assert t is not None and p.period_ns is not None, "analyse a validated model only"
-        out.append(_Member(p, t.worst, t.best_or_worst, transfer.get(p.name, 0)))
+        out.append(Member(p, t.worst, t.best_or_worst, transfer.get(p.name, 0)))
     return out
 
 
 def mode_tasksets(system: System, app: Application, mode: Mode
-                  ) -> dict[str, tuple[TaskSet, list[_Member]]]:
+                  ) -> dict[str, tuple[TaskSet, list[Member]]]:
     """Per processor (declaration order) the task set of ``mode`` and its members."""
     procs = system.process_map()
     processors = system.processor_map()
     members = _active(app, mode, procs)
-    out: dict[str, tuple[TaskSet, list[_Member]]] = {}
+    out: dict[str, tuple[TaskSet, list[Member]]] = {}
     for cpu in system.processors:
         on_cpu = [m for m in members if app.processor_of(m.process.name) == cpu.name]
         if not on_cpu:
@@ -181,7 +183,7 @@ def _connection(c: Connection, procs: dict[str, Process],
                               timing[c.src_process], timing[c.dst_process])
 
 
-def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[_Member],
+def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member],
                cfg: AnalysisConfig) -> ProcessorReport:
     cpu = system.processor_map()[cpu_name]
     bd = breakdown(ts)

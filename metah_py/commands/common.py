@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass
 
+from metah_py import codes
 from metah_py.diagnostics import Diagnostic, Diagnostics, render_text
 from metah_py.lang import load_file
 from metah_py.lang.times import TimeError, parse_time
@@ -58,7 +59,8 @@ def load_model(path: str, purpose: str) -> System | int:
     if not loaded.ok or loaded.system is None:
         return EXIT_ERRORS
     if not loaded.system.applications:
-        sys.stderr.write(f"{path}: error: the model has no application to {purpose}\n")
+        sys.stderr.write(f"{path}: error: the model has no application to {purpose} "
+                         f"[{codes.NO_APPLICATION}]\n")
         return EXIT_ERRORS
     return loaded.system
 
@@ -76,7 +78,7 @@ def check_modes(command: str, system: System, modes: list[str] | None, path: str
     if not unknown:
         return None
     return usage_error(command, f"no mode {', '.join(unknown)} in {path} (modes: "
-                                f"{', '.join(sorted(known))}) [MH503]")
+                                f"{', '.join(sorted(known))}) [{codes.UNKNOWN_MODE}]")
 
 
 class UsageError(Exception):
@@ -97,5 +99,5 @@ def positive_time(command: str, option: str, text: str | None) -> int | None:
     except TimeError as exc:
         raise UsageError(command, f"{option}: {exc} [{exc.code}]") from None
     if value <= 0:
-        raise UsageError(command, f"{option} must be positive [MH501]")
+        raise UsageError(command, f"{option} must be positive [{codes.USAGE}]")
     return value

@@ -24,6 +24,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from metah_py import codes
 from metah_py.commands.common import (
     EXIT_ERRORS,
     EXIT_OK,
@@ -70,7 +71,7 @@ def _err(message: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if (args.file is None) == (args.network is None):
-        _err("give either a MODEL or --network NET (not both) [MH501]")
+        _err("give either a MODEL or --network NET (not both) [{codes.USAGE}]")
         return EXIT_USAGE
     default_period = positive_time("gen dot", "--default-period", args.default_period)
     result = (_model_views(args) if args.file is not None
@@ -129,7 +130,7 @@ def _network_views(args: argparse.Namespace, default_period: int | None
         unknown = [m for m in args.modes if m not in known_modes]
         if unknown:
             _err(f"no mode {', '.join(unknown)} in {args.network} (modes: "
-                 f"{_listing(sorted(known_modes))}) [MH503]")
+                 f"{_listing(sorted(known_modes))}) [{codes.UNKNOWN_MODE}]")
             return EXIT_USAGE
     return out
 

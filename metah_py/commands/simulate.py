@@ -27,6 +27,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
+from metah_py import codes
 from metah_py.analysis.render import policy_name
 from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
 from metah_py.commands.common import EXIT_ERRORS, EXIT_OK, EXIT_USAGE, load_model, positive_time
@@ -78,7 +79,7 @@ def select_modes(system: System, mode: str | None) -> list[tuple[Application, Mo
                 out.append((app, m))
     if not out:
         known = sorted({m.name for a in system.applications for m in a.modes} | {"default"})
-        return f"no mode {mode} in the model (modes: {', '.join(known)}) [MH503]"
+        return f"no mode {mode} in the model (modes: {', '.join(known)}) [{codes.UNKNOWN_MODE}]"
     return out
 
 

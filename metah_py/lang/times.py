@@ -8,6 +8,8 @@ from __future__ import annotations
 import re
 from fractions import Fraction
 
+from metah_py import codes
+
 UNIT_NS: dict[str, int] = {"ns": 1, "us": 1_000, "ms": 1_000_000, "s": 1_000_000_000}
 _UNITS_DESC = (("s", 1_000_000_000), ("ms", 1_000_000), ("us", 1_000), ("ns", 1))
 _TIME_RE = re.compile(r"\s*(-?[0-9]+(?:\.[0-9]+)?)\s*(ns|us|ms|s)\s*\Z")
@@ -32,7 +34,7 @@ def parse_time(text: str, *, allow_negative: bool = False) -> int:
     if m is None:
         raise TimeError(
             f"'{text.strip()}' is not a time; write a number and a unit (ns, us, ms, s)",
-            "MH311",
+            codes.BAD_VALUE.code,
         )
     return checked_ns(m.group(1), m.group(2), allow_negative=allow_negative)
 
@@ -48,10 +50,11 @@ def checked_ns(amount: str, unit: str, *, allow_negative: bool = False) -> int:
         return int(whole) * size + (int(frac.ljust(digits, "0")[:digits]) if frac else 0)
     value = to_ns(amount, unit)
     if value < 0 and not allow_negative:
-        raise TimeError(f"time {amount} {unit} is negative", "MH303")
+        raise TimeError(f"time {amount} {unit} is negative", codes.NEGATIVE_TIME.code)
     if value.denominator != 1:
         raise TimeError(
-            f"time {amount} {unit} is not a whole number of nanoseconds ({value} ns)", "MH304"
+            f"time {amount} {unit} is not a whole number of nanoseconds ({value} ns)",
+            codes.SUB_NS_TIME.code,
         )
     return int(value)
 
