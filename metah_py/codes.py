@@ -63,6 +63,10 @@ BAD_QUEUE_SIZE = _c("MH312", "queue size must be a positive integer")
 OFFSET_TOO_LARGE = _c("MH313", "offset is not smaller than the period")
 DUPLICATE_PRIORITY = _c("MH314", "two processes on one processor share a priority")
 
+# --- MH36x: runtime attributes (implementation, fault policies) ------------------------
+BAD_IMPLEMENTATION = _c("MH360", "implementation is not an importable 'package.module:function'")
+IMPLEMENTATION_WITH_NODES = _c("MH361", "implementation on a process that has nodes")
+
 # --- MH4xx: structure -------------------------------------------------------------------
 PORT_DIRECTION = _c("MH401", "connection direction mismatch")
 PORT_TYPE = _c("MH402", "connected ports have different types")
@@ -86,6 +90,13 @@ IMMEDIATE_PRECEDENCE = _c("MH419", "immediate connection against the processor's
 # --- MH5xx: analysis and usage ----------------------------------------------------------
 USAGE = _c("MH501", "command-line usage error")
 UNKNOWN_MODE = _c("MH503", "no such mode")
+
+# --- MH56x: running a model (metah run, metah gen runtime) ------------------------------
+NO_IMPLEMENTATION = _c("MH560", "node has no implementation (give one, --impl or --synthetic)")
+IMPORT_IMPLEMENTATION = _c("MH561", "implementation cannot be imported")
+TOO_FEW_CORES = _c("MH562", "more model processors than available cores")
+ISOLATION_NONE_PROCESSORS = _c("MH563", "--isolation none runs one processor only")
+STUBS_EXIST = _c("MH564", "nodes.py exists and is never overwritten")
 
 # --- ML1xx-ML2xx: CDL front end and expansion -------------------------------------------
 CDL_SYNTAX = _c("ML101", "CDL syntax error")

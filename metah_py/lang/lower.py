@@ -8,6 +8,7 @@ enumerations, ``end NAME``); :mod:`metah_py.validate` checks what needs the whol
 from __future__ import annotations
 
 import bisect
+import keyword
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -25,9 +26,11 @@ from metah_py.model import (
     ExecTime,
     Flow,
     FlowStep,
+    MissPolicy,
     Mode,
     Node,
     Overflow,
+    OverrunPolicy,
     Port,
     PortDirection,
     PortKind,
@@ -42,6 +45,8 @@ E = TypeVar("E", bound=Enum)
 
 _TIME = re.compile(r"(-?[0-9]+(?:\.[0-9]+)?)\s*(ns|us|ms|s)\Z")
 _NUMBER = re.compile(r"-?[0-9]+(?:\.[0-9]+)?\Z")
+_IDENT = r"[A-Za-z_][A-Za-z0-9_]*"
+_IMPLEMENTATION = re.compile(rf"{_IDENT}(?:\.{_IDENT})*:{_IDENT}\Z")
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,6 +62,8 @@ class _Val:
     low: _Val | None = None
     high: _Val | None = None
     items: tuple[tuple[str, _Val, Span], ...] = ()
+    item_props: tuple[tuple[Any, ...], ...] = ()
+    """The raw ``{ ... }`` properties of each item (parallel to ``items``)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -113,7 +120,8 @@ class _Lowerer:
         items = tuple(
             (it.name, self.value(it.value, self.span(it)), self.span(it)) for it in v.items
         )
-        return _Val("NodeList", span, items=items)
+        props = tuple(tuple(it.props.props) if it.props else () for it in v.items)
+        return _Val("NodeList", span, items=items, item_props=props)
 
     def check_end(self, obj: Any, kind: str) -> None:
         if obj.end != obj.name:
@@ -263,7 +271,7 @@ class _Lowerer:
     def process(self, d: Any) -> Process:
         self.check_end(d, "process")
         known = {"period", "deadline", "offset", "execution_time", "nodes", "priority",
-                 "criticality"}
+                 "criticality", "implementation", "on_overrun", "on_miss"}
         p = self.props(d.props or [], known, "a process")
         exec_time = None
         if "execution_time" in p:
@@ -281,6 +289,9 @@ class _Lowerer:
             nodes=nodes,
             priority=self.integer(p.get("priority")),
             criticality=self.integer(p.get("criticality")),
+            implementation=self.implementation(p.get("implementation")),
+            on_overrun=self.enum(p.get("on_overrun"), OverrunPolicy),
+            on_miss=self.enum(p.get("on_miss"), MissPolicy),
             span=self.span(d),
             attr_spans={k: self.span(v) for k, v in p.items()},
         )
@@ -291,11 +302,31 @@ class _Lowerer:
             self.kind_error(prop, "a node list such as '(a => 1 ms, b => 2 ms)'")
             return None
         out = []
-        for name, value, span in v.items:
+        for (name, value, span), raw in zip(v.items, v.item_props, strict=True):
             t = self.exec_time(value, prop)
+            node_props = self.props(list(raw), {"implementation"}, f"node '{name}'")
+            impl = node_props.get("implementation")
             if t is not None:
-                out.append(Node(name, t, span))
+                out.append(Node(name, t, self.implementation(impl), span,
+                                self.span(impl) if impl is not None else span))
         return tuple(out)
+
+    def implementation(self, prop: _Prop | None) -> str | None:
+        """An ``implementation => "package.module:function"`` string, syntax-checked."""
+        if prop is None:
+            return None
+        v = prop.value
+        if _cls(v) != "StrValue":
+            self.kind_error(prop, 'a string such as "robot.nodes:steer"')
+            return None
+        if not _IMPLEMENTATION.match(v.value) or any(
+                keyword.iskeyword(part) for part in re.split(r"[.:]", v.value)):
+            self.diags.error(
+                self.span(v), codes.BAD_IMPLEMENTATION.code,
+                f"implementation \"{v.value}\" is not an importable name; write "
+                f"\"package.module:function\" (Python identifiers, not keywords)")
+            return None
+        return v.value
 
     def application(self, d: Any) -> Application:
         self.check_end(d, "application")

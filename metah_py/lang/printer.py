@@ -17,6 +17,7 @@ from metah_py.model import (
     ExecTime,
     Flow,
     Mode,
+    Node,
     Port,
     PortKind,
     Process,
@@ -78,6 +79,12 @@ def _exec(t: ExecTime) -> str:
     return f"{format_time(t.best)} .. {format_time(t.worst)}"
 
 
+def _node_props(n: Node) -> str:
+    if n.implementation is None:
+        return ""
+    return f' {{ implementation => "{n.implementation}"; }}'
+
+
 def _process(p: Process) -> str:
     lines = [f"process {p.name} is"]
     lines += [_port(x) for x in p.ports]
@@ -91,7 +98,7 @@ def _process(p: Process) -> str:
     if p.execution_time is not None:
         attrs.append(f"  execution_time => {_exec(p.execution_time)};")
     if p.nodes is not None:
-        items = [f"{n.name} => {_exec(n.time)}" for n in p.nodes]
+        items = [f"{n.name} => {_exec(n.time)}{_node_props(n)}" for n in p.nodes]
         one_line = f"  nodes => ({', '.join(items)});"
         if len(one_line) <= _WIDTH:
             attrs.append(one_line)
@@ -101,6 +108,12 @@ def _process(p: Process) -> str:
         attrs.append(f"  priority => {p.priority};")
     if p.criticality is not None:
         attrs.append(f"  criticality => {p.criticality};")
+    if p.implementation is not None:
+        attrs.append(f'  implementation => "{p.implementation}";')
+    if p.on_overrun is not None:
+        attrs.append(f"  on_overrun => {p.on_overrun.value};")
+    if p.on_miss is not None:
+        attrs.append(f"  on_miss => {p.on_miss.value};")
     if attrs:
         lines.append("attributes")
         lines += attrs

@@ -31,6 +31,25 @@ class Overflow(StrEnum):
     ERROR = "error"
 
 
+class OverrunPolicy(StrEnum):
+    """What the runtime does when a job runs past its declared execution time
+    (``docs/runtime.md``): ``log`` records it and lets the job finish (with process
+    isolation, at background priority), ``skip_next`` also skips the next release,
+    ``restart`` aborts the job and restarts the process with fresh node state."""
+
+    LOG = "log"
+    SKIP_NEXT = "skip_next"
+    RESTART = "restart"
+
+
+class MissPolicy(StrEnum):
+    """What the runtime does when a job misses its deadline: ``log`` records it,
+    ``skip_next`` also skips the next release (to catch up)."""
+
+    LOG = "log"
+    SKIP_NEXT = "skip_next"
+
+
 class Timing(StrEnum):
     """Connection timing semantics (ENGINEERING.md §5).
 
@@ -89,7 +108,10 @@ class Node:
 
     name: str
     time: ExecTime
+    implementation: str | None = None
+    """``"package.module:function"`` that implements the node (``None``: not given)."""
     span: Span = field(default=NO_SPAN, compare=False)
+    implementation_span: Span = field(default=NO_SPAN, compare=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,6 +125,12 @@ class Process:
     nodes: tuple[Node, ...] | None = None
     priority: int | None = None
     criticality: int | None = None
+    implementation: str | None = None
+    """``"package.module:function"`` of a process with ``execution_time`` (no nodes)."""
+    on_overrun: OverrunPolicy | None = None
+    """Runtime policy for overruns (``None``: not declared; the runtime's default is log)."""
+    on_miss: MissPolicy | None = None
+    """Runtime policy for deadline misses (``None``: not declared; default log)."""
     span: Span = field(default=NO_SPAN, compare=False)
     attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
 

@@ -105,6 +105,10 @@ def _process(p: Process, types: set[str], diags: Diagnostics) -> None:
     elif "execution_time" not in at and "nodes" not in at:
         diags.error(p.span, codes.MISSING_EXEC.code,
                     f"process '{p.name}' has neither execution_time nor nodes")
+    if p.implementation is not None and p.nodes is not None:
+        diags.error(at.get("implementation", p.span), codes.IMPLEMENTATION_WITH_NODES.code,
+                    f"process '{p.name}' has nodes: give each node its implementation "
+                    f"('name => time {{ implementation => \"pkg.mod:fn\"; }}')")
     t = p.declared_time()
     deadline = p.effective_deadline_ns
     if t is not None and deadline is not None and deadline > 0 and t.worst > deadline:

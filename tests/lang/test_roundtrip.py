@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import keyword
 from pathlib import Path
 
 from hypothesis import given, settings
@@ -18,9 +19,11 @@ from metah_py.model import (
     ExecTime,
     Flow,
     FlowStep,
+    MissPolicy,
     Mode,
     Node,
     Overflow,
+    OverrunPolicy,
     Port,
     PortDirection,
     PortKind,
@@ -39,6 +42,9 @@ KEYWORDS = {"type", "processor", "process", "is", "end", "attributes", "in", "ou
 names = st.from_regex(r"\A[A-Za-z_][A-Za-z0-9_]{0,10}\Z").filter(lambda s: s not in KEYWORDS)
 times = st.integers(min_value=0, max_value=10**13)
 positive = st.integers(min_value=1, max_value=10**13)
+implementations = st.none() | st.from_regex(
+    r"\A[a-z_][a-z0-9_]{0,6}(\.[a-z_][a-z0-9_]{0,6}){0,2}:[a-z_][a-z0-9_]{0,6}\Z").filter(
+    lambda s: not any(keyword.iskeyword(p) for p in s.replace(":", ".").split(".")))
 
 
 @st.composite
@@ -73,10 +79,14 @@ def processes(draw: st.DrawFn) -> Process:
         offset_ns=draw(times),
         execution_time=None if use_nodes else draw(st.none() | exec_times()),
         nodes=tuple(
-            Node(draw(names), draw(exec_times())) for _ in range(draw(st.integers(0, 5)))
+            Node(draw(names), draw(exec_times()), draw(implementations))
+            for _ in range(draw(st.integers(0, 5)))
         ) if use_nodes else None,
         priority=draw(st.none() | st.integers(-5, 1000)),
         criticality=draw(st.none() | st.integers(0, 5)),
+        implementation=None if use_nodes else draw(implementations),
+        on_overrun=draw(st.none() | st.sampled_from(OverrunPolicy)),
+        on_miss=draw(st.none() | st.sampled_from(MissPolicy)),
     )
 
 
