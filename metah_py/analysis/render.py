@@ -17,6 +17,7 @@ from fractions import Fraction
 
 from metah_py.analysis.dataflow import BufferReport, FlowReport
 from metah_py.analysis.explain import Explanation
+from metah_py.analysis.limited import LimitedEdfResult, LimitedFpResult
 from metah_py.analysis.report import ModeReport, ProcessorReport, SystemReport, window_ns
 from metah_py.lang.times import format_time
 from metah_py.model import Scheduling
@@ -51,7 +52,34 @@ def verdict_sentence(p: ProcessorReport) -> str:
     """The one-line verdict with its reason."""
     if p.feasible:
         return "Processor schedule is feasible"
+    if p.limited is not None:
+        return "Processor schedule is infeasible: " + limited_reason(p)
     return "Processor schedule is infeasible: " + _reason(p.explanation, p)
+
+
+def limited_reason(p: ProcessorReport) -> str:
+    """Why a processor is infeasible when preemption happens between nodes only."""
+    lim = p.limited
+    if isinstance(lim, LimitedEdfResult):
+        v = lim.violation
+        if not lim.preemptive.feasible:
+            return _reason(p.explanation, p) + " (even with full preemption)"
+        if v is None:
+            return "the limited-preemption demand test did not complete (treated as infeasible)"
+        return (f"at t = {_t(v.t_ns)} the jobs due need {_t(v.demand_ns)} and a node of "
+                f"{v.blocker} that started just before can hold the processor "
+                f"{_t(v.blocking_ns)}: {_t(v.demand_ns + v.blocking_ns - v.t_ns)} too much")
+    assert isinstance(lim, LimitedFpResult)
+    bad = [r for r in lim.responses if not r.schedulable]
+    parts = []
+    for r in sorted(bad, key=lambda r: r.rank):
+        if r.response_ns is None:
+            parts.append(f"{r.task}: active period unbounded")
+            continue
+        by = f", blocked {_t(r.blocking_ns)} by a node of {r.blocker}" if r.blocker else ""
+        parts.append(f"{r.task} can respond in {_t(r.response_ns)} > deadline "
+                     f"{_t(r.deadline_ns)} (job {r.critical_job} of its active period{by})")
+    return "; ".join(parts)
 
 
 def _reason(e: Explanation, p: ProcessorReport) -> str:
@@ -85,15 +113,19 @@ def _reason(e: Explanation, p: ProcessorReport) -> str:
 def _table(p: ProcessorReport) -> list[str]:
     head = ["process", "period", "deadline", "exec", "effective", "prio", "response", "slack",
             "max exec", "ok"]
+    if p.preemption == "nodes":
+        head[8] = "blocking"
     rows = [head]
     for x in p.processes:
         rows.append([
             x.name, _t(x.period_ns), _t(x.deadline_ns), _t(x.execution_time_ns),
             _t(x.effective_execution_time_ns),
             "-" if x.priority is None else str(x.priority),
-            _t(x.response_time_ns),
+            "unknown" if x.response_time_ns is None and isinstance(p.limited, LimitedEdfResult)
+            else _t(x.response_time_ns),
             "-" if x.slack_ns is None else _t(x.slack_ns),
-            "-" if x.max_execution_time_ns is None else _t(x.max_execution_time_ns),
+            _t(x.blocking_ns) if p.preemption == "nodes"
+            else "-" if x.max_execution_time_ns is None else _t(x.max_execution_time_ns),
             "yes" if x.schedulable else "MISS",
         ])
     widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
@@ -198,6 +230,11 @@ def render_processor(p: ProcessorReport) -> list[str]:
         f"  Breakdown utilization = {pct(p.breakdown.breakdown_utilization)}"
         + ("" if p.breakdown.exact else " (lower bound)"),
         f"  {verdict_sentence(p)}",
+    ]
+    if p.preemption == "nodes":
+        lines.append("  Preemption between nodes only (one interpreter, metah run "
+                     "--isolation none): blocking by lower-priority nodes is charged")
+    lines += [
         "",
     ]
     lines += _table(p)
@@ -205,7 +242,7 @@ def render_processor(p: ProcessorReport) -> list[str]:
         lines.append(f"  Scaling factor = {float(p.breakdown.scaling_factor):.6f} "
                      f"({p.breakdown.scaling_factor})")
     lines += _bounds(p)
-    if not p.feasible:
+    if not p.feasible and p.limited is None:
         lines += _explanation(p.explanation, p)
     lines += _connections(p.connections)
     lines += _flows(p.flows)

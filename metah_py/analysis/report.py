@@ -15,6 +15,7 @@ from metah_py.analysis.breakdown import Breakdown
 from metah_py.analysis.dataflow import BufferReport, FlowReport
 from metah_py.analysis.edf_response import EdfResponse
 from metah_py.analysis.explain import Explanation
+from metah_py.analysis.limited import LimitedEdfResult, LimitedFpResult
 from metah_py.analysis.rta import ResponseTime
 from metah_py.analysis.taskset import Policy
 from metah_py.analysis.utilization import UtilizationInfo
@@ -47,6 +48,8 @@ class ProcessReport:
     sensitivity_exact: bool
     detail: ResponseTime | EdfResponse
     """The analysis' own result (busy window, interference), for renderers that show more."""
+    blocking_ns: int = 0
+    """Blocking by lower-priority non-preemptive regions (preemption between nodes only)."""
 
     @property
     def best_effective_ns(self) -> int:
@@ -68,7 +71,13 @@ class ProcessorReport:
     flows: tuple[FlowReport, ...]
     """Flows whose last process runs on this processor."""
     explanation: Explanation
-    """Verdict, misses and (when infeasible) computed advice."""
+    """Verdict, misses and (when infeasible) computed advice (of the fully preemptive
+    analysis; with ``preemption == "nodes"`` the verdict is :attr:`limited`'s)."""
+    preemption: str = "full"
+    """``full`` (fully preemptive) or ``nodes`` (preemption between nodes only: one
+    interpreter, ``metah run --isolation none``)."""
+    limited: LimitedFpResult | LimitedEdfResult | None = None
+    """The limited-preemptive analysis when ``preemption == "nodes"``."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -129,6 +138,7 @@ def _process(p: ProcessReport) -> dict[str, Any]:
         "slack_ns": p.slack_ns,
         "schedulable": p.schedulable,
         "max_execution_time_ns": p.max_execution_time_ns,
+        "blocking_ns": p.blocking_ns,
     }
 
 
@@ -241,7 +251,30 @@ def _processor(p: ProcessorReport) -> dict[str, Any]:
         "connections": [_connection(c) for c in p.connections],
         "flows": [_flow(f) for f in p.flows],
         "explanation": _explanation(p.explanation),
+        "preemption": p.preemption,
+        "limited_preemption": _limited(p),
     }
+
+
+def _limited(p: ProcessorReport) -> dict[str, Any] | None:
+    lim = p.limited
+    if isinstance(lim, LimitedFpResult):
+        return {"policy": "fixed_priority", "schedulable": lim.schedulable, "processes": [
+            {"process": r.task, "response_time_ns": r.response_ns,
+             "blocking_ns": r.blocking_ns, "blocker": r.blocker,
+             "last_node_ns": r.last_chunk_ns, "critical_job": r.critical_job,
+             "active_period_ns": r.active_period_ns,
+             "jobs_in_active_period": r.jobs_in_active_period,
+             "first_job_response_time_ns": r.first_job_response_ns}
+            for r in lim.responses]}
+    if isinstance(lim, LimitedEdfResult):
+        v = lim.violation
+        return {"policy": "edf", "schedulable": lim.feasible,
+                "preemptive_feasible": lim.preemptive.feasible,
+                "violation": None if v is None else {
+                    "t_ns": v.t_ns, "demand_ns": v.demand_ns, "blocking_ns": v.blocking_ns,
+                    "blocker": v.blocker}}
+    return None
 
 
 def to_json(report: SystemReport) -> dict[str, Any]:

@@ -31,6 +31,13 @@ from metah_py.analysis.dataflow import (
 )
 from metah_py.analysis.edf_response import EdfResponse, edf_response_times
 from metah_py.analysis.explain import explain
+from metah_py.analysis.limited import (
+    LimitedEdfResult,
+    LimitedFpResult,
+    limited_breakdown,
+    limited_edf_test,
+    limited_fp_response_times,
+)
 from metah_py.analysis.report import (
     AppReport,
     ModeReport,
@@ -43,7 +50,7 @@ from metah_py.analysis.sensitivity import sensitivity
 from metah_py.analysis.taskset import Policy, Task, TaskSet
 from metah_py.model import Application, Connection, Mode, Process, Scheduling, System
 
-__all__ = ["AnalysisConfig", "analyse_system", "mode_tasksets"]
+__all__ = ["AnalysisConfig", "analyse_system", "chunks_of", "mode_tasksets"]
 
 POLICY = {
     Scheduling.RATE_MONOTONIC: Policy.RATE_MONOTONIC,
@@ -61,6 +68,12 @@ class AnalysisConfig:
     """Analyse only these modes (``None``: all)."""
     sensitivity: bool = True
     advice: bool = True
+    preemption: str = "full"
+    """``full``: fully preemptive (what ``metah run --isolation process`` runs: one OS
+    process per rate group under ``SCHED_FIFO``); ``nodes``: preemption between nodes only
+    (one interpreter, ``--isolation none``), analysed with :mod:`.limited` (blocking by the
+    longest lower-priority node). Sensitivity is not computed for ``nodes``; the breakdown
+    is a verified lower bound."""
 
 
 DEFAULT_MODE = Mode("default", initial=True)
@@ -136,12 +149,24 @@ def analyse_system(system: System, config: AnalysisConfig | None = None) -> Syst
     return SystemReport(tuple(apps))
 
 
+def chunks_of(member: Member, mode: Mode) -> list[int]:
+    """The non-preemptive regions of one job of ``member`` in ``mode`` when preemption
+    happens between nodes only: its active nodes' worst-case times (one region, the whole
+    execution time, for a process without nodes)."""
+    p = member.process
+    if p.nodes is None:
+        return [member.declared_worst]
+    listed = {n for q, n in mode.nodes if q == p.name}
+    return [n.time.worst for n in p.nodes if not listed or n.name in listed]
+
+
 def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> ModeReport:
     sets = mode_tasksets(system, app, mode)
     cpu_reports: dict[str, ProcessorReport] = {}
     timing: dict[str, ProcTiming] = {}
     for cpu_name, (ts, members) in sets.items():
-        rep = _processor(system, cpu_name, ts, members, cfg)
+        chunks = [chunks_of(m, mode) for m in members] if cfg.preemption == "nodes" else None
+        rep = _processor(system, cpu_name, ts, members, cfg, chunks)
         cpu_reports[cpu_name] = rep
         for pr in rep.processes:
             timing[pr.name] = ProcTiming(pr.period_ns, pr.deadline_ns, pr.offset_ns,
@@ -184,10 +209,10 @@ def _connection(c: Connection, procs: dict[str, Process],
 
 
 def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member],
-               cfg: AnalysisConfig) -> ProcessorReport:
+               cfg: AnalysisConfig, chunks: list[list[int]] | None = None) -> ProcessorReport:
     cpu = system.processor_map()[cpu_name]
-    bd = breakdown(ts)
-    sens = {s.task: s for s in sensitivity(ts)} if cfg.sensitivity else {}
+    bd = breakdown(ts) if chunks is None else limited_breakdown(ts, chunks)
+    sens = {s.task: s for s in sensitivity(ts)} if cfg.sensitivity and chunks is None else {}
     why = explain(ts, advice=cfg.advice)
     responses: dict[str, tuple[int | None, int | None, ResponseTime | EdfResponse]] = {}
     if ts.policy is Policy.EDF:
@@ -197,6 +222,11 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
         assert why.rta is not None
         for r in why.rta.responses:
             responses[r.task] = (r.response_ns, r.rank + 1, r)
+    limited: LimitedFpResult | LimitedEdfResult | None = None
+    blocking: dict[str, int] = {}
+    feasible = why.schedulable
+    if chunks is not None:
+        limited, feasible = _limited(ts, chunks, responses, blocking)
     processes = []
     for m, task in zip(members, ts.tasks, strict=True):
         p = m.process
@@ -217,8 +247,9 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
             slack_ns=None if resp is None else task.deadline_ns - resp,
             schedulable=resp is not None and resp <= task.deadline_ns,
             max_execution_time_ns=None if s is None else s.max_wcet_ns,
-            sensitivity_exact=True if s is None else s.exact,
+            sensitivity_exact=(True if s is None else s.exact) if chunks is None else False,
             detail=detail,
+            blocking_ns=blocking.get(task.name, 0),
         ))
     return ProcessorReport(
         name=cpu_name,
@@ -227,9 +258,31 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
         dispatch_overhead_ns=cpu.dispatch_overhead_ns,
         utilization=why.utilization,
         breakdown=bd,
-        feasible=why.schedulable,
+        feasible=feasible,
         processes=tuple(processes),
         connections=(),
         flows=(),
         explanation=why,
+        preemption="nodes" if chunks is not None else "full",
+        limited=limited,
     )
+
+
+def _limited(ts: TaskSet, chunks: list[list[int]],
+             responses: dict[str, tuple[int | None, int | None, ResponseTime | EdfResponse]],
+             blocking: dict[str, int]) -> tuple[LimitedFpResult | LimitedEdfResult, bool]:
+    """Replace the responses by the limited-preemptive ones (in place); the verdict."""
+    if ts.policy is Policy.EDF:
+        res = limited_edf_test(ts, chunks)
+        for t, b in zip(ts.tasks, res.blocking_ns, strict=True):
+            blocking[t.name] = b
+            _, rank, detail = responses[t.name]
+            # Feasible: every job meets its deadline, the bound reported; else unknown.
+            responses[t.name] = (t.deadline_ns if res.feasible else None, rank, detail)
+        return res, res.feasible
+    lim = limited_fp_response_times(ts, chunks)
+    for r in lim.responses:
+        blocking[r.task] = r.blocking_ns
+        _, rank, detail = responses[r.task]
+        responses[r.task] = (r.response_ns, rank, detail)
+    return lim, lim.schedulable

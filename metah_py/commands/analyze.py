@@ -22,6 +22,10 @@ def add_parser(sub: Any) -> None:
                    help="analyse only this mode (repeatable)")
     p.add_argument("--no-sensitivity", action="store_true",
                    help="skip the per-process sensitivity analysis")
+    p.add_argument("--isolation", choices=("process", "none"), default="process",
+                   help="how 'metah run' executes the model: 'process' (one OS process per "
+                   "rate group, fully preemptive; default) or 'none' (one interpreter, "
+                   "preemption between nodes only: limited-preemptive analysis)")
     p.set_defaults(run=run)
 
 
@@ -35,6 +39,7 @@ def run(args: argparse.Namespace) -> int:
     report = analyse_system(system, AnalysisConfig(
         modes=tuple(args.modes) if args.modes else None,
         sensitivity=not args.no_sensitivity,
+        preemption="nodes" if args.isolation == "none" else "full",
     ))
     if args.format == "json":
         sys.stdout.write(json.dumps(to_json(report), indent=2) + "\n")
