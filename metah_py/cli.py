@@ -17,7 +17,7 @@ from metah_py import __version__
 from metah_py.commands.common import UsageError, usage_error
 
 # Subcommand modules, in the order ``metah --help`` lists them.
-COMMANDS = ("check", "fmt", "analyze", "gen", "simulate", "report")
+COMMANDS = ("check", "fmt", "analyze", "gen", "simulate", "run", "report")
 
 EXIT_OK = 0
 EXIT_ERRORS = 1

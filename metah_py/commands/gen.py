@@ -40,7 +40,8 @@ from metah_py.output import OutputError, write_outputs
 
 
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser("gen", help="generate artefacts from a model (gen dot: diagrams)")
+    p = sub.add_parser("gen", help="generate artefacts from a model (gen dot: diagrams; "
+                       "gen runtime: the Python runtime)")
     targets = p.add_subparsers(dest="target", metavar="TARGET", required=True,
                                parser_class=type(p))
     d = targets.add_parser(
@@ -63,6 +64,9 @@ def add_parser(sub: Any) -> None:
                    help="only this mode (repeatable)")
     d.add_argument("--png", action="store_true", help="also render PNG images")
     d.set_defaults(run=run)
+    from metah_py.commands.gen_runtime import add_target
+
+    add_target(targets)
 
 
 def _err(message: str) -> None:

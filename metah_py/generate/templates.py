@@ -7,6 +7,11 @@
   built from constants) is wrapped in :class:`Raw`. Integers pass through.
 * HTML templates (``generators/report/``): autoescape on; SVG produced by Graphviz or
   matplotlib is inserted as :class:`markupsafe.Markup`.
+* Python templates (``generators/runtime/``): every ``{{ value }}`` is emitted as a Python
+  literal by ``finalize`` (a ``str`` becomes its ``repr``, so a model's text can never end
+  a string or add code); identifiers go through the ``ident`` filter, which refuses
+  anything but ``[A-Za-z_][A-Za-z0-9_]*`` that is not a keyword; code the generator built
+  from constants is wrapped in :class:`Raw`.
 
 Both use ``StrictUndefined`` (a typo in a template is an error, not an empty string) and
 ``keep_trailing_newline``.
@@ -23,7 +28,7 @@ import jinja2
 from metah_py.resources import template_dir
 
 __all__ = ["HtmlLabel", "Raw", "dot_attrs", "dot_environment", "dot_quote", "html_environment",
-           "html_text"]
+           "html_text", "py_ident", "python_environment"]
 
 
 class Raw(str):
@@ -157,3 +162,64 @@ def html_environment() -> jinja2.Environment:
         lstrip_blocks=True,
         autoescape=True,
     )
+
+
+def _py_finalize(value: Any) -> Any:
+    if isinstance(value, Raw):
+        return str(value)
+    if value is None or isinstance(value, bool | int):
+        return repr(value)
+    if isinstance(value, str):
+        return repr(value)
+    raise TypeError(f"cannot emit {type(value).__name__} into Python")
+
+
+def py_ident(name: str) -> Raw:
+    """``name`` as a Python identifier (a keyword gets a trailing ``_``); anything that is
+    not an identifier is refused (a bug: model names are identifiers by the grammar)."""
+    import keyword
+
+    if not _KEY.match(name):
+        raise ValueError(f"not a Python identifier: {name!r}")
+    if keyword.iskeyword(name) or keyword.issoftkeyword(name):
+        name += "_"
+    return Raw(name)
+
+
+def _py_ns(value: int | None) -> Raw:
+    """An integer of nanoseconds with digit groups (``100_000_000``), or ``None``."""
+    if value is None:
+        return Raw("None")
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise TypeError(f"not an integer: {value!r}")
+    return Raw(f"{value:_}")
+
+
+def _py_comment(text: str) -> Raw:
+    """Text for a ``#`` comment: control characters dropped so nothing escapes the line."""
+    return Raw("".join(ch for ch in str(text) if ch >= " " and ch != "\x7f"))
+
+
+@cache
+def python_environment() -> jinja2.Environment:
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(template_dir("runtime"))),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        autoescape=False,
+        finalize=_py_finalize,
+    )
+    env.filters["ident"] = py_ident
+    env.filters["ns"] = _py_ns
+    env.filters["comment"] = _py_comment
+    env.filters["time"] = _py_time
+    return env
+
+
+def _py_time(value: int) -> Raw:
+    """A time for a comment or docstring (``100 ms``)."""
+    from metah_py.lang.times import format_time
+
+    return Raw(format_time(int(value)))

@@ -32,6 +32,7 @@ from metah_py.analysis.report import ModeReport, ProcessorReport
 from metah_py.analysis.simulate import EventKind, SimulationResult, default_horizon, simulate
 from metah_py.analysis.system import mode_tasksets
 from metah_py.analysis.taskset import TaskSet
+from metah_py.generate.chrome import instant, slice_event, tracks
 from metah_py.lang.times import format_time
 from metah_py.model import Application, Mode, Scheduling, System
 
@@ -185,42 +186,25 @@ def run_json(run: ProcessorRun) -> dict[str, Any]:
 # --------------------------------------------------------------------------- trace
 
 
-def _us(ns: int) -> int | float:
-    """ns -> µs for the trace format (a number; integral when exact)."""
-    return ns // 1000 if ns % 1000 == 0 else ns / 1000
-
-
 def chrome_trace(runs: Sequence[ProcessorRun]) -> dict[str, Any]:
-    """Chrome trace event JSON: one process track (``pid``) per processor and mode, one
-    thread track (``tid``) per process in priority order, an ``X`` event per execution
-    slice and instant (``i``) events for releases and deadline misses."""
+    """Chrome trace event JSON (:mod:`metah_py.generate.chrome`): one process track per
+    processor and mode, one thread track per process in priority order, an ``X`` event
+    per execution slice and instant events for releases and deadline misses."""
     events: list[dict[str, Any]] = []
     for pid, run in enumerate(runs, start=1):
-        events.append({"name": "process_name", "ph": "M", "pid": pid, "tid": 0,
-                       "args": {"name": f"{run.processor} ({policy_name(run.scheduling)}) "
-                                        f"- {run.app}, mode {run.mode}"}})
-        events.append({"name": "process_sort_index", "ph": "M", "pid": pid, "tid": 0,
-                       "args": {"sort_index": pid}})
-        tid_of: dict[str, int] = {}
-        for rank, idx in enumerate(run.taskset.order, start=1):
-            name = run.taskset.tasks[idx].name
-            tid_of[name] = rank
-            events.append({"name": "thread_name", "ph": "M", "pid": pid, "tid": rank,
-                           "args": {"name": name}})
-            events.append({"name": "thread_sort_index", "ph": "M", "pid": pid, "tid": rank,
-                           "args": {"sort_index": rank}})
+        label = (f"{run.processor} ({policy_name(run.scheduling)}) - {run.app}, "
+                 f"mode {run.mode}")
+        names = [run.taskset.tasks[idx].name for idx in run.taskset.order]
+        meta, tid_of = tracks(pid, label, names)
+        events += meta
         late = {(j.task, j.job) for j in run.result.jobs if j.missed}
         for s in run.result.slices:
-            events.append({"name": f"{s.task} #{s.job}", "cat": "late" if (s.task, s.job)
-                           in late else "job", "ph": "X", "pid": pid, "tid": tid_of[s.task],
-                           "ts": _us(s.start_ns), "dur": _us(s.end_ns - s.start_ns),
-                           "args": {"job": s.job, "start_ns": s.start_ns, "end_ns": s.end_ns}})
+            events.append(slice_event(pid, tid_of[s.task], s.task, s.job, s.start_ns,
+                                      s.end_ns, (s.task, s.job) in late))
         for e in run.result.events:
-            miss = e.kind is EventKind.MISS
-            events.append({"name": f"{'deadline miss' if miss else 'release'} {e.task} #{e.job}",
-                           "cat": e.kind.value, "ph": "i", "s": "t", "pid": pid,
-                           "tid": tid_of[e.task], "ts": _us(e.time_ns),
-                           "args": {"job": e.job, "time_ns": e.time_ns}})
+            events.append(instant(pid, tid_of[e.task],
+                                  "miss" if e.kind is EventKind.MISS else "release",
+                                  e.task, e.job, e.time_ns))
     return {"traceEvents": events, "displayTimeUnit": "ns",
             "otherData": {"generator": "metah simulate", "time_unit": "us"}}
 

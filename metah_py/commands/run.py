@@ -1,0 +1,214 @@
+"""``metah run MODEL``: generate the model's runtime (in memory) and execute it, then
+compare what was measured with what the analysis predicted.
+
+::
+
+    metah run MODEL.mh [--app A] [--mode M] --duration T [--impl MODULE]
+              [--synthetic [worst|random]] [--seed N] [--isolation process|none]
+              [--trace FILE] [--format text|json] [--spin T] [--wait sleep|select|epoll]
+              [--clock real|virtual] [--share-cores] [--no-realtime]
+
+Exit status: 0 every measured figure within the analysis; 5 the run missed deadlines,
+overran, or measured more than the model declares (the findings say which figure and by
+how much); 1 model errors, missing or unimportable implementations, unwritable trace;
+2 usage errors (bad duration, unknown mode or application, too few cores); 130
+interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from metah_py import codes
+from metah_py.commands.common import (
+    EXIT_ERRORS,
+    EXIT_USAGE,
+    load_model,
+    positive_time,
+    usage_error,
+)
+from metah_py.lang.times import TimeError, parse_time
+from metah_py.output import OutputError, write_outputs
+
+__all__ = ["add_parser", "main_for", "run"]
+
+PROGRESS_MIN_NS = 3_000_000_000
+"""Runs at least this long show live progress on a terminal."""
+
+
+def _options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--mode", metavar="MODE", help="initial mode (default: the initial mode)")
+    p.add_argument("--duration", metavar="TIME", required=True,
+                   help="how long to release jobs, e.g. '5 s' or 5s")
+    p.add_argument("--impl", metavar="MODULE",
+                   help="module with the node functions the model does not name "
+                   "(IMPLEMENTATIONS table, or functions <process>_<node>)")
+    p.add_argument("--synthetic", nargs="?", const="worst", choices=("worst", "random"),
+                   help="no user code: every node busy-waits its declared execution time "
+                   "(worst case, or a seeded draw in best .. worst)")
+    p.add_argument("--seed", type=int, default=0, help="seed of --synthetic random")
+    p.add_argument("--isolation", choices=("process", "none"),
+                   help="process: one OS process per rate group, SCHED_FIFO, fully "
+                   "preemptive (default with several rate groups); none: one interpreter, "
+                   "preemption between nodes")
+    p.add_argument("--trace", metavar="FILE", type=Path,
+                   help="write a Chrome trace of the run (opens in Perfetto)")
+    p.add_argument("--format", choices=("text", "json"), default="text")
+    p.add_argument("--spin", metavar="TIME", default="0 us",
+                   help="busy-wait this long before each release (lower lateness, costs CPU)")
+    p.add_argument("--wait", choices=("sleep", "select", "epoll"), default="sleep",
+                   help="how the dispatcher waits for a release (see docs/runtime.md)")
+    p.add_argument("--clock", choices=("real", "virtual"), default="real",
+                   help="virtual: time advances by the declared execution times "
+                   "(--isolation none; deterministic and instant)")
+    p.add_argument("--share-cores", action="store_true",
+                   help="run even when the model has more processors than cores")
+    p.add_argument("--no-realtime", action="store_true",
+                   help="do not ask for SCHED_FIFO, CPU affinity or the RLIMIT_RTTIME backstop")
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("run", help="execute the model (generated runtime) and compare with "
+                       "the analysis")
+    p.add_argument("file", metavar="MODEL")
+    p.add_argument("--app", metavar="APP", help="application to run (default: the first)")
+    _options(p)
+    p.set_defaults(run=run)
+
+
+def _err(message: str) -> None:
+    sys.stderr.write(f"metah run: error: {message}\n")
+
+
+def _duration(text: str) -> int:
+    value = positive_time("run", "--duration", _with_space(text))
+    assert value is not None
+    return value
+
+
+def _with_space(text: str) -> str:
+    """Accept ``5s`` and ``100ms`` as well as ``5 s``."""
+    t = text.strip()
+    for unit in ("ns", "us", "ms", "s"):
+        if t.endswith(unit) and not t.endswith(" " + unit):
+            head = t[: -len(unit)]
+            if head and (head[-1].isdigit() or head[-1] == "."):
+                return f"{head} {unit}"
+    return t
+
+
+def _spin(text: str) -> int:
+    try:
+        return parse_time(_with_space(text))
+    except TimeError as exc:
+        from metah_py.commands.common import UsageError
+
+        raise UsageError("run", f"--spin: {exc} [{exc.code}]") from None
+
+
+class _Progress:
+    def __init__(self) -> None:
+        self.shown = False
+
+    def __call__(self, p: Any) -> None:
+        from metah_py.runtime.monitor import fmt_ns
+
+        self.shown = True
+        sys.stderr.write(f"\r  {fmt_ns(max(0, min(p.now_ns, p.duration_ns)))} / "
+                         f"{fmt_ns(p.duration_ns)}   jobs {p.jobs}   misses {p.misses}   ")
+        sys.stderr.flush()
+
+    def done(self) -> None:
+        if self.shown:
+            sys.stderr.write("\r" + " " * 70 + "\r")
+            sys.stderr.flush()
+
+
+def execute(app: Any, args: argparse.Namespace) -> int:
+    """Run an application spec with the parsed options; print; exit status."""
+    from metah_py.runtime import RunError, RunOptions
+    from metah_py.runtime import run as run_app
+
+    duration = _duration(args.duration)
+    progress = _Progress() if (sys.stderr.isatty() and duration >= PROGRESS_MIN_NS
+                               and args.format == "text") else None
+    opts = RunOptions(duration_ns=duration, mode=args.mode, isolation=args.isolation,
+                      synthetic=args.synthetic, seed=args.seed, impl=args.impl,
+                      clock=args.clock, spin_ns=_spin(args.spin), wait=args.wait,
+                      realtime=not args.no_realtime, share_cores=args.share_cores,
+                      progress=progress, trace=args.trace is not None)
+    if args.impl is not None and "" not in sys.path:
+        sys.path.insert(0, "")  # --impl nodes: the current folder, as python -m does
+    try:
+        result = run_app(app, options=opts)
+    except RunError as exc:
+        if progress is not None:
+            progress.done()
+        _err(f"{exc} [{exc.code}]")
+        return exc.exit_status
+    if progress is not None:
+        progress.done()
+    for note in result.notices:
+        sys.stderr.write(f"metah run: {note.rstrip()}\n")
+    if args.trace is not None:
+        try:
+            write_outputs({args.trace: json.dumps(result.chrome_trace(), indent=1) + "\n"})
+        except OutputError as exc:
+            _err(str(exc))
+            return EXIT_ERRORS
+    if args.format == "json":
+        sys.stdout.write(json.dumps(result.to_json(), indent=2) + "\n")
+    else:
+        sys.stdout.write(result.render_text())
+    return result.exit_status
+
+
+def run(args: argparse.Namespace) -> int:
+    from metah_py.runtime import RunError
+    from metah_py.runtime.generated import import_wiring
+
+    _duration(args.duration)  # usage errors before anything else
+    system = load_model(args.file, "run")
+    if isinstance(system, int):
+        return system
+    from metah_py.generate.runtime import package_name, runtime_package
+    from metah_py.runtime.build import build_application
+
+    try:
+        spec = build_application(system, args.app)
+    except KeyError as exc:
+        return usage_error("run", f"{exc.args[0]} [{codes.USAGE}]")
+    pkg = package_name(spec)
+    try:
+        app = import_wiring(runtime_package(spec, pkg)[f"{pkg}/wiring.py"], pkg)
+    except RunError as exc:  # pragma: no cover - generated code always imports
+        _err(str(exc))
+        return EXIT_ERRORS
+    return execute(app, args)
+
+
+def main_for(app: Any, argv: Sequence[str]) -> int:
+    """Entry point of a generated package (``python -m PKG``): ``metah run``'s options."""
+    from metah_py.cli import _Parser
+    from metah_py.commands.common import UsageError
+
+    parser = _Parser(prog=f"python -m {app.name}",
+                     description=f"Run application {app.name} (generated by metah gen "
+                     "runtime).")
+    _options(parser)
+    try:
+        args = parser.parse_args(list(argv))
+    except SystemExit as exc:
+        return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
+    args.trace = args.trace
+    try:
+        return execute(app, args)
+    except UsageError as exc:
+        return usage_error(exc.command, str(exc))
+    except KeyboardInterrupt:
+        return 130

@@ -1,0 +1,333 @@
+"""The runtime's Python API: run an application with devices and node configuration.
+
+::
+
+    from metah_py.runtime import RunOptions, load_application, run
+
+    app = load_application("models/goto_xy.mh")            # generated + imported
+    result = run(app, devices={"robot": robot}, node_config={"steer.avoid": {"gain": 2}},
+                 options=RunOptions(duration_ns=5_000_000_000))
+    print(result.render_text()); sys.exit(result.exit_status)
+
+``metah run`` is this call plus argument parsing and printing. Stable for the robot
+simulator and calibration (``docs/runtime.md``, "Python API").
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from metah_py import codes
+from metah_py.runtime import realtime
+from metah_py.runtime.clock import (
+    WAITS,
+    Clock,
+    RealClock,
+    VirtualClock,
+    latency_qos,
+    new_event_loop,
+)
+from metah_py.runtime.executive import ExecOptions, Executive, ModeRequestError
+from metah_py.runtime.loader import ImplementationError, NodeFunction, resolve
+from metah_py.runtime.monitor import RunStats, summarise
+from metah_py.runtime.plan import plan_memory
+from metah_py.runtime.records import Flag, JobRecord
+from metah_py.runtime.spec import ApplicationSpec
+
+__all__ = ["DEFAULT_SPIN_NS", "Progress", "RunError", "RunHandle", "RunOptions", "RunResult",
+           "current_run", "run"]
+
+DEFAULT_SPIN_NS = 0
+"""Final busy-wait before each release (see ``bench/bench_runtime.py``)."""
+EXIT_FINDINGS = 5
+
+
+class RunError(Exception):
+    """A run that cannot start: unknown mode, missing implementation, too few cores...
+    ``exit_status`` is what ``metah run`` returns (1 input, 2 usage)."""
+
+    def __init__(self, message: str, code: str, exit_status: int = 1) -> None:
+        super().__init__(message)
+        self.code = code
+        self.exit_status = exit_status
+
+
+@dataclass(frozen=True, slots=True)
+class Progress:
+    now_ns: int
+    duration_ns: int
+    jobs: int
+    misses: int
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    duration_ns: int
+    """Jobs released in ``[0, duration)`` run; the run then waits for them to complete."""
+    mode: str | None = None
+    """Initial mode (default: the application's initial mode)."""
+    isolation: str | None = None
+    """``process`` (one OS process per rate group, fully preemptive) or ``none`` (one
+    interpreter, preemption between nodes). Default: ``process`` when the application
+    has more than one rate group."""
+    synthetic: str | None = None
+    """``worst`` or ``random``: every node busy-waits its declared time (no user code)."""
+    seed: int = 0
+    impl: str | None = None
+    """Module giving node functions that the model does not name."""
+    clock: str = "real"
+    """``real``, or ``virtual`` (isolation none only): time advances by the declared
+    execution times, instantly and deterministically."""
+    spin_ns: int = DEFAULT_SPIN_NS
+    wait: str = "sleep"
+    """How the dispatcher waits for a release: ``sleep`` (clock_nanosleep), ``select``
+    (asyncio, microsecond timeouts) or ``epoll`` (asyncio's default; comparison only)."""
+    latency_qos: bool = True
+    """Hold ``/dev/cpu_dma_latency`` at 0 during the run where permitted."""
+    realtime: bool = True
+    """Ask for SCHED_FIFO, CPU affinity and the RLIMIT_RTTIME backstop."""
+    share_cores: bool = False
+    message_bytes: int = 1 << 16
+    """Largest pickled value or event a port carries."""
+    startup_ns: int = 30_000_000
+    """Time between the call and the run's epoch (set-up, forks)."""
+    progress: Callable[[Progress], None] | None = None
+    progress_interval_ns: int = 1_000_000_000
+    until: Callable[[], bool] | None = None
+    """Polled between jobs (host side): stop releasing jobs once it returns True."""
+    on_start: Callable[[RunHandle], None] | None = None
+    """Called with the run's handle just before its epoch (e.g. to give devices the
+    clock)."""
+    trace: bool = False
+
+
+@dataclass(frozen=True)
+class RunResult:
+    app: ApplicationSpec
+    isolation: str
+    clock: str
+    mode: str
+    duration_ns: int
+    synthetic: str | None
+    records: tuple[JobRecord, ...]
+    stats: RunStats
+    warnings: tuple[str, ...]
+    notices: tuple[str, ...]
+    """Node exceptions and other events worth showing (first few)."""
+    mode_changes: tuple[tuple[int, str], ...]
+    cores: tuple[tuple[str, int], ...]
+    """``(processor, core)``."""
+    scheduling: str
+    """``SCHED_FIFO`` or ``SCHED_OTHER`` (the OS policy the groups ran under)."""
+    wall_ns: int = 0
+    slices: tuple[tuple[int, int, int, int, int], ...] = ()
+    """With ``trace``: ``(process, job, node, start, end)`` per node run (isolation none)."""
+    extra: dict[str, Any] = field(default_factory=dict)
+    """Further JSON members (e.g. the robot simulator's results)."""
+
+    @property
+    def exit_status(self) -> int:
+        """0 when every figure is within the analysis, 5 otherwise."""
+        return 0 if self.stats.ok else EXIT_FINDINGS
+
+    def to_json(self) -> dict[str, Any]:
+        from metah_py.runtime.report import result_json
+
+        return result_json(self)
+
+    def render_text(self) -> str:
+        from metah_py.runtime.report import render_text
+
+        return render_text(self)
+
+    def chrome_trace(self) -> dict[str, Any]:
+        from metah_py.runtime.trace import chrome_trace
+
+        return chrome_trace(self)
+
+
+class RunHandle:
+    """The running run, for the host: request a mode, stop, read the clock."""
+
+    def __init__(self, clock: Clock, request: Callable[[str], int],
+                 stop: Callable[[], None]) -> None:
+        self.clock = clock
+        self._request = request
+        self._stop = stop
+
+    def now_ns(self) -> int:
+        return self.clock.now()
+
+    def request_mode(self, name: str) -> int:
+        """Switch to mode ``name`` at the next change point; returns that instant."""
+        return self._request(name)
+
+    def stop(self) -> None:
+        self._stop()
+
+
+_runs: list[RunHandle] = []
+
+
+def current_run() -> RunHandle | None:
+    """The run in progress in this process (host side), if any."""
+    return _runs[-1] if _runs else None
+
+
+def _check(app: ApplicationSpec, opts: RunOptions) -> tuple[str, int]:
+    if opts.duration_ns <= 0:
+        raise RunError("the duration must be positive", codes.USAGE.code, 2)
+    isolation = opts.isolation or ("process" if len(app.processes) > 1 else "none")
+    if isolation not in ("process", "none"):
+        raise RunError(f"unknown isolation {isolation!r}", codes.USAGE.code, 2)
+    if opts.wait not in WAITS:
+        raise RunError(f"unknown wait {opts.wait!r} ({', '.join(WAITS)})", codes.USAGE.code, 2)
+    if opts.clock not in ("real", "virtual"):
+        raise RunError(f"unknown clock {opts.clock!r}", codes.USAGE.code, 2)
+    if opts.clock == "virtual" and isolation != "none":
+        raise RunError("the virtual clock runs with --isolation none only",
+                       codes.USAGE.code, 2)
+    if isolation == "none" and len(app.processors) > 1:
+        raise RunError(f"--isolation none runs one processor; {app.name} has "
+                       f"{len(app.processors)} (use --isolation process)",
+                       codes.ISOLATION_NONE_PROCESSORS.code, 2)
+    names = [m.name for m in app.modes]
+    mode = opts.mode or app.initial_mode.name
+    if mode not in names:
+        raise RunError(f"no mode {mode} in {app.name} (modes: {', '.join(names)})",
+                       codes.UNKNOWN_MODE.code, 2)
+    return isolation, names.index(mode)
+
+
+def hard_end(app: ApplicationSpec, duration: int, isolation: str) -> int:
+    """When a run stops waiting for its last jobs: the longest analysed response (or
+    twice the longest deadline when unbounded) after the last release."""
+    drain = 0
+    for p in app.processes:
+        worst = p.deadline_ns
+        for a in app.analysis:
+            ap = a.of(p.name) if a.isolation == isolation else None
+            if ap is not None:
+                worst = max(worst, 2 * p.deadline_ns if ap.response_ns is None
+                            else ap.response_ns)
+        drain = max(drain, worst)
+    return duration + drain + 10_000_000
+
+
+def run(app: ApplicationSpec | str, devices: Mapping[str, object] | None = None,
+        node_config: Mapping[str, Mapping[str, object]] | None = None,
+        options: RunOptions | None = None, *, app_name: str | None = None) -> RunResult:
+    """Run ``app`` (a spec, or the path of a ``.mh`` model) and measure it.
+
+    ``devices``: name -> object, reached by nodes through ``ctx.device(name)``; with
+    process isolation they stay in this (the host) process and calls are forwarded.
+    ``node_config``: ``"process.node"`` (or ``"process"``) -> mapping, given to the node
+    as ``ctx.config``. Raises :class:`RunError` when the run cannot start.
+    """
+    if isinstance(app, str):
+        from metah_py.runtime.generated import load_application
+
+        app = load_application(app, app_name)
+    opts = options or RunOptions(duration_ns=1_000_000_000)
+    isolation, mode = _check(app, opts)
+    try:
+        impls = resolve(app, opts.impl, opts.synthetic is not None)
+    except ImplementationError as exc:
+        raise RunError(str(exc), exc.code, 1) from None
+    devs = dict(devices or {})
+    config = {k: dict(v) for k, v in (node_config or {}).items()}
+    if isolation == "process":
+        from metah_py.runtime.isolation import run_isolated
+
+        return run_isolated(app, impls, devs, config, opts, mode)
+    return _run_inline(app, impls, devs, config, opts, mode)
+
+
+def _run_inline(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFunction | None],
+                devices: dict[str, object], config: dict[str, dict[str, object]],
+                opts: RunOptions, mode: int) -> RunResult:
+    """``--isolation none``: one executive, one event loop, this thread."""
+    warnings: list[str] = []
+    notices: list[str] = []
+    records: list[JobRecord] = []
+    plan = plan_memory(app, "none", opts.message_bytes)
+    mem = memoryview(bytearray(plan.size))
+    log = plan.bind(mem)
+    plan.clear(log, mode)
+    virtual = opts.clock == "virtual"
+    saved = realtime.Scheduling()
+    scheduling = "SCHED_OTHER"
+    cores: list[int] = []
+    if not virtual and opts.realtime:
+        got = realtime.cores_for(1, opts.share_cores)
+        if isinstance(got, str):
+            raise RunError(got, codes.TOO_FEW_CORES.code, 2)
+        cores = got[0]
+        if not realtime.pin({cores[0]}):
+            warnings.append("CPU affinity not permitted: the run may use several cores")
+        if realtime.set_fifo(realtime.FIFO_BASE + 1):
+            scheduling = "SCHED_FIFO"
+        else:
+            warnings.append("SCHED_FIFO not permitted: the executive runs as SCHED_OTHER "
+                            "and other programs can delay its releases")
+    t0 = time.monotonic_ns()
+    clock: Clock = VirtualClock() if virtual else RealClock(t0 + opts.startup_ns,
+                                                             opts.spin_ns, opts.wait)
+    end = hard_end(app, opts.duration_ns, "none")
+    slices: list[tuple[int, int, int, int, int]] | None = [] if opts.trace else None
+    ex = Executive(app, range(len(app.processes)), clock=clock, plan=plan, log=log,
+                   impls=impls, devices=devices, node_config=config,
+                   options=ExecOptions(opts.duration_ns, end, "none", opts.synthetic,
+                                       opts.seed, slices=slices),
+                   sink=records.append,
+                   notice=lambda m: notices.append(m) if len(notices) < 20 else None)
+    handle = RunHandle(clock, lambda name: ex.request_mode(name), ex.stop)
+    last = [0]
+
+    def idle(now: int) -> None:
+        if opts.until is not None and opts.until():
+            ex.stop()
+        if opts.progress is not None and now - last[0] >= opts.progress_interval_ns:
+            last[0] = now
+            opts.progress(Progress(now, opts.duration_ns, len(records),
+                                   sum(1 for r in records if r.flags & Flag.MISSED)))
+
+    _runs.append(handle)
+    loop = new_event_loop(opts.wait)
+    qos = latency_qos(opts.latency_qos and not virtual and opts.realtime)
+    try:
+        if opts.on_start is not None:
+            opts.on_start(handle)
+        if not virtual:
+            realtime.freeze_gc()
+        with qos:
+            loop.run_until_complete(ex.run(idle))
+    except ModeRequestError as exc:
+        raise RunError(str(exc), codes.UNKNOWN_MODE.code, 2) from None
+    finally:
+        loop.close()
+        _runs.pop()
+        saved.restore()
+    wall = time.monotonic_ns() - t0
+    changes = tuple((t, app.modes[m].name) for t, m in log.entries()[1:])
+    modes_run = sorted({mode} | {m for _, m in log.entries()[1:]})
+    stats = summarise(app, records, "none", modes_run,
+                      synthetic=frozenset(p.spec.name for p in ex.procs if p.synthetic))
+    return RunResult(app, "none", opts.clock, app.modes[mode].name, opts.duration_ns,
+                     opts.synthetic, tuple(records), stats, tuple(warnings), tuple(notices),
+                     changes, tuple((p.name, c) for p, c in zip(app.processors, cores,
+                                                                strict=False)),
+                     scheduling if not virtual else "virtual", wall, tuple(slices or ()))
+
+
+def describe_load() -> str:
+    """The machine's load when the run ended (for reports of measurements)."""
+    try:
+        with open("/proc/loadavg", encoding="ascii") as f:
+            parts = f.read().split()
+        return f"load average {parts[0]} {parts[1]} {parts[2]}"
+    except OSError:
+        return "load average unknown"

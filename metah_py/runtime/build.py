@@ -1,0 +1,156 @@
+"""From a validated model to the :class:`~metah_py.runtime.spec.ApplicationSpec` the
+runtime executes, with everything timing-related taken from :mod:`metah_py.analysis`:
+
+* the priority order of every processor (:func:`~metah_py.analysis.taskset.priority_order`
+  over all the application's processes on it: RM, DM or declared priorities; under EDF the
+  analysis' tie-break order);
+* per connection, the analysed buffer slots, queue capacity and data ages
+  (:func:`~metah_py.analysis.system.analyse_system`, every mode), and per mode the
+  analysed worst-case responses for both ways of running it: fully preemptive
+  (``--isolation process``) and limited-preemptive (``--isolation none``).
+"""
+
+from __future__ import annotations
+
+from math import gcd
+
+from metah_py.analysis.dataflow import BufferReport
+from metah_py.analysis.report import ModeReport
+from metah_py.analysis.system import DEFAULT_MODE, POLICY, AnalysisConfig, analyse_system
+from metah_py.analysis.taskset import Task, priority_order
+from metah_py.model import Application, PortKind, Process, System, Timing
+from metah_py.runtime.spec import (
+    AnalysedMode,
+    AnalysedProcess,
+    ApplicationSpec,
+    ConnectionSpec,
+    ModeSpec,
+    NodeSpec,
+    PortSpec,
+    ProcessorSpec,
+    ProcessSpec,
+)
+
+__all__ = ["build_application", "find_application"]
+
+
+def find_application(system: System, name: str | None) -> Application:
+    """The application called ``name`` (the only/first one when ``None``)."""
+    if name is None:
+        if not system.applications:
+            raise KeyError("the model has no application")
+        return system.applications[0]
+    for a in system.applications:
+        if a.name == name:
+            return a
+    raise KeyError(f"no application {name!r} (applications: "
+                   f"{', '.join(a.name for a in system.applications)})")
+
+
+def _ranks(system: System, app: Application) -> dict[str, int]:
+    procs = system.process_map()
+    out: dict[str, int] = {}
+    for cpu in system.processors:
+        members = [procs[n] for n in app.processes if app.processor_of(n) == cpu.name]
+        if not members:
+            continue
+        tasks = [Task(p.name, p.period_ns or 1, p.effective_deadline_ns or 1, 0,
+                      priority=p.priority) for p in members]
+        for rank, idx in enumerate(priority_order(tasks, POLICY[cpu.scheduling])):
+            out[members[idx].name] = rank
+    return out
+
+
+def _nodes(p: Process) -> tuple[NodeSpec, ...]:
+    if p.nodes is None:
+        t = p.execution_time
+        assert t is not None
+        return (NodeSpec(p.name, t.worst, t.best, p.implementation),)
+    return tuple(NodeSpec(n.name, n.time.worst, n.time.best, n.implementation)
+                 for n in p.nodes)
+
+
+def _analysed(report_modes: tuple[ModeReport, ...], isolation: str) -> list[AnalysedMode]:
+    out = []
+    for m in report_modes:
+        procs = []
+        cpus = []
+        for cpu in m.processors:
+            cpus.append((cpu.name, cpu.feasible))
+            for pr in cpu.processes:
+                procs.append(AnalysedProcess(pr.name, pr.response_time_ns,
+                                             pr.execution_time_ns, pr.blocking_ns,
+                                             pr.schedulable))
+        out.append(AnalysedMode(m.name, isolation, tuple(cpus), tuple(procs)))
+    return out
+
+
+def build_application(system: System, app_name: str | None = None) -> ApplicationSpec:
+    """The runtime's view of one application of a validated model."""
+    app = find_application(system, app_name)
+    procs = system.process_map()
+    ranks = _ranks(system, app)
+    full = analyse_system(system, AnalysisConfig(sensitivity=False, advice=False))
+    limited = analyse_system(system, AnalysisConfig(sensitivity=False, advice=False,
+                                                    preemption="nodes"))
+    rep_full = next(a for a in full.applications if a.name == app.name)
+    rep_lim = next(a for a in limited.applications if a.name == app.name)
+    overhead: dict[str, int] = {}
+    buffers: dict[tuple[str, str, str, str], list[BufferReport]] = {}
+    for m in rep_full.modes:
+        for cpu in m.processors:
+            for pr in cpu.processes:
+                overhead[pr.name] = max(overhead.get(pr.name, 0), pr.overhead_ns)
+            for b in cpu.connections:
+                c = b.connection
+                buffers.setdefault((c.src_process, c.src_port, c.dst_process, c.dst_port),
+                                   []).append(b)
+    cpus_used = {app.processor_of(n) for n in app.processes}
+    processors = tuple(ProcessorSpec(c.name, c.scheduling.value, c.context_switch_ns,
+                                     c.dispatch_overhead_ns)
+                       for c in system.processors if c.name in cpus_used)
+    processes = []
+    for name in app.processes:
+        p = procs[name]
+        assert p.period_ns is not None and p.effective_deadline_ns is not None
+        bound = app.processor_of(name)
+        assert bound is not None
+        processes.append(ProcessSpec(
+            name=name, processor=bound, period_ns=p.period_ns,
+            deadline_ns=p.effective_deadline_ns, offset_ns=p.offset_ns, rank=ranks[name],
+            nodes=_nodes(p),
+            ports=tuple(PortSpec(x.name, x.direction.value, x.kind.value, x.type)
+                        for x in p.ports),
+            has_nodes=p.nodes is not None, overhead_ns=overhead.get(name, 0),
+            on_overrun=(p.on_overrun.value if p.on_overrun else "log"),
+            on_miss=(p.on_miss.value if p.on_miss else "log")))
+    connections = []
+    for c in app.connections:
+        src, dst = procs[c.src_process], procs[c.dst_process]
+        sp, dp = src.port(c.src_port), dst.port(c.dst_port)
+        assert sp is not None and dp is not None and src.period_ns and dst.period_ns
+        reps = buffers.get((c.src_process, c.src_port, c.dst_process, c.dst_port), [])
+        event = dp.kind is PortKind.EVENT_DATA
+        declared = c.queue_size if c.queue_size is not None else dp.queue_size
+        needed = [b.queue_needed for b in reps if b.queue_needed is not None]
+        capacity = declared if declared is not None else (max(needed) if needed else 1)
+        policy = c.overflow or dp.overflow or sp.overflow
+        maxes = [b.max_age_ns for b in reps]
+        connections.append(ConnectionSpec(
+            c.src_process, c.src_port, c.dst_process, c.dst_port, c.timing.value,
+            dp.kind.value, max((b.slots for b in reps), default=2) if not event else 0,
+            capacity if event else None,
+            policy.value if policy else "drop_oldest",
+            any(b.overflow for b in reps),
+            min((b.min_age_ns for b in reps), default=0),
+            None if not reps or any(x is None for x in maxes)
+            else max(x for x in maxes if x is not None),
+            gcd(src.period_ns, dst.period_ns) if c.timing is Timing.DELAYED else None))
+    modes = tuple(ModeSpec(m.name, m.initial or not app.modes,
+                           tuple(n for n in app.processes
+                                 if m.processes is None or n in m.processes),
+                           tuple(m.nodes))
+                  for m in (app.modes or (DEFAULT_MODE,)))
+    analysis = tuple(_analysed(rep_full.modes, "process") + _analysed(rep_lim.modes, "none"))
+    return ApplicationSpec(app.name, system.path, processors, tuple(processes),
+                           tuple(connections), modes, analysis)

@@ -1,0 +1,672 @@
+"""The executive: releases jobs on the absolute grid and runs them node by node.
+
+One :class:`Executive` runs a set of processes of one processor in one interpreter.
+With ``--isolation none`` that set is the whole processor and the executive is a
+limited-preemptive scheduler: at every node boundary it takes the releases that are due
+and runs the next node of the highest-priority ready job (fixed priority: the analysed
+order; EDF: the earliest absolute deadline, ties by that order, then by release). With
+``--isolation process`` every rate group runs its own executive over its one process in
+its own OS process and the kernel preempts (``SCHED_FIFO``), see :mod:`.isolation`.
+
+Per job (``docs/runtime.md``): release at ``offset + k * period`` (never drifting; a
+late job does not move later releases); at its first node the job's inputs are resolved
+*by their stamps* against its release instant ``a`` -- delayed: the value of the latest
+producer job whose visibility instant (release + deadline) is ``<= a``; immediate: the
+producer job of the same frame; sampled: the newest value -- and event inputs take the
+events visible by ``a`` (queue capacity and overflow policy applied); the nodes run in
+declaration order (only the mode's active ones); at completion every data out port is
+published (a port the job did not assign republishes the previous value) and events are
+queued, each stamped ``(job, release, release + deadline)``. Misses, overruns, stale or
+overwritten inputs, queue overflows and exceptions are recorded per job
+(:class:`~metah_py.runtime.records.JobRecord`) and the process's policies applied.
+"""
+
+from __future__ import annotations
+
+import heapq
+import pickle
+import signal
+import threading
+import traceback
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any
+
+from metah_py.runtime.channels import EventQueue, ModeLog, Slot
+from metah_py.runtime.clock import Clock
+from metah_py.runtime.context import JobFrame, NodeContext
+from metah_py.runtime.devices import DeviceCall, LocalDevice
+from metah_py.runtime.loader import NodeFunction
+from metah_py.runtime.plan import DataInput, EventInput, EventOutput, MemoryPlan, OutPort
+from metah_py.runtime.records import Flag, JobRecord
+from metah_py.runtime.spec import ApplicationSpec, ProcessSpec
+from metah_py.runtime.synthetic import burn_ns, draw_ns, tolerance_ns
+
+__all__ = ["ExecOptions", "Executive", "ModeRequestError", "request_switch",
+           "switch_instant"]
+
+_NONE = pickle.dumps(None)
+
+
+class _Abort(BaseException):
+    """Raised into a running node by the budget timer (restart policy)."""
+
+
+class ModeRequestError(ValueError):
+    """A mode request names no mode of the application."""
+
+
+@dataclass(frozen=True)
+class ExecOptions:
+    duration_ns: int
+    """Releases at ``t < duration_ns`` are run."""
+    end_ns: int
+    """Hard end: jobs still unfinished then are recorded as such."""
+    isolation: str = "none"
+    synthetic: str | None = None
+    """``worst`` | ``random`` | ``None``."""
+    seed: int = 0
+    budget_timer: bool = True
+    """Arm a budget timer per node to catch overruns while they run: a high-resolution
+    wall-clock timer (``ITIMER_REAL``, ``SIGALRM``) set to the job's remaining budget; when
+    it fires, the thread's CPU time decides (wall time is never less than CPU time, so
+    it never fires early: it re-arms for what is left when the job was preempted)."""
+    demote: Callable[[bool], None] | None = None
+    """Process isolation: ``demote(True)`` drops the group to background priority when
+    its job exhausts its budget, ``demote(False)`` restores it."""
+    mode_guard_ns: int = 0
+    """A mode switch is placed at least this far after the request (process isolation:
+    other groups must see it before it takes effect)."""
+    slices: list[tuple[int, int, int, int, int]] | None = None
+    """When a list: every node run is appended as ``(process, job, node, start, end)``."""
+    start_ns: int = 0
+    """First release considered (a restarted rate group resumes on the grid)."""
+    on_job_start: Callable[[int, int], None] | None = None
+    """Called before a job's first node with its release and absolute deadline."""
+    on_job_end: Callable[[], None] | None = None
+    on_restart: Callable[[], None] | None = None
+    """Process isolation: replaces the in-process reset by a real restart of the OS
+    process (called after the aborted job is recorded; does not return)."""
+
+
+def switch_instant(app: ApplicationSpec, entries: list[tuple[int, int]], target: int,
+                   earliest: int) -> int | None:
+    """When a switch to mode ``target`` requested now takes effect: the first multiple
+    of the hyperperiod of the processes of the old and the new mode at or after
+    ``earliest`` (and after the last scheduled switch); ``None`` if already there."""
+    last_t, old = entries[-1]
+    if old == target:
+        return None
+    involved = set(app.modes[old].processes) | set(app.modes[target].processes)
+    h = app.hyperperiod(involved)
+    earliest = max(earliest, last_t + 1)
+    return -(-earliest // h) * h
+
+
+def request_switch(app: ApplicationSpec, log: ModeLog, name: str, earliest: int,
+                   writer: Callable[[int, int], bool]) -> int:
+    """Validate ``name``, compute the switch instant and write it to the mode log."""
+    names = [m.name for m in app.modes]
+    if name not in names:
+        raise ModeRequestError(f"no mode {name!r} (modes: {', '.join(names)})")
+    target = names.index(name)
+    entries = log.entries()
+    t_s = switch_instant(app, entries, target, earliest)
+    if t_s is None:
+        return entries[-1][0]
+    if not writer(t_s, target):
+        raise ModeRequestError("too many mode changes in one run (mode log full)")
+    return t_s
+
+
+class _Proc:
+    __slots__ = ("contexts", "data_in", "ev_in", "ev_out", "ev_ports", "fns", "index", "k",
+                 "last", "lost", "out_ports", "outs", "rank", "restarts", "seen", "skip_next",
+                 "spec", "synthetic")
+
+    def __init__(self, spec: ProcessSpec, index: int) -> None:
+        self.spec = spec
+        self.index = index
+        self.rank = spec.rank
+        self.contexts: list[NodeContext] = []
+        self.fns: list[NodeFunction | None] = []
+        self.data_in: list[DataInput] = []
+        self.ev_in: list[EventInput] = []
+        self.outs: dict[str, OutPort] = {}
+        self.ev_out: dict[str, EventOutput] = {}
+        self.out_ports = frozenset(p.name for p in spec.ports
+                                   if p.direction == "out" and not p.is_event)
+        self.ev_ports = frozenset(p.name for p in spec.ports
+                                  if p.direction == "out" and p.is_event)
+        self.last: dict[str, tuple[bytes, int]] = {}
+        self.seen: list[int] = []
+        self.lost: list[int] = []
+        self.skip_next = False
+        self.k = 0
+        self.restarts = 0
+        self.synthetic = False
+        """Every node of this process is synthetic load (measured with a tolerance)."""
+
+
+class _Job:
+    __slots__ = (
+        "budget",
+        "deadline",
+        "dropped",
+        "events",
+        "exec",
+        "flags",
+        "frame",
+        "inputs",
+        "k",
+        "mode",
+        "node_ns",
+        "nodes",
+        "ovh",
+        "pos",
+        "proc",
+        "release",
+        "seen",
+        "stale",
+        "start",
+    )
+
+    def __init__(self, proc: _Proc, k: int, release: int, mode: int, nodes: tuple[int, ...],
+                 seen: int) -> None:
+        self.proc = proc
+        self.k = k
+        self.release = release
+        self.deadline = release + proc.spec.deadline_ns
+        self.mode = mode
+        self.nodes = nodes
+        self.pos = 0
+        self.seen = seen
+        self.start = -1
+        self.exec = 0
+        self.ovh = 0
+        self.node_ns = [-1] * len(proc.spec.nodes)
+        self.flags = 0
+        self.stale = 0
+        self.inputs: list[int] = []
+        self.events: list[int] = []
+        self.dropped = 0
+        self.frame: JobFrame | None = None
+        self.budget = sum(proc.spec.nodes[i].worst_ns for i in nodes)
+        if proc.synthetic:
+            self.budget += tolerance_ns(self.budget)
+
+
+class Executive:
+    """Runs ``procs`` (indices into ``app.processes``; all on one processor)."""
+
+    def __init__(self, app: ApplicationSpec, procs: Sequence[int], *, clock: Clock,
+                 plan: MemoryPlan, log: ModeLog,
+                 impls: Mapping[tuple[str, str], NodeFunction | None],
+                 devices: Callable[[str, NodeContext], object] | Mapping[str, object],
+                 node_config: Mapping[str, Mapping[str, object]], options: ExecOptions,
+                 sink: Callable[[JobRecord], None], notice: Callable[[str], None],
+                 mode_writer: Callable[[int, int], bool] | None = None) -> None:
+        self.app = app
+        self.clock = clock
+        self.log = log
+        self.opts = options
+        self.sink = sink
+        self.notice = notice
+        self.mode_writer = mode_writer or log.append
+        self.impls = impls
+        self.node_config = node_config
+        self.procs: list[_Proc] = []
+        self._devices = devices
+        self._proxies: dict[tuple[int, str], object] = {}
+        self._current: _Job | None = None
+        self._overrun_signalled = False
+        self._demoted = False
+        self._node_cpu0 = 0
+        self._stop = False
+        self._last_seen = -1
+        self._active: dict[tuple[int, int], tuple[int, ...] | None] = {}
+        self.edf = app.processor(app.processes[procs[0]].processor).edf if procs else False
+        for i in procs:
+            p = _Proc(app.processes[i], i)
+            p.data_in = [d for d in plan.data_inputs if d.process == i]
+            p.ev_in = [e for e in plan.event_inputs if e.process == i]
+            p.outs = {o.port: o for o in plan.outs if o.process == i}
+            p.ev_out = {e.port: e for e in plan.event_outputs if e.process == i}
+            p.seen = [-2] * len(p.data_in)
+            p.lost = [0] * len(p.ev_in)
+            p.fns = [impls[(p.spec.name, n.name)] for n in p.spec.nodes]
+            p.synthetic = options.synthetic is not None or all(f is None for f in p.fns)
+            self._fresh_contexts(p)
+            self.procs.append(p)
+        self._use_timer = (options.budget_timer and not clock.virtual
+                           and threading.current_thread() is threading.main_thread()
+                           and hasattr(signal, "setitimer"))
+
+    # --- contexts, devices, modes -----------------------------------------------------
+
+    def _fresh_contexts(self, p: _Proc) -> None:
+        spec = p.spec
+        p.contexts = []
+        for n in spec.nodes:
+            key = spec.name if not spec.has_nodes else f"{spec.name}.{n.name}"
+            p.contexts.append(NodeContext(spec.name, n.name, n.worst_ns, self,
+                                          self.node_config.get(key)))
+        p.last = {}
+
+    def _stamp(self, ctx: NodeContext) -> Callable[[str, str], DeviceCall]:
+        def stamp(device: str, method: str) -> DeviceCall:
+            return DeviceCall(device, method, self.clock.now(), ctx.process, ctx.node, ctx.job)
+        return stamp
+
+    def device(self, name: str, ctx: NodeContext) -> object:
+        key = (id(ctx), name)
+        proxy = self._proxies.get(key)
+        if proxy is None:
+            if callable(self._devices):
+                proxy = self._devices(name, ctx)
+            else:
+                if name not in self._devices:
+                    raise KeyError(f"no device {name!r}; the host provides: "
+                                   f"{', '.join(sorted(self._devices)) or 'none'}")
+                proxy = LocalDevice(name, self._devices, self._stamp(ctx))
+            self._proxies[key] = proxy
+        return proxy
+
+    def request_mode(self, name: str, ctx: NodeContext | None = None,
+                     not_before: int | None = None) -> int:
+        """Schedule a switch to mode ``name``; returns the switch instant."""
+        earliest = max(self._last_seen + 1, self.clock.now() + self.opts.mode_guard_ns)
+        if ctx is not None:
+            earliest = max(earliest, ctx.deadline_ns)
+        if not_before is not None:
+            earliest = max(earliest, not_before)
+        return request_switch(self.app, self.log, name, earliest, self.mode_writer)
+
+    def stop(self) -> None:
+        """Release no more jobs (those running or ready still complete)."""
+        self._stop = True
+
+    def _nodes(self, p: _Proc, mode: int) -> tuple[int, ...] | None:
+        key = (p.index, mode)
+        if key not in self._active:
+            m = self.app.modes[mode]
+            self._active[key] = m.active_nodes(p.spec) if p.spec.name in m.processes else None
+        return self._active[key]
+
+    # --- input resolution --------------------------------------------------------------
+
+    def _expected(self, prod: ProcessSpec, a: int, delayed: bool,
+                  entries: list[tuple[int, int]]) -> int | None:
+        """Index of the producer job whose value must be visible at ``a`` (latest job
+        with release (+ deadline if delayed) <= a that ran in its mode), ``None`` if no
+        job qualifies yet."""
+        base = a - prod.offset_ns - (prod.deadline_ns if delayed else 0)
+        if base < 0:
+            return None
+        j = base // prod.period_ns
+        while j >= 0:
+            r = prod.offset_ns + j * prod.period_ns
+            seg_start, mode = entries[0]
+            for t, m in entries:
+                if t <= r:
+                    seg_start, mode = t, m
+                else:
+                    break
+            if prod.name in self.app.modes[mode].processes:
+                return j
+            if seg_start <= prod.offset_ns:
+                return None
+            j = (seg_start - 1 - prod.offset_ns) // prod.period_ns
+        return None
+
+    def _resolve(self, job: _Job) -> JobFrame:
+        p = job.proc
+        a = job.release
+        entries = self.log.entries()
+        values: dict[str, object] = {}
+        fresh: dict[str, bool] = {}
+        stale: dict[str, bool] = {}
+        jobs: dict[str, int | None] = {}
+        for i, d in enumerate(p.data_in):
+            ch = d.out.channel
+            assert ch is not None
+            timing = d.connection.timing
+            slot: Slot | None
+            is_stale = False
+            if timing == "sampled":
+                slot = ch.newest()
+            else:
+                want = self._expected(self.app.processes[d.producer], a,
+                                      timing == "delayed", entries)
+                if want is None:
+                    slot = None
+                else:
+                    status, slot = ch.get(want)
+                    if status != "ok":
+                        is_stale = True
+                        job.flags |= Flag.STALE
+                        if status == "overwritten":
+                            job.flags |= Flag.OVERWRITTEN
+                        slot = ch.newest(below=want)
+            if is_stale:
+                job.stale |= 1 << i
+            if slot is None:
+                values[d.port] = None
+                jobs[d.port] = None
+                fresh[d.port] = False
+                job.inputs.append(-1)
+            else:
+                values[d.port] = pickle.loads(slot.payload)
+                jobs[d.port] = slot.job
+                fresh[d.port] = slot.origin >= 0 and slot.origin != p.seen[i]
+                p.seen[i] = slot.origin
+                job.inputs.append(slot.job)
+            stale[d.port] = is_stale
+        for i, e in enumerate(p.ev_in):
+            q = e.queue
+            assert q is not None
+            timing = e.connection.timing
+            if timing == "delayed":
+                got = q.take(a)
+            elif timing == "immediate":
+                got = q.take(None, released_by=a)
+            else:
+                got = q.take(None)
+            lost = q.lost()
+            if lost != p.lost[i]:
+                p.lost[i] = lost
+                job.flags |= Flag.LOST_EVENTS
+            excess = len(got) - e.capacity
+            if excess > 0:
+                policy = e.connection.overflow
+                job.dropped += excess
+                job.flags |= Flag.DROPPED
+                if policy == "error":
+                    job.flags |= Flag.OVERFLOW_ERROR
+                got = got[excess:] if policy == "drop_oldest" else got[:e.capacity]
+            events = tuple(pickle.loads(s.payload) for s in got)
+            # several connections may feed one event in-port: merged in stamp order
+            prev = values.get(e.port)
+            if isinstance(prev, tuple):
+                events = prev + events
+            values[e.port] = events
+            job.events.append(len(got))
+        mode = self.app.modes[job.mode].name
+        return JobFrame(job.k, a, job.deadline, mode, MappingProxyType(values),
+                        MappingProxyType(fresh), MappingProxyType(stale),
+                        MappingProxyType(jobs))
+
+    # --- publication ---------------------------------------------------------------------
+
+    def _publish(self, job: _Job) -> None:
+        p = job.proc
+        f = job.frame
+        assert f is not None
+        if self.opts.synthetic is not None:
+            for port in p.out_ports:
+                f.outputs.setdefault(port, job.k)
+            for port in p.ev_ports:
+                f.events.setdefault(port, [job.k])
+        unknown = [k for k in f.outputs if k not in p.out_ports] + \
+                  [k for k in f.events if k not in p.ev_ports]
+        if unknown:
+            raise KeyError(f"process {p.spec.name} has no data/event out port "
+                           f"{', '.join(sorted(set(unknown)))}")
+        visible = job.release + p.spec.deadline_ns
+        for port, out in p.outs.items():
+            if port in f.outputs:
+                item = (pickle.dumps(f.outputs[port], protocol=pickle.HIGHEST_PROTOCOL),
+                        job.k)
+                p.last[port] = item
+            else:
+                item = p.last.get(port, (_NONE, -1))
+            assert out.channel is not None
+            out.channel.publish(job.k, job.release, visible, item[1], item[0])
+        for port, evs in f.events.items():
+            if len(evs) > 1:
+                job.flags |= Flag.EXTRA_EVENTS
+            eo = p.ev_out.get(port)
+            if eo is None:
+                continue
+            for ev in evs:
+                payload = pickle.dumps(ev, protocol=pickle.HIGHEST_PROTOCOL)
+                for q in eo.queues:
+                    queue: EventQueue | None = q.queue
+                    assert queue is not None
+                    if not queue.push(job.k, job.release, visible, payload):
+                        job.flags |= Flag.LOST_EVENTS
+
+    # --- running -------------------------------------------------------------------------
+
+    def _on_budget(self, signum: int, frame: Any) -> None:
+        job = self._current
+        if job is None:
+            return
+        left = job.budget - job.exec - (self.clock.cpu() - self._node_cpu0)
+        if left > 0:
+            signal.setitimer(signal.ITIMER_REAL, left / 1e9)
+            return
+        self._overrun_signalled = True
+        if job.proc.spec.on_overrun == "restart":
+            raise _Abort()
+        if self.opts.demote is not None and not self._demoted:
+            self._demoted = True
+            self.opts.demote(True)
+            job.flags |= Flag.DEMOTED
+
+    def _cost(self, p: _Proc, n: int, k: int) -> int:
+        node = p.spec.nodes[n]
+        if self.opts.synthetic == "random" and node.best_ns is not None:
+            return draw_ns(self.opts.seed, p.spec.name, node.name, k, node.best_ns,
+                           node.worst_ns)
+        return node.worst_ns
+
+    def _run_node(self, job: _Job) -> bool:
+        """Run the job's next node; ``True`` if the job is over (completed or aborted)."""
+        p = job.proc
+        clock = self.clock
+        if job.pos == 0:
+            if self._demoted and self.opts.demote is not None:
+                self._demoted = False
+                self.opts.demote(False)
+            if self.opts.on_job_start is not None:
+                self.opts.on_job_start(job.release, job.deadline)
+            c0 = clock.cpu()
+            job.start = clock.now()
+            try:
+                job.frame = self._resolve(job)
+            except Exception as exc:
+                self._fault(job, f"inputs of {p.spec.name} job {job.k}: "
+                            f"{type(exc).__name__}: {exc}")
+                return True
+            job.ovh += clock.cpu() - c0
+            if clock.virtual:
+                clock.advance(p.spec.overhead_ns)
+        n = job.nodes[job.pos]
+        ctx = p.contexts[n]
+        ctx._frame = job.frame
+        ctx._remote_ns = 0
+        fn = p.fns[n]
+        cost = self._cost(p, n, job.k)
+        aborted = False
+        started = clock.now() if self.opts.slices is not None else 0
+        if clock.virtual:
+            if fn is not None and self.opts.synthetic is None:
+                try:
+                    fn(ctx)
+                except Exception:
+                    self._fault(job, self._trace(p, n, job))
+                    ctx._frame = None
+                    return True
+            clock.advance(cost)
+            took = cost
+        else:
+            used = job.exec
+            c0 = clock.cpu()
+            ctx._cpu0 = c0
+            self._node_cpu0 = c0
+            self._current = job
+            if self._use_timer:
+                signal.setitimer(signal.ITIMER_REAL, max(job.budget - used, 1_000) / 1e9)
+            try:
+                if fn is None or self.opts.synthetic is not None:
+                    burn_ns(cost, c0)
+                else:
+                    fn(ctx)
+            except _Abort:
+                aborted = True
+            except Exception:
+                took = clock.cpu() - c0 + ctx._remote_ns
+                self._disarm()
+                job.exec += took
+                job.node_ns[n] = took
+                self._fault(job, self._trace(p, n, job))
+                ctx._frame = None
+                return True
+            took = clock.cpu() - c0 + ctx._remote_ns
+            self._disarm()
+        ctx._frame = None
+        if self.opts.slices is not None:
+            self.opts.slices.append((p.index, job.k, n, started, clock.now()))
+        job.node_ns[n] = took
+        job.exec += took
+        worst = p.spec.nodes[n].worst_ns
+        if took > worst + (tolerance_ns(worst) if p.synthetic else 0):
+            job.flags |= Flag.NODE_OVER
+        if job.exec > job.budget:
+            job.flags |= Flag.OVERRUN
+        if aborted or (job.flags & Flag.OVERRUN and p.spec.on_overrun == "restart"):
+            job.flags |= Flag.OVERRUN | Flag.ABORTED | Flag.RESTARTED
+            self._finish(job, completed=False)
+            if self.opts.on_restart is not None:
+                self.opts.on_restart()
+            self._restart(p)
+            return True
+        job.pos += 1
+        if job.pos < len(job.nodes):
+            return False
+        c0 = clock.cpu()
+        try:
+            self._publish(job)
+        except Exception as exc:
+            self._fault(job, f"outputs of {p.spec.name} job {job.k}: "
+                        f"{type(exc).__name__}: {exc}")
+            return True
+        job.ovh += clock.cpu() - c0
+        self._finish(job, completed=True)
+        return True
+
+    def _disarm(self) -> None:
+        self._current = None
+        if self._use_timer:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+
+    def _trace(self, p: _Proc, n: int, job: _Job) -> str:
+        tb = traceback.format_exc(limit=6)
+        return f"node {p.spec.name}.{p.spec.nodes[n].name} raised in job {job.k}:\n{tb}"
+
+    def _fault(self, job: _Job, message: str) -> None:
+        job.flags |= Flag.EXCEPTION | Flag.ABORTED
+        self.notice(message)
+        self._finish(job, completed=False)
+
+    def _restart(self, p: _Proc) -> None:
+        p.restarts += 1
+        self._fresh_contexts(p)
+        self._proxies = {k: v for k, v in self._proxies.items()
+                         if not any(id(c) == k[0] for c in p.contexts)}
+
+    def _finish(self, job: _Job, completed: bool) -> None:
+        p = job.proc
+        end = self.clock.now() if completed else -1
+        if not completed or end > job.deadline:
+            job.flags |= Flag.MISSED
+        self.sink(JobRecord(p.index, job.k, job.release, job.seen, job.start, end, job.exec,
+                            job.ovh, job.mode, job.flags, tuple(job.node_ns),
+                            tuple(job.inputs), job.stale, tuple(job.events), job.dropped))
+        if job.flags & Flag.OVERRUN and p.spec.on_overrun == "skip_next":
+            p.skip_next = True
+        if job.flags & Flag.MISSED and p.spec.on_miss == "skip_next":
+            p.skip_next = True
+        if self.opts.on_job_end is not None:
+            self.opts.on_job_end()
+
+    def _skip(self, p: _Proc, k: int, release: int, mode: int) -> None:
+        self.sink(JobRecord(p.index, k, release, self.clock.now(), -1, -1, 0, 0, mode,
+                            Flag.SKIPPED, tuple(-1 for _ in p.spec.nodes),
+                            tuple(-1 for _ in p.data_in), 0, tuple(0 for _ in p.ev_in), 0))
+
+    async def run(self, idle: Callable[[int], None] | None = None) -> None:
+        """Run until the duration's releases are done (or :meth:`stop`), then until the
+        ready jobs complete or the hard end."""
+        previous = None
+        if self._use_timer:
+            previous = signal.signal(signal.SIGALRM, self._on_budget)
+        try:
+            await self._run(idle)
+        finally:
+            if self._use_timer:
+                signal.setitimer(signal.ITIMER_REAL, 0)
+                signal.signal(signal.SIGALRM, previous or signal.SIG_DFL)
+
+    async def _run(self, idle: Callable[[int], None] | None) -> None:
+        clock = self.clock
+        opts = self.opts
+        releases: list[tuple[int, int, int]] = []
+        for i, p in enumerate(self.procs):
+            sp = p.spec
+            k0 = max(0, -(-(opts.start_ns - sp.offset_ns) // sp.period_ns))
+            p.k = max(p.k, k0)
+            releases.append((sp.offset_ns + p.k * sp.period_ns, p.rank, i))
+        heapq.heapify(releases)
+        ready: list[tuple[tuple[int, ...], int, _Job]] = []
+        seq = 0
+        now = clock.now()
+        while True:
+            if self._stop:
+                releases = []
+            while releases and releases[0][0] <= now:
+                t, rank, i = heapq.heappop(releases)
+                p = self.procs[i]
+                if t >= opts.duration_ns:
+                    continue
+                k = p.k
+                p.k = k + 1
+                heapq.heappush(releases, (t + p.spec.period_ns, rank, i))
+                self._last_seen = max(self._last_seen, t)
+                mode = self.log.mode_at(t)
+                nodes = self._nodes(p, mode)
+                if nodes is None:
+                    continue
+                if p.skip_next:
+                    p.skip_next = False
+                    self._skip(p, k, t, mode)
+                    continue
+                job = _Job(p, k, t, mode, nodes, now)
+                key = ((t + p.spec.deadline_ns, rank, t) if self.edf else (rank, t))
+                heapq.heappush(ready, (key, seq, job))
+                seq += 1
+            if ready:
+                if now >= opts.end_ns:
+                    for _, _, job in ready:
+                        job.flags |= Flag.UNFINISHED | Flag.ABORTED
+                        self._finish(job, completed=False)
+                    ready.clear()
+                    break
+                job = ready[0][2]
+                if self._run_node(job):
+                    heapq.heappop(ready)
+                now = clock.now()
+                continue
+            if not releases:
+                break
+            nxt = releases[0][0]
+            if nxt >= opts.duration_ns and all(r[0] >= opts.duration_ns for r in releases):
+                break
+            if idle is not None:
+                idle(now)
+                if self._stop:
+                    continue
+            await clock.sleep_until(nxt)
+            now = clock.now()
