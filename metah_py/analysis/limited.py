@@ -358,11 +358,13 @@ def limited_breakdown(ts: TaskSet, chunks: Sequence[Sequence[int]]) -> Breakdown
         return result(LimitStatus.UNBOUNDED if ok else LimitStatus.INFEASIBLE, None)
     if not scaled(Fraction(0)):
         return result(LimitStatus.INFEASIBLE, None)
-    lo, hi = Fraction(0), Fraction(1)
+    # No factor can push the utilization above 1: search below that.
+    top = (1 - uo) / uw
+    lo, hi = Fraction(0), min(Fraction(1), top)
     while scaled(hi):
-        lo, hi = hi, hi * 2
-        if hi > 1 << 40:
-            return result(LimitStatus.UNBOUNDED, None)
+        if hi >= top:
+            return result(LimitStatus.BOUNDED, hi)
+        lo, hi = hi, min(hi * 2, top)
     step = Fraction(1, 1 << _BREAKDOWN_BITS)
     while hi - lo > step * max(Fraction(1), lo):
         mid = (lo + hi) / 2

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from metah_py.analysis.breakdown import breakdown
+from metah_py.analysis.breakdown import Breakdown, breakdown
 from metah_py.analysis.dataflow import (
     BufferReport,
     FlowReport,
@@ -46,6 +46,7 @@ from metah_py.analysis.report import (
     SystemReport,
 )
 from metah_py.analysis.rta import ResponseTime
+from metah_py.analysis.scaling import LimitStatus
 from metah_py.analysis.sensitivity import sensitivity
 from metah_py.analysis.taskset import Policy, Task, TaskSet
 from metah_py.model import Application, Connection, Mode, Process, Scheduling, System
@@ -68,6 +69,8 @@ class AnalysisConfig:
     """Analyse only these modes (``None``: all)."""
     sensitivity: bool = True
     advice: bool = True
+    breakdown: bool = True
+    """Compute the breakdown utilization (``False``: reported as not computed)."""
     preemption: str = "full"
     """``full``: fully preemptive (what ``metah run --isolation process`` runs: one OS
     process per rate group under ``SCHED_FIFO``); ``nodes``: preemption between nodes only
@@ -211,7 +214,11 @@ def _connection(c: Connection, procs: dict[str, Process],
 def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member],
                cfg: AnalysisConfig, chunks: list[list[int]] | None = None) -> ProcessorReport:
     cpu = system.processor_map()[cpu_name]
-    bd = breakdown(ts) if chunks is None else limited_breakdown(ts, chunks)
+    if not cfg.breakdown:
+        bd = Breakdown(ts.policy, LimitStatus.CAP, None, None, ts.utilization, None, None,
+                       None, exact=False)
+    else:
+        bd = breakdown(ts) if chunks is None else limited_breakdown(ts, chunks)
     sens = {s.task: s for s in sensitivity(ts)} if cfg.sensitivity and chunks is None else {}
     why = explain(ts, advice=cfg.advice)
     responses: dict[str, tuple[int | None, int | None, ResponseTime | EdfResponse]] = {}

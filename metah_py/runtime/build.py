@@ -90,9 +90,10 @@ def build_application(system: System, app_name: str | None = None) -> Applicatio
     app = find_application(system, app_name)
     procs = system.process_map()
     ranks = _ranks(system, app)
-    full = analyse_system(system, AnalysisConfig(sensitivity=False, advice=False))
+    full = analyse_system(system, AnalysisConfig(sensitivity=False, advice=False,
+                                                 breakdown=False))
     limited = analyse_system(system, AnalysisConfig(sensitivity=False, advice=False,
-                                                    preemption="nodes"))
+                                                    breakdown=False, preemption="nodes"))
     rep_full = next(a for a in full.applications if a.name == app.name)
     rep_lim = next(a for a in limited.applications if a.name == app.name)
     overhead: dict[str, int] = {}

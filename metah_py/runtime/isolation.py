@@ -154,8 +154,10 @@ class _Group:
     """What a worker needs to run rate group ``g`` (built in the host before forking)."""
 
     def __init__(self, g: int, cpu_index: int, core: int | None, sock: socket.socket,
-                 wake: int | None) -> None:
+                 wake: int | None, devices: frozenset[str]) -> None:
         self.g = g
+        self.devices = devices
+        """Names of the host's devices."""
         self.cpu_index = cpu_index
         self.core = core
         self.sock = sock
@@ -203,7 +205,7 @@ def run_isolated(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFunct
         a, b = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
         k = cpu_index[p.processor]
         groups.append(_Group(g, k, cores[k] if cores else None, b,
-                             wakes[k][1] if k in wakes else None))
+                             wakes[k][1] if k in wakes else None, frozenset(devices)))
         host_socks.append(a)
     t0 = time.monotonic_ns()
     end = hard_end(app, opts.duration_ns, "process")
@@ -510,6 +512,7 @@ def _work(app: ApplicationSpec, grp: _Group, shared: _Shared, lock: Any,
     g = grp.g
     spec = app.processes[g]
     cpu = app.processor(spec.processor)
+    device_names = grp.devices
     prio = _fifo_priority(app, g)
     if grp.core is not None:
         realtime.pin({grp.core})
@@ -529,6 +532,10 @@ def _work(app: ApplicationSpec, grp: _Group, shared: _Shared, lock: Any,
         return charge
 
     def device(name: str, ctx: NodeContext) -> object:
+        if name not in device_names:
+            raise KeyError(f"no device {name!r}; the host provides: "
+                           f"{', '.join(sorted(device_names)) or 'none'}")
+
         def stamp(dev: str, method: str) -> DeviceCall:
             return DeviceCall(dev, method, clock.now(), ctx.process, ctx.node, ctx.job)
         return RemoteDevice(name, grp.sock, stamp, charge_for(ctx), ids)

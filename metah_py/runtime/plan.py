@@ -4,9 +4,12 @@ live in the one block that the rate groups share (``docs/runtime.md``, "Buffers"
 Sizes come from the analysis (:class:`~metah_py.runtime.spec.ConnectionSpec`): ``slots``
 is what a copy taken at the consumer's dispatch instant needs (MetaH's executive copies
 at dispatch). Here each consumer resolves its inputs by their stamps when its job
-*starts*, which can be up to its worst-case response after its release, so a data port
-keeps ``slots + ceil(delay / T_p) + 1`` values, ``delay = max(D_c, R_c)`` (``R_c``: the
-consumer's analysed worst-case response for this isolation; ``2 D_c`` if unbounded).
+*starts*, which can be up to ``delay = max(D_c, R_c)`` after its release (``R_c``: the
+consumer's analysed worst-case response for this isolation; ``2 D_c`` if unbounded). By
+then the producer may have written every job released up to that instant, so a data port
+keeps ``max(slots, ceil((D_p + delay) / T_p) + 1)`` values (job ``j`` in slot
+``j mod K``: the value due at the consumer's release, ``floor((a - O_p - D_p) / T_p)``,
+is overwritten only by job ``j + K``, released after ``a + delay``).
 A value that was nevertheless overwritten before a late consumer read it is detected
 (stamped slots) and reported, never replaced silently.
 """
@@ -126,7 +129,7 @@ def plan_memory(app: ApplicationSpec, isolation: str, message_bytes: int,
             event_outputs.setdefault((pi, c.src_port), EventOutput(pi, c.src_port)).queues \
                 .append(ev)
             continue
-        need = max(1, c.slots) + _ceil(delay, prod.period_ns) + 1
+        need = max(c.slots, _ceil(prod.deadline_ns + delay, prod.period_ns) + 1)
         out = outs.get((pi, c.src_port))
         if out is None:
             out = outs[(pi, c.src_port)] = OutPort(pi, c.src_port, need)

@@ -1,0 +1,61 @@
+"""Helpers for the runtime tests: models from text, runs, independent LET oracles."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from metah_py.diagnostics import Diagnostics
+from metah_py.lang import load_text
+from metah_py.runtime import RunOptions, RunResult, run
+from metah_py.runtime.build import build_application
+from metah_py.runtime.spec import ApplicationSpec
+from metah_py.validate import validate
+
+
+def spec_of(text: str, app: str | None = None) -> ApplicationSpec:
+    diags = Diagnostics()
+    system = load_text(text, "<test>", diags)
+    assert system is not None and not diags.has_errors, diags.items
+    errors = [d for d in validate(system) if d.severity.value == "error"]
+    assert not errors, errors
+    return build_application(system, app)
+
+
+def virtual(app: ApplicationSpec, duration_ns: int, **kw: object) -> RunResult:
+    """A deterministic run: one interpreter, virtual clock, synthetic worst-case load."""
+    opts = RunOptions(duration_ns=duration_ns, isolation="none", clock="virtual",
+                      synthetic=kw.pop("synthetic", "worst"), **kw)  # type: ignore[arg-type]
+    return run(app, options=opts)
+
+
+def let_expected(a: int, t_p: int, o_p: int, d_p: int) -> int | None:
+    """Independent LET oracle: the latest producer job released at o_p + j t_p whose
+    visibility instant (release + deadline) is <= a."""
+    j = None
+    k = 0
+    while o_p + k * t_p + d_p <= a:
+        j = k
+        k += 1
+    return j
+
+
+def realtime_permitted() -> bool:
+    try:
+        before = os.sched_getscheduler(0), os.sched_getparam(0)
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+        os.sched_setscheduler(0, before[0], before[1])
+        return True
+    except (OSError, AttributeError):
+        return False
+
+
+def need_realtime() -> None:
+    if not realtime_permitted():
+        pytest.skip("SCHED_FIFO not permitted here (timing assertions need it); the "
+                    "semantic tests still run")
+
+
+ROOT = Path(__file__).resolve().parents[2]

@@ -1,0 +1,223 @@
+"""Timing faults detected and contained: overruns and misses with their policies,
+exceptions, devices across OS processes, restarts, and containment of an overrunning
+slow group. Real-clock runs of a fraction of a second; what they assert does not depend
+on timing except where the margin is generous (a 3x overrun, a 60 ms node against a
+5 ms deadline)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+from metah_py.runtime import RunOptions, current_call, run
+from metah_py.runtime.records import Flag
+from tests.runtime.helpers import need_realtime, spec_of
+
+MS = 1_000_000
+
+
+def _one(policy: str, impl: str, period: int = 20, budget: int = 2) -> str:
+    return f"""
+processor cpu is end cpu;
+process p is
+attributes
+  period => {period} ms;
+  nodes => (work => {budget} ms {{ implementation => "{impl}"; }});
+  {policy}
+end p;
+application a is processes p; on cpu; end a;
+"""
+
+
+@pytest.fixture
+def fnodes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> object:
+    (tmp_path / "fnodes.py").write_text(
+        "from metah_py.runtime.synthetic import burn_ns\n"
+        "states = []\n"
+        "def counting_overrun(ctx):\n"
+        "    ctx.state['n'] = ctx.state.get('n', 0) + 1\n"
+        "    states.append((ctx.job, ctx.state['n']))\n"
+        "    if ctx.job % 3 == 1:\n"
+        "        burn_ns(3 * ctx.budget_ns)\n"
+        "def boom(ctx):\n"
+        "    if ctx.job == 2:\n"
+        "        raise ValueError('boom at job 2')\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    sys.modules.pop("fnodes", None)
+    import fnodes  # type: ignore[import-not-found]
+
+    return fnodes
+
+
+def _run(text: str, isolation: str = "none", duration: int = 200, **kw: object) -> object:
+    return run(spec_of(text), options=RunOptions(duration_ns=duration * MS,
+                                                 isolation=isolation, **kw))  # type: ignore[arg-type]
+
+
+def test_overrun_is_detected_and_logged() -> None:
+    res = _run(_one("on_overrun => log;", "metah_py.runtime.synthetic:overrun"))
+    p = res.stats.processes[0]  # type: ignore[attr-defined]
+    assert p.overruns == p.jobs > 0
+    assert p.exec_max_ns >= 5 * MS  # ran its 3x to completion (one interpreter)
+    assert res.exit_status == 5  # type: ignore[attr-defined]
+    kinds = {f.kind for f in res.stats.findings}  # type: ignore[attr-defined]
+    assert {"overrun", "execution"} <= kinds
+
+
+def test_skip_next_after_an_overrun(fnodes: object) -> None:
+    res = _run(_one("on_overrun => skip_next;", "fnodes:counting_overrun"))
+    recs = [r for r in res.records]  # type: ignore[attr-defined]
+    by_job = {r.job: r for r in recs}
+    # job 1 overruns (3x), so job 2 is skipped; job 4 overruns, job 5 skipped ...
+    assert by_job[1].flags & Flag.OVERRUN
+    assert by_job[2].flags & Flag.SKIPPED
+    assert not by_job[3].flags & (Flag.OVERRUN | Flag.SKIPPED)
+    assert by_job[5].flags & Flag.SKIPPED
+
+
+def test_restart_aborts_the_job_and_resets_node_state(fnodes: object) -> None:
+    res = _run(_one("on_overrun => restart;", "fnodes:counting_overrun"))
+    recs = {r.job: r for r in res.records}  # type: ignore[attr-defined]
+    assert recs[1].flags & Flag.RESTARTED and recs[1].flags & Flag.ABORTED
+    # the budget timer stopped it at its budget, not after its 3x
+    assert recs[1].exec_ns < 5 * MS
+    states = dict(fnodes.states)  # type: ignore[attr-defined]
+    assert states[0] == 1 and states[1] == 2  # counting up to the overrun ...
+    assert states[2] == 1  # ... fresh state after the restart
+    assert res.stats.processes[0].restarts >= 1  # type: ignore[attr-defined]
+
+
+def test_node_exception_is_reported_not_fatal(fnodes: object) -> None:
+    res = _run(_one("", "fnodes:boom", budget=1), duration=100)
+    recs = {r.job: r for r in res.records}  # type: ignore[attr-defined]
+    assert recs[2].flags & Flag.EXCEPTION and recs[2].flags & Flag.ABORTED
+    assert not recs[3].flags & Flag.EXCEPTION  # the process goes on
+    assert "boom at job 2" in res.notices[0]  # type: ignore[attr-defined]
+    assert res.exit_status == 5  # type: ignore[attr-defined]
+
+
+def test_skip_next_after_a_miss() -> None:
+    # a 3x overrun of a 2 ms budget with a 4 ms deadline: every run job misses
+    text = _one("on_miss => skip_next;", "metah_py.runtime.synthetic:overrun",
+                period=10).replace("period => 10 ms;", "period => 10 ms; deadline => 4 ms;")
+    res = _run(text)
+    flags = [r.flags for r in sorted(res.records, key=lambda r: r.job)]  # type: ignore[attr-defined]
+    assert flags[0] & Flag.MISSED and flags[1] & Flag.SKIPPED and flags[2] & Flag.MISSED
+
+
+class Recorder:
+    """A host-side device: records every call with its timestamp."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[str, int, int]] = []
+
+    def hit(self, job: int) -> int:
+        call = current_call()
+        assert call is not None
+        self.calls.append((call.process, call.job, call.time_ns))
+        return job * 2
+
+
+DEVICES = """
+processor cpu is end cpu;
+process fast is attributes period => 10 ms; nodes => (use => 1 ms); end fast;
+process slow is attributes period => 40 ms; nodes => (use => 2 ms); end slow;
+application a is processes fast, slow; on cpu; end a;
+"""
+
+
+@pytest.mark.parametrize("isolation", ["none", "process"])
+def test_devices_are_proxied_and_timestamped(isolation: str, tmp_path: Path,
+                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    (tmp_path / "dnodes.py").write_text(
+        "def _use(ctx):\n"
+        "    got = ctx.device('rec').hit(ctx.job)\n"
+        "    assert got == 2 * ctx.job, got\n"
+        "    ctx.device('rec')  # cached proxy\n"
+        "    try:\n"
+        "        ctx.device('absent')\n"
+        "    except KeyError as exc:\n"
+        "        assert 'absent' in str(exc)\n"
+        "    else:\n"
+        "        raise AssertionError('no KeyError')\n"
+        "IMPLEMENTATIONS = {'fast.use': _use, 'slow.use': _use}\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    sys.modules.pop("dnodes", None)
+    rec = Recorder()
+    res = run(spec_of(DEVICES), devices={"rec": rec},
+              options=RunOptions(duration_ns=120 * MS, isolation=isolation, impl="dnodes"))
+    assert not res.notices, res.notices
+    assert {p for p, _, _ in rec.calls} == {"fast", "slow"}
+    assert len([c for c in rec.calls if c[0] == "fast"]) == 12
+    for proc, job, t in rec.calls:
+        period = 10 if proc == "fast" else 40
+        assert t >= job * period * MS  # stamped on the runtime clock, after the release
+
+
+@pytest.fixture
+def rnodes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> object:
+    (tmp_path / "rnodes.py").write_text(
+        "from metah_py.runtime.synthetic import burn_ns\n"
+        "def slow_work(ctx):\n"
+        "    ctx.state['n'] = ctx.state.get('n', 0) + 1\n"
+        "    ctx.device('log').note(ctx.job, ctx.state['n'])\n"
+        "    if ctx.job == 1:\n"
+        "        burn_ns(3 * ctx.budget_ns)\n"
+        "def fast_work(ctx):\n"
+        "    pass\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    sys.modules.pop("rnodes", None)
+    import rnodes  # type: ignore[import-not-found]
+
+    return rnodes
+
+
+class Log:
+    def __init__(self) -> None:
+        self.notes: list[tuple[int, int]] = []
+
+    def note(self, job: int, n: int) -> None:
+        self.notes.append((job, n))
+
+
+def test_process_restart_forks_a_fresh_group(rnodes: object) -> None:
+    text = """
+processor cpu is end cpu;
+process fast is attributes period => 10 ms; nodes => (work => 1 ms); end fast;
+process slow is attributes period => 50 ms; nodes => (work => 5 ms);
+  on_overrun => restart; end slow;
+application a is processes fast, slow; on cpu; end a;
+"""
+    log = Log()
+    res = run(spec_of(text), devices={"log": log},
+              options=RunOptions(duration_ns=300 * MS, isolation="process", impl="rnodes"))
+    slow = {r.job: r for r in res.records if r.process == 1}
+    assert slow[1].flags & Flag.RESTARTED
+    assert res.stats.processes[1].restarts == 1
+    notes = dict(log.notes)
+    assert notes[0] == 1 and notes[1] == 2
+    later = [n for j, n in log.notes if j > 1]
+    assert later and later[0] == 1  # a fresh process: state starts again
+    # the releases the restart swallowed are recorded as skipped, none lost
+    assert sorted(slow) == list(range(len(slow)))
+
+
+CONTAIN = (Path(__file__).resolve().parents[2] / "models" / "overrun_containment.mh")
+
+
+def test_process_isolation_contains_an_overrunning_slow_group() -> None:
+    need_realtime()
+    app = spec_of(CONTAIN.read_text())
+    res = run(app, options=RunOptions(duration_ns=600 * MS, isolation="process"))
+    by = {p.name: p for p in res.stats.processes}
+    assert by["vision"].overruns > 0  # the slow group's node runs 3x its budget ...
+    assert by["obstacle"].misses == 0  # ... and the fastest group never misses
+
+
+def test_one_interpreter_cannot_contain_it() -> None:
+    app = spec_of(CONTAIN.read_text())
+    res = run(app, options=RunOptions(duration_ns=600 * MS, isolation="none"))
+    by = {p.name: p for p in res.stats.processes}
+    assert by["obstacle"].misses > 0  # blocked behind a node that cannot be preempted

@@ -1,0 +1,178 @@
+"""``metah gen runtime`` (golden, deterministic, ruff + mypy --strict clean, no code from
+a model's names, stubs never overwritten) and ``metah run`` (contract forms, JSON,
+exit statuses, trace)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from metah_py.cli import main
+from metah_py.generate.runtime import node_stubs, runtime_package
+from metah_py.runtime.generated import import_wiring, load_application
+from tests.runtime.helpers import ROOT, spec_of
+
+MODELS = ROOT / "models"
+GOLDEN = ROOT / "tests" / "generate" / "golden" / "runtime"
+BIN = Path(sys.executable).parent
+
+
+def test_golden_goto_xy(update_golden: bool) -> None:
+    app = load_application(str(MODELS / "goto_xy.mh"))
+    files = dict(runtime_package(app))
+    files["nodes.py"] = node_stubs(app)
+    for name, text in files.items():
+        golden = GOLDEN / "goto_xy" / (name.replace("/", ".") + ".txt")
+        text = text.replace(repr(str(MODELS / "goto_xy.mh")), "'models/goto_xy.mh'")
+        if update_golden:
+            golden.parent.mkdir(parents=True, exist_ok=True)
+            golden.write_text(text)
+        assert text == golden.read_text(), name
+
+
+def test_generated_wiring_is_the_model_and_the_analysis() -> None:
+    """What metah run executes (the generated code) equals what the analysis built."""
+    from metah_py.runtime.generated import load_spec
+
+    for model in ("goto_xy.mh", "multimode_robot.mh", "figure8_edf.mh",
+                  "overrun_containment.mh"):
+        spec = load_spec(str(MODELS / model))
+        assert load_application(str(MODELS / model)) == spec
+        assert runtime_package(spec) == runtime_package(spec)  # deterministic
+
+
+HOSTILE = '''
+type None;
+processor class is scheduling => rate_monotonic; end class;
+process def is
+  import : out data None;
+attributes
+  period => 10 ms;
+  nodes => (print => 1 ms { implementation => "os:system"; }, __import__ => 1 ms, lambda => 1 ms);
+end def;
+process True is
+  if : in data None;
+attributes
+  period => 20 ms; execution_time => 1 ms;
+end True;
+application match is
+  processes def, True;
+  connections def.import -> True.if;
+  on class;
+end match;
+'''
+
+
+def test_hostile_names_cannot_inject_code(tmp_path: Path) -> None:
+    """Python keywords and builtins as model names, a path with quotes and a newline:
+    the generated package compiles, passes ruff and mypy --strict, and round-trips every
+    name as data."""
+    weird = tmp_path / 'a"b\'c\nd.mh'
+    weird.write_text(HOSTILE)
+    app = spec_of(HOSTILE)
+    app = type(app)(app.name, str(weird), app.processors, app.processes, app.connections,
+                    app.modes, app.analysis)
+    files = runtime_package(app)
+    pkg = "match_"
+    assert set(files) == {f"{pkg}/__init__.py", f"{pkg}/__main__.py", f"{pkg}/wiring.py"}
+    back = import_wiring(files[f"{pkg}/wiring.py"], pkg)
+    assert back == app
+    out = tmp_path / "out"
+    for name, text in files.items():
+        (out / name).parent.mkdir(parents=True, exist_ok=True)
+        (out / name).write_text(text)
+    (out / "nodes.py").write_text(node_stubs(app))
+    stubs = (out / "nodes.py").read_text()
+    assert "def def_print(ctx: NodeContext)" in stubs and "def True_(ctx" in stubs
+    assert "os:system" not in stubs  # an implementation string is data, never code
+    _lint(out, [pkg, "nodes.py"])
+
+
+def _lint(folder: Path, targets: list[str]) -> None:
+    ruff = subprocess.run([str(BIN / "ruff"), "check", "--no-cache", *targets], cwd=folder,
+                          capture_output=True, text=True)
+    assert ruff.returncode == 0, ruff.stdout + ruff.stderr
+    mypy = subprocess.run([str(BIN / "mypy"), "--strict", "--no-incremental",
+                           "--cache-dir", os.devnull, *targets], cwd=folder,
+                          capture_output=True, text=True)
+    assert mypy.returncode == 0, mypy.stdout + mypy.stderr
+
+
+def test_gen_runtime_cli_and_stubs_never_overwritten(tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture[str]
+                                                     ) -> None:
+    out = tmp_path / "gen"
+    rc = main(["gen", "runtime", str(MODELS / "goto_xy.mh"), "-o", str(out), "--stubs"])
+    assert rc == 0
+    assert (out / "goto_xy" / "wiring.py").is_file() and (out / "nodes.py").is_file()
+    _lint(out, ["goto_xy", "nodes.py"])
+    (out / "nodes.py").write_text("# mine\n")
+    rc = main(["gen", "runtime", str(MODELS / "goto_xy.mh"), "-o", str(out), "--stubs"])
+    assert rc == 0 and (out / "nodes.py").read_text() == "# mine\n"
+    assert "[MH564]" in capsys.readouterr().err
+    # the generated package runs (python -m) with the stubs as implementation
+    (out / "nodes.py").unlink()
+    main(["gen", "runtime", str(MODELS / "goto_xy.mh"), "-o", str(out), "--stubs"])
+    proc = subprocess.run([sys.executable, "-m", "goto_xy", "--duration", "1s", "--clock",
+                           "virtual", "--isolation", "none", "--impl", "nodes", "--format",
+                           "json"], cwd=out, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["schema"] == "metah-run/1"
+
+
+def test_run_json_contract(capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["run", str(MODELS / "goto_xy.mh"), "--synthetic", "--duration", "2s",
+               "--clock", "virtual", "--isolation", "none", "--format", "json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc == 0 and doc["exit_status"] == 0 and doc["within_analysis"]
+    assert doc["schema"] == "metah-run/1" and doc["isolation"] == "none"
+    steer = next(p for p in doc["processes"] if p["name"] == "steer")
+    assert steer["jobs"] == 20 and steer["misses"] == 0
+    for key in ("execution_time_max_ns", "execution_time_p99_ns", "release_lateness_p50_ns",
+                "release_lateness_p99_ns", "release_lateness_max_ns", "response_time_max_ns",
+                "analysed_response_time_ns", "declared_execution_time_ns"):
+        assert isinstance(steer[key], int), key
+    assert steer["response_time_max_ns"] <= steer["analysed_response_time_ns"]
+    assert all(c["violations"] == 0 for c in doc["connections"])
+
+
+def test_run_figure8_misses_as_analysed(capsys: pytest.CaptureFixture[str],
+                                        tmp_path: Path) -> None:
+    """Rate monotonic, fully preemptive (process isolation, the default with two rate
+    groups): B misses and A does not, as the paper and the analysis say. (More misses can
+    appear on a loaded machine; fewer cannot, since B's worst case is exceeded by the
+    schedule itself.)"""
+    trace = tmp_path / "run.json"
+    rc = main(["run", str(MODELS / "figure8.mh"), "--synthetic", "--duration", "400ms",
+               "--format", "json", "--trace", str(trace)])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc == 5 and doc["isolation"] == "process"
+    by = {p["name"]: p for p in doc["processes"]}
+    assert by["B"]["misses"] > 0
+    assert any(f["kind"] == "miss" and f["subject"] == "B" for f in doc["findings"])
+    events = json.loads(trace.read_text())["traceEvents"]
+    assert any(e.get("cat") == "miss" for e in events)
+    assert {e["args"]["name"] for e in events if e["name"] == "thread_name"} == {"A", "B"}
+
+
+def test_run_usage_and_input_errors(capsys: pytest.CaptureFixture[str],
+                                    tmp_path: Path) -> None:
+    goto = str(MODELS / "goto_xy.mh")
+    assert main(["run", goto, "--duration", "-1 s", "--synthetic"]) == 2
+    assert main(["run", goto, "--duration", "1s", "--synthetic", "--mode", "nope"]) == 2
+    assert "[MH503]" in capsys.readouterr().err
+    assert main(["run", goto, "--duration", "1s"]) == 1  # no implementation, no --synthetic
+    err = capsys.readouterr().err
+    assert "[MH560]" in err and "steer.detect_obstacle has no implementation" in err
+    assert main(["run", goto, "--duration", "1s", "--impl", "no_such_module_x"]) == 1
+    assert "[MH561]" in capsys.readouterr().err
+    assert main(["run", goto, "--duration", "1s", "--synthetic", "--clock", "virtual",
+                 "--isolation", "process"]) == 2
+    bad = tmp_path / "bad.mh"
+    bad.write_text("process p is attributes period => 1; end p;")
+    assert main(["run", str(bad), "--duration", "1s", "--synthetic"]) == 1

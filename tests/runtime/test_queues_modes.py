@@ -1,0 +1,176 @@
+"""Event queues (analysed capacity, overflow policies, never silent) and modes (switch at
+the hyperperiod boundary, only the active processes and nodes run) -- exact runs on the
+virtual clock."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+from metah_py.runtime import RunOptions, run
+from metah_py.runtime.records import Flag
+from tests.runtime.helpers import spec_of, virtual
+
+MS = 1_000_000
+
+
+def _queue_model(queue: str = "", overflow: str = "") -> str:
+    props = " ".join(x for x in (queue, overflow) if x)
+    block = f" {{ {props} }}" if props else ""
+    return f"""
+type T;
+processor cpu is end cpu;
+process P is
+  e : out event data T;
+attributes
+  period => 10 ms; execution_time => 100 us;
+end P;
+process C is
+  e : in event data T;
+attributes
+  period => 40 ms; execution_time => 100 us;
+end C;
+application a is
+  processes P, C;
+  connections P.e -> C.e{block};
+  on cpu;
+end a;
+"""
+
+
+@pytest.fixture
+def qnodes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> object:
+    (tmp_path / "qnodes.py").write_text(
+        "got = []\n"
+        "def P(ctx):\n"
+        "    ctx.emit('e', ctx.job)\n"
+        "def C(ctx):\n"
+        "    got.append(ctx.inputs['e'])\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    sys.modules.pop("qnodes", None)
+    import qnodes  # type: ignore[import-not-found]
+
+    return qnodes
+
+
+def _run(text: str) -> object:
+    app = spec_of(text)
+    return run(app, options=RunOptions(duration_ns=200 * MS, isolation="none",
+                                       clock="virtual", impl="qnodes"))
+
+
+def test_queue_of_the_analysed_capacity_loses_nothing(qnodes: object) -> None:
+    app = spec_of(_queue_model())
+    assert app.connections[0].queue_capacity == 4  # analysed: 4 publications per window
+    res = _run(_queue_model())
+    got = qnodes.got  # type: ignore[attr-defined]
+    # C at 40 k ms takes the events visible by then (P job j visible at 10 (j + 1) ms)
+    assert got[0] == ()
+    assert got[1] == (0, 1, 2, 3)
+    assert got[2] == (4, 5, 6, 7)
+    assert sum(len(x) for x in got) == 4 * (len(got) - 1)
+    assert res.stats.ok  # type: ignore[attr-defined]
+
+
+def test_drop_oldest_keeps_the_newest(qnodes: object) -> None:
+    res = _run(_queue_model("queue_size => 2;", "overflow => drop_oldest;"))
+    got = qnodes.got  # type: ignore[attr-defined]
+    assert got[1] == (2, 3) and got[2] == (6, 7)
+    c = res.stats.connections[0]  # type: ignore[attr-defined]
+    assert c.dropped == 2 * (len(got) - 1)
+    # the analysis predicted the overflow and the policy is declared: reported, no finding
+    assert not any(f.kind == "overflow" for f in res.stats.findings)  # type: ignore[attr-defined]
+    assert all(r.flags & Flag.DROPPED for r in res.records  # type: ignore[attr-defined]
+               if r.process == 1 and r.job > 0)
+
+
+def test_drop_newest_keeps_the_oldest(qnodes: object) -> None:
+    _run(_queue_model("queue_size => 2;", "overflow => drop_newest;"))
+    got = qnodes.got  # type: ignore[attr-defined]
+    assert got[1] == (0, 1) and got[2] == (4, 5)
+
+
+def test_overflow_error_is_a_finding(qnodes: object) -> None:
+    res = _run(_queue_model("queue_size => 3;", "overflow => error;"))
+    kinds = {f.kind for f in res.stats.findings}  # type: ignore[attr-defined]
+    assert "overflow" in kinds and res.exit_status == 5  # type: ignore[attr-defined]
+
+
+MODES = """
+type T;
+processor cpu is end cpu;
+process fast is
+  o : out data T;
+attributes
+  period => 10 ms;
+  nodes => (sense => 1 ms, track => 2 ms, report => 1 ms);
+end fast;
+process slow is
+  i : in data T;
+attributes
+  period => 40 ms; execution_time => 3 ms;
+end slow;
+application a is
+  processes fast, slow;
+  connections fast.o -> slow.i;
+  on cpu;
+  modes
+    initial mode explore is processes fast; nodes fast.sense, fast.report; end explore;
+    mode track is processes fast, slow; end track;
+end a;
+"""
+
+
+def test_mode_switch_at_the_hyperperiod_boundary(tmp_path: Path,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    (tmp_path / "mnodes.py").write_text(
+        "def fast_sense(ctx):\n"
+        "    if ctx.job == 3 and ctx.mode == 'explore':\n"
+        "        ctx.request_mode('track')\n"
+        "def fast_track(ctx):\n"
+        "    pass\n"
+        "def fast_report(ctx):\n"
+        "    pass\n"
+        "def slow(ctx):\n"
+        "    pass\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    sys.modules.pop("mnodes", None)
+    app = spec_of(MODES)
+    res = run(app, options=RunOptions(duration_ns=200 * MS, isolation="none",
+                                      clock="virtual", impl="mnodes"))
+    # requested by fast job 3 (released 30 ms, deadline 40 ms); hyperperiod of the
+    # processes of both modes: 40 ms -> the switch is at 40 ms
+    assert res.mode_changes == ((40 * MS, "track"),)
+    fast, slow = app.index("fast"), app.index("slow")
+    for r in res.records:
+        if r.process == fast:
+            ran = [i for i, t in enumerate(r.nodes_ns) if t >= 0]
+            assert ran == ([0, 2] if r.release_ns < 40 * MS else [0, 1, 2])
+            assert r.mode == (0 if r.release_ns < 40 * MS else 1)
+    slow_jobs = [r.job for r in res.records if r.process == slow]
+    assert slow_jobs == [1, 2, 3, 4]  # released at 40, 80, 120, 160 ms only
+    assert res.stats.ok
+
+
+def test_unknown_mode_request_is_a_fault(tmp_path: Path,
+                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    (tmp_path / "bnodes.py").write_text(
+        "def fast_sense(ctx):\n    ctx.request_mode('nope')\n"
+        "def fast_track(ctx):\n    pass\n"
+        "def fast_report(ctx):\n    pass\n"
+        "def slow(ctx):\n    pass\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    sys.modules.pop("bnodes", None)
+    res = run(spec_of(MODES), options=RunOptions(duration_ns=30 * MS, isolation="none",
+                                                 clock="virtual", impl="bnodes"))
+    assert res.exit_status == 5
+    assert "no mode 'nope'" in res.notices[0]
+
+
+def test_initial_mode_option() -> None:
+    app = spec_of(MODES)
+    res = virtual(app, 80 * MS, mode="track")
+    assert res.mode == "track"
+    assert {r.process for r in res.records} == {0, 1}
