@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import enum
 import heapq
+from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Literal, NamedTuple
@@ -166,11 +167,14 @@ def default_horizon(ts: TaskSet) -> int:
 
 
 def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None = None,
-             record: bool = True, execution: Literal["wcet", "bcet"] = "wcet"
-             ) -> SimulationResult:
+             record: bool = True, execution: Literal["wcet", "bcet"] = "wcet",
+             job_cost: Callable[[int, int], int] | None = None) -> SimulationResult:
     """Simulate ``ts`` under its policy (see the module docstring for the exact rules).
 
     ``record=False`` skips slices, events and job records (statistics only; fastest).
+    ``job_cost(task_index, job)``, when given, is the processor time job ``job`` of task
+    ``ts.tasks[task_index]`` needs (overhead included), overriding ``execution``: property
+    tests draw execution times per job with it.
     """
     tasks = ts.tasks
     n = len(tasks)
@@ -238,14 +242,15 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
             if record:
                 events.append(SimEvent(EventKind.RELEASE, names[i], k, rt))
             entry = [d, rank[i], k] if edf else [rank[i], k, 0]
-            entry += (i, rt, d, costs[i], 1 if measured else 0, k)
+            cost = costs[i] if job_cost is None else job_cost(i, k)
+            entry += (i, rt, d, cost, 1 if measured else 0, k)
             if measured:
                 n_jobs[i] += 1
-                if costs[i] == 0:
+                if cost == 0:
                     done(entry, rt)
                 else:
                     pending += 1
-            if costs[i] != 0:
+            if cost != 0:
                 heapq.heappush(ready, entry)
             nxt = rt + periods[i]
             if nxt < stop:
