@@ -373,11 +373,12 @@ class _Lowerer:
         )
 
     def flow(self, f: Any) -> Flow:
-        p = self.props(f.props or [], {"latency"}, "a flow")
+        p = self.props(f.props or [], {"latency", "age"}, "a flow")
         steps = tuple(
             FlowStep(*_ref(s.src), *_ref(s.dst), self.span(s)) for s in f.steps
         )
-        return Flow(f.name, steps, self.time(p.get("latency")), self.span(f))
+        return Flow(f.name, steps, self.time(p.get("latency")), self.span(f),
+                    age_ns=self.time(p.get("age")))
 
 
 def lower(tree: Any, path: str, text: str, diags: Diagnostics) -> Lowered:

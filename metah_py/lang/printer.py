@@ -153,7 +153,9 @@ def _flow(f: Flow) -> str:
     steps = ", ".join(
         f"{s.src_process}.{s.src_port} -> {s.dst_process}.{s.dst_port}" for s in f.steps
     )
-    tail = f" {{ latency => {format_time(f.latency_ns)}; }}" if f.latency_ns is not None else ""
+    props = [f"{k} => {format_time(v)};" for k, v in (("latency", f.latency_ns),
+                                                       ("age", f.age_ns)) if v is not None]
+    tail = f" {{ {' '.join(props)} }}" if props else ""
     return f"    flow {f.name} : {steps}{tail};"
 
 

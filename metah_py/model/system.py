@@ -190,12 +190,15 @@ class FlowStep:
 
 @dataclass(frozen=True, slots=True)
 class Flow:
-    """A named end-to-end chain of connections with an optional latency requirement."""
+    """A named end-to-end chain of connections with optional requirements: ``latency``
+    bounds the reaction time (stimulus at the first process to the last one's response),
+    ``age`` the data age of the last process's outputs (``docs/analysis.md``)."""
 
     name: str
     steps: tuple[FlowStep, ...]
     latency_ns: int | None = None
     span: Span = field(default=NO_SPAN, compare=False)
+    age_ns: int | None = None
 
 
 @dataclass(frozen=True, slots=True)

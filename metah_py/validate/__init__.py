@@ -358,6 +358,8 @@ def _flows(app: Application, diags: Diagnostics) -> None:
             prev = s
         if f.latency_ns is not None and f.latency_ns <= 0:
             diags.error(f.span, codes.BAD_VALUE.code, f"flow '{f.name}': latency must be positive")
+        if f.age_ns is not None and f.age_ns <= 0:
+            diags.error(f.span, codes.BAD_VALUE.code, f"flow '{f.name}': age must be positive")
 
 
 def _unconnected(app: Application, procs: dict[str, Process], members: dict[str, Span],

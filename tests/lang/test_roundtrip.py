@@ -105,7 +105,7 @@ def applications(draw: st.DrawFn) -> Application:
         Flow(draw(names),
              tuple(FlowStep(draw(names), draw(names), draw(names), draw(names))
                    for _ in range(draw(st.integers(1, 3)))),
-             draw(st.none() | positive))
+             draw(st.none() | positive), age_ns=draw(st.none() | positive))
         for _ in range(draw(st.integers(0, 2)))
     )
     return Application(draw(names), procs, conns, binds, modes, flows)
