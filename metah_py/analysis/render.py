@@ -148,19 +148,35 @@ def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
     return out
 
 
+def _range(lo: int | None, hi: int | None, exact: bool) -> str:
+    """``lo .. hi``, marked ``(bounds)`` unless both are attained."""
+    return f"{_t(lo)} .. {_t(hi)}" + ("" if exact else " (bounds)")
+
+
 def _connections(bs: tuple[BufferReport, ...]) -> list[str]:
     if not bs:
         return []
     out = ["  Connections:"]
     for b in bs:
         c = b.connection
-        ages = (f"age {_t(b.min_age_ns)} .. {_t(b.max_age_ns)}"
-                + ("" if b.exact_age else " (bounds)"))
-        buf = (f"queue {b.queue_needed} needed" if b.queue_needed is not None
-               else f"{b.slots} slot{'s' if b.slots != 1 else ''}")
-        if b.queue_declared is not None:
-            buf += f", {b.queue_declared} declared"
-        flag = "  OVERFLOW" if b.overflow else ""
+        if b.queue_needed is not None or b.queue_declared is not None or b.slots is None:
+            need = "unbounded" if b.queue_needed is None else str(b.queue_needed)
+            buf = f"queue {need} needed"
+            if b.queue_declared is not None:
+                buf += f", {b.queue_declared} declared"
+            ages = f"event age {_range(b.min_age_ns, b.max_age_ns, b.exact_age)}"
+        else:
+            buf = f"{b.slots} slot{'s' if b.slots != 1 else ''}"
+            ages = (f"age {_range(b.min_age_ns, b.max_age_ns, b.exact_age)}, reaction "
+                    f"{_range(b.min_reaction_ns, b.max_reaction_ns, b.reaction_exact)}")
+        if b.port_kind.value == "data" and b.slots is None:
+            buf = "unbounded slots"
+        flag = ""
+        if b.overflow:
+            lost = (f"up to {b.events_lost} event{'s' if b.events_lost != 1 else ''} lost "
+                    "per read" if b.events_lost else "events lost")
+            policy = f", {b.overflow_policy.value}" if b.overflow_policy else ""
+            flag = f"  OVERFLOW ({lost}{policy})"
         out.append(f"    {c.label} [{c.timing.value}] {b.sampling.value} "
                    f"{b.ratio_num}:{b.ratio_den}, {buf}, {ages}{flag}")
     return out
@@ -173,9 +189,19 @@ def _flows(fs: tuple[FlowReport, ...]) -> list[str]:
     for f in fs:
         req = ""
         if f.required_ns is not None:
-            req = f", required {_t(f.required_ns)}: {'met' if f.met else 'VIOLATED'}"
-        out.append(f"    {f.flow.name}: latency {_t(f.min_latency_ns)} .. "
-                   f"{_t(f.latency_ns)}{req}")
+            req = (f", latency required {_t(f.required_ns)}: "
+                   f"{'met' if f.latency_met else 'VIOLATED'}")
+        out.append(f"    {f.flow.name}: reaction time "
+                   f"{_range(f.min_latency_ns, f.latency_ns, f.reaction_exact)}{req}")
+        age_req = ""
+        if f.required_age_ns is not None:
+            age_req = (f", age required {_t(f.required_age_ns)}: "
+                       f"{'met' if f.age_met else 'VIOLATED'}")
+        pad = " " * (len(f.flow.name) + 6)
+        out.append(f"{pad}data age {_range(f.min_age_ns, f.max_age_ns, f.age_exact)}"
+                   f"{age_req}")
+        if f.loses_events:
+            out.append(f"{pad}a queue of this flow can drop events (see Connections)")
     return out
 
 

@@ -163,7 +163,8 @@ def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> 
         if not all(k in by_conn for k in keys):
             continue  # some process of the flow is inactive in this mode
         last = f.steps[-1].dst_process
-        fr = analyse_flow(f, [by_conn[k] for k in keys], timing[last])
+        chain = [timing[f.steps[0].src_process]] + [timing[s.dst_process] for s in f.steps]
+        fr = analyse_flow(f, [by_conn[k] for k in keys], chain)
         cpu = app.processor_of(last)
         if cpu in flows:
             flows[cpu].append(fr)

@@ -42,11 +42,15 @@ def test_delayed_ages_and_queue_match_enumeration(tp: int, tc: int, op: int, oc:
     p = ProcTiming(tp, dp, op * MS // 3, 0, dp)
     c = ProcTiming(tc, tc, oc * MS // 7, 0, tc)
     conn = Connection("p", "o", "c", "i")
-    r = analyse_connection(conn, PortKind.EVENT_DATA, None, None, p, c)
+    r = analyse_connection(conn, PortKind.DATA, None, None, p, c)
     ages, most = brute(p, c)
     assert r.min_age_ns == min(ages)
     assert r.max_age_ns == max(ages)
-    assert r.queue_needed == max(most, 1)
+    assert r.exact_age
+    q = analyse_connection(conn, PortKind.EVENT_DATA, None, None, p, c)
+    assert q.queue_needed is not None and q.queue_needed >= max(most, 1)
+    if p.offset_ns + p.deadline_ns + p.period_ns > c.offset_ns:  # no start-up backlog
+        assert q.queue_needed == max(most, 1)
 
 
 def test_paper_goal_data_age() -> None:
@@ -69,10 +73,19 @@ def test_under_sampling_queue_overflow() -> None:
     assert r.queue_needed == 4 and r.overflow
 
 
-def test_immediate_bounds_use_response() -> None:
+def test_immediate_same_frame() -> None:
+    """Validation guarantees same-frame precedence: the consumer job starts after the
+    producer job of its frame, at most ``R_c - C_c`` after the release; it takes a later
+    producer job only if that one completed before it started."""
     p = ProcTiming(10 * MS, 10 * MS, 0, 2 * MS, 6 * MS)
     c = ProcTiming(10 * MS, 10 * MS, 0, 1 * MS, 8 * MS)
     conn = Connection("p", "o", "c", "i", timing=Timing.IMMEDIATE)
     r = analyse_connection(conn, PortKind.EVENT_DATA, 1, None, p, c)
-    assert (r.min_age_ns, r.max_age_ns) == (2 * MS, 16 * MS)
-    assert r.queue_needed == 2 and r.overflow and r.slots == 2 and not r.exact_age
+    assert (r.min_age_ns, r.max_age_ns) == (2 * MS, 7 * MS)
+    assert r.queue_needed == 1 and not r.overflow and r.queue_exact is False
+    assert r.terms is not None and (r.terms.forward_min_ns, r.terms.forward_max_ns) == (0, 0)
+    late = ProcTiming(10 * MS, 30 * MS, 0, 1 * MS, 25 * MS)  # starts up to 24 ms late
+    r = analyse_connection(conn, PortKind.EVENT_DATA, 1, None, p, late)
+    assert r.queue_needed == 3 and r.overflow and r.events_lost == 2
+    d = analyse_connection(conn, PortKind.DATA, None, None, p, late)
+    assert d.slots == 2 and d.terms is not None and d.terms.backward_min_ns == -20 * MS
