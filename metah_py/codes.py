@@ -131,3 +131,17 @@ TRANSLATE_INPUT_KIND = _c("ML405", "input is neither a .cdl, .cnl nor .json netw
 TRANSLATE_NO_NETWORK = _c("ML406", "mission produced no robot network")
 TRANSLATE_INVALID = _c("ML407", "generated model does not validate")
 TRANSLATE_BAD_OPTION = _c("ML408", "bad command-line value")
+
+# --- ML5xx: overlays (worlds) and the robot simulator's TOML ------------------------------
+OVERLAY_IO = _c("ML501", "overlay file cannot be read or is not UTF-8 text")
+OVERLAY_UNKNOWN = _c("ML502", "unknown overlay entry (left out of the world)")
+OVERLAY_MALFORMED = _c("ML503", "malformed overlay entry (left out of the world)")
+OVERLAY_EXTERNAL = _c("ML504", "overlay refers to a file the simulator does not load")
+ROBOT_SYNTAX = _c("ML520", "robot TOML is not valid TOML")
+ROBOT_UNKNOWN_KEY = _c("ML521", "unknown key or table in the robot TOML")
+ROBOT_BAD_VALUE = _c("ML522", "value of the wrong kind or out of range in the robot TOML")
+ROBOT_NO_PLACE = _c("ML523", "robot TOML names a place the overlay does not have")
+
+# --- ML6xx: behaviour library (node implementations) --------------------------------------
+BEHAVIOR_MISSING = _c("ML601", "no implementation of this MissionLab procedure")
+BEHAVIOR_BAD_CONST = _c("ML603", "link constant the behaviour library cannot read")

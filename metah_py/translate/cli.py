@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import NoReturn, TextIO
 
 from metah_py import codes
+from metah_py.behaviors import Coverage
 from metah_py.diagnostics import Diagnostics, Span
 from metah_py.model import ExecTime
 from metah_py.output import OutputError, write_outputs
@@ -83,6 +84,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="period of nodes with no inputs and no profile period, e.g. '1 s'")
     t.add_argument("--default-exec-time", type=_exec_arg, metavar="TIME",
                    help="execution time of procedures the profile does not list")
+    c = sub.add_parser("coverage", help="procedures the networks use vs the behaviour library")
+    c.add_argument("inputs", type=Path, nargs="+",
+                   help="missions (.cdl), networks (.cnl, .json) or folders of them")
+    c.add_argument("--library", type=Path, help="library folder (for .cdl missions)")
+    c.add_argument("--format", choices=("text", "json"), default="text")
     n = sub.add_parser("network", help="print the expanded per-robot networks")
     n.add_argument("input", type=Path, help="mission .cdl, robot .cnl or network .json")
     n.add_argument("--library", type=Path, help="library folder")
@@ -97,6 +103,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "translate":
             return _translate(args, sys.stdout, sys.stderr)
+        if args.command == "coverage":
+            return _coverage(args, sys.stdout, sys.stderr)
         return _network(args, sys.stdout, sys.stderr)
     except KeyboardInterrupt:
         return 130
@@ -276,13 +284,84 @@ def _translate(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if diags.has_errors or not files:
         _report(diags, err)
         return EXIT_MODEL
+    cov = report_coverage([t.network for t in trs], diags)
     if not _write_all(args.output, files, diags):
         _report(diags, err)
         return EXIT_MODEL
     _report(diags, err)
+    print(f"mlab2mh: {cov.line()}", file=err)
     for name in files:
         if name.endswith(".mh"):
             print(str(args.output / name), file=out)
+    return EXIT_OK
+
+
+def report_coverage(nets: Sequence[Network], diags: Diagnostics) -> Coverage:
+    """Which procedures of the translated networks the behaviour library implements; one
+    warning (ML601) per missing procedure, at its first node: such a model can be
+    analysed, but ``metah run --world`` refuses it, naming the procedure."""
+    from metah_py.behaviors import coverage
+
+    cov = coverage((n.proc, n.proc in {p.name for p in net.procedures})
+                   for net in nets for n in net.nodes)
+    for proc in cov.missing:
+        net, node = next((net, n) for net in nets for n in net.nodes if n.proc == proc)
+        diags.warning(located(node.span, net.origin), codes.BEHAVIOR_MISSING.code,
+                      f"no implementation of MissionLab procedure {proc} in the behaviour "
+                      f"library ({cov.used[proc]} node(s), e.g. {node.name}); the model can be "
+                      "analysed but not run")
+    from metah_py.translate.nodes import const_problems
+
+    for net in nets:
+        for node, inp, msg in const_problems(net):
+            diags.warning(located(net.node(node).span, net.origin), codes.BEHAVIOR_BAD_CONST.code,
+                          f"node {node}, input {inp}: {msg}; the node cannot run")
+    return cov
+
+
+# --------------------------------------------------------------------------- coverage
+
+
+def _coverage(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    """The table of procedures used by the given networks vs implemented ones."""
+    from metah_py.behaviors import FSA_KEY, coverage
+
+    diags = Diagnostics()
+    files: list[Path] = []
+    for p in args.inputs:
+        if p.is_dir():
+            files += sorted(q for q in p.rglob("*") if q.suffix.lower() in (".cdl", ".cnl",
+                                                                            ".json"))
+        else:
+            files.append(p)
+    uses: list[tuple[str, bool]] = []
+    missions: dict[str, set[str]] = {}
+    for f in files:
+        for net in load_networks(f, args.library, diags):
+            gen = {p.name for p in net.procedures}
+            for n in net.nodes:
+                uses.append((n.proc, n.proc in gen))
+                missions.setdefault(FSA_KEY if n.proc in gen else n.proc, set()).add(str(f))
+    if diags.has_errors:
+        _report(diags, err)
+        return EXIT_MODEL
+    cov = coverage(uses)
+    rows = sorted(cov.used.items(), key=lambda kv: (-kv[1], kv[0]))
+    if args.format == "json":
+        doc = {"schema": "mlab2mh-coverage/1",
+               "procedures": [{"procedure": p, "nodes": k, "inputs": len(missions[p]),
+                               "implemented": p not in cov.missing} for p, k in rows],
+               "implemented": len(cov.implemented), "used": len(cov.used),
+               "nodes_implemented": cov.nodes_implemented, "nodes": cov.nodes_total,
+               "missing": list(cov.missing)}
+        out.write(json.dumps(doc, indent=2) + "\n")
+        return EXIT_OK
+    w = max([len(p) for p, _ in rows] + [9])
+    print(f"{'procedure':<{w}}  {'nodes':>6}  {'inputs':>6}  implemented", file=out)
+    for p, k in rows:
+        print(f"{p:<{w}}  {k:>6}  {len(missions[p]):>6}  "
+              f"{'yes' if p not in cov.missing else 'NO'}", file=out)
+    print(cov.line(), file=out)
     return EXIT_OK
 
 

@@ -43,6 +43,7 @@ from metah_py.model import (
 )
 from metah_py.translate.cnl import ProcedureIndex
 from metah_py.translate.network import Network
+from metah_py.translate.nodes import node_configs, topo_members
 from metah_py.translate.periods import (
     Activation,
     Periods,
@@ -137,6 +138,8 @@ class Translation:
     node_names: dict[str, str]  # original -> identifier
     mode_origin: dict[str, tuple[str, str, str]]  # mode -> (fsa node, state, label)
     process_members: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    # identifier -> the node's run-time configuration (docs/mlab2mh.md, Running)
+    node_config: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def name_map(self) -> dict[str, Any]:
         """The ``.map.json`` document: identifiers -> original MissionLab names."""
@@ -159,6 +162,7 @@ class Translation:
                 m: {"fsa": f, "state": s, "label": lab}
                 for m, (f, s, lab) in self.mode_origin.items()
             },
+            "node_config": self.node_config,
         }
 
 
@@ -246,7 +250,7 @@ def translate_network(
     ordered = sorted(by_period)
     for per in ordered:
         pname = _rate_name(per)
-        members[pname] = tuple(by_period[per])
+        members[pname] = topo_members(net, by_period[per])
         for member in by_period[per]:
             proc_of[member] = pname
     node_by_name = {n.name: n for n in net.nodes}
@@ -331,5 +335,7 @@ def translate_network(
         applications=(app,),
         path=net.origin.path,
     )
-    return Translation(system, net, periods, app_name, dict(node_id), mode_origin, members)
+    configs = node_configs(net, node_id, proc_of, mode_origin, initial_fsa)
+    return Translation(system, net, periods, app_name, dict(node_id), mode_origin, members,
+                       configs)
 
