@@ -1,5 +1,11 @@
 """``metah analyze MODEL``: exact schedulability analysis per application, mode and
-processor. Exit status 0 all feasible, 3 some processor infeasible, 1 model errors."""
+processor, and the model's constraints. Exit status 0 all feasible and every constraint
+holds, 3 some processor infeasible or some constraint violated, 1 model errors.
+
+A model with free choices (``metah synthesize``) is analysed at its worst case when one
+exists (every free period at its shortest, see :func:`metah_py.synth.determine.worst_case`);
+otherwise analyze lists what is free and exits 1.
+"""
 
 from __future__ import annotations
 
@@ -8,10 +14,14 @@ import json
 import sys
 from typing import Any
 
+from metah_py import codes
 from metah_py.analysis.render import render_text
 from metah_py.analysis.report import to_json
 from metah_py.analysis.system import AnalysisConfig, analyse_system
 from metah_py.commands.common import check_modes, load_model
+from metah_py.synth.determine import free_items, worst_case
+from metah_py.synth.render import render_free, render_requirements
+from metah_py.synth.report import requirement_dims, requirements_json
 
 
 def add_parser(sub: Any) -> None:
@@ -26,18 +36,43 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    system = load_model(args.file, "analyse")
+    system = load_model(args.file, "analyse", allow_free=True)
     if isinstance(system, int):
         return system
     bad = check_modes("analyze", system, args.modes, args.file)
     if bad is not None:
         return bad
+    free = [it for app in system.applications for it in free_items(system, app)]
+    if free:
+        worst, reasons = worst_case(system)
+        if worst is None:
+            sys.stderr.write(render_free(free))
+            sys.stderr.write(
+                f"{free[0].span}: error: the model has free choices and no single worst case "
+                f"({'; '.join(reasons)}); run 'metah synthesize {args.file}' to choose them "
+                f"[{codes.FREE_MODEL}]\n")
+            return 1
+        system = worst
+    from metah_py.synth.requirements import check_requirements
+
     report = analyse_system(system, AnalysisConfig(
         modes=tuple(args.modes) if args.modes else None,
         sensitivity=not args.no_sensitivity,
     ))
+    reqs = check_requirements(system, report)
+    ok = report.feasible and all(r.holds for r in reqs)
     if args.format == "json":
-        sys.stdout.write(json.dumps(to_json(report), indent=2) + "\n")
+        doc = to_json(report)
+        doc["requirements"] = requirements_json(reqs)
+        doc["free"] = [{"kind": it.kind, "name": it.name, "domain": it.domain,
+                        "line": it.span.line} for it in free]
+        doc["worst_case"] = bool(free)
+        sys.stdout.write(json.dumps(doc, indent=2) + "\n")
     else:
+        if free:
+            sys.stdout.write(render_free(free))
+            sys.stdout.write("Analysed at the worst case: every free period at its shortest "
+                             "(feasible there means feasible for every choice).\n\n")
         sys.stdout.write(render_text(report))
-    return 0 if report.feasible else 3
+        sys.stdout.write(render_requirements(reqs, requirement_dims(system)))
+    return 0 if ok else 3

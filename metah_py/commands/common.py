@@ -51,9 +51,10 @@ def usage_error(command: str, message: str) -> int:
     return EXIT_USAGE
 
 
-def load_model(path: str, purpose: str) -> System | int:
+def load_model(path: str, purpose: str, *, allow_free: bool = False) -> System | int:
     """The validated model of ``path`` (warnings printed), or the exit status after
-    printing its errors. ``purpose`` completes "the model has no application to ..."."""
+    printing its errors. ``purpose`` completes "the model has no application to ...".
+    A model with free choices (``metah synthesize``) is an error unless ``allow_free``."""
     loaded = load_checked(path)
     print_diagnostics(loaded.diagnostics)
     if not loaded.ok or loaded.system is None:
@@ -62,6 +63,17 @@ def load_model(path: str, purpose: str) -> System | int:
         sys.stderr.write(f"{path}: error: the model has no application to {purpose} "
                          f"[{codes.NO_APPLICATION}]\n")
         return EXIT_ERRORS
+    if not allow_free:
+        from metah_py.synth.determine import free_items
+
+        free = [it for app in loaded.system.applications
+                for it in free_items(loaded.system, app)]
+        if free:
+            shown = ", ".join(it.name for it in free[:6]) + (", ..." if len(free) > 6 else "")
+            sys.stderr.write(f"{free[0].span}: error: the model has free choices ({shown}); "
+                             f"choose them with 'metah synthesize {path} -o OUT.mh' before "
+                             f"you {purpose} it [{codes.FREE_MODEL}]\n")
+            return EXIT_ERRORS
     return loaded.system
 
 

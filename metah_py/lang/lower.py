@@ -16,6 +16,7 @@ from typing import Any, TypeVar
 
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span
+from metah_py.lang import lower_synth
 from metah_py.lang.parser import location, offset_span
 from metah_py.lang.times import TimeError, checked_ns
 from metah_py.model import (
@@ -64,6 +65,8 @@ class _Prop:
     name: str
     value: _Val
     span: Span
+    step: _Val | None = None
+    """``period => a .. b step s;`` (synthesis; only a period may have one)."""
 
 
 @dataclass
@@ -110,6 +113,9 @@ class _Lowerer:
             if v.startswith('"'):
                 return _Val("StrValue", span, value=v[1:-1])
             return _Val("NameValue", span, value=v)
+        if _cls(v) == "OneOf":
+            return _Val("OneOf", span, items=tuple(("", self.value(it, span), span)
+                                                   for it in v.items))
         items = tuple(
             (it.name, self.value(it.value, self.span(it)), self.span(it)) for it in v.items
         )
@@ -128,7 +134,14 @@ class _Lowerer:
         out: dict[str, _Prop] = {}
         for raw in props:
             sp = self.span(raw)
-            p = _Prop(raw.name, self.value(raw.value, sp), sp)
+            step = getattr(raw, "step", None)
+            p = _Prop(raw.name, self.value(raw.value, sp), sp,
+                      self.value(step, sp) if step is not None else None)
+            if p.name != "period" and (p.step is not None or p.value.kind == "OneOf"):
+                self.diags.error(sp, codes.NOT_FREE_ATTRIBUTE.code,
+                                 f"'{p.name}' cannot be free: only a process 'period' takes "
+                                 f"'one of (...)' or a range with 'step'")
+                continue
             if p.name not in known:
                 self.diags.error(
                     self.span(p),
@@ -271,15 +284,19 @@ class _Lowerer:
         nodes: tuple[Node, ...] | None = None
         if "nodes" in p:
             nodes = self.nodes(p["nodes"])
+        period_ns, domain = lower_synth.period(self, p.get("period"))
+        free_priority = lower_synth.priority_is_free(p.get("priority"))
         return Process(
             name=d.name,
             ports=tuple(self.port(x) for x in d.ports),
-            period_ns=self.time(p.get("period")),
+            period_ns=period_ns,
+            period_domain=domain,
+            priority_free=free_priority,
             deadline_ns=self.time(p.get("deadline")),
             offset_ns=self.time(p.get("offset")) or 0,
             execution_time=exec_time,
             nodes=nodes,
-            priority=self.integer(p.get("priority")),
+            priority=None if free_priority else self.integer(p.get("priority")),
             criticality=self.integer(p.get("criticality")),
             span=self.span(d),
             attr_spans={k: self.span(v) for k, v in p.items()},
@@ -305,6 +322,7 @@ class _Lowerer:
         bindings: list[Binding] = []
         modes: list[Mode] = []
         flows: list[Flow] = []
+        synth = lower_synth.AppSynth()
         for item in d.items:
             kind = _cls(item)
             if kind == "ProcessesClause":
@@ -320,6 +338,8 @@ class _Lowerer:
                 modes.extend(self.mode(m) for m in item.modes)
             elif kind == "FlowsClause":
                 flows.extend(self.flow(f) for f in item.flows)
+            elif kind in lower_synth.SYNTH_ITEMS:
+                lower_synth.app_item(self, item, synth)
         return Application(
             name=d.name,
             processes=tuple(processes),
@@ -329,6 +349,7 @@ class _Lowerer:
             flows=tuple(flows),
             span=self.span(d),
             process_spans=spans,
+            **synth.fields(),
         )
 
     def connection(self, c: Any) -> Connection:
@@ -424,4 +445,6 @@ def _describe(v: Any) -> str:
         return f"the name '{v.value}'"
     if kind == "NodeList":
         return "a node list"
+    if kind == "OneOf":
+        return "a choice 'one of (...)'"
     return "this value"

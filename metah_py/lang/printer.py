@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
+from metah_py.lang import printer_synth
 from metah_py.lang.times import format_time
 from metah_py.model import (
     Application,
@@ -82,7 +83,9 @@ def _process(p: Process) -> str:
     lines = [f"process {p.name} is"]
     lines += [_port(x) for x in p.ports]
     attrs: list[str] = []
-    if p.period_ns is not None:
+    if p.period_domain is not None:
+        attrs.append(f"  period => {printer_synth.period_domain(p.period_domain)};")
+    elif p.period_ns is not None:
         attrs.append(f"  period => {format_time(p.period_ns)};")
     if p.deadline_ns is not None:
         attrs.append(f"  deadline => {format_time(p.deadline_ns)};")
@@ -97,7 +100,9 @@ def _process(p: Process) -> str:
             attrs.append(one_line)
         else:
             attrs.append("  nodes => (\n" + ",\n".join(f"    {i}" for i in items) + "\n  );")
-    if p.priority is not None:
+    if p.priority_free:
+        attrs.append("  priority => free;")
+    elif p.priority is not None:
         attrs.append(f"  priority => {p.priority};")
     if p.criticality is not None:
         attrs.append(f"  criticality => {p.criticality};")
@@ -161,6 +166,8 @@ def _application(a: Application) -> str:
     lines = [f"application {a.name} is"]
     if a.processes:
         lines += _names("processes", a.processes, "  ")
+    for c in a.choices:
+        lines += printer_synth.choice(c)
     if a.connections:
         lines.append("  connections")
         lines += [_connection(c) for c in a.connections]
@@ -177,6 +184,10 @@ def _application(a: Application) -> str:
     if a.flows:
         lines.append("  flows")
         lines += [_flow(f) for f in a.flows]
+    lines += [printer_synth.harmonic(h) for h in a.harmonic]
+    lines += [printer_synth.constant(c) for c in a.constants]
+    lines += [printer_synth.parameter(p) for p in a.parameters]
+    lines += [printer_synth.constraint(c) for c in a.constraints]
     lines.append(f"end {a.name};")
     return "\n".join(lines) + "\n"
 

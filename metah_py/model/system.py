@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 
 from metah_py.diagnostics import NO_SPAN, Span
+from metah_py.model.synth import Choice, Constant, Constraint, Harmonic, Parameter, PeriodDomain
 
 
 class Scheduling(StrEnum):
@@ -105,6 +106,16 @@ class Process:
     criticality: int | None = None
     span: Span = field(default=NO_SPAN, compare=False)
     attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
+    period_domain: PeriodDomain | None = None
+    """A free period (``one of (...)`` or a range): ``period_ns`` is then ``None`` and
+    ``metah synthesize`` chooses it."""
+    priority_free: bool = False
+    """``priority => free;``: ``metah synthesize`` chooses the priority."""
+
+    @property
+    def is_free(self) -> bool:
+        """The period or the priority is left to ``metah synthesize``."""
+        return self.period_domain is not None or self.priority_free
 
     @property
     def effective_deadline_ns(self) -> int | None:
@@ -208,6 +219,19 @@ class Application:
     flows: tuple[Flow, ...] = ()
     span: Span = field(default=NO_SPAN, compare=False)
     process_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
+    # Synthesis (docs/synthesis.md): all empty in a fully determined model.
+    harmonic: tuple[Harmonic, ...] = ()
+    constants: tuple[Constant, ...] = ()
+    parameters: tuple[Parameter, ...] = ()
+    constraints: tuple[Constraint, ...] = ()
+    choices: tuple[Choice, ...] = ()
+
+    @property
+    def members(self) -> tuple[str, ...]:
+        """Every process that may belong to the application: ``processes``, then the
+        processes of the choices' options in declaration order."""
+        extra = tuple(p for c in self.choices for o in c.options for p in o.processes)
+        return self.processes + extra
 
     def processor_of(self, process: str) -> str | None:
         """The processor a process is bound to: an explicit ``on CPU (p)`` wins over a

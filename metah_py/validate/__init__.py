@@ -24,6 +24,8 @@ from metah_py.model import (
     Timing,
 )
 from metah_py.perf import gc_paused
+from metah_py.validate.synth import check_application as _synth_application
+from metah_py.validate.synth import exclusive_options
 
 __all__ = ["validate"]
 
@@ -43,6 +45,7 @@ def _validate(system: System) -> list[Diagnostic]:
     processors = system.processor_map()
     for app in system.applications:
         _application(app, procs, processors, diags)
+        _synth_application(app, procs, processors, diags)
     return diags.items
 
 
@@ -130,6 +133,12 @@ def _application(
         members[name] = span
         if name not in procs:
             diags.error(span, codes.UNRESOLVED.code, f"unknown process '{name}'")
+    for choice in app.choices:  # an option's processes join when it is chosen
+        for opt in choice.options:
+            for name in opt.processes:
+                if name in members or name not in procs:
+                    continue  # reported by validate.synth
+                members[name] = opt.ref_spans.get(name, opt.span)
 
     def member(name: str, span: Span, what: str) -> Process | None:
         if name not in procs:
@@ -142,7 +151,7 @@ def _application(
             return None
         return procs[name]
 
-    _connections(app, member, diags)
+    _connections(app, member, diags, exclusive_options(app))
     _bindings(app, procs, processors, members, diags)
     _immediate(app, procs, processors, members, diags)
     _modes(app, member, diags)
@@ -150,7 +159,8 @@ def _application(
     _unconnected(app, procs, members, diags)
 
 
-def _connections(app: Application, member, diags: Diagnostics) -> None:  # type: ignore[no-untyped-def]
+def _connections(app: Application, member, diags: Diagnostics,  # type: ignore[no-untyped-def]
+                 exclusive: frozenset[tuple[str, str]] = frozenset()) -> None:
     writers: dict[tuple[str, str], Connection] = {}
     graph: nx.DiGraph = nx.DiGraph()
     for c in app.connections:
@@ -190,7 +200,9 @@ def _connections(app: Application, member, diags: Diagnostics) -> None:  # type:
                         f"connection {c.label} has queue settings but ends at a data port")
         if dp.kind is PortKind.DATA and dp.direction is PortDirection.IN:
             key = (c.dst_process, c.dst_port)
-            if key in writers:
+            if key in writers and (writers[key].src_process, c.src_process) in exclusive:
+                pass  # writers in different options of one choice never coexist
+            elif key in writers:
                 diags.error(c.span, codes.TWO_WRITERS.code,
                             f"data in-port '{c.dst_process}.{c.dst_port}' already has a writer "
                             f"({writers[key].label} at {writers[key].span}); a data port takes "
@@ -239,10 +251,13 @@ def _bindings(app: Application, procs: dict[str, Process], processors: Mapping[s
             continue
         seen: dict[int, str] = {}
         for p in plist:
+            if p.priority is None and p.priority_free:
+                continue  # chosen by metah synthesize
             if p.priority is None:
                 diags.error(p.span, codes.MISSING_PRIORITY.code,
                             f"process '{p.name}' runs on fixed_priority processor '{cpu}' "
-                            f"but has no priority")
+                            f"but has no priority (give one, or 'priority => free;' for "
+                            f"metah synthesize to choose it)")
             elif p.priority in seen:
                 diags.error(p.attr_spans.get("priority", p.span), codes.DUPLICATE_PRIORITY.code,
                             f"processes '{seen[p.priority]}' and '{p.name}' on '{cpu}' share "
@@ -272,6 +287,9 @@ def _immediate(app: Application, procs: dict[str, Process], processors: Mapping[
                         f"immediate connection {c.label} joins processes on different "
                         f"processors; make it delayed")
             continue
+        if src.period_domain is not None or dst.period_domain is not None \
+                or src.priority_free or dst.priority_free:
+            continue  # metah synthesize gives both one period and the producer precedence
         if src.period_ns != dst.period_ns or src.offset_ns != dst.offset_ns:
             diags.error(c.span, codes.IMMEDIATE_RATES.code,
                         f"immediate connection {c.label} joins processes of different periods "
