@@ -2,8 +2,8 @@
 
 Only this module and :mod:`metah_py.commands` parse arguments and print. Each
 subcommand lives in its own module under ``metah_py/commands/`` with
-``add_parser(subparsers)`` and ``run(args) -> int``. Exit status: 0 success, 1 model
-errors, 2 usage errors, 3 an infeasible schedule (``analyze``), 70 an internal error.
+``add_parser(subparsers)`` and ``run(args) -> int``. Exit statuses:
+:mod:`metah_py.exit_status` (one table, listed in ``docs/cli.md``).
 """
 
 from __future__ import annotations
@@ -13,17 +13,17 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from metah_py import __version__
+from metah_py import __version__, exit_status
 from metah_py.commands.common import UsageError, usage_error
 
 # Subcommand modules, in the order ``metah --help`` lists them.
 COMMANDS = ("check", "fmt", "analyze", "gen", "simulate", "report")
 
-EXIT_OK = 0
-EXIT_ERRORS = 1
-EXIT_USAGE = 2
-EXIT_INFEASIBLE = 3
-EXIT_INTERNAL = 70
+EXIT_OK = exit_status.OK
+EXIT_ERRORS = exit_status.ERRORS
+EXIT_USAGE = exit_status.USAGE
+EXIT_INFEASIBLE = exit_status.VERDICT_FALSE
+EXIT_INTERNAL = exit_status.INTERNAL
 
 
 class _Parser(argparse.ArgumentParser):
@@ -60,7 +60,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as exc:
         return usage_error(exc.command, str(exc))
     except KeyboardInterrupt:
-        return 130
+        return exit_status.INTERRUPTED
     except BrokenPipeError:
         return EXIT_OK
     except Exception as exc:  # last resort: never a traceback for the user

@@ -1,6 +1,7 @@
 """Text rendering of a :class:`~metah_py.analysis.report.SystemReport`.
 
-Starts, per processor, in the paper's words::
+Starts with the verdict of the whole analysis and its reasons (:mod:`.verdict`), then,
+per processor, in the paper's words::
 
     Processor robot_cpu (rate monotonic)
       Total utilization = 83.5%
@@ -13,15 +14,14 @@ Percentages are rounded half-up to one decimal from the exact fractions.
 
 from __future__ import annotations
 
-from fractions import Fraction
-
 from metah_py.analysis.dataflow import BufferReport, FlowReport
 from metah_py.analysis.explain import Explanation
 from metah_py.analysis.report import ModeReport, ProcessorReport, SystemReport, window_ns
+from metah_py.analysis.verdict import Finding, describe, infeasibility_reason, pct
 from metah_py.lang.times import format_time
 from metah_py.model import Scheduling
 
-__all__ = ["pct", "policy_name", "render_text", "verdict_sentence"]
+__all__ = ["pct", "policy_name", "render_text", "render_verdict", "verdict_sentence"]
 
 _POLICY = {
     Scheduling.RATE_MONOTONIC: "rate monotonic",
@@ -35,14 +35,6 @@ def policy_name(s: Scheduling) -> str:
     return _POLICY[s]
 
 
-def pct(x: Fraction | None) -> str:
-    """``0.8354`` -> ``"83.5%"`` (exact, half-up)."""
-    if x is None:
-        return "n/a"
-    tenths = (x * 1000 + Fraction(1, 2)).__floor__()
-    return f"{tenths // 10}.{tenths % 10}%"
-
-
 def _t(ns: int | None) -> str:
     return "unbounded" if ns is None else format_time(ns)
 
@@ -51,35 +43,29 @@ def verdict_sentence(p: ProcessorReport) -> str:
     """The one-line verdict with its reason."""
     if p.feasible:
         return "Processor schedule is feasible"
-    return "Processor schedule is infeasible: " + _reason(p.explanation, p)
+    return "Processor schedule is infeasible: " + infeasibility_reason(p)
 
 
-def _reason(e: Explanation, p: ProcessorReport) -> str:
-    u_frac = e.utilization.utilization
-    u = pct(u_frac)
-    if u_frac > 1:
-        return f"the processes need {u} of the processor"
-    if p.policy is Scheduling.EDF:
-        v = e.edf.first_violation if e.edf is not None else None
-        if v is None:
-            return "the processor-demand test did not complete (treated as infeasible)"
-        return (f"processor demand exceeds the time available by {_t(v.excess_ns)} "
-                f"at t = {_t(v.t_ns)}")
-    parts = []
-    aud = e.advice.audsley if e.advice is not None else None
-    if aud is not None and not aud.feasible:
-        parts.append(f"infeasible under any fixed-priority order although utilization is {u}")
-    elif aud is not None:
-        parts.append(f"infeasible under {policy_name(p.policy)} priorities, but a feasible "
-                     f"fixed-priority order exists")
+def _where(f: Finding, multi: bool) -> str:
+    return f"{f.application}, mode {f.mode}: " if multi else ""
+
+
+def render_verdict(report: SystemReport) -> list[str]:
+    """The leading block: the verdict, every reason, every warning (one line each)."""
+    v = report.verdict
+    multi = _multi(report)
+    n = len(v.reasons)
+    if v.ok:
+        lines = ["Verdict: feasible: every requirement holds"]
     else:
-        n = len(e.misses)
-        parts.append(f"{n} process{'es' if n != 1 else ''} can miss "
-                     f"{'their deadlines' if n != 1 else 'its deadline'}")
-    if e.advice is not None:
-        parts.append("feasible under EDF" if e.advice.edf.feasible
-                     else "infeasible under EDF too, so under every policy")
-    return "; ".join(parts)
+        lines = [f"Verdict: INFEASIBLE: {n} requirement{'s do' if n != 1 else ' does'} "
+                 "not hold"]
+        lines += [f"  - {_where(f, multi)}{describe(f)}" for f in v.reasons]
+    if v.warnings:
+        k = len(v.warnings)
+        lines.append(f"Warning{'s' if k != 1 else ''}:")
+        lines += [f"  - {_where(f, multi)}{describe(f)}" for f in v.warnings]
+    return lines
 
 
 def _table(p: ProcessorReport) -> list[str]:
@@ -224,10 +210,18 @@ def render_mode(app: str, m: ModeReport, multi: bool) -> list[str]:
     return lines
 
 
+def _multi(report: SystemReport) -> bool:
+    """Does the output name applications and modes (more than the one default mode)?"""
+    return len(report.applications) > 1 or any(
+        len(a.modes) > 1 or (a.modes and a.modes[0].name != "default")
+        for a in report.applications)
+
+
 def render_text(report: SystemReport) -> str:
-    lines: list[str] = []
+    """The verdict with its reasons first, then every mode and processor."""
+    lines = [*render_verdict(report), ""]
+    multi = _multi(report)
     for a in report.applications:
-        multi = len(a.modes) > 1 or a.modes[0].name != "default" or len(report.applications) > 1
         for m in a.modes:
             lines += render_mode(a.name, m, multi)
     return "\n".join(lines).rstrip() + "\n"

@@ -18,6 +18,7 @@ from metah_py.analysis.explain import Explanation
 from metah_py.analysis.rta import ResponseTime
 from metah_py.analysis.taskset import Policy
 from metah_py.analysis.utilization import UtilizationInfo
+from metah_py.analysis.verdict import Verdict, combine, mode_verdict, verdict_json
 from metah_py.model import Scheduling
 
 __all__ = ["AppReport", "ModeReport", "ProcessReport", "ProcessorReport", "SystemReport",
@@ -78,12 +79,19 @@ class ModeReport:
     processors: tuple[ProcessorReport, ...]
 
     @property
-    def feasible(self) -> bool:
+    def schedulable(self) -> bool:
+        """Every processor schedule of the mode is feasible."""
         return all(p.feasible for p in self.processors)
 
     @property
     def flows_met(self) -> bool:
         return all(f.met is not False for p in self.processors for f in p.flows)
+
+    @property
+    def feasible(self) -> bool:
+        """Every requirement of the mode holds (schedules, flow latencies, queues):
+        :func:`~metah_py.analysis.verdict.mode_verdict`."""
+        return mode_verdict("", self).ok
 
 
 @dataclass(frozen=True, slots=True)
@@ -91,14 +99,29 @@ class AppReport:
     name: str
     modes: tuple[ModeReport, ...]
 
+    @property
+    def verdict(self) -> Verdict:
+        return combine([mode_verdict(self.name, m) for m in self.modes])
+
 
 @dataclass(frozen=True, slots=True)
 class SystemReport:
     applications: tuple[AppReport, ...]
 
     @property
+    def schedulable(self) -> bool:
+        """Every processor schedule of every analysed mode is feasible."""
+        return all(m.schedulable for a in self.applications for m in a.modes)
+
+    @property
+    def verdict(self) -> Verdict:
+        """Every requirement that does not hold, and the losses the model allows."""
+        return combine([a.verdict for a in self.applications])
+
+    @property
     def feasible(self) -> bool:
-        return all(m.feasible for a in self.applications for m in a.modes)
+        """The verdict is ok: every requirement of every analysed mode holds."""
+        return self.verdict.ok
 
 
 # --- JSON -----------------------------------------------------------------------------
@@ -244,8 +267,16 @@ def _processor(p: ProcessorReport) -> dict[str, Any]:
     }
 
 
+SCHEMA = "metah-analyze/1"
+
+
 def to_json(report: SystemReport) -> dict[str, Any]:
+    verdict = report.verdict
     return {
+        "schema": SCHEMA,
+        "feasible": verdict.ok,
+        "schedulable": report.schedulable,
+        "verdict": verdict_json(verdict),
         "applications": [
             {
                 "name": a.name,
@@ -254,6 +285,7 @@ def to_json(report: SystemReport) -> dict[str, Any]:
                         "name": m.name,
                         "initial": m.initial,
                         "feasible": m.feasible,
+                        "schedulable": m.schedulable,
                         "processors": [_processor(p) for p in m.processors],
                     }
                     for m in a.modes
@@ -261,5 +293,4 @@ def to_json(report: SystemReport) -> dict[str, Any]:
             }
             for a in report.applications
         ],
-        "feasible": report.feasible,
     }

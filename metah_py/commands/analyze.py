@@ -1,5 +1,8 @@
 """``metah analyze MODEL``: exact schedulability analysis per application, mode and
-processor. Exit status 0 all feasible, 3 some processor infeasible, 1 model errors."""
+processor, led by the verdict of the whole analysis (:mod:`metah_py.analysis.verdict`).
+Exit status 0 every requirement holds, 3 some requirement does not (an infeasible
+processor, a violated flow latency, a queue that loses events the model does not allow
+to lose), 1 model errors, 2 usage errors."""
 
 from __future__ import annotations
 
@@ -11,7 +14,7 @@ from typing import Any
 from metah_py.analysis.render import render_text
 from metah_py.analysis.report import to_json
 from metah_py.analysis.system import AnalysisConfig, analyse_system
-from metah_py.commands.common import check_modes, load_model
+from metah_py.commands.common import EXIT_OK, EXIT_VERDICT_FALSE, check_modes, load_model
 
 
 def add_parser(sub: Any) -> None:
@@ -40,4 +43,4 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(json.dumps(to_json(report), indent=2) + "\n")
     else:
         sys.stdout.write(render_text(report))
-    return 0 if report.feasible else 3
+    return EXIT_OK if report.verdict.ok else EXIT_VERDICT_FALSE

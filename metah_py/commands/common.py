@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass
 
-from metah_py import codes
+from metah_py import codes, exit_status
 from metah_py.diagnostics import Diagnostic, Diagnostics, render_text
 from metah_py.lang import load_file
 from metah_py.lang.times import TimeError, parse_time
@@ -42,7 +42,8 @@ def print_diagnostics(diags: list[Diagnostic]) -> None:
     sys.stderr.write(render_text(diags))
 
 
-EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
+EXIT_OK, EXIT_ERRORS, EXIT_USAGE = exit_status.OK, exit_status.ERRORS, exit_status.USAGE
+EXIT_VERDICT_FALSE, EXIT_MISMATCH = exit_status.VERDICT_FALSE, exit_status.MISMATCH
 
 
 def usage_error(command: str, message: str) -> int:

@@ -6,9 +6,10 @@ chart per application and mode).
 
     metah report MODEL -o report.html [--mode M]... [--horizon T]
 
-Exit status: 0 written and every processor feasible; 3 written, some processor
-infeasible (as ``metah analyze``); 4 written, but a simulation contradicts the analysis
-(a bug; details on stderr); 1 model errors or output not writable; 2 usage errors.
+Exit status: 0 written and every requirement holds; 3 written, some requirement does not
+hold (as ``metah analyze``: the verdict leads the report); 4 written, but a simulation
+contradicts the analysis (a bug; details on stderr); 1 model errors or output not
+writable; 2 usage errors.
 """
 
 from __future__ import annotations
@@ -19,7 +20,15 @@ from pathlib import Path
 from typing import Any
 
 from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
-from metah_py.commands.common import EXIT_ERRORS, EXIT_OK, check_modes, load_model, positive_time
+from metah_py.commands.common import (
+    EXIT_ERRORS,
+    EXIT_MISMATCH,
+    EXIT_OK,
+    EXIT_VERDICT_FALSE,
+    check_modes,
+    load_model,
+    positive_time,
+)
 from metah_py.generate.dotgraph import DotError, dot_program, run_dot
 from metah_py.generate.report import ModeRuns, render_report
 from metah_py.generate.timeline import estimated_jobs, simulate_mode
@@ -27,7 +36,6 @@ from metah_py.lang.times import format_time
 from metah_py.model import System
 from metah_py.output import OutputError, write_outputs
 
-EXIT_INFEASIBLE, EXIT_MISMATCH = 3, 4
 MAX_GANTT_JOBS = 200_000
 """Modes whose simulation would release more jobs are reported without a Gantt chart."""
 
@@ -108,4 +116,4 @@ def run(args: argparse.Namespace) -> int:
                          ": " + "; ".join(r.check.problems) + "\n")
     if failed:
         return EXIT_MISMATCH
-    return EXIT_OK if report.feasible else EXIT_INFEASIBLE
+    return EXIT_OK if report.verdict.ok else EXIT_VERDICT_FALSE

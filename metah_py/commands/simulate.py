@@ -27,7 +27,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from metah_py import codes
+from metah_py import codes, exit_status
 from metah_py.analysis.render import policy_name
 from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
 from metah_py.commands.common import EXIT_ERRORS, EXIT_OK, EXIT_USAGE, load_model, positive_time
@@ -43,7 +43,7 @@ from metah_py.lang.times import format_time
 from metah_py.model import Application, Mode, System
 from metah_py.output import OutputError, write_outputs
 
-EXIT_MISSES, EXIT_MISMATCH = 3, 4
+EXIT_MISSES, EXIT_MISMATCH = exit_status.VERDICT_FALSE, exit_status.MISMATCH
 MAX_JOBS = 5_000_000
 """Refuse (usage error) to simulate more jobs than this without an explicit horizon."""
 

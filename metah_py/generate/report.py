@@ -19,6 +19,7 @@ from markupsafe import Markup
 from metah_py import __version__
 from metah_py.analysis.render import pct, policy_name, render_processor, verdict_sentence
 from metah_py.analysis.report import ModeReport, ProcessorReport, SystemReport
+from metah_py.analysis.verdict import Finding, describe
 from metah_py.generate.dot import architecture_graph
 from metah_py.generate.dotgraph import render_graph
 from metah_py.generate.templates import html_environment
@@ -180,18 +181,25 @@ def render_report(system: System, model_path: str, report: SystemReport,
             mr = sim_of.get((a.name, mrep.name))
             runs = {r.processor: r for r in mr.runs} if mr is not None else {}
             sections.append(_section(system, app.name, mode, mrep, mr, runs, svg))
-    infeasible = sum(1 for a in report.applications for m in a.modes for p in m.processors
-                     if not p.feasible)
-    summary = ("Every processor schedule is feasible in every mode" if infeasible == 0
-               else f"{infeasible} processor schedule{'s are' if infeasible != 1 else ' is'} "
-                    "infeasible")
+    verdict = report.verdict
+    multi = len(sections) > 1 or any(m.name != "default" for a in report.applications
+                                     for m in a.modes)
+
+    def line(f: Finding) -> str:
+        return (f"{f.application}, mode {f.mode}: " if multi else "") + describe(f)
+
+    n = len(verdict.reasons)
+    summary = ("Feasible: every requirement holds" if verdict.ok
+               else f"Infeasible: {n} requirement{'s do' if n != 1 else ' does'} not hold")
     tpl = html_environment().get_template("report.html.j2")
     return tpl.render(
         title=f"metah report: {model_path}",
         model=model_path,
         version=__version__,
-        feasible=report.feasible,
+        feasible=verdict.ok,
         summary=summary,
+        reasons=[line(f) for f in verdict.reasons],
+        warnings=[line(f) for f in verdict.warnings],
         sections=sections,
         graphviz=svg is not None,
     )

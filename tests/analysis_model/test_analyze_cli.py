@@ -25,6 +25,11 @@ def test_figure8_verdict_in_words(capsys: pytest.CaptureFixture[str]) -> None:
     rc, out, _ = analyze(capsys, str(MODELS / "figure8.mh"))
     assert rc == 3
     lines = out.splitlines()
+    # the verdict of the whole analysis first, then the paper's words per processor
+    assert lines[:3] == ["Verdict: INFEASIBLE: 1 requirement does not hold",
+                         "  - processor cpu is infeasible: B can miss its deadline 7 ms "
+                         "(worst response 7.25 ms)", ""]
+    lines = lines[3:]
     assert lines[:4] == [
         "Processor cpu (rate monotonic)",
         "  Total utilization = 86.4%",
@@ -94,6 +99,8 @@ def test_paper_header_form(capsys: pytest.CaptureFixture[str]) -> None:
     rc, out, _ = analyze(capsys, str(MODELS / "goto_xy.mh"))
     assert rc == 0
     lines = out.splitlines()
+    assert lines[:2] == ["Verdict: feasible: every requirement holds", ""]
+    lines = lines[2:]
     assert lines[0] == "Processor robot_cpu (rate monotonic)"
     assert lines[1].startswith("  Total utilization = ") and lines[1].endswith("%")
     assert lines[2].startswith("  Breakdown utilization = ")

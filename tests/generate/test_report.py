@@ -66,7 +66,8 @@ def test_report_in_headless_chromium(figure8_report: Path, tmp_path: Path) -> No
     dom = _chromium("--dump-dom", figure8_report.as_uri())
     assert dom.returncode == 0, dom.stderr
     text = dom.stdout
-    assert "1 processor schedule is infeasible." in text
+    assert "Infeasible: 1 requirement does not hold:" in text
+    assert "processor cpu is infeasible: B can miss its deadline 7 ms" in text
     assert "Processor cpu (rate monotonic)" in text
     assert "Total utilization = 86.4%" in text and "Breakdown utilization = 83.4%" in text
     rows = re.findall(r'<tr class="(row-ok|bad)"><td>(\w+)</td>', text)

@@ -1,0 +1,204 @@
+"""The verdict of a whole analysis: does every requirement of the model hold?
+
+A model states requirements in three places, and the verdict checks each of them on the
+analysed report (:class:`~metah_py.analysis.report.SystemReport`), never by re-deriving
+the numbers:
+
+* every **processor schedule** of every analysed mode is feasible
+  (:attr:`ProcessorReport.feasible`: every process meets its deadline);
+* every **flow latency requirement** (``latency => T``) is met
+  (:attr:`FlowReport.met` is not ``False``; an unbounded latency does not meet it);
+* every **event queue** whose declared ``queue_size`` is smaller than needed
+  (:attr:`BufferReport.overflow`) is one the model allows to lose events: with
+  ``overflow => drop_oldest`` or ``drop_newest`` the loss is a *warning*; with
+  ``overflow => error``, or with no policy declared (the model never said events may be
+  lost), it is a violated requirement.
+
+``metah analyze`` and ``metah report`` exit with status 3 when the verdict is not ok, and
+lead their output with the reasons (``docs/analysis.md``, "Verdict").
+
+The findings are typed data; :func:`describe` words them (one sentence each) for the text,
+HTML and JSON renderers, so all three say the same thing.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import TYPE_CHECKING, Any
+
+from metah_py.lang.times import format_time
+from metah_py.model import Overflow, Scheduling
+
+if TYPE_CHECKING:
+    from metah_py.analysis.dataflow import BufferReport, FlowReport
+    from metah_py.analysis.report import ModeReport, ProcessorReport
+
+__all__ = ["Finding", "Kind", "Verdict", "combine", "describe", "infeasibility_reason",
+           "mode_verdict", "pct", "verdict_json"]
+
+ALLOWED_LOSS = (Overflow.DROP_OLDEST, Overflow.DROP_NEWEST)
+"""Overflow policies under which a model accepts that events are lost."""
+
+
+class Kind(enum.StrEnum):
+    """What a finding is about (the JSON ``kind``; stable)."""
+
+    PROCESSOR_INFEASIBLE = "processor_infeasible"
+    FLOW_LATENCY_VIOLATED = "flow_latency_violated"
+    QUEUE_OVERFLOW = "queue_overflow"
+    """A reason: the queue loses events and the model does not allow it."""
+    QUEUE_OVERFLOW_ALLOWED = "queue_overflow_allowed"
+    """A warning: the queue loses events, as its declared policy allows."""
+
+
+@dataclass(frozen=True, slots=True)
+class Finding:
+    """One requirement that does not hold (a reason) or a loss the model allows (a warning)."""
+
+    kind: Kind
+    application: str
+    mode: str
+    processor: str
+    subject: str
+    """The processor, flow or connection (``src.port -> dst.port``) concerned."""
+    processor_report: ProcessorReport
+    flow: FlowReport | None = None
+    connection: BufferReport | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Verdict:
+    reasons: tuple[Finding, ...]
+    """Requirements that do not hold; the verdict is ok iff there is none."""
+    warnings: tuple[Finding, ...]
+
+    @property
+    def ok(self) -> bool:
+        return not self.reasons
+
+
+def mode_verdict(app: str, mode: ModeReport) -> Verdict:
+    """Findings of one analysed mode, processor by processor (declaration order)."""
+    reasons: list[Finding] = []
+    warnings: list[Finding] = []
+    for p in mode.processors:
+        if not p.feasible:
+            reasons.append(Finding(Kind.PROCESSOR_INFEASIBLE, app, mode.name, p.name, p.name,
+                                   p))
+        for b in p.connections:
+            if not b.overflow:
+                continue
+            allowed = b.overflow_policy in ALLOWED_LOSS
+            f = Finding(Kind.QUEUE_OVERFLOW_ALLOWED if allowed else Kind.QUEUE_OVERFLOW, app,
+                        mode.name, p.name, b.connection.label, p, connection=b)
+            (warnings if allowed else reasons).append(f)
+        for fl in p.flows:
+            if fl.met is False:
+                reasons.append(Finding(Kind.FLOW_LATENCY_VIOLATED, app, mode.name, p.name,
+                                       fl.flow.name, p, flow=fl))
+    return Verdict(tuple(reasons), tuple(warnings))
+
+
+def combine(verdicts: list[Verdict]) -> Verdict:
+    return Verdict(tuple(r for v in verdicts for r in v.reasons),
+                   tuple(w for v in verdicts for w in v.warnings))
+
+
+# --- wording ------------------------------------------------------------------------------
+
+
+def _t(ns: int | None) -> str:
+    return "unbounded" if ns is None else format_time(ns)
+
+
+def pct(x: Fraction | None) -> str:
+    """``0.8354`` -> ``"83.5%"`` (exact, half-up)."""
+    if x is None:
+        return "n/a"
+    tenths = (x * 1000 + Fraction(1, 2)).__floor__()
+    return f"{tenths // 10}.{tenths % 10}%"
+
+
+_POLICY = {
+    Scheduling.RATE_MONOTONIC: "rate-monotonic",
+    Scheduling.DEADLINE_MONOTONIC: "deadline-monotonic",
+    Scheduling.FIXED_PRIORITY: "the declared",
+}
+
+
+def infeasibility_reason(p: ProcessorReport) -> str:
+    """Why an infeasible processor is infeasible, in one clause (empty when feasible)."""
+    if p.feasible:
+        return ""
+    e = p.explanation
+    u_frac = e.utilization.utilization
+    u = pct(u_frac)
+    if u_frac > 1:
+        return f"the processes need {u} of the processor"
+    if p.policy is Scheduling.EDF:
+        v = e.edf.first_violation if e.edf is not None else None
+        if v is None:
+            return "the processor-demand test did not complete (treated as infeasible)"
+        return (f"processor demand exceeds the time available by {_t(v.excess_ns)} "
+                f"at t = {_t(v.t_ns)}")
+    parts = []
+    aud = e.advice.audsley if e.advice is not None else None
+    if aud is not None and not aud.feasible:
+        parts.append(f"infeasible under any fixed-priority order although utilization is {u}")
+    elif aud is not None:
+        parts.append(f"infeasible under {_POLICY[p.policy]} priorities, but a feasible "
+                     f"fixed-priority order exists")
+    else:
+        n = len(e.misses)
+        parts.append(f"{n} process{'es' if n != 1 else ''} can miss "
+                     f"{'their deadlines' if n != 1 else 'its deadline'}")
+    if e.advice is not None:
+        parts.append("feasible under EDF" if e.advice.edf.feasible
+                     else "infeasible under EDF too, so under every policy")
+    return "; ".join(parts)
+
+
+def describe(f: Finding) -> str:
+    """One sentence for a finding (without the application/mode prefix)."""
+    if f.kind is Kind.PROCESSOR_INFEASIBLE:
+        p = f.processor_report
+        misses = [x for x in p.processes if not x.schedulable]
+        if p.utilization.utilization > 1 or p.policy is Scheduling.EDF or not misses:
+            return f"processor {f.processor} is infeasible: {infeasibility_reason(p)}"
+        shown = [f"{x.name} can miss its deadline {_t(x.deadline_ns)} (worst response "
+                 f"{_t(x.response_time_ns)})" for x in misses[:3]]
+        if len(misses) > 3:
+            shown.append(f"and {len(misses) - 3} more")
+        return f"processor {f.processor} is infeasible: " + "; ".join(shown)
+    if f.kind is Kind.FLOW_LATENCY_VIOLATED:
+        fl = f.flow
+        assert fl is not None
+        if fl.latency_ns is None:
+            return (f"flow {f.subject}: latency is unbounded, required "
+                    f"{_t(fl.required_ns)}")
+        return (f"flow {f.subject}: latency up to {_t(fl.latency_ns)} exceeds the required "
+                f"{_t(fl.required_ns)}")
+    b = f.connection
+    assert b is not None
+    needed = "an unbounded queue" if b.queue_needed is None else (
+        f"queue {b.queue_needed} needed")
+    declared = ("no queue_size declared" if b.queue_declared is None
+                else f"{b.queue_declared} declared")
+    if f.kind is Kind.QUEUE_OVERFLOW_ALLOWED:
+        assert b.overflow_policy is not None
+        return (f"connection {f.subject}: {needed}, {declared}; events will be dropped "
+                f"({b.overflow_policy.value}, as the model allows)")
+    policy = ("overflow => error" if b.overflow_policy is Overflow.ERROR
+              else "no overflow policy allows losing events")
+    return f"connection {f.subject}: {needed}, {declared} ({policy})"
+
+
+def verdict_json(v: Verdict) -> dict[str, Any]:
+    """``{"ok", "reasons": [...], "warnings": [...]}`` (``docs/analysis.md``)."""
+    def one(f: Finding) -> dict[str, Any]:
+        return {"kind": f.kind.value, "application": f.application, "mode": f.mode,
+                "processor": f.processor, "subject": f.subject, "message": describe(f)}
+    return {"ok": v.ok, "reasons": [one(f) for f in v.reasons],
+            "warnings": [one(f) for f in v.warnings]}
