@@ -1,6 +1,9 @@
 """``metah analyze MODEL``: exact schedulability analysis per application, mode and
-processor, and the model's constraints. Exit status 0 all feasible and every constraint
-holds, 3 some processor infeasible or some constraint violated, 1 model errors.
+processor, led by the verdict of the whole analysis (:mod:`metah_py.analysis.verdict`),
+then the model's constraints and harmonic clauses (:mod:`metah_py.synth.requirements`).
+Exit status 0 every requirement holds, 3 some requirement does not (an infeasible
+processor, a violated flow latency, a queue that loses events the model does not allow
+to lose, a violated constraint), 1 model errors, 2 usage errors.
 
 A model with free choices (``metah synthesize``) is analysed at its worst case when one
 exists (every free period at its shortest, see :func:`metah_py.synth.determine.worst_case`);
@@ -18,7 +21,7 @@ from metah_py import codes
 from metah_py.analysis.render import render_text
 from metah_py.analysis.report import to_json
 from metah_py.analysis.system import AnalysisConfig, analyse_system
-from metah_py.commands.common import check_modes, load_model
+from metah_py.commands.common import EXIT_OK, EXIT_VERDICT_FALSE, check_modes, load_model
 from metah_py.synth.determine import free_items, worst_case
 from metah_py.synth.render import render_free, render_requirements
 from metah_py.synth.report import requirement_dims, requirements_json
@@ -60,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         sensitivity=not args.no_sensitivity,
     ))
     reqs = check_requirements(system, report)
-    ok = report.feasible and all(r.holds for r in reqs)
+    ok = report.verdict.ok and all(r.holds for r in reqs)
     if args.format == "json":
         doc = to_json(report)
         doc["requirements"] = requirements_json(reqs)
@@ -75,4 +78,4 @@ def run(args: argparse.Namespace) -> int:
                              "(feasible there means feasible for every choice).\n\n")
         sys.stdout.write(render_text(report))
         sys.stdout.write(render_requirements(reqs, requirement_dims(system)))
-    return 0 if ok else 3
+    return EXIT_OK if ok else EXIT_VERDICT_FALSE
