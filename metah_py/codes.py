@@ -132,6 +132,23 @@ TRANSLATE_NO_NETWORK = _c("ML406", "mission produced no robot network")
 TRANSLATE_INVALID = _c("ML407", "generated model does not validate")
 TRANSLATE_BAD_OPTION = _c("ML408", "bad command-line value")
 
+# --- MH6xx: synthesis (free choices, quantities, constraints; metah synthesize) --------
+UNKNOWN_UNIT = _c("MH601", "unknown unit")
+DIMENSION = _c("MH602", "quantities of different dimensions combined or compared")
+UNKNOWN_QUANTITY = _c("MH604", "unknown constant, parameter or process in an expression")
+UNKNOWN_PROCESS_ATTRIBUTE = _c("MH605", "expressions use only .period, .deadline, .response")
+BAD_PERIOD_DOMAIN = _c("MH606", "free period with no values, a bad range or a bad step")
+NOT_FREE_ATTRIBUTE = _c("MH607", "only 'period' can be free (one of / step)")
+BAD_PARAMETER = _c("MH608", "parameter range or step is invalid")
+NOT_CONSTANT = _c("MH609", "constant or bound uses a parameter or a process attribute")
+DIVISION_BY_ZERO = _c("MH610", "division by zero in a constant expression")
+UNIT_NAME_CLASH = _c("MH611", "constant or parameter named like a unit")
+HARMONIC_INFINITE = _c("MH612", "harmonic periods need finite period domains")
+BAD_CHOICE = _c("MH613", "malformed choice (options, processes or nodes)")
+NOT_INTERCHANGEABLE = _c("MH614", "options of a choice feed different in-ports")
+PRIORITY_FREE_IGNORED = _c("MH615", "'priority => free' on a processor that derives priorities")
+FREE_MODEL = _c("MH616", "the model has free choices this command cannot decide")
+
 # --- ML5xx: overlays (worlds) and the robot simulator's TOML ------------------------------
 OVERLAY_IO = _c("ML501", "overlay file cannot be read or is not UTF-8 text")
 OVERLAY_UNKNOWN = _c("ML502", "unknown overlay entry (left out of the world)")

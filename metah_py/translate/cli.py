@@ -313,9 +313,9 @@ def report_coverage(nets: Sequence[Network], diags: Diagnostics) -> Coverage:
     from metah_py.translate.nodes import const_problems
 
     for net in nets:
-        for node, inp, msg in const_problems(net):
-            diags.warning(located(net.node(node).span, net.origin), codes.BEHAVIOR_BAD_CONST.code,
-                          f"node {node}, input {inp}: {msg}; the node cannot run")
+        for bad, inp, msg in const_problems(net):
+            diags.warning(located(net.node(bad).span, net.origin), codes.BEHAVIOR_BAD_CONST.code,
+                          f"node {bad}, input {inp}: {msg}; the node cannot run")
     return cov
 
 
