@@ -16,7 +16,6 @@ from metah_py.behaviors.values import (
     Obstacles,
     Pose,
     Reading,
-    Seen,
     Vec,
     as_bool,
     as_float,
@@ -87,9 +86,7 @@ def detect_obstacles(a: Args, run: Run) -> object:
 def detect_objects(a: Args, run: Run) -> object:
     dev = run.robot()
     limit = as_float(a["max_sensor_range"], 100.0)
-    items = tuple(Seen(o.x, o.y, o.radius, o.colour, o.kind, o.ident, o.carried)
-                  for o in dev.vision(limit))
-    return Objects(items, run.now_ns)
+    return Objects(tuple(dev.vision(limit)), run.now_ns)
 
 
 def class_colours(spec: object, table: dict[str, tuple[str, ...]] | None = None

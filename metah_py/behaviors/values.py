@@ -17,6 +17,8 @@ import math
 import re
 from typing import NamedTuple
 
+from metah_py.sim.world import SeenObject as Seen  # one detected object, robot frame
+
 
 class Vec(NamedTuple):
     """A 2-D vector (a motor-schema output, a location, a goal)."""
@@ -48,18 +50,6 @@ class Obstacles(NamedTuple):
     points: tuple[tuple[float, float, float], ...]
     stamp: int | None = None
     robot_radius: float = 0.0
-
-
-class Seen(NamedTuple):
-    """One detected object, in the robot frame."""
-
-    x: float
-    y: float
-    radius: float
-    colour: str
-    kind: str
-    ident: int
-    carried: bool = False
 
 
 class Objects(NamedTuple):

@@ -60,7 +60,6 @@ with a ring of 16 sonars, starting at the overlay's ``StartPlace`` (else the ori
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -68,7 +67,8 @@ from typing import Any
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span
 from metah_py.lang.times import TimeError, parse_time
-from metah_py.translate.profile import _TOML_POS, _locate
+from metah_py.translate.profile import _locate, read_toml
+from metah_py.translate.profile import _Reader as ProfileReader
 
 SCHEMA = "metah-robot/1"
 SOLID_KINDS = ("obstacles", "objects", "movable", "walls", "boundaries", "rooms")
@@ -184,35 +184,15 @@ class RobotConfig:
 # --------------------------------------------------------------------------- reading
 
 
-class _Reader:
-    def __init__(self, path: str, spans: dict[tuple[str, ...], Span], diags: Diagnostics):
-        self.path, self.spans, self.diags = path, spans, diags
-
-    def span(self, key: tuple[str, ...]) -> Span:
-        for i in range(len(key), 0, -1):
-            s = self.spans.get(key[:i])
-            if s is not None:
-                return s
-        return Span(self.path, 1, 1)
+class _Reader(ProfileReader):
+    unknown_code = codes.ROBOT_UNKNOWN_KEY.code
+    bad_code = codes.ROBOT_BAD_VALUE.code
 
     def bad(self, key: tuple[str, ...], message: str) -> None:
-        self.diags.error(self.span(key), codes.ROBOT_BAD_VALUE.code,
-                         f"'{'.'.join(key)}': {message}")
+        self.diags.error(self.span(key), self.bad_code, f"'{'.'.join(key)}': {message}")
 
-    def keys(self, tab: dict[str, Any], where: tuple[str, ...], allowed: set[str]) -> None:
-        for k in tab:
-            if k not in allowed:
-                place = "[" + ".".join(where) + "]" if where else "the top level"
-                self.diags.error(self.span((*where, k)), codes.ROBOT_UNKNOWN_KEY.code,
-                                 f"unknown key '{k}' in {place}; expected one of "
-                                 f"{', '.join(sorted(allowed))}")
-
-    def table(self, tab: dict[str, Any], key: tuple[str, ...]) -> dict[str, Any]:
-        v = tab.get(key[-1], {})
-        if not isinstance(v, dict):
-            self.bad(key, "must be a table")
-            return {}
-        return v
+    def tab(self, doc: dict[str, Any], key: tuple[str, ...]) -> dict[str, Any]:
+        return self.table(doc, key) or {}
 
     def number(self, tab: dict[str, Any], key: tuple[str, ...], default: float,
                lo: float | None = 0.0, strict: bool = False) -> float:
@@ -237,7 +217,7 @@ class _Reader:
             return default
         return v
 
-    def time(self, tab: dict[str, Any], key: tuple[str, ...], default: int,
+    def duration(self, tab: dict[str, Any], key: tuple[str, ...], default: int,
              positive: bool = False) -> int:
         if key[-1] not in tab:
             return default
@@ -269,14 +249,8 @@ class _Reader:
 
 def parse_robot(text: str, path: str, diags: Diagnostics) -> RobotConfig | None:
     """Parse a robot TOML; ``None`` with located diagnostics on any error."""
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        msg = str(exc)
-        m = _TOML_POS.search(msg)
-        where = Span(path, int(m.group(1)), int(m.group(2))) if m else Span(path, 1, 1)
-        diags.error(where, codes.ROBOT_SYNTAX.code,
-                    "robot file is not valid TOML: " + _TOML_POS.sub("", msg).strip())
+    doc = read_toml(text, path, diags, codes.ROBOT_SYNTAX.code, "robot file")
+    if doc is None:
         return None
     before = len(diags.errors)
     r = _Reader(path, _locate(text, path), diags)
@@ -288,9 +262,9 @@ def parse_robot(text: str, path: str, diags: Diagnostics) -> RobotConfig | None:
     d = RobotConfig()
     name = r.string(doc, ("name",), d.name) or d.name
     seed = r.integer(doc, ("seed",), d.seed, 0)
-    step = r.time(doc, ("step",), d.step_ns, positive=True)
+    step = r.duration(doc, ("step",), d.step_ns, positive=True)
 
-    bt = r.table(doc, ("base",))
+    bt = r.tab(doc, ("base",))
     r.keys(bt, ("base",), {"kind", "radius", "max_speed", "max_accel", "max_turn_rate",
                            "max_turn_accel", "turn_gain"})
     db = BaseSpec()
@@ -305,7 +279,7 @@ def parse_robot(text: str, path: str, diags: Diagnostics) -> RobotConfig | None:
                                              math.degrees(db.max_turn_accel), 0.0, True)),
         turn_gain=r.number(bt, ("base", "turn_gain"), db.turn_gain, 0.0, strict=True),
     )
-    st = r.table(doc, ("start",))
+    st = r.tab(doc, ("start",))
     r.keys(st, ("start",), {"place", "x", "y", "heading"})
     start = StartSpec(
         place=r.string(st, ("start", "place"), None),
@@ -317,7 +291,7 @@ def parse_robot(text: str, path: str, diags: Diagnostics) -> RobotConfig | None:
         r.bad(("start",), "give both x and y")
     if start.place is not None and start.x is not None:
         r.bad(("start",), "give either place or x/y, not both")
-    so = r.table(doc, ("sonar",))
+    so = r.tab(doc, ("sonar",))
     r.keys(so, ("sonar",), {"count", "range", "cone", "rays", "noise"})
     ds = SonarSpec()
     sonar = SonarSpec(
@@ -327,13 +301,13 @@ def parse_robot(text: str, path: str, diags: Diagnostics) -> RobotConfig | None:
         rays=r.integer(so, ("sonar", "rays"), ds.rays, 1),
         noise=r.number(so, ("sonar", "noise"), ds.noise),
     )
-    po = r.table(doc, ("position",))
+    po = r.tab(doc, ("position",))
     r.keys(po, ("position",), {"noise", "heading_noise"})
     position = PositionSpec(
         noise=r.number(po, ("position", "noise"), 0.0),
         heading_noise=math.radians(r.number(po, ("position", "heading_noise"), 0.0)),
     )
-    vi = r.table(doc, ("vision",))
+    vi = r.tab(doc, ("vision",))
     r.keys(vi, ("vision",), {"range", "fov", "noise"})
     dv = VisionSpec()
     vision = VisionSpec(
@@ -341,7 +315,7 @@ def parse_robot(text: str, path: str, diags: Diagnostics) -> RobotConfig | None:
         fov=math.radians(min(360.0, r.number(vi, ("vision", "fov"), 360.0, 0.0, True))),
         noise=r.number(vi, ("vision", "noise"), 0.0),
     )
-    wo = r.table(doc, ("world",))
+    wo = r.tab(doc, ("world",))
     r.keys(wo, ("world",), {"solid"})
     solid = d.solid
     if "solid" in wo:
@@ -351,7 +325,7 @@ def parse_robot(text: str, path: str, diags: Diagnostics) -> RobotConfig | None:
         else:
             solid = tuple(dict.fromkeys(v))
     classes = dict(DEFAULT_CLASSES)
-    ct = r.table(doc, ("classes",))
+    ct = r.tab(doc, ("classes",))
     for k, v in ct.items():
         if isinstance(v, str):
             v = [v]
@@ -361,7 +335,7 @@ def parse_robot(text: str, path: str, diags: Diagnostics) -> RobotConfig | None:
         classes[k] = tuple(c.lower() for c in v)
     database: dict[str, object] = {}
     events: list[DatabaseEvent] = []
-    dt = r.table(doc, ("database",))
+    dt = r.tab(doc, ("database",))
     for k, v in dt.items():
         if k == "events":
             if not isinstance(v, list):
@@ -383,7 +357,7 @@ def parse_robot(text: str, path: str, diags: Diagnostics) -> RobotConfig | None:
                 if not _db_value_ok(ev["value"]):
                     r.bad(evkey, f"event {i + 1}: value must be a number, boolean or string")
                     continue
-                events.append(DatabaseEvent(r.time(ev, (*evkey, "at"), 0), key, ev["value"]))
+                events.append(DatabaseEvent(r.duration(ev, (*evkey, "at"), 0), key, ev["value"]))
             continue
         if not _db_value_ok(v):
             r.bad(("database", k), "must be a number, boolean or string")
@@ -399,7 +373,7 @@ def parse_robot(text: str, path: str, diags: Diagnostics) -> RobotConfig | None:
         if not isinstance(m.get("text"), str) or "at" not in m:
             r.bad(("messages",), f"message {i + 1} needs at and a text string")
             continue
-        messages.append(Message(r.time(m, ("messages", "at"), 0), m["text"]))
+        messages.append(Message(r.duration(m, ("messages", "at"), 0), m["text"]))
     if len(diags.errors) > before:
         return None
     return RobotConfig(name, seed, step, base, sonar, position, vision, start, solid,

@@ -330,38 +330,39 @@ class Simulator:
                     or self.objects[s.ident].present]
         return near
 
-    def _visible_now(self) -> frozenset[int]:
+    def _ring(self) -> list[tuple[float, float, float, float, int | None]]:
+        """Every sonar: (angle in the robot frame, sensor x, y, range or inf, echoing
+        shape), without noise."""
         cs = self.cfg.sonar
         near = self._sonar_near()
-        seen = set()
-        for a in self.sonar_angles:
-            ang = self.theta + a
-            ox = self.x + self.radius * math.cos(ang)
-            oy = self.y + self.radius * math.sin(ang)
-            _, ident = self._cast(ox, oy, ang, cs.range, near)
-            if ident is not None:
-                seen.add(ident)
-        return frozenset(seen)
-
-    def sonar(self, t_ns: int) -> tuple[SonarReturn, ...]:
-        """Fire the ring at ``t_ns``: one return per sonar, ranges from the sensor."""
-        self.advance_to(t_ns)
-        cs = self.cfg.sonar
-        near = self._sonar_near()
-        rng = _keyed_rng(self.cfg.seed, "sonar", t_ns) if cs.noise > 0 else None
         out = []
-        seen = set()
         for a in self.sonar_angles:
             ang = self.theta + a
             ox = self.x + self.radius * math.cos(ang)
             oy = self.y + self.radius * math.sin(ang)
             d, ident = self._cast(ox, oy, ang, cs.range, near)
+            out.append((a, ox, oy, math.inf if d is None else d, ident))
+        return out
+
+    def _visible_now(self) -> frozenset[int]:
+        return frozenset(ident for *_, ident in self._ring() if ident is not None)
+
+    def sonar(self, t_ns: int) -> tuple[SonarReturn, ...]:
+        """Fire the ring at ``t_ns``: one return per sonar, ranges from the sensor."""
+        self.advance_to(t_ns)
+        cs = self.cfg.sonar
+        rng = _keyed_rng(self.cfg.seed, "sonar", t_ns) if cs.noise > 0 else None
+        out = []
+        seen = set()
+        for a, ox, oy, dist, ident in self._ring():
+            d: float | None = None if ident is None else dist
             if d is not None and rng is not None:
                 d = min(cs.range, max(0.0, d + rng.gauss(0.0, cs.noise)))
             if d is not None and ident is not None:
                 seen.add(ident)
                 self._hit_count += 1
                 if self._hit_count % self._hit_stride == 0:
+                    ang = self.theta + a
                     self.hits.append((t_ns, ox + d * math.cos(ang), oy + d * math.sin(ang)))
                     if len(self.hits) >= MAX_HIT_SAMPLES:
                         self.hits = self.hits[::2]

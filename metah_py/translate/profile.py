@@ -130,15 +130,22 @@ def load_profile(path: Path, diags: Diagnostics) -> Profile | None:
 _TOML_POS = re.compile(r"\(at line (\d+), column (\d+)\)")
 
 
-def parse_profile(text: str, path: str, diags: Diagnostics) -> Profile | None:
+def read_toml(text: str, path: str, diags: Diagnostics, code: str, what: str
+              ) -> dict[str, Any] | None:
+    """The TOML document, or ``None`` with one located error (``code``) naming ``what``."""
     try:
-        doc = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         msg = str(exc)
         m = _TOML_POS.search(msg)
         where = Span(path, int(m.group(1)), int(m.group(2))) if m else Span(path, 1, 1)
-        diags.error(where, codes.PROFILE_SYNTAX.code,
-                    "profile is not valid TOML: " + _TOML_POS.sub("", msg).strip())
+        diags.error(where, code, f"{what} is not valid TOML: " + _TOML_POS.sub("", msg).strip())
+        return None
+
+
+def parse_profile(text: str, path: str, diags: Diagnostics) -> Profile | None:
+    doc = read_toml(text, path, diags, codes.PROFILE_SYNTAX.code, "profile")
+    if doc is None:
         return None
     spans = _locate(text, path)
     before = len(diags.errors)
@@ -197,6 +204,11 @@ def parse_profile(text: str, path: str, diags: Diagnostics) -> Profile | None:
 
 
 class _Reader:
+    """Typed access to a TOML document with located errors (shared by the robot TOML)."""
+
+    unknown_code = codes.PROFILE_UNKNOWN_KEY.code
+    bad_code = codes.PROFILE_BAD_VALUE.code
+
     def __init__(self, path: str, spans: dict[tuple[str, ...], Span], diags: Diagnostics):
         self.path = path
         self.spans = spans
@@ -214,7 +226,7 @@ class _Reader:
             if k not in allowed:
                 place = "[" + ".".join(where) + "]" if where else "the top level"
                 self.diags.error(
-                    self.span((*where, k)), codes.PROFILE_UNKNOWN_KEY.code,
+                    self.span((*where, k)), self.unknown_code,
                     f"unknown key '{k}' in {place}; expected one of {', '.join(sorted(allowed))}",
                 )
 
@@ -223,7 +235,7 @@ class _Reader:
         if value is None:
             return None
         if not isinstance(value, dict):
-            self.diags.error(self.span(key), codes.PROFILE_BAD_VALUE.code,
+            self.diags.error(self.span(key), self.bad_code,
                              f"'{'.'.join(key)}' must be a table")
             return None
         return value

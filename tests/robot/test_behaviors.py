@@ -325,3 +325,11 @@ def test_missing_primitive_fails_loudly() -> None:
 def test_bad_constant_is_reported() -> None:
     with pytest.raises(BehaviorError, match="input sphere"):
         call(motor.avoid_obstacles, link("sphere", "{1 2 3}"))
+
+
+def test_docs_have_one_entry_per_primitive() -> None:
+    from tests.conftest import ROOT
+
+    text = (ROOT / "docs" / "robot.md").read_text(encoding="utf-8")
+    for name in behaviors.REGISTRY:
+        assert f"- **`{name}`**" in text, f"docs/robot.md has no entry for {name}"

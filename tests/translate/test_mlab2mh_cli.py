@@ -51,7 +51,11 @@ def test_translate_goto(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     rc, out, err = run(capsys, "translate", GOTO, "--library", LIB, "--profile", GOTO_PROFILE,
                        "-o", out_dir)
     assert rc == 0, err
-    assert err == ""
+    # no errors; the test network's invented procedures are reported as not runnable
+    lines = err.splitlines()
+    assert lines[-1].startswith("mlab2mh: behaviour coverage: 0/8 procedures")
+    assert all(": warning: " in ln and ln.endswith("[ML601]") for ln in lines[:-1])
+    assert len(lines) == 9
     assert out.strip() == str(out_dir / "goto_robot.mh")
     assert sorted(p.name for p in out_dir.iterdir()) == ["goto_robot.map.json", "goto_robot.mh"]
     d = Diagnostics()
