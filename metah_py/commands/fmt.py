@@ -9,7 +9,7 @@ from typing import Any
 
 from metah_py.commands.common import print_diagnostics
 from metah_py.diagnostics import Diagnostics
-from metah_py.lang import load_file
+from metah_py.lang import load_with_layout
 from metah_py.lang.printer import format_system
 from metah_py.output import OutputError, write_outputs
 
@@ -28,9 +28,10 @@ def run(args: argparse.Namespace) -> int:
     diags = Diagnostics()
     out: dict[Path, str] = {}
     for f in args.files:
-        system = load_file(f, diags)
-        if system is not None:
-            out[Path(f)] = format_system(system, only_path=f)
+        loaded = load_with_layout(f, diags)
+        if loaded is not None:
+            system, layout = loaded
+            out[Path(f)] = format_system(system, only_path=f, layout=layout)
     if diags.has_errors:
         print_diagnostics(diags.sorted())
         sys.stderr.write("metah fmt: nothing written: fix the errors above first\n")

@@ -1,6 +1,7 @@
 """The ``.mh`` language: parse files (with imports) into a :class:`~metah_py.model.System`.
 
-Entry points: :func:`load_file`, :func:`load_text`. Neither raises for bad input: every
+Entry points: :func:`load_file`, :func:`load_text`, and :func:`load_with_layout` for
+``metah fmt`` (which also needs the file's comments). None raises for bad input: every
 problem goes to the :class:`~metah_py.diagnostics.Diagnostics` passed in, and ``None``
 comes back when nothing usable could be read.
 """
@@ -13,21 +14,43 @@ from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span
 from metah_py.lang.lower import Lowered, lower
 from metah_py.lang.parser import decode, parse_text
+from metah_py.lang.source import Layout, add_extents, scan
 from metah_py.model import System
 from metah_py.perf import gc_paused
 
-__all__ = ["load_file", "load_text"]
+__all__ = ["Layout", "load_file", "load_text", "load_with_layout"]
 
 
 def load_file(path: Path | str, diags: Diagnostics) -> System | None:
     """Parse ``path`` and, recursively, the files it imports."""
     p = Path(path)
+    data = _read(p, diags)
+    return None if data is None else _load(data, str(path), p.parent, diags)
+
+
+def _read(p: Path, diags: Diagnostics) -> bytes | None:
     try:
-        data = p.read_bytes()
+        return p.read_bytes()
     except OSError as exc:
-        diags.error(Span(str(path)), codes.IO_ERROR.code, f"cannot read file: {exc.strerror}")
+        diags.error(Span(str(p)), codes.IO_ERROR.code, f"cannot read file: {exc.strerror}")
         return None
-    return _load(data, str(path), p.parent, diags)
+
+
+def load_with_layout(path: Path | str, diags: Diagnostics, text: str | None = None
+                     ) -> tuple[System, Layout] | None:
+    """:func:`load_file` (of ``text`` instead of the file's content when given), plus the
+    comments, blank lines and construct extents of ``path`` itself (not of its imports):
+    what :func:`~metah_py.lang.printer.format_system` needs to print the file without
+    losing a comment."""
+    p = Path(path)
+    data = text.encode("utf-8") if text is not None else _read(p, diags)
+    if data is None:
+        return None
+    layouts: list[Layout] = []
+    system = _load(data, str(path), p.parent, diags, layouts)
+    if system is None or not layouts:
+        return None
+    return system, layouts[0]
 
 
 def load_text(text: str, path: str = "<string>", diags: Diagnostics | None = None,
@@ -37,8 +60,9 @@ def load_text(text: str, path: str = "<string>", diags: Diagnostics | None = Non
     return _load(text.encode("utf-8"), path, base or Path.cwd(), d)
 
 
-def _load(data: bytes, path: str, base: Path, diags: Diagnostics) -> System | None:
-    loader = _Loader(diags)
+def _load(data: bytes, path: str, base: Path, diags: Diagnostics,
+          layouts: list[Layout] | None = None) -> System | None:
+    loader = _Loader(diags, layouts)
     with gc_paused():
         root = loader.file(data, path, base)
     if root is None:
@@ -50,6 +74,7 @@ def _load(data: bytes, path: str, base: Path, diags: Diagnostics) -> System | No
         processes=tuple(p for f in files for p in f.processes),
         applications=tuple(a for f in files for a in f.applications),
         imports=tuple(imp for imp, _ in root.imports),
+        import_spans=tuple(span for _, span in root.imports),
         path=path,
     )
 
@@ -57,8 +82,9 @@ def _load(data: bytes, path: str, base: Path, diags: Diagnostics) -> System | No
 class _Loader:
     """Loads a file and its imports depth first; each file once (diamonds are fine)."""
 
-    def __init__(self, diags: Diagnostics) -> None:
+    def __init__(self, diags: Diagnostics, layouts: list[Layout] | None = None) -> None:
         self.diags = diags
+        self.layouts = layouts  # when given: receives the root file's layout
         self.order: list[Lowered] = []
         self.done: set[Path] = set()
         self.active: list[Path] = []
@@ -71,6 +97,10 @@ class _Loader:
         if tree is None:
             return None
         lowered = lower(tree, path, text, self.diags)
+        if self.layouts is not None and not self.layouts:
+            layout = scan(text, path)
+            add_extents(layout, tree, text)
+            self.layouts.append(layout)
         key = Path(path).resolve() if not path.startswith("<") else None
         if key is not None:
             self.active.append(key)

@@ -237,6 +237,7 @@ class _Lowerer:
             context_switch_ns=self.time(p.get("context_switch")) or 0,
             dispatch_overhead_ns=self.time(p.get("dispatch_overhead")) or 0,
             span=self.span(d),
+            attr_spans={k: v.span for k, v in p.items()},
         )
 
     def port(self, d: Any) -> Port:
@@ -258,6 +259,7 @@ class _Lowerer:
             overflow=self.enum(p.get("overflow"), Overflow),
             span=self.span(d),
             type_span=offset_span(d, self.path, self.text, d.type),
+            attr_spans={k: v.span for k, v in p.items()},
         )
 
     def process(self, d: Any) -> Process:
@@ -282,7 +284,7 @@ class _Lowerer:
             priority=self.integer(p.get("priority")),
             criticality=self.integer(p.get("criticality")),
             span=self.span(d),
-            attr_spans={k: self.span(v) for k, v in p.items()},
+            attr_spans={k: v.span for k, v in p.items()},
         )
 
     def nodes(self, prop: Any) -> tuple[Node, ...] | None:
@@ -346,6 +348,7 @@ class _Lowerer:
             overflow=self.enum(p.get("overflow"), Overflow),
             transfer_ns=self.time(p.get("transfer_time")) or 0,
             span=self.span(c),
+            attr_spans={k: v.span for k, v in p.items()},
         )
 
     def mode(self, m: Any) -> Mode:
@@ -377,7 +380,8 @@ class _Lowerer:
         steps = tuple(
             FlowStep(*_ref(s.src), *_ref(s.dst), self.span(s)) for s in f.steps
         )
-        return Flow(f.name, steps, self.time(p.get("latency")), self.span(f))
+        return Flow(f.name, steps, self.time(p.get("latency")), self.span(f),
+                    attr_spans={k: v.span for k, v in p.items()})
 
 
 def lower(tree: Any, path: str, text: str, diags: Diagnostics) -> Lowered:

@@ -13,10 +13,10 @@ from textx import TextXError, get_model, metamodel_from_str
 
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span, decode_source
+from metah_py.lang.source import COMMENT_OR_STRING
 from metah_py.resources import grammar
 
 _COMMENT_RULE = re.compile(r"^Comment:.*$", re.MULTILINE)
-_COMMENT_OR_STRING = re.compile(r'("[^"\n]*")|--[^\n]*')
 
 
 @cache
@@ -46,7 +46,7 @@ def blank_comments(text: str) -> str:
     def repl(m: re.Match[str]) -> str:
         return m.group(0) if m.group(1) else " " * len(m.group(0))
 
-    return _COMMENT_OR_STRING.sub(repl, text)
+    return COMMENT_OR_STRING.sub(repl, text)
 
 
 def decode(data: bytes, path: str, diags: Diagnostics) -> str | None:

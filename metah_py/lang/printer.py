@@ -1,15 +1,61 @@
-"""Canonical pretty-printer: :class:`~metah_py.model.System` -> ``.mh`` text.
+"""Canonical pretty-printer: :class:`~metah_py.model.System` -> ``.mh`` text, comments kept.
 
 Parse -> print -> parse yields an equal model (spans aside); ``metah fmt`` and the
 MissionLab translator both emit through :func:`format_system`. Layout is fixed: two-space
-indentation, declarations in model order, attributes in a fixed order, times in the
-largest unit that keeps them exact (:func:`~metah_py.lang.times.format_time`).
+indentation, port names padded to a column, times in the largest unit that keeps them
+exact (:func:`~metah_py.lang.times.format_time`), lists wrapped at 96 columns, trailing
+comments of consecutive lines aligned. A model read from a file keeps the order in which
+its declarations, attributes and clauses were written, and an attribute written with its
+default value (``offset => 0 ms;``) stays; a model built in code (the translator) prints
+in the canonical order of ``docs/language.md`` and omits defaults.
+
+How comments survive
+--------------------
+Printing first builds a tree of :class:`Item` from the model: one item per construct
+(declaration, port, attribute, node, connection, binding, mode, flow, ...), each holding
+the source span(s) at which the model says the construct was written (its *anchors*).
+Given the file's :class:`~metah_py.lang.source.Layout` (``metah fmt`` reads it with
+:func:`metah_py.lang.load_with_layout`), :func:`_attach` then places every comment by
+position alone:
+
+- inside a construct that has a body (a block, a node list, a ``{ ... }`` property block):
+  handled at that level, recursively;
+- after code on the line where a construct ends: that construct's trailing comment;
+  on a block's first line: the block's head comment; on a keyword line such as
+  ``attributes`` or ``connections``: that keyword's trailing comment;
+- otherwise (an own-line comment, or one inside a one-line construct): a leading comment
+  of the next construct in the same block, or, when none follows, a closing comment
+  printed before the block's ``end``.
+
+A block with a comment inside is printed in its multi-line form (``nodes => (`` one node
+per line ``);``, ``{`` one property per line ``};``). A blank line in the source before a
+construct or an own-line comment is kept (several collapse to one), except right after a
+block's head. ``fmt(fmt(x)) == fmt(x)``; ``tests/lang/test_fmt.py`` checks that the
+comments (as a sequence) and the model survive, on random models with comments at every
+position.
+
+Extending the printer for new syntax
+------------------------------------
+1. Keep the construct's source span in the model: a ``span`` field on its dataclass, or
+   an entry in its owner's ``attr_spans`` (attributes: :meth:`_Lowerer.props` already
+   records them), always with ``compare=False``.
+2. Build an :class:`Item` for it in its owner's builder below, passing that span as
+   ``anchors``: ``_leaf(f"on_overrun => {p.on_overrun};", p.attr_spans.get("on_overrun"))``
+   for a one-line attribute (add it to the list in :func:`_process_attrs`), or an item with
+   ``children=`` and ``close=`` (and ``flat=`` for a one-line form) for something with a
+   body. A new top-level declaration goes into :func:`_declarations` with its ``kind``.
+3. Nothing else: comments attach to the new item by position. An item with no anchor
+   still prints, and comments near it attach to its neighbours: a comment is never lost
+   (the fmt property test fails if one is), only placed less precisely.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
 
+from metah_py.diagnostics import Span
+from metah_py.lang.source import Comment, Layout, Pos
 from metah_py.lang.times import format_time
 from metah_py.model import (
     Application,
@@ -27,49 +73,170 @@ from metah_py.model import (
 )
 
 _WIDTH = 96
+_INDENT = "  "
 
 
-def format_system(system: System, only_path: str | None = None) -> str:
+@dataclass(eq=False)
+class Item:
+    """One printed construct.
+
+    ``text`` is a leaf's text (continuation lines of a wrapped list follow ``\\n``, indented
+    relative to the item) or a block's head line. A block has ``close`` (its last line,
+    e.g. ``end p;`` or ``);``), ``children`` and optionally ``flat``, its one-line form
+    used when no comment sits inside it. ``sep`` ends every child line but the last
+    (``,`` in a node list). ``group`` names the keyword (``attributes``, ``connections``,
+    ...) that introduces a run of such items; ``kind`` groups top-level one-liners
+    (``type``, ``import``) without blank lines between them.
+    """
+
+    text: str
+    anchors: tuple[Span, ...] = ()
+    children: list[Item] = field(default_factory=list)
+    close: str | None = None
+    flat: str | None = None
+    sep: str = ""
+    group: str | None = None
+    kind: str = ""
+    keyword: bool = False
+    indent: int = 0  # extra depth (items under ``connections``; ``attributes`` is outdented)
+    # Placed by _attach:
+    leading: list[Comment] = field(default_factory=list)
+    trailing: Comment | None = None
+    head_comment: Comment | None = None
+    closing: list[Comment] = field(default_factory=list)
+    blank: bool = False
+
+    @property
+    def is_block(self) -> bool:
+        return self.close is not None
+
+
+def _leaf(text: str, *anchors: Span | None, group: str | None = None, kind: str = "") -> Item:
+    return Item(text, _spans(anchors), group=group, kind=kind)
+
+
+def _spans(anchors: Iterable[Span | None]) -> tuple[Span, ...]:
+    return tuple(a for a in anchors if a is not None and a.line > 0)
+
+
+def format_system(system: System, only_path: str | None = None,
+                  layout: Layout | None = None) -> str:
     """The model as ``.mh`` text.
 
     ``only_path``: print only the declarations that come from that file (plus its
     ``import`` lines), as ``metah fmt`` does for a file that imports others.
+    ``layout``: the comments and blank lines of that file, woven back in.
     """
-
-    def own(span_path: str) -> bool:
-        return only_path is None or span_path == only_path
-
-    blocks: list[str] = []
-    if system.imports:
-        blocks.append("".join(f'import "{imp}";\n' for imp in system.imports))
-    types = [t for t in system.types if own(t.span.path)]
-    if types:
-        blocks.append("".join(f"type {t.name};\n" for t in types))
-    blocks += [_processor(p) for p in system.processors if own(p.span.path)]
-    blocks += [_process(p) for p in system.processes if own(p.span.path)]
-    blocks += [_application(a) for a in system.applications if own(a.span.path)]
-    return "\n".join(blocks)
-
-
-def _processor(p: Processor) -> str:
-    lines = [f"processor {p.name} is", f"  scheduling => {p.scheduling.value};"]
-    if p.context_switch_ns:
-        lines.append(f"  context_switch => {format_time(p.context_switch_ns)};")
-    if p.dispatch_overhead_ns:
-        lines.append(f"  dispatch_overhead => {format_time(p.dispatch_overhead_ns)};")
-    lines.append(f"end {p.name};")
-    return "\n".join(lines) + "\n"
+    items = _declarations(system, only_path)
+    closing: list[Comment] = []
+    if layout is not None:
+        root = Item("", children=items)
+        _attach(root, list(layout.comments), layout, top=True)
+        _blanks(items, layout)
+        closing = root.closing
+    lines: list[_Line] = []
+    for i, item in enumerate(items):
+        prev = items[i - 1] if i else None
+        force = prev is not None and not (item.kind and item.kind == prev.kind)
+        _render(item, 0, "", lines, first_blank=force, after_first=prev is not None)
+    for c in closing:
+        if c.blank_before and lines:
+            lines.append(None)
+        lines.append((0, c.text, None))
+    return _join(lines)
 
 
-def _port(p: Port) -> str:
+# --- building the item tree -----------------------------------------------------------
+
+
+def _declarations(system: System, only_path: str | None) -> list[Item]:
+    def own(span: Span) -> bool:
+        return only_path is None or span.path == only_path
+
+    spans = system.import_spans
+    imports = [
+        _leaf(f"import {_string(imp)};", spans[i] if i < len(spans) else None, kind="import")
+        for i, imp in enumerate(system.imports)
+    ]
+    decls = [_leaf(f"type {t.name};", t.span, kind="type") for t in system.types if own(t.span)]
+    decls += [_processor(p) for p in system.processors if own(p.span)]
+    decls += [_process(p) for p in system.processes if own(p.span)]
+    decls += [_application(a) for a in system.applications if own(a.span)]
+    return imports + _ordered(decls)
+
+
+def _ordered(items: list[Item]) -> list[Item]:
+    """Items in source order when they were read from a file; an item without a source
+    position keeps its place after its predecessor in canonical order."""
+    keys: list[tuple[str, int, int]] = []
+    last = ("", 0, 0)
+    for it in items:
+        if it.anchors:
+            a = it.anchors[0]
+            last = (a.path, a.line, a.col)
+        keys.append(last)
+    order = sorted(range(len(items)), key=lambda i: keys[i])
+    return [items[i] for i in order]
+
+
+# keyword -> (depth of its line, depth of its items), relative to the block's children
+_KEYWORD_INDENT = {"attributes": (-1, 0)}
+
+
+def _with_keywords(items: list[Item]) -> list[Item]:
+    """Insert the keyword line (``attributes``, ``connections``, ...) before each run of
+    items of its group; items under ``connections``, ``modes``, ``flows`` are indented."""
+    out: list[Item] = []
+    prev: str | None = None
+    for it in items:
+        if it.group is not None:
+            kw_indent, it.indent = _KEYWORD_INDENT.get(it.group, (0, 1))
+            if it.group != prev:
+                out.append(Item(it.group, keyword=True, indent=kw_indent))
+        prev = it.group
+        out.append(it)
+    return out
+
+
+def _block(head: str, close: str, anchors: Sequence[Span | None], children: list[Item],
+           flat: str | None = None, sep: str = "", group: str | None = None,
+           kind: str = "") -> Item:
+    return Item(head, _spans(anchors), children, close, flat, sep, group, kind)
+
+
+def _props(head: str, items: list[Item], anchor: Span | None, group: str | None = None
+           ) -> Item:
+    """A construct with an optional ``{ name => value; ... }`` property block: a leaf
+    ``head;`` without properties."""
+    if not items:
+        return _leaf(f"{head};", anchor, group=group)
+    items = _ordered(items)
+    flat = f"{head} {{ {' '.join(i.text for i in items)} }};"
+    return _block(f"{head} {{", "};", [anchor], items, flat=flat, group=group)
+
+
+def _attr(name: str, value: str, spans: dict[str, Span]) -> Item:
+    return _leaf(f"{name} => {value};", spans.get(name))
+
+
+def _processor(p: Processor) -> Item:
+    at = p.attr_spans
+    attrs = [_attr("scheduling", p.scheduling.value, at)]
+    if p.context_switch_ns or "context_switch" in at:
+        attrs.append(_attr("context_switch", format_time(p.context_switch_ns), at))
+    if p.dispatch_overhead_ns or "dispatch_overhead" in at:
+        attrs.append(_attr("dispatch_overhead", format_time(p.dispatch_overhead_ns), at))
+    return _block(f"processor {p.name} is", f"end {p.name};", [p.span], _ordered(attrs))
+
+
+def _port(p: Port, width: int) -> Item:
     props = []
     if p.queue_size is not None:
-        props.append(f"queue_size => {p.queue_size};")
+        props.append(_attr("queue_size", str(p.queue_size), p.attr_spans))
     if p.overflow is not None:
-        props.append(f"overflow => {p.overflow.value};")
-    tail = f" {{ {' '.join(props)} }}" if props else ""
+        props.append(_attr("overflow", p.overflow.value, p.attr_spans))
     kind = "event data" if p.kind is PortKind.EVENT_DATA else "data"
-    return f"  {p.name} : {p.direction.value} {kind} {p.type}{tail};"
+    return _props(f"{p.name:<{width}} : {p.direction.value} {kind} {p.type}", props, p.span)
 
 
 def _exec(t: ExecTime) -> str:
@@ -78,107 +245,257 @@ def _exec(t: ExecTime) -> str:
     return f"{format_time(t.best)} .. {format_time(t.worst)}"
 
 
-def _process(p: Process) -> str:
-    lines = [f"process {p.name} is"]
-    lines += [_port(x) for x in p.ports]
-    attrs: list[str] = []
+def _process_attrs(p: Process) -> list[Item]:
+    at = p.attr_spans
+    attrs: list[Item] = []
     if p.period_ns is not None:
-        attrs.append(f"  period => {format_time(p.period_ns)};")
+        attrs.append(_attr("period", format_time(p.period_ns), at))
     if p.deadline_ns is not None:
-        attrs.append(f"  deadline => {format_time(p.deadline_ns)};")
-    if p.offset_ns:
-        attrs.append(f"  offset => {format_time(p.offset_ns)};")
+        attrs.append(_attr("deadline", format_time(p.deadline_ns), at))
+    if p.offset_ns or "offset" in at:
+        attrs.append(_attr("offset", format_time(p.offset_ns), at))
     if p.execution_time is not None:
-        attrs.append(f"  execution_time => {_exec(p.execution_time)};")
+        attrs.append(_attr("execution_time", _exec(p.execution_time), at))
     if p.nodes is not None:
-        items = [f"{n.name} => {_exec(n.time)}" for n in p.nodes]
-        one_line = f"  nodes => ({', '.join(items)});"
-        if len(one_line) <= _WIDTH:
-            attrs.append(one_line)
-        else:
-            attrs.append("  nodes => (\n" + ",\n".join(f"    {i}" for i in items) + "\n  );")
+        nodes = [_leaf(f"{n.name} => {_exec(n.time)}", n.span) for n in p.nodes]
+        flat = _wrap("nodes => (", [n.text for n in nodes], 1, ");", hang=" " * 10)
+        attrs.append(_block("nodes => (", ");", [at.get("nodes")], nodes, flat=flat, sep=","))
     if p.priority is not None:
-        attrs.append(f"  priority => {p.priority};")
+        attrs.append(_attr("priority", str(p.priority), at))
     if p.criticality is not None:
-        attrs.append(f"  criticality => {p.criticality};")
-    if attrs:
-        lines.append("attributes")
-        lines += attrs
-    lines.append(f"end {p.name};")
-    return "\n".join(lines) + "\n"
+        attrs.append(_attr("criticality", str(p.criticality), at))
+    return attrs
 
 
-def _names(prefix: str, names: Iterable[str], indent: str) -> list[str]:
-    """``prefix a, b, c;`` wrapped at the page width."""
-    out: list[str] = []
-    line = indent + prefix
-    first = True
-    for n in names:
-        piece = (" " if first else ", ") + n
-        if not first and len(line) + len(piece) + 1 > _WIDTH:
-            out.append(line + ",")
-            line = indent + "  " + n
+def _process(p: Process) -> Item:
+    width = max((len(x.name) for x in p.ports), default=0)
+    ports = _ordered([_port(x, width) for x in p.ports])
+    attrs = _ordered(_process_attrs(p))
+    for a in attrs:
+        a.group = "attributes"
+    return _block(f"process {p.name} is", f"end {p.name};", [p.span],
+                  _with_keywords(ports + attrs))
+
+
+def _wrap(prefix: str, names: Sequence[str], depth: int, close: str = ";",
+          hang: str = _INDENT) -> str:
+    """``prefix a, b, c;`` wrapped at the page width; continuation lines start with
+    ``hang`` (relative to the first line)."""
+    indent = len(_INDENT) * depth
+    lines: list[str] = []
+    line = prefix
+    for i, n in enumerate(names):
+        piece = (" " if i == 0 and not prefix.endswith("(") else ", " if i else "") + n
+        if i and indent + len(line) + len(piece) + len(close) > _WIDTH:
+            lines.append(line + ",")
+            line = hang + n
         else:
             line += piece
-        first = False
-    out.append(line + ";")
-    return out
+    lines.append(line + close)
+    return "\n".join(lines)
 
 
-def _connection(c: Connection) -> str:
+def _connection(c: Connection) -> Item:
+    at = c.attr_spans
     props = []
-    if c.timing is not Timing.DELAYED:
-        props.append(f"timing => {c.timing.value};")
+    if c.timing is not Timing.DELAYED or "timing" in at:
+        props.append(_attr("timing", c.timing.value, at))
     if c.queue_size is not None:
-        props.append(f"queue_size => {c.queue_size};")
+        props.append(_attr("queue_size", str(c.queue_size), at))
     if c.overflow is not None:
-        props.append(f"overflow => {c.overflow.value};")
-    if c.transfer_ns:
-        props.append(f"transfer_time => {format_time(c.transfer_ns)};")
-    tail = f" {{ {' '.join(props)} }}" if props else ""
-    return f"    {c.src_process}.{c.src_port} -> {c.dst_process}.{c.dst_port}{tail};"
+        props.append(_attr("overflow", c.overflow.value, at))
+    if c.transfer_ns or "transfer_time" in at:
+        props.append(_attr("transfer_time", format_time(c.transfer_ns), at))
+    head = f"{c.src_process}.{c.src_port} -> {c.dst_process}.{c.dst_port}"
+    return _props(head, props, c.span, group="connections")
 
 
-def _mode(m: Mode) -> list[str]:
-    lines = [f"    {'initial ' if m.initial else ''}mode {m.name} is"]
+def _mode(m: Mode) -> Item:
+    items = []
     if m.processes is not None:
-        lines += _names("processes", m.processes, "      ")
+        items.append(_leaf(_wrap("processes", m.processes, 3),
+                           *(m.ref_spans.get(n) for n in m.processes)))
     if m.nodes:
-        lines += _names("nodes", (f"{p}.{n}" for p, n in m.nodes), "      ")
-    lines.append(f"    end {m.name};")
-    return lines
+        refs = [f"{p}.{n}" for p, n in m.nodes]
+        items.append(_leaf(_wrap("nodes", refs, 3), *(m.ref_spans.get(r) for r in refs)))
+    head = f"{'initial ' if m.initial else ''}mode {m.name} is"
+    return _block(head, f"end {m.name};", [m.span], _ordered(items), group="modes")
 
 
-def _flow(f: Flow) -> str:
+def _flow(f: Flow) -> Item:
     steps = ", ".join(
         f"{s.src_process}.{s.src_port} -> {s.dst_process}.{s.dst_port}" for s in f.steps
     )
-    tail = f" {{ latency => {format_time(f.latency_ns)}; }}" if f.latency_ns is not None else ""
-    return f"    flow {f.name} : {steps}{tail};"
+    props = []
+    if f.latency_ns is not None:
+        props.append(_attr("latency", format_time(f.latency_ns), f.attr_spans))
+    return _props(f"flow {f.name} : {steps}", props, f.span, group="flows")
 
 
-def _application(a: Application) -> str:
-    lines = [f"application {a.name} is"]
+def _application(a: Application) -> Item:
+    items: list[Item] = []
     if a.processes:
-        lines += _names("processes", a.processes, "  ")
-    if a.connections:
-        lines.append("  connections")
-        lines += [_connection(c) for c in a.connections]
+        items.append(_leaf(_wrap("processes", a.processes, 1),
+                           *(a.process_spans.get(n) for n in a.processes)))
+    items += [_connection(c) for c in a.connections]
     for b in a.bindings:
         if b.processes is None:
-            lines.append(f"  on {b.processor};")
+            items.append(_leaf(f"on {b.processor};", b.span))
         else:
-            lines += _names(f"on {b.processor} (", b.processes, "  ")
-            lines[-1] = lines[-1][:-1].replace("( ", "(", 1) + ");"
-    if a.modes:
-        lines.append("  modes")
-        for m in a.modes:
-            lines += _mode(m)
-    if a.flows:
-        lines.append("  flows")
-        lines += [_flow(f) for f in a.flows]
-    lines.append(f"end {a.name};")
-    return "\n".join(lines) + "\n"
+            items.append(_leaf(_wrap(f"on {b.processor} (", b.processes, 1, ");"), b.span))
+    items += [_mode(m) for m in a.modes]
+    items += [_flow(f) for f in a.flows]
+    return _block(f"application {a.name} is", f"end {a.name};", [a.span],
+                  _with_keywords(_ordered(items)))
 
 
-__all__ = ["Scheduling", "format_system"]
+def _string(s: str) -> str:
+    return f'"{s}"'
+
+
+# --- placing comments -----------------------------------------------------------------
+
+
+def _extent(item: Item, layout: Layout) -> tuple[Pos, Pos]:
+    starts = [(a.line, a.col) for a in item.anchors]
+    return min(starts), max(layout.end_of(s) for s in starts)
+
+
+def _attach(owner: Item, comments: list[Comment], layout: Layout, top: bool = False) -> None:
+    """Give each comment (all inside ``owner``, in source order) its place among
+    ``owner``'s children; recurse into children with a body. See the module docstring."""
+    kids = owner.children
+    placed = [(_extent(k, layout), k) for k in kids if k.anchors]
+    inner: dict[int, list[Comment]] = {}
+    head_line = owner.anchors[0].line if owner.anchors and not top else -1
+    for c in comments:
+        p = c.pos
+        host = next((k for (s, e), k in placed if s <= p < e), None)
+        if host is not None:
+            if host.is_block:
+                inner.setdefault(id(host), []).append(c)
+            else:
+                host.leading.append(c)
+            continue
+        nxt = next((k for (s, _), k in placed if s > p), None)
+        if c.trailing:
+            prev = [(e, k) for (_, e), k in placed if e <= p]
+            if prev and _end_line(prev[-1][0]) == c.line and prev[-1][1].trailing is None:
+                prev[-1][1].trailing = c
+                continue
+            if c.line == head_line and owner.head_comment is None and not prev:
+                owner.head_comment = c
+                continue
+            j = kids.index(nxt) if nxt is not None else len(kids)
+            if (j > 0 and kids[j - 1].keyword and kids[j - 1].trailing is None
+                    and (nxt is None or not nxt.leading)):
+                kids[j - 1].trailing = c
+                continue
+        if nxt is not None:
+            nxt.leading.append(c)
+        else:
+            owner.closing.append(c)
+    for k in kids:
+        if id(k) in inner:
+            _attach(k, inner[id(k)], layout)
+
+
+def _end_line(end: Pos) -> int:
+    """The line of a construct's last character, from the position just past it."""
+    return end[0]
+
+
+def _blanks(items: list[Item], layout: Layout, after: Pos = (0, 0)) -> None:
+    """Mark the items (and keyword lines) that a blank line precedes in the source."""
+    for i, it in enumerate(items):
+        if not it.anchors:
+            continue
+        anchor, end = _extent(it, layout)
+        start = layout.outer_start(anchor, after)
+        if start < anchor and i and items[i - 1].keyword:
+            # the blank line before `connections` belongs to the keyword line
+            items[i - 1].blank = layout.blank_before(start)
+            it.blank = layout.blank_before(anchor)
+        else:
+            it.blank = layout.blank_before(start)
+        _blanks(it.children, layout, anchor)
+        after = end
+
+
+# --- rendering ------------------------------------------------------------------------
+
+# (depth, code, trailing comment) or None for a blank line
+_Line = tuple[int, str, str | None] | None
+
+
+def _has_comments(item: Item) -> bool:
+    return bool(item.head_comment or item.closing or any(
+        k.leading or k.trailing or _has_comments(k) for k in item.children))
+
+
+def _render(item: Item, depth: int, sep: str, out: list[_Line], *, first_blank: bool,
+            after_first: bool) -> None:
+    """Append ``item``'s lines. ``first_blank``: a blank line must precede it;
+    ``after_first``: something precedes it in its block (a source blank line may be kept)."""
+    depth += item.indent
+    for c in item.leading:
+        if first_blank or (after_first and c.blank_before):
+            out.append(None)
+        out.append((depth, c.text, None))
+        first_blank, after_first = False, True
+    if first_blank or (after_first and item.blank):
+        out.append(None)
+    tail = item.trailing.text if item.trailing else None
+    one = item.text if not item.is_block else item.flat if not _has_comments(item) else None
+    if one is not None:
+        lines = one.split("\n")
+        for ln in lines[:-1]:
+            out.append((depth, ln, None))
+        out.append((depth, lines[-1] + sep, tail))
+        return
+    out.append((depth, item.text, item.head_comment.text if item.head_comment else None))
+    n = len(item.children)
+    for i, k in enumerate(item.children):
+        _render(k, depth + 1, item.sep if i < n - 1 else "", out,
+                first_blank=False, after_first=i > 0)
+    for j, c in enumerate(item.closing):
+        if c.blank_before and (n or j):
+            out.append(None)
+        out.append((depth + 1, c.text, None))
+    out.append((depth, (item.close or "") + sep, tail))
+
+
+def _join(lines: list[_Line]) -> str:
+    """The text, with the trailing comments of consecutive lines (same depth) aligned two
+    columns after the longest code among them."""
+    col: dict[int, int] = {}
+    run: list[tuple[int, int]] = []  # (line index, code width)
+
+    def flush() -> None:
+        width = max((w for _, w in run), default=0)
+        for i, _ in run:
+            col[i] = width + 2
+        run.clear()
+
+    prev_depth = -1
+    for i, ln in enumerate(lines):
+        if ln is None or ln[2] is None or ln[0] != prev_depth:
+            flush()
+        if ln is not None and ln[2] is not None:
+            run.append((i, len(_INDENT) * ln[0] + len(ln[1])))
+        prev_depth = ln[0] if ln is not None else -1
+    flush()
+    out: list[str] = []
+    for i, ln in enumerate(lines):
+        if ln is None:
+            out.append("")
+            continue
+        depth, code, comment = ln
+        text = _INDENT * depth + code
+        if comment is not None:
+            text = text.ljust(col[i]) + comment
+        out.append(text)
+    return "\n".join(out) + "\n" if out else ""
+
+
+__all__ = ["Item", "Scheduling", "format_system"]

@@ -69,6 +69,8 @@ class Processor:
     context_switch_ns: int = 0
     dispatch_overhead_ns: int = 0
     span: Span = field(default=NO_SPAN, compare=False)
+    # Where each attribute was written (as for Process.attr_spans).
+    attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -81,6 +83,7 @@ class Port:
     overflow: Overflow | None = None
     span: Span = field(default=NO_SPAN, compare=False)
     type_span: Span = field(default=NO_SPAN, compare=False)
+    attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,6 +107,7 @@ class Process:
     priority: int | None = None
     criticality: int | None = None
     span: Span = field(default=NO_SPAN, compare=False)
+    # Where each attribute was written: attribute name -> span of ``name => value;``.
     attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
 
     @property
@@ -149,6 +153,7 @@ class Connection:
     overflow: Overflow | None = None
     transfer_ns: int = 0
     span: Span = field(default=NO_SPAN, compare=False)
+    attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
 
     @property
     def label(self) -> str:
@@ -196,6 +201,7 @@ class Flow:
     steps: tuple[FlowStep, ...]
     latency_ns: int | None = None
     span: Span = field(default=NO_SPAN, compare=False)
+    attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -238,6 +244,7 @@ class System:
     applications: tuple[Application, ...] = ()
     imports: tuple[str, ...] = ()
     path: str = field(default="<model>", compare=False)
+    import_spans: tuple[Span, ...] = field(default=(), compare=False)
 
     def process(self, name: str) -> Process | None:
         for p in self.processes:

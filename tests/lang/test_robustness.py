@@ -151,7 +151,7 @@ def test_usage_errors(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_fmt_check_and_in_place(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     src = tmp_path / "m.mh"
-    src.write_bytes(GOTO)
+    src.write_bytes(GOTO.replace(b"  period => 500 ms;", b"  period =>   500 ms;"))
     assert main(["fmt", "--check", str(src)]) == 1
     assert "would be reformatted" in capsys.readouterr().out
     assert main(["fmt", "-i", str(src)]) == 0
