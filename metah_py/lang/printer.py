@@ -55,10 +55,12 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 from metah_py.diagnostics import Span
+from metah_py.lang import printer_synth
 from metah_py.lang.source import Comment, Layout, Pos
 from metah_py.lang.times import format_time
 from metah_py.model import (
     Application,
+    Choice,
     Connection,
     ExecTime,
     Flow,
@@ -248,7 +250,9 @@ def _exec(t: ExecTime) -> str:
 def _process_attrs(p: Process) -> list[Item]:
     at = p.attr_spans
     attrs: list[Item] = []
-    if p.period_ns is not None:
+    if p.period_domain is not None:
+        attrs.append(_attr("period", printer_synth.period_domain(p.period_domain), at))
+    elif p.period_ns is not None:
         attrs.append(_attr("period", format_time(p.period_ns), at))
     if p.deadline_ns is not None:
         attrs.append(_attr("deadline", format_time(p.deadline_ns), at))
@@ -260,7 +264,9 @@ def _process_attrs(p: Process) -> list[Item]:
         nodes = [_leaf(f"{n.name} => {_exec(n.time)}", n.span) for n in p.nodes]
         flat = _wrap("nodes => (", [n.text for n in nodes], 1, ");", hang=" " * 10)
         attrs.append(_block("nodes => (", ");", [at.get("nodes")], nodes, flat=flat, sep=","))
-    if p.priority is not None:
+    if p.priority_free:
+        attrs.append(_attr("priority", "free", at))
+    elif p.priority is not None:
         attrs.append(_attr("priority", str(p.priority), at))
     if p.criticality is not None:
         attrs.append(_attr("criticality", str(p.criticality), at))
@@ -332,11 +338,28 @@ def _flow(f: Flow) -> Item:
     return _props(f"flow {f.name} : {steps}", props, f.span, group="flows")
 
 
+def _choice(c: Choice) -> Item:
+    options = []
+    for o in c.options:
+        items = []
+        if o.processes:
+            items.append(_leaf(_wrap("processes", o.processes, 3),
+                               *(o.ref_spans.get(n) for n in o.processes)))
+        if o.nodes:
+            refs = [f"{p}.{n}" for p, n in o.nodes]
+            items.append(_leaf(_wrap("nodes", refs, 3), *(o.ref_spans.get(r) for r in refs)))
+        items.append(_leaf(f"quality => {o.quality_text};"))
+        options.append(_block(f"option {o.name} is", f"end {o.name};", [o.span],
+                              _ordered(items)))
+    return _block(f"choice {c.name} is", f"end {c.name};", [c.span], options)
+
+
 def _application(a: Application) -> Item:
     items: list[Item] = []
     if a.processes:
         items.append(_leaf(_wrap("processes", a.processes, 1),
                            *(a.process_spans.get(n) for n in a.processes)))
+    items += [_choice(c) for c in a.choices]
     items += [_connection(c) for c in a.connections]
     for b in a.bindings:
         if b.processes is None:
@@ -345,6 +368,10 @@ def _application(a: Application) -> Item:
             items.append(_leaf(_wrap(f"on {b.processor} (", b.processes, 1, ");"), b.span))
     items += [_mode(m) for m in a.modes]
     items += [_flow(f) for f in a.flows]
+    items += [_leaf(printer_synth.harmonic(h), h.span) for h in a.harmonic]
+    items += [_leaf(printer_synth.constant(c), c.span) for c in a.constants]
+    items += [_leaf(printer_synth.parameter(p), p.span) for p in a.parameters]
+    items += [_leaf(printer_synth.constraint(c), c.span) for c in a.constraints]
     return _block(f"application {a.name} is", f"end {a.name};", [a.span],
                   _with_keywords(_ordered(items)))
 

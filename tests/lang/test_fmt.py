@@ -24,6 +24,7 @@ from metah_py.lang.source import COMMENT_OR_STRING
 from metah_py.model import System
 from tests.conftest import ROOT
 from tests.lang.strategies import systems
+from tests.lang.test_synth_syntax import MODEL as SYNTH_MODEL
 
 EXAMPLES = int(os.environ.get("METAH_HYPOTHESIS_EXAMPLES", "60"))
 MODELS = sorted((ROOT / "models").glob("**/*.mh"))
@@ -56,14 +57,11 @@ _COMMENT_TEXT = st.text(st.characters(blacklist_categories=("Cc", "Cs"),
                         max_size=12)
 
 
-@st.composite
-def commented(draw: st.DrawFn) -> tuple[System, str]:
-    """A random model's text with comments (and blank lines) at random boundaries."""
-    system = draw(systems())
-    text = format_system(system)
+def sprinkle(draw: st.DrawFn, text: str) -> str:
+    """``text`` with comments (and blank lines) at random token boundaries."""
     points = sorted({m.start() for m in _BOUNDARY.finditer(text)})
     if not points:
-        return system, text
+        return text
     chosen = sorted(draw(st.lists(st.sampled_from(points), max_size=25)))
     out, last = [], 0
     for k, at in enumerate(chosen):
@@ -74,7 +72,14 @@ def commented(draw: st.DrawFn) -> tuple[System, str]:
                     "blank": f"\n\n{body}\n", "blank_after": f" {body}\n\n"}[style])
         last = at
     out.append(text[last:])
-    return system, "".join(out)
+    return "".join(out)
+
+
+@st.composite
+def commented(draw: st.DrawFn) -> tuple[System, str]:
+    """A random model's text with comments (and blank lines) at random boundaries."""
+    system = draw(systems())
+    return system, sprinkle(draw, format_system(system))
 
 
 @settings(max_examples=EXAMPLES, deadline=None)
@@ -84,6 +89,16 @@ def test_fmt_keeps_comments_and_model(case: tuple[System, str]) -> None:
     once = fmt(text)
     assert comments(once) == comments(text), once
     assert model(once) == system
+    assert fmt(once) == once
+
+
+@settings(max_examples=max(10, EXAMPLES // 3), deadline=None)
+@given(st.data())
+def test_fmt_keeps_comments_around_synthesis_syntax(data: st.DataObject) -> None:
+    text = sprinkle(data.draw, SYNTH_MODEL)
+    once = fmt(text)
+    assert comments(once) == comments(text), once
+    assert model(once) == model(SYNTH_MODEL)
     assert fmt(once) == once
 
 
