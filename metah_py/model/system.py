@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 
 from metah_py.diagnostics import NO_SPAN, Span
+from metah_py.model.synth import Choice, Constant, Constraint, Harmonic, Parameter, PeriodDomain
 
 
 class Scheduling(StrEnum):
@@ -69,6 +70,8 @@ class Processor:
     context_switch_ns: int = 0
     dispatch_overhead_ns: int = 0
     span: Span = field(default=NO_SPAN, compare=False)
+    # Where each attribute was written (as for Process.attr_spans).
+    attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -81,6 +84,7 @@ class Port:
     overflow: Overflow | None = None
     span: Span = field(default=NO_SPAN, compare=False)
     type_span: Span = field(default=NO_SPAN, compare=False)
+    attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,7 +108,18 @@ class Process:
     priority: int | None = None
     criticality: int | None = None
     span: Span = field(default=NO_SPAN, compare=False)
+    # Where each attribute was written: attribute name -> span of ``name => value;``.
     attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
+    period_domain: PeriodDomain | None = None
+    """A free period (``one of (...)`` or a range): ``period_ns`` is then ``None`` and
+    ``metah synthesize`` chooses it."""
+    priority_free: bool = False
+    """``priority => free;``: ``metah synthesize`` chooses the priority."""
+
+    @property
+    def is_free(self) -> bool:
+        """The period or the priority is left to ``metah synthesize``."""
+        return self.period_domain is not None or self.priority_free
 
     @property
     def effective_deadline_ns(self) -> int | None:
@@ -149,6 +164,7 @@ class Connection:
     overflow: Overflow | None = None
     transfer_ns: int = 0
     span: Span = field(default=NO_SPAN, compare=False)
+    attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
 
     @property
     def label(self) -> str:
@@ -198,6 +214,7 @@ class Flow:
     steps: tuple[FlowStep, ...]
     latency_ns: int | None = None
     span: Span = field(default=NO_SPAN, compare=False)
+    attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
     age_ns: int | None = None
 
 
@@ -211,6 +228,19 @@ class Application:
     flows: tuple[Flow, ...] = ()
     span: Span = field(default=NO_SPAN, compare=False)
     process_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
+    # Synthesis (docs/synthesis.md): all empty in a fully determined model.
+    harmonic: tuple[Harmonic, ...] = ()
+    constants: tuple[Constant, ...] = ()
+    parameters: tuple[Parameter, ...] = ()
+    constraints: tuple[Constraint, ...] = ()
+    choices: tuple[Choice, ...] = ()
+
+    @property
+    def members(self) -> tuple[str, ...]:
+        """Every process that may belong to the application: ``processes``, then the
+        processes of the choices' options in declaration order."""
+        extra = tuple(p for c in self.choices for o in c.options for p in o.processes)
+        return self.processes + extra
 
     def processor_of(self, process: str) -> str | None:
         """The processor a process is bound to: an explicit ``on CPU (p)`` wins over a
@@ -241,6 +271,7 @@ class System:
     applications: tuple[Application, ...] = ()
     imports: tuple[str, ...] = ()
     path: str = field(default="<model>", compare=False)
+    import_spans: tuple[Span, ...] = field(default=(), compare=False)
 
     def process(self, name: str) -> Process | None:
         for p in self.processes:

@@ -76,7 +76,8 @@ def load(name: str) -> System:
 
 def test_under_sampled_event_queue_oldest_event_bounds_latency(
         capsys: pytest.CaptureFixture[str]) -> None:
-    _, doc = analyze(capsys, "under_sampled_events.mh")
+    rc, doc = analyze(capsys, "under_sampled_events.mh")
+    assert rc == 3 and doc["verdict"]["reasons"][0]["kind"] == "flow_latency_violated"
     (conn,) = cpu0(doc)["connections"]
     assert (conn["min_age_ns"], conn["max_age_ns"], conn["ages_exact"]) == (
         50 * MS, 200 * MS, True)  # was 50 .. 50 "exact"
@@ -102,7 +103,8 @@ def test_let_slots_follow_the_deadline(capsys: pytest.CaptureFixture[str]) -> No
 
 def test_startup_backlog_overflows_a_queue_of_one(capsys: pytest.CaptureFixture[str]
                                                   ) -> None:
-    _, doc = analyze(capsys, "startup_backlog.mh")
+    rc, doc = analyze(capsys, "startup_backlog.mh")
+    assert rc == 3  # overflow => error
     delayed, sampled = cpu0(doc)["connections"]
     assert (delayed["queue_needed"], delayed["startup_backlog"]) == (3, 3)  # was 1
     assert delayed["queue_exact"] is True and delayed["overflow"] is True
@@ -114,7 +116,9 @@ def test_startup_backlog_overflows_a_queue_of_one(capsys: pytest.CaptureFixture[
 
 
 def test_immediate_pair_age_and_reaction(capsys: pytest.CaptureFixture[str]) -> None:
-    _, doc = analyze(capsys, "immediate_pair.mh")
+    rc, doc = analyze(capsys, "immediate_pair.mh")
+    kinds = [(r["kind"], r["subject"]) for r in doc["verdict"]["reasons"]]
+    assert rc == 3 and kinds == [("flow_latency_violated", "tight")]
     fresh, tight = cpu0(doc)["flows"]
     assert (fresh["min_age_ns"], fresh["max_age_ns"]) == (2 * MS, 2 * MS)  # was 2 .. 13
     assert (fresh["min_reaction_ns"], fresh["reaction_ns"]) == (2 * MS, 12 * MS)
@@ -137,3 +141,22 @@ def test_immediate_chain_beats_delayed(capsys: pytest.CaptureFixture[str]) -> No
         (f,) = cpu0(imm if name.startswith("imm") else let)["flows"]
         assert obs.flows[0].age_max == f["max_age_ns"]
         assert obs.flows[0].reaction_sup == f["reaction_ns"]
+
+
+def test_age_requirement_gates_the_verdict(capsys: pytest.CaptureFixture[str],
+                                           tmp_path: Path) -> None:
+    text = (CASES / "delayed_chain.mh").read_text(encoding="utf-8").replace(
+        "c.o -> d.i;\nend chain;", "c.o -> d.i { latency => 50 ms; age => 30 ms; };\n"
+        "end chain;")
+    path = tmp_path / "aged.mh"
+    path.write_text(text, encoding="utf-8")
+    rc = main(["analyze", str(path), "--format", "json"])
+    doc = json.loads(capsys.readouterr()[0])
+    (flow,) = cpu0(doc)["flows"]
+    assert (flow["latency_met"], flow["age_met"], flow["met"]) == (True, False, False)
+    assert rc == 3
+    (reason,) = doc["verdict"]["reasons"]
+    assert reason["kind"] == "flow_age_violated"
+    assert "data age up to 38 ms exceeds the required 30 ms" in reason["message"]
+    rc = main(["fmt", str(path)])
+    assert rc == 0 and "{ latency => 50 ms; age => 30 ms; }" in capsys.readouterr()[0]
