@@ -99,13 +99,19 @@ def _lam_u(a: Sequence[int], b: Sequence[int], periods: Sequence[int]
 def fp_level_limit(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
                    deadline: int, rank: int, *, cap: Fraction | None = None,
                    lower: Fraction = Fraction(0), max_points: int = DEFAULT_MAX_POINTS,
-                   max_jobs: int = DEFAULT_MAX_JOBS) -> ParamLimit:
+                   max_jobs: int = DEFAULT_MAX_JOBS,
+                   prune_above: int = PRUNE_ABOVE_POINTS) -> ParamLimit:
     """Largest ``lam`` for which the task at ``rank`` meets its deadline (see module doc).
 
     ``a``, ``b``, ``periods`` are in priority order (index = rank).  ``cap``, if given, is
     an upper bound the caller already knows (the result is ``min(exact, cap)``, reported
     as BOUNDED with ``point_ns=None`` when the cap binds); it prunes work.  A limit below
     ``lower`` is reported INFEASIBLE.
+
+    Constrained levels whose sweep would visit more than ``prune_above`` points use the
+    reduced point set (:func:`fp_level_limit_pruned`) when its premise is verified at the
+    answer; otherwise (and always for smaller levels) the exact sweep.  The result is the
+    sweep's in every case.
     """
     if a[rank] == 0 and b[rank] == 0:
         # the job has no work: it completes at release whatever lam is
@@ -113,8 +119,11 @@ def fp_level_limit(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
     res = None
     if deadline <= periods[rank] and a[rank] > 0:
         hp = [j for j in range(rank) if a[j] or b[j]]
-        if sum(-(-deadline // periods[j]) for j in hp) > PRUNE_ABOVE_POINTS:
+        if sum(-(-deadline // periods[j]) for j in hp) > prune_above:
             res = fp_level_limit_pruned(a, b, periods, deadline, rank, cap=cap, lower=lower)
+            if res is not None and not _pruned_is_exact(res, a, b, periods, rank, cap,
+                                                            lower):
+                res = None  # premise not verified: the exact sweep decides
     if res is None:
         res = _fp_level_limit(a, b, periods, deadline, rank, cap, lower, max_points, max_jobs)
     if res.status is LimitStatus.INFEASIBLE and b[rank] == 0 and lower <= 0:
@@ -238,12 +247,9 @@ def fp_level_limit_pruned(a: Sequence[int], b: Sequence[int], periods: Sequence[
     """
     r = rank
     hp = [j for j in range(r) if a[j] or b[j]]
-    points = {deadline}
-    for j in reversed(hp):  # lowest-priority interferer first, as in the recursion
-        tj = periods[j]
-        points |= {t // tj * tj for t in points}
-        if len(points) > max_points:
-            return None
+    points = _reduced_points(periods, hp, deadline, max_points)
+    if points is None:
+        return None
     best: tuple[int, int] | None = None  # (num, den) with den > 0
     best_t: int | None = None
     for t in sorted(p for p in points if p > 0):
@@ -263,6 +269,68 @@ def fp_level_limit_pruned(a: Sequence[int], b: Sequence[int], periods: Sequence[
     if value < lower:
         return ParamLimit(LimitStatus.INFEASIBLE, None, best_t, 0)
     return ParamLimit(LimitStatus.BOUNDED, value, best_t, 0)
+
+
+def _reduced_points(periods: Sequence[int], hp: Sequence[int], t: int,
+                    max_points: int) -> set[int] | None:
+    """``P_{i-1}(t)`` of Bini & Buttazzo (2004) over the interferers ``hp`` (priority
+    order), or ``None`` past ``max_points``."""
+    points = {t}
+    for j in reversed(hp):  # lowest-priority interferer first, as in the recursion
+        tj = periods[j]
+        points |= {p // tj * tj for p in points}
+        if len(points) > max_points:
+            return None
+    return points
+
+
+def _pruned_is_exact(res: ParamLimit, a: Sequence[int], b: Sequence[int],
+                     periods: Sequence[int], rank: int, cap: Fraction | None,
+                     lower: Fraction, max_points: int = PRUNED_MAX_POINTS) -> bool:
+    """Is the reduced-point answer ``res`` the exact (sweep) answer?
+
+    The reduced set is a subset of the scheduling points, so its limit ``v`` is never
+    above the exact one; it equals it when every higher-priority level ``j`` completes
+    its first job within its period (``W_j(t) <= t`` for some ``t <= T_j``) for ``lam``
+    just above ``v``: that is Bini & Buttazzo's premise (their theorem characterises a
+    task set whose higher-priority tasks are schedulable with ``D <= T``). We verify it
+    with a *strict* witness ``W_j(t; v) < t`` at a reduced point of level ``j`` (a
+    reduced point is a scheduling point, so a witness there is a witness; strictness
+    carries it to ``lam`` slightly above ``v``). When the premise fails at ``v`` the
+    exact limit may be larger (``tests/analysis/test_pruned_points.py`` has such a
+    level), and the caller sweeps instead. An INFEASIBLE answer (the reduced test fails
+    at ``lower``) is exact when the premise holds at ``lower`` itself (non-strict).
+    """
+    if res.status is LimitStatus.BOUNDED and res.point_ns is None and cap is not None:
+        return True  # the caller's cap binds below the reduced limit, hence below the exact one
+    if res.status is LimitStatus.BOUNDED and res.value is not None:
+        num, den, strict = res.value.numerator, res.value.denominator, True
+    elif res.status is LimitStatus.INFEASIBLE:
+        num, den, strict = lower.numerator, lower.denominator, False
+    else:
+        return False
+    hp = [j for j in range(rank) if a[j] or b[j]]
+    budget = max_points
+    for k, j in enumerate(hp):
+        above = hp[:k]
+        points = _reduced_points(periods, above, periods[j], budget)
+        if points is None:
+            return False
+        budget -= len(points)
+        witness = False
+        for t in points:
+            big_a, big_b = a[j], b[j]
+            for i in above:
+                n = -(-t // periods[i])
+                big_a += n * a[i]
+                big_b += n * b[i]
+            demand, supply = big_a * num + big_b * den, t * den
+            if demand < supply or (not strict and demand == supply):
+                witness = True
+                break
+        if not witness:
+            return False
+    return True
 
 
 def _gt(an: int, ad: int, bn: int, bd: int) -> bool:
