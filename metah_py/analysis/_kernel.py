@@ -20,11 +20,34 @@ try:  # numpy comes with matplotlib; the pure-Python path is the fallback.
 except ImportError:  # pragma: no cover - exercised only without numpy
     _np = None
 
-__all__ = ["Demand"]
+__all__ = ["Budget", "BudgetExhausted", "Demand"]
 
 _LIMIT = 1 << 62
 _SHIFT = 96  # fixed-point bits of the utilization filter
 _NUMPY_MIN = 24  # below this many terms a Python loop is as fast
+
+
+class BudgetExhausted(Exception):
+    """Raised by :meth:`Budget.spend` when the allowance is used up (caught by the
+    analysis that set the budget, which then reports "not computed")."""
+
+
+class Budget:
+    """A deterministic allowance of demand evaluations for one advisory computation.
+
+    Counting evaluations instead of seconds keeps the output the same on every machine.
+    """
+
+    __slots__ = ("left", "limit")
+
+    def __init__(self, limit: int) -> None:
+        self.limit = limit
+        self.left = limit
+
+    def spend(self, n: int) -> None:
+        self.left -= n
+        if self.left < 0:
+            raise BudgetExhausted
 
 
 class Demand:
@@ -126,18 +149,25 @@ class Demand:
         return [-(-w // t) for t in self._periods[:k]]
 
     def fixed_point(self, w: int, base: int, k: int, limit: int | None,
-                    max_iterations: int) -> int | None:
+                    max_iterations: int, budget: Budget | None = None) -> int | None:
         """Least fixed point ``>= w`` of ``x = base + demand(x, k)``.
 
         ``w`` must not exceed the least fixed point (the iteration then climbs to it).
         Returns ``None`` if an iterate exceeds ``limit`` (proof that the fixed point does)
         and ``-1`` when ``max_iterations`` is reached (callers treat that pessimistically).
+        Every evaluation is charged to ``budget`` (:class:`BudgetExhausted` when it runs
+        out).
         """
-        for _ in range(max_iterations):
-            d = base + self(w, k)
-            if d == w:
-                return w
-            w = d
-            if limit is not None and w > limit:
-                return None
-        return -1
+        steps = 0
+        try:
+            for steps in range(1, max_iterations + 1):  # noqa: B007 - counted for the budget
+                d = base + self(w, k)
+                if d == w:
+                    return w
+                w = d
+                if limit is not None and w > limit:
+                    return None
+            return -1
+        finally:
+            if budget is not None:
+                budget.spend(steps)

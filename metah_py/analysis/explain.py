@@ -60,6 +60,12 @@ class Advice:
     """For fixed priority: does any fixed-priority order work (and which)?"""
     edf: EdfResult
     """Would EDF schedule the set as it is?"""
+    deadline_monotonic: bool | None = None
+    """Fixed priority with deadlines other than the periods and a policy other than
+    ``deadline_monotonic``: would deadline-monotonic priorities schedule the set (exact
+    test)? ``None`` when the question does not arise. DM is the optimal fixed-priority
+    order for constrained deadlines (Leung & Whitehead 1982), so when it is feasible it
+    is the advice to give before explicit priorities."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,25 +91,42 @@ def _miss(r: ResponseTime) -> Miss:
 
 
 def _cuts(sens: tuple[Sensitivity, ...]) -> tuple[WcetCut, ...]:
+    # A cut to 0 ns would mean deleting the process: never advice.
     cuts = [WcetCut(s.task, s.wcet_ns, s.max_wcet_ns, s.wcet_ns - s.max_wcet_ns)
-            for s in sens if s.max_wcet_ns is not None and s.max_wcet_ns < s.wcet_ns]
+            for s in sens if s.max_wcet_ns is not None and 0 < s.max_wcet_ns < s.wcet_ns]
     return tuple(sorted(cuts, key=lambda c: (c.cut_ns, c.task)))
 
 
-def explain(ts: TaskSet, *, advice: bool = True) -> Explanation:
-    """Exact verdict of ``ts`` under its policy, with advice when infeasible."""
+def explain(ts: TaskSet, *, advice: bool = True, cuts: bool = True,
+            scaling: Breakdown | None = None,
+            sensitivities: tuple[Sensitivity, ...] | None = None) -> Explanation:
+    """Exact verdict of ``ts`` under its policy, with advice when infeasible.
+
+    ``scaling`` and ``sensitivities``, when the caller has them already (the system
+    analysis computes both for the report), are reused instead of computed again; with
+    ``cuts=False`` the single-process cuts (a sensitivity analysis) are left out."""
     info = utilization_info(ts)
     edf = edf_demand_test(ts)
     if ts.policy is Policy.EDF:
         ok = edf.feasible
         adv = None
         if advice and not ok:
-            adv = Advice(edf_breakdown(ts), _cuts(edf_sensitivity(ts)), None, edf)
+            sens = sensitivities if sensitivities is not None else (
+                edf_sensitivity(ts) if cuts else ())
+            adv = Advice(scaling if scaling is not None else edf_breakdown(ts), _cuts(sens),
+                         None, edf)
         return Explanation(ts.policy, ok, info, None, edf, (), adv)
     rta = response_times(ts)
     ok = rta.schedulable
     misses = tuple(_miss(r) for r in rta.misses)
     adv = None
     if advice and not ok:
-        adv = Advice(fp_breakdown(ts), _cuts(fp_sensitivity(ts)), audsley(ts), edf)
+        dm = None
+        if ts.policy is not Policy.DEADLINE_MONOTONIC and any(
+                t.deadline_ns != t.period_ns for t in ts.tasks):
+            dm = response_times(ts.with_policy(Policy.DEADLINE_MONOTONIC)).schedulable
+        sens = sensitivities if sensitivities is not None else (
+            fp_sensitivity(ts) if cuts else ())
+        adv = Advice(scaling if scaling is not None else fp_breakdown(ts), _cuts(sens),
+                     audsley(ts), edf, dm)
     return Explanation(ts.policy, ok, info, rta, None, misses, adv)

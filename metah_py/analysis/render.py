@@ -16,12 +16,23 @@ from __future__ import annotations
 
 from metah_py.analysis.dataflow import BufferReport, FlowReport
 from metah_py.analysis.explain import Explanation
-from metah_py.analysis.report import ModeReport, ProcessorReport, SystemReport, window_ns
+from metah_py.analysis.report import (
+    ModeReport,
+    ProcessorReport,
+    ProcessReport,
+    ResponseKind,
+    SystemReport,
+    rate_monotonic_order,
+    window_ns,
+)
+from metah_py.analysis.scaling import LimitStatus
 from metah_py.analysis.verdict import Finding, describe, infeasibility_reason, pct
 from metah_py.lang.times import format_time
 from metah_py.model import Scheduling
 
-__all__ = ["pct", "policy_name", "render_text", "render_verdict", "verdict_sentence"]
+__all__ = ["breakdown_cell", "max_exec_cell", "pct", "policy_name", "render_text",
+           "render_verdict", "response_cell", "response_note", "slack_cell", "verdict_sentence",
+           "work_cap_note"]
 
 _POLICY = {
     Scheduling.RATE_MONOTONIC: "rate monotonic",
@@ -37,6 +48,64 @@ def policy_name(s: Scheduling) -> str:
 
 def _t(ns: int | None) -> str:
     return "unbounded" if ns is None else format_time(ns)
+
+
+def response_cell(x: ProcessReport) -> str:
+    """The response column: the value, ``<= D`` (EDF bound), ``not computed``, ``unbounded``."""
+    if x.response_kind is ResponseKind.DEADLINE_BOUND:
+        return f"<= {_t(x.response_time_ns)}"
+    if x.response_kind is ResponseKind.NOT_COMPUTED:
+        return "not computed"
+    return _t(x.response_time_ns)
+
+
+def slack_cell(x: ProcessReport) -> str:
+    if x.slack_ns is None:
+        return "-"
+    return (">= " if x.response_kind is ResponseKind.DEADLINE_BOUND else "") + _t(x.slack_ns)
+
+
+def max_exec_cell(x: ProcessReport) -> str:
+    if x.sensitivity_status == "not_computed":
+        return "not computed"
+    return "-" if x.max_execution_time_ns is None else _t(x.max_execution_time_ns)
+
+
+def breakdown_cell(p: ProcessorReport) -> str:
+    bd = p.breakdown
+    if bd.status is LimitStatus.CAP:
+        return "not computed (the exact search reached its work cap)"
+    return pct(bd.breakdown_utilization) + ("" if bd.exact else " (lower bound)")
+
+
+def work_cap_note(p: ProcessorReport) -> str | None:
+    """When breakdown or sensitivity stopped at a work cap: say so, and when to skip it."""
+    capped = [x.name for x in p.processes if x.sensitivity_status == "not_computed"]
+    parts = []
+    if p.breakdown.status is LimitStatus.CAP:
+        parts.append("the breakdown utilization")
+    if capped:
+        parts.append("the max exec of " + ", ".join(capped))
+    if not parts:
+        return None
+    return (f"Not computed: {' and '.join(parts)}: the exact search stopped at its work cap "
+            "(deadlines beyond the periods at high utilization make busy periods long). "
+            "The verdict and the response times are exact; use --no-sensitivity to skip "
+            "the per-process search.")
+
+
+def response_note(p: ProcessorReport) -> str | None:
+    """Why some responses are bounds or missing (``None`` when all were computed)."""
+    kinds = {x.response_kind for x in p.processes}
+    if ResponseKind.DEADLINE_BOUND in kinds:
+        return ("Responses marked <= are the deadlines: the exact response computation "
+                "stopped at its cap (too many jobs in the busy period), and the exact "
+                "processor-demand test proves every deadline is met.")
+    if ResponseKind.NOT_COMPUTED in kinds:
+        return ("Responses not computed: the exact computation stopped at its cap (too "
+                "many jobs or iterations); such processes are treated as missing their "
+                "deadlines.")
+    return None
 
 
 def verdict_sentence(p: ProcessorReport) -> str:
@@ -77,9 +146,9 @@ def _table(p: ProcessorReport) -> list[str]:
             x.name, _t(x.period_ns), _t(x.deadline_ns), _t(x.execution_time_ns),
             _t(x.effective_execution_time_ns),
             "-" if x.priority is None else str(x.priority),
-            _t(x.response_time_ns),
-            "-" if x.slack_ns is None else _t(x.slack_ns),
-            "-" if x.max_execution_time_ns is None else _t(x.max_execution_time_ns),
+            response_cell(x),
+            slack_cell(x),
+            max_exec_cell(x),
             "yes" if x.schedulable else "MISS",
         ])
     widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
@@ -100,9 +169,15 @@ def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
         jobs = ", ".join(f"{k} x {n}" for n, k in v.jobs)
         out.append(f"    jobs due by t = {_t(v.t_ns)} need {_t(v.demand_ns)} ({jobs}): "
                    f"{_t(v.excess_ns)} more than the time available")
+    kinds = {x.name: x.response_kind for x in p.processes}
     for m in e.misses:
         if m.response_ns is None:
-            out.append(f"    {m.task}: busy period unbounded (level utilization above 100%)")
+            if kinds.get(m.task) is ResponseKind.NOT_COMPUTED:
+                out.append(f"    {m.task}: response not computed (the busy-period iteration "
+                           "reached its cap; treated as a miss)")
+            else:
+                out.append(f"    {m.task}: busy period unbounded (level utilization above "
+                           "100%)")
             continue
         out.append(f"    {m.task} misses its deadline {_t(m.deadline_ns)} by "
                    f"{_t(m.lateness_ns)}: worst response {_t(m.response_ns)} "
@@ -123,7 +198,10 @@ def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
     for c in a.wcet_cuts:
         out.append(f"    or cut {c.task} alone from {_t(c.wcet_ns)} to "
                    f"{_t(c.max_wcet_ns)} (-{_t(c.cut_ns)})")
-    if a.audsley is not None and a.audsley.feasible and a.audsley.names:
+    if a.deadline_monotonic:
+        out.append("    or use deadline-monotonic priorities (scheduling => "
+                   "deadline_monotonic)")
+    elif a.audsley is not None and a.audsley.feasible and a.audsley.names:
         out.append("    or use explicit priorities (fixed_priority), highest first: "
                    + ", ".join(a.audsley.names))
     if p.policy is not Scheduling.EDF and a.edf.feasible:
@@ -166,10 +244,10 @@ def _flows(fs: tuple[FlowReport, ...]) -> list[str]:
 
 
 def _bounds(p: ProcessorReport) -> list[str]:
-    """The sufficient utilization bounds, as information (fixed priority, implicit
+    """The sufficient utilization bounds, as information (rate-monotonic order, implicit
     deadlines: Liu & Layland 1973; Bini, Buttazzo & Buttazzo 2003)."""
     u = p.utilization
-    if p.policy is Scheduling.EDF or not u.implicit_deadlines or not p.processes:
+    if not rate_monotonic_order(p) or not p.processes:
         return []
     ll = "met" if u.liu_layland_ok else "not met"
     hb = "met" if u.hyperbolic_ok else "not met"
@@ -181,12 +259,14 @@ def render_processor(p: ProcessorReport) -> list[str]:
     lines = [
         f"Processor {p.name} ({policy_name(p.policy)})",
         f"  Total utilization = {pct(p.utilization.utilization)}",
-        f"  Breakdown utilization = {pct(p.breakdown.breakdown_utilization)}"
-        + ("" if p.breakdown.exact else " (lower bound)"),
+        f"  Breakdown utilization = {breakdown_cell(p)}",
         f"  {verdict_sentence(p)}",
         "",
     ]
     lines += _table(p)
+    for note in (response_note(p), work_cap_note(p)):
+        if note is not None:
+            lines.append(f"  {note}")
     if p.breakdown.scaling_factor is not None:
         lines.append(f"  Scaling factor = {float(p.breakdown.scaling_factor):.6f} "
                      f"({p.breakdown.scaling_factor})")

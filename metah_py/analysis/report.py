@@ -2,13 +2,17 @@
 
 The JSON names are a contract (``docs/analysis.md``): utilizations are floats (fractions
 of 1), every time is an integer in ns, ``response_time_ns`` is null only when the busy
-period is unbounded, and a model without modes has one mode named ``default``.
+period is unbounded or its computation reached a cap on an infeasible processor
+(``response_time_kind`` says which), and a model without modes has one mode named
+``default``.
 """
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 from fractions import Fraction
+from itertools import pairwise
 from typing import Any
 
 from metah_py.analysis.breakdown import Breakdown
@@ -21,8 +25,23 @@ from metah_py.analysis.utilization import UtilizationInfo
 from metah_py.analysis.verdict import Verdict, combine, mode_verdict, verdict_json
 from metah_py.model import Scheduling
 
-__all__ = ["AppReport", "ModeReport", "ProcessReport", "ProcessorReport", "SystemReport",
-           "to_json"]
+__all__ = ["AppReport", "ModeReport", "ProcessReport", "ProcessorReport", "ResponseKind",
+           "SystemReport", "rate_monotonic_order", "to_json"]
+
+
+class ResponseKind(enum.StrEnum):
+    """What ``response_time_ns`` of a process is (JSON ``response_time_kind``)."""
+
+    COMPUTED = "computed"
+    """The worst-case response computed by the exact analysis."""
+    DEADLINE_BOUND = "deadline_bound"
+    """EDF: the response computation reached its cap, but the exact processor-demand
+    test proves every deadline met, so the deadline bounds the response (safe, maybe
+    pessimistic)."""
+    NOT_COMPUTED = "not_computed"
+    """The computation reached its cap on an infeasible processor (value null)."""
+    UNBOUNDED = "unbounded"
+    """The busy period is unbounded (level utilization above 1; value null)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,6 +67,11 @@ class ProcessReport:
     sensitivity_exact: bool
     detail: ResponseTime | EdfResponse
     """The analysis' own result (busy window, interference), for renderers that show more."""
+    response_kind: ResponseKind = ResponseKind.COMPUTED
+    sensitivity_status: str = "exact"
+    """``max_execution_time_ns`` is ``exact``, a verified ``lower_bound``, ``none`` (no
+    execution time makes the processor feasible), ``not_computed`` (the search reached
+    its work cap) or ``skipped`` (``--no-sensitivity``)."""
 
     @property
     def best_effective_ns(self) -> int:
@@ -124,6 +148,17 @@ class SystemReport:
         return self.verdict.ok
 
 
+def rate_monotonic_order(p: ProcessorReport) -> bool:
+    """Do the Liu & Layland and hyperbolic bounds apply: fixed priorities in
+    rate-monotonic order (shorter period never below a longer one) and implicit
+    deadlines? True for ``rate_monotonic``, for ``deadline_monotonic`` with implicit
+    deadlines, and for ``fixed_priority`` when the declared order happens to be RM."""
+    if p.policy is Scheduling.EDF or not p.utilization.implicit_deadlines:
+        return False
+    ranked = sorted(p.processes, key=lambda x: x.priority or 0)
+    return all(a.period_ns <= b.period_ns for a, b in pairwise(ranked))
+
+
 # --- JSON -----------------------------------------------------------------------------
 
 
@@ -149,9 +184,11 @@ def _process(p: ProcessReport) -> dict[str, Any]:
         "priority": p.priority,
         "declared_priority": p.declared_priority,
         "response_time_ns": p.response_time_ns,
+        "response_time_kind": p.response_kind.value,
         "slack_ns": p.slack_ns,
         "schedulable": p.schedulable,
         "max_execution_time_ns": p.max_execution_time_ns,
+        "max_execution_time_status": p.sensitivity_status,
     }
 
 
@@ -230,6 +267,7 @@ def _explanation(e: Explanation) -> dict[str, Any]:
                 for c in a.wcet_cuts
             ],
             "fixed_priority_order_exists": None if a.audsley is None else a.audsley.feasible,
+            "deadline_monotonic_feasible": a.deadline_monotonic,
             "fixed_priority_order": list(a.audsley.names)
             if a.audsley is not None and a.audsley.names else None,
             "edf_feasible": None if e.policy is Policy.EDF else a.edf.feasible,
@@ -257,6 +295,7 @@ def _processor(p: ProcessorReport) -> dict[str, Any]:
         "feasible": p.feasible,
         "liu_layland_bound": float(u.liu_layland_bound),
         "liu_layland_ok": u.liu_layland_ok,
+        "utilization_bounds_apply": rate_monotonic_order(p),
         "hyperbolic_ok": u.hyperbolic_ok,
         "context_switch_ns": p.context_switch_ns,
         "dispatch_overhead_ns": p.dispatch_overhead_ns,

@@ -33,7 +33,7 @@ import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from metah_py.analysis._kernel import Demand
+from metah_py.analysis._kernel import Budget, Demand
 from metah_py.analysis.taskset import Policy, TaskSet
 
 __all__ = [
@@ -160,7 +160,8 @@ class RtaResult:
 
 def level_schedulable(cost: int, period: int, deadline: int, demand: Demand, k: int,
                       start: int = 0, *, max_iterations: int = DEFAULT_MAX_ITERATIONS,
-                      max_jobs: int = DEFAULT_MAX_JOBS) -> tuple[bool, int]:
+                      max_jobs: int = DEFAULT_MAX_JOBS,
+                      budget: Budget | None = None) -> tuple[bool, int]:
     """Verdict-only exact test of one task whose higher-priority tasks are the first ``k``
     entries of ``demand``.
 
@@ -168,7 +169,8 @@ def level_schedulable(cost: int, period: int, deadline: int, demand: Demand, k: 
     reached from below, so an iterate past the deadline proves the miss).  Returns
     ``(schedulable, w0)`` where ``w0`` is the first job's completion when schedulable
     (a valid start for the next priority level), else 0.  ``start`` must be a lower bound
-    of ``w0``.  Caps yield ``False`` (pessimistic).
+    of ``w0``.  Caps yield ``False`` (pessimistic); every demand evaluation is charged
+    to ``budget`` (which raises :class:`~._kernel.BudgetExhausted` when used up).
     """
     if cost == 0:
         return True, 0  # a job without work completes at its release
@@ -179,14 +181,14 @@ def level_schedulable(cost: int, period: int, deadline: int, demand: Demand, k: 
     while True:
         limit = q * period + deadline
         if not checked and limit > (q + 1) * period:
-            r = demand.fixed_point(w, (q + 1) * cost, k, (q + 1) * period, max_iterations)
+            r = demand.fixed_point(w, (q + 1) * cost, k, (q + 1) * period, max_iterations, budget)
             if r is None:
                 if not demand.level_utilization_le_one(k, cost, period):
                     return False, 0
                 checked = True
-                r = demand.fixed_point(w, (q + 1) * cost, k, limit, max_iterations)
+                r = demand.fixed_point(w, (q + 1) * cost, k, limit, max_iterations, budget)
         else:
-            r = demand.fixed_point(w, (q + 1) * cost, k, limit, max_iterations)
+            r = demand.fixed_point(w, (q + 1) * cost, k, limit, max_iterations, budget)
         if r is None or r < 0 or r > limit:
             return False, 0
         if q == 0:

@@ -48,8 +48,12 @@ from metah_py.analysis.taskset import exact_ratio_sum
 
 __all__ = ["LimitStatus", "ParamLimit", "edf_limit", "fp_level_limit", "fp_level_limit_pruned"]
 
-DEFAULT_MAX_POINTS = 20_000_000
-DEFAULT_MAX_JOBS = 100_000
+DEFAULT_MAX_POINTS = 4_000_000
+"""Scheduling points one limit computation may visit (about 3 s): past it the answer is
+CAP ("not computed"), never a guess. Deadlines beyond the periods near full utilization
+(busy periods of many thousand jobs) are what reaches it."""
+DEFAULT_MAX_JOBS = 20_000
+"""Jobs of one level-i busy period the fixed-priority walk may visit."""
 PRUNE_ABOVE_POINTS = 50_000
 """Use the reduced scheduling-point set (Bini & Buttazzo 2004) when the plain sweep of a
 constrained-deadline level would visit more points than this (very disharmonic periods,

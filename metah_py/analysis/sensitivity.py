@@ -29,12 +29,17 @@ from dataclasses import dataclass
 from fractions import Fraction
 from functools import partial
 
-from metah_py.analysis._kernel import Demand
+from metah_py.analysis._kernel import Budget, BudgetExhausted, Demand
 from metah_py.analysis.rta import level_schedulable
 from metah_py.analysis.scaling import LimitStatus, ParamLimit, edf_limit
 from metah_py.analysis.taskset import Policy, Task, TaskSet, exact_ratio_sum
 
-__all__ = ["Sensitivity", "edf_sensitivity", "fp_sensitivity", "sensitivity"]
+__all__ = ["MAX_EVALUATIONS", "Sensitivity", "edf_sensitivity", "fp_sensitivity",
+           "sensitivity"]
+
+MAX_EVALUATIONS = 2_000_000
+"""Demand evaluations one fixed-priority sensitivity analysis (one processor) may spend:
+a few seconds. The 1000-task benchmark needs about 500,000."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -44,7 +49,8 @@ class Sensitivity:
     task: str
     wcet_ns: int
     status: LimitStatus
-    """BOUNDED, INFEASIBLE (not schedulable even with this wcet at 0) or CAP."""
+    """BOUNDED, INFEASIBLE (not schedulable even with this wcet at 0) or CAP (not
+    computed: a work cap was reached)."""
     max_wcet_ns: int | None
     """Largest feasible wcet (exact integer ns); ``None`` unless BOUNDED."""
     limiting_task: str | None
@@ -73,13 +79,20 @@ def _make(name: str, wcet: int, res: ParamLimit, limiting: str | None) -> Sensit
 
 
 def fp_sensitivity(ts: TaskSet, order: Sequence[int] | None = None,
-                   tasks: Sequence[str] | None = None) -> tuple[Sensitivity, ...]:
+                   tasks: Sequence[str] | None = None,
+                   max_evaluations: int | None = MAX_EVALUATIONS) -> tuple[Sensitivity, ...]:
     """Exact wcet sensitivity of every task (or of ``tasks``) under fixed priorities.
 
     Binary search over integer ns against the exact per-level test (feasibility is monotone
     in the wcet), own level first, then every lower-priority level that fails at the
     current candidate.  Upper bound: ``wcet_k + overhead_k <= D_k`` and total ``U <= 1``.
+
+    The searches of one call share ``max_evaluations`` demand evaluations (``None``: no
+    limit). Deadlines beyond the periods near full utilization make every test walk a
+    long busy period; once the allowance is spent, the remaining tasks get status CAP
+    (not computed) instead of the run taking minutes.
     """
+    budget = Budget(max_evaluations) if max_evaluations is not None else None
     order = ts.order if order is None else tuple(order)
     by_prio = [ts.tasks[i] for i in order]
     n = len(by_prio)
@@ -158,36 +171,41 @@ def fp_sensitivity(ts: TaskSet, order: Sequence[int] | None = None,
             if hint is not None and hint[0] <= x:
                 start = max(start, hint[1])
             ok, w0 = level_schedulable(cost, t.period_ns, t.deadline_ns, demand_for(x), r,
-                                       start)
+                                       start, budget=budget)
             if ok and (hint is None or hint[0] < x):
                 hints[r] = (x, w0)
             return ok
 
-        x = hi
-        floor_ok = tk.wcet_ns if first_bad == n else 0  # known feasible (unchanged set)
-        if x >= 0 and not level_ok(rk, x):
-            x = _search(partial(level_ok, rk), min(floor_ok, x - 1), x)
-            limiting = tk.name
-        # lowest priority first: the lowest levels usually bind, after which most
-        # higher levels pass the sufficient checks without a search
-        for r in range(n - 1, rk, -1):
-            if x < 0:
-                break
-            ti = by_prio[r]
-            s_r = suff.get(r)
-            if s_r is not None:
-                if x - tk.wcet_ns <= s_r:
-                    continue
-                # second sufficient point: the last release of k before D_r (one job of k
-                # fewer than at D_r); f(t) <= t there proves w <= t <= D_r.
-                t_star = ti.deadline_ns // tk.period_ns * tk.period_ns
-                if t_star >= base_w0[r] > 0 and base(t_star, r) + ti.cost_ns + (
-                        x - tk.wcet_ns) * (t_star // tk.period_ns) <= t_star:
-                    continue
-            if not level_ok(r, x):
-                lo = floor_ok if s_r is None else max(floor_ok, tk.wcet_ns + s_r)
-                x = _search(partial(level_ok, r), min(lo, x - 1), x)
-                limiting = ti.name
+        try:
+            x = hi
+            floor_ok = tk.wcet_ns if first_bad == n else 0  # known feasible (unchanged set)
+            if x >= 0 and not level_ok(rk, x):
+                x = _search(partial(level_ok, rk), min(floor_ok, x - 1), x)
+                limiting = tk.name
+            # lowest priority first: the lowest levels usually bind, after which most
+            # higher levels pass the sufficient checks without a search
+            for r in range(n - 1, rk, -1):
+                if x < 0:
+                    break
+                ti = by_prio[r]
+                s_r = suff.get(r)
+                if s_r is not None:
+                    if x - tk.wcet_ns <= s_r:
+                        continue
+                    # second sufficient point: the last release of k before D_r (one job of k
+                    # fewer than at D_r); f(t) <= t there proves w <= t <= D_r.
+                    t_star = ti.deadline_ns // tk.period_ns * tk.period_ns
+                    if t_star >= base_w0[r] > 0 and base(t_star, r) + ti.cost_ns + (
+                            x - tk.wcet_ns) * (t_star // tk.period_ns) <= t_star:
+                        continue
+                if not level_ok(r, x):
+                    lo = floor_ok if s_r is None else max(floor_ok, tk.wcet_ns + s_r)
+                    x = _search(partial(level_ok, r), min(lo, x - 1), x)
+                    limiting = ti.name
+        except BudgetExhausted:
+            out[tk.name] = Sensitivity(tk.name, tk.wcet_ns, LimitStatus.CAP, None, None, None,
+                                       exact=False)
+            continue
         if x < 0:
             out[tk.name] = Sensitivity(tk.name, tk.wcet_ns, LimitStatus.INFEASIBLE, None,
                                        limiting, None)
@@ -237,8 +255,9 @@ def edf_sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None
     return tuple(out)
 
 
-def sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None) -> tuple[Sensitivity, ...]:
+def sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None, *,
+                max_evaluations: int | None = MAX_EVALUATIONS) -> tuple[Sensitivity, ...]:
     """:func:`edf_sensitivity` or :func:`fp_sensitivity` according to ``ts.policy``."""
     if ts.policy is Policy.EDF:
         return edf_sensitivity(ts, tasks)
-    return fp_sensitivity(ts, tasks=tasks)
+    return fp_sensitivity(ts, tasks=tasks, max_evaluations=max_evaluations)

@@ -29,17 +29,19 @@ from metah_py.analysis.dataflow import (
     analyse_connection,
     analyse_flow,
 )
-from metah_py.analysis.edf_response import EdfResponse, edf_response_times
+from metah_py.analysis.edf_response import EdfResponse, EdfResponseStatus, edf_response_times
 from metah_py.analysis.explain import explain
 from metah_py.analysis.report import (
     AppReport,
     ModeReport,
     ProcessorReport,
     ProcessReport,
+    ResponseKind,
     SystemReport,
 )
-from metah_py.analysis.rta import ResponseTime
-from metah_py.analysis.sensitivity import sensitivity
+from metah_py.analysis.rta import ResponseStatus, ResponseTime
+from metah_py.analysis.scaling import LimitStatus
+from metah_py.analysis.sensitivity import MAX_EVALUATIONS, sensitivity
 from metah_py.analysis.taskset import Policy, Task, TaskSet
 from metah_py.model import Application, Connection, Mode, Process, Scheduling, System
 
@@ -61,6 +63,10 @@ class AnalysisConfig:
     """Analyse only these modes (``None``: all)."""
     sensitivity: bool = True
     advice: bool = True
+    sensitivity_evaluations: int = MAX_EVALUATIONS
+    """Work cap of the fixed-priority sensitivity search per processor (demand
+    evaluations; deterministic). Past it the remaining processes' max exec is "not
+    computed"."""
 
 
 DEFAULT_MODE = Mode("default", initial=True)
@@ -187,21 +193,44 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
                cfg: AnalysisConfig) -> ProcessorReport:
     cpu = system.processor_map()[cpu_name]
     bd = breakdown(ts)
-    sens = {s.task: s for s in sensitivity(ts)} if cfg.sensitivity else {}
-    why = explain(ts, advice=cfg.advice)
-    responses: dict[str, tuple[int | None, int | None, ResponseTime | EdfResponse]] = {}
+    sens_all = (sensitivity(ts, max_evaluations=cfg.sensitivity_evaluations)
+                if cfg.sensitivity else None)
+    sens = {s.task: s for s in sens_all} if sens_all is not None else {}
+    why = explain(ts, advice=cfg.advice, cuts=cfg.sensitivity, scaling=bd,
+                  sensitivities=sens_all)
+    responses: dict[str, tuple[int | None, int | None, ResponseTime | EdfResponse,
+                               ResponseKind]] = {}
     if ts.policy is Policy.EDF:
         for er in edf_response_times(ts).responses:
-            responses[er.task] = (er.response_ns, None, er)
+            if er.status is EdfResponseStatus.BOUNDED:
+                responses[er.task] = (er.response_ns, None, er, ResponseKind.COMPUTED)
+            elif er.status is EdfResponseStatus.UNBOUNDED:
+                responses[er.task] = (None, None, er, ResponseKind.UNBOUNDED)
+            elif why.schedulable:
+                # the exact demand test proves every deadline met: D bounds the response
+                responses[er.task] = (er.deadline_ns, None, er, ResponseKind.DEADLINE_BOUND)
+            else:
+                responses[er.task] = (None, None, er, ResponseKind.NOT_COMPUTED)
     else:
         assert why.rta is not None
         for r in why.rta.responses:
-            responses[r.task] = (r.response_ns, r.rank + 1, r)
+            kind = (ResponseKind.COMPUTED if r.status is ResponseStatus.BOUNDED
+                    else ResponseKind.UNBOUNDED if r.status is ResponseStatus.UNBOUNDED
+                    else ResponseKind.NOT_COMPUTED)
+            responses[r.task] = (r.response_ns, r.rank + 1, r, kind)
     processes = []
     for m, task in zip(members, ts.tasks, strict=True):
         p = m.process
-        resp, rank, detail = responses[task.name]
+        resp, rank, detail, kind = responses[task.name]
         s = sens.get(task.name)
+        if s is None:
+            sens_status = "skipped"
+        elif s.status is LimitStatus.CAP:
+            sens_status = "not_computed"
+        elif s.max_wcet_ns is None:
+            sens_status = "none"
+        else:
+            sens_status = "exact" if s.exact else "lower_bound"
         processes.append(ProcessReport(
             name=p.name,
             period_ns=task.period_ns,
@@ -219,6 +248,8 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
             max_execution_time_ns=None if s is None else s.max_wcet_ns,
             sensitivity_exact=True if s is None else s.exact,
             detail=detail,
+            response_kind=kind,
+            sensitivity_status=sens_status,
         ))
     return ProcessorReport(
         name=cpu_name,

@@ -114,11 +114,20 @@ def _t(ns: int | None) -> str:
 
 
 def pct(x: Fraction | None) -> str:
-    """``0.8354`` -> ``"83.5%"`` (exact, half-up)."""
+    """``0.8354`` -> ``"83.5%"`` (exact, half-up to one decimal). A value other than 1
+    that would round to ``100.0%`` gets more decimals (``99.99997%``, ``100.0004%``): at
+    the boundary of feasibility a rounded 100% would contradict the verdict."""
     if x is None:
         return "n/a"
-    tenths = (x * 1000 + Fraction(1, 2)).__floor__()
-    return f"{tenths // 10}.{tenths % 10}%"
+    digits = 1
+    while True:
+        scale = 10 ** (digits + 2)
+        units = (x * scale + Fraction(1, 2)).__floor__()
+        if x == 1 or units != scale or digits >= 9:
+            break
+        digits += 1
+    whole, frac = divmod(units, 10 ** digits)
+    return f"{whole}.{frac:0{digits}d}%"
 
 
 _POLICY = {
@@ -147,6 +156,9 @@ def infeasibility_reason(p: ProcessorReport) -> str:
     aud = e.advice.audsley if e.advice is not None else None
     if aud is not None and not aud.feasible:
         parts.append(f"infeasible under any fixed-priority order although utilization is {u}")
+    elif e.advice is not None and e.advice.deadline_monotonic:
+        parts.append(f"infeasible under {_POLICY[p.policy]} priorities, but "
+                     f"deadline-monotonic priorities are feasible")
     elif aud is not None:
         parts.append(f"infeasible under {_POLICY[p.policy]} priorities, but a feasible "
                      f"fixed-priority order exists")

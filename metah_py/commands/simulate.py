@@ -28,11 +28,12 @@ from pathlib import Path
 from typing import Any
 
 from metah_py import codes, exit_status
-from metah_py.analysis.render import policy_name
+from metah_py.analysis.render import policy_name, response_cell
 from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
 from metah_py.commands.common import EXIT_ERRORS, EXIT_OK, EXIT_USAGE, load_model, positive_time
 from metah_py.generate.timeline import (
     ProcessorRun,
+    check_summary,
     chrome_trace,
     estimated_jobs,
     gantt_svg,
@@ -186,8 +187,7 @@ def render_text(runs: list[ProcessorRun]) -> str:
             mean = None if st.mean_response_ns is None else math.floor(
                 st.mean_response_ns + Fraction(1, 2))
             rows.append([st.task, str(st.jobs), _t(st.max_response_ns), _t(mean),
-                         "unbounded" if a.response_time_ns is None
-                         else format_time(a.response_time_ns),
+                         response_cell(a),
                          format_time(a.deadline_ns),
                          str(st.misses) if not st.misses else f"{st.misses} MISS"])
         widths = [max(len(x[i]) for x in rows) for i in range(len(head))]
@@ -197,20 +197,10 @@ def render_text(runs: list[ProcessorRun]) -> str:
             lines.append("    " + "  ".join(cells).rstrip())
             if k == 0:
                 lines.append("    " + "  ".join("-" * w for w in widths))
-        chk = r.check
-        if not chk.ok:
-            lines.append("  Cross-check: FAILED -- " + "; ".join(chk.problems))
+        verdict = "OK" if r.check.ok else "FAILED"
+        if r.check.ok:
+            lines.append(f"  Cross-check: {check_summary(r)}: {verdict}")
         else:
-            rel = ("observed = analysed for every process (synchronous fixed priority, "
-                   "implicit deadlines)" if chk.expect_equal
-                   else "observed <= analysed for every process")
-            miss = ""
-            if r.synchronous and r.implicit_deadlines and res.horizon_ns >= \
-                    r.taskset.hyperperiod_ns:
-                miss = ("; deadline misses observed, as the analysis predicts"
-                        if res.misses else "; no deadline missed, as the analysis predicts")
-            elif res.misses:
-                miss = "; deadline misses observed"
-            lines.append(f"  Cross-check: {rel}{miss}: OK")
+            lines.append(f"  Cross-check: {verdict} -- {check_summary(r)}")
         lines.append("")
     return "\n".join(lines).rstrip() + "\n"

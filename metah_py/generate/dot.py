@@ -25,8 +25,15 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 from metah_py.analysis.dataflow import BufferReport, Sampling
-from metah_py.analysis.render import pct, policy_name, verdict_sentence
-from metah_py.analysis.report import ModeReport, ProcessorReport, ProcessReport, SystemReport
+from metah_py.analysis.render import pct, policy_name, response_cell, verdict_sentence
+from metah_py.analysis.report import (
+    ModeReport,
+    ProcessorReport,
+    ProcessReport,
+    ResponseKind,
+    SystemReport,
+)
+from metah_py.analysis.scaling import LimitStatus
 from metah_py.analysis.system import AnalysisConfig, analyse_system
 from metah_py.diagnostics import Diagnostics
 from metah_py.generate.dotgraph import Cluster, Edge, Graph, Node, render_graph
@@ -115,10 +122,12 @@ def _process_label(p: Process, pr: ProcessReport | None) -> str:
     lines = [p.name, f"T {_t(pr.period_ns)}   D {_t(pr.deadline_ns)}   "
                      f"C {_t(pr.effective_execution_time_ns)}"]
     prio = "" if pr.priority is None else f"   priority {pr.priority}"
-    if pr.schedulable:
+    if pr.response_kind is ResponseKind.DEADLINE_BOUND:
+        lines.append(f"R <= D (bound){prio}")
+    elif pr.schedulable:
         lines.append(f"R {_t(pr.response_time_ns)} <= D{prio}")
     else:
-        lines.append(f"MISS: R {_t(pr.response_time_ns)} > D {_t(pr.deadline_ns)}{prio}")
+        lines.append(f"MISS: R {response_cell(pr)} > D {_t(pr.deadline_ns)}{prio}")
     if pr.offset_ns:
         lines.append(f"offset {_t(pr.offset_ns)}")
     return "\n".join(lines)
@@ -128,7 +137,8 @@ def _cpu_label(cpu: ProcessorReport) -> str:
     return "\n".join([
         f"Processor {cpu.name} ({policy_name(cpu.policy)})",
         f"Total utilization = {pct(cpu.utilization.utilization)}   "
-        f"Breakdown utilization = {pct(cpu.breakdown.breakdown_utilization)}",
+        "Breakdown utilization = " + ("not computed" if cpu.breakdown.status is LimitStatus.CAP
+                                      else pct(cpu.breakdown.breakdown_utilization)),
         verdict_sentence(cpu),
     ])
 

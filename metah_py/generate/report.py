@@ -17,13 +17,24 @@ from typing import Any
 from markupsafe import Markup
 
 from metah_py import __version__
-from metah_py.analysis.render import pct, policy_name, render_processor, verdict_sentence
+from metah_py.analysis.render import (
+    breakdown_cell,
+    max_exec_cell,
+    pct,
+    policy_name,
+    render_processor,
+    response_cell,
+    response_note,
+    slack_cell,
+    verdict_sentence,
+    work_cap_note,
+)
 from metah_py.analysis.report import ModeReport, ProcessorReport, SystemReport
 from metah_py.analysis.verdict import Finding, describe
 from metah_py.generate.dot import architecture_graph
 from metah_py.generate.dotgraph import render_graph
 from metah_py.generate.templates import html_environment
-from metah_py.generate.timeline import ProcessorRun, gantt_svg
+from metah_py.generate.timeline import ProcessorRun, check_summary, gantt_svg
 from metah_py.lang.times import format_time
 from metah_py.model import Mode, System
 
@@ -98,9 +109,9 @@ def _processor(p: ProcessorReport, run: ProcessorRun | None) -> dict[str, Any]:
             "name": x.name, "period": _t(x.period_ns), "deadline": _t(x.deadline_ns),
             "exec": _t(x.execution_time_ns), "effective": _t(x.effective_execution_time_ns),
             "priority": "-" if x.priority is None else str(x.priority),
-            "response": _t(x.response_time_ns),
-            "slack": "-" if x.slack_ns is None else _t(x.slack_ns),
-            "max_exec": "-" if x.max_execution_time_ns is None else _t(x.max_execution_time_ns),
+            "response": response_cell(x),
+            "slack": slack_cell(x),
+            "max_exec": max_exec_cell(x),
             "observed": "-" if st is None or st.max_response_ns is None
             else _t(st.max_response_ns),
             "misses": "-" if st is None else str(st.misses),
@@ -135,25 +146,22 @@ def _processor(p: ProcessorReport, run: ProcessorRun | None) -> dict[str, Any]:
         })
     check = None
     if run is not None:
-        chk = run.check
-        if chk.ok:
-            check = ("Simulation: observed worst responses equal the analysed ones "
-                     "(synchronous fixed priority, implicit deadlines)" if chk.expect_equal
-                     else "Simulation: observed worst responses are within the analysed "
-                     "ones")
-            check += f"; {run.result.misses} deadline miss" + (
-                "es" if run.result.misses != 1 else "") + f" in {_t(run.result.horizon_ns)}."
+        if run.check.ok:
+            check = (f"Simulation: {check_summary(run)}; {run.result.misses} deadline miss"
+                     + ("es" if run.result.misses != 1 else "")
+                     + f" in {_t(run.result.horizon_ns)}.")
         else:
-            check = "Simulation CONTRADICTS the analysis: " + "; ".join(chk.problems)
+            check = "Simulation CONTRADICTS the analysis: " + check_summary(run)
     return {
         "name": p.name,
         "policy": policy_name(p.policy),
         "utilization": pct(p.utilization.utilization),
-        "breakdown": pct(p.breakdown.breakdown_utilization)
-        + ("" if p.breakdown.exact else " (lower bound)"),
+        "breakdown": breakdown_cell(p),
         "verdict": verdict_sentence(p),
         "feasible": p.feasible,
         "rows": rows,
+        "response_note": " ".join(n for n in (response_note(p), work_cap_note(p)) if n)
+        or None,
         "explanation": None if p.feasible else _explanation(p),
         "connections": conns,
         "flows": flows,

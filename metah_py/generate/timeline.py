@@ -38,6 +38,7 @@ from metah_py.model import Application, Mode, Scheduling, System
 __all__ = [
     "CrossCheck",
     "ProcessorRun",
+    "check_summary",
     "chrome_trace",
     "cross_check",
     "estimated_jobs",
@@ -54,6 +55,9 @@ class CrossCheck:
     """Synchronous fixed priority, implicit deadlines, at least one hyperperiod: observed
     worst responses must equal the analysed ones."""
     problems: tuple[str, ...]
+    unbounded: tuple[str, ...] = ()
+    """Processes whose analysed response is unbounded or not computed: nothing to
+    compare; :func:`check_summary` says what was observed instead."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -111,10 +115,12 @@ def cross_check(run: ProcessorRun) -> CrossCheck:
     exact_case = run.synchronous and run.implicit_deadlines and covers_h
     expect_equal = fp and exact_case
     problems: list[str] = []
+    unbounded: list[str] = []
     for st in res.stats:
         r = analysed.get(st.task)
         obs = st.max_response_ns
         if r is None:
+            unbounded.append(st.task)
             continue
         if obs is not None and obs > r:
             problems.append(f"{st.task}: observed response {format_time(obs)} exceeds the "
@@ -134,7 +140,44 @@ def cross_check(run: ProcessorRun) -> CrossCheck:
                 f"the simulation {'misses' if missed else 'meets'} every deadline "
                 f"{'at least once' if missed else ''} but the analysis says the processor is "
                 f"{'feasible' if run.analysis.feasible else 'infeasible'}".replace("  ", " "))
-    return CrossCheck(not problems, expect_equal, tuple(problems))
+    return CrossCheck(not problems, expect_equal, tuple(problems), tuple(unbounded))
+
+
+def check_summary(run: ProcessorRun) -> str:
+    """The cross-check in one sentence (without the verdict word): what was compared, and
+    what was observed where the analysis gives no bound."""
+    chk = run.check
+    res = run.result
+    if not chk.ok:
+        return "; ".join(chk.problems)
+    rel = "=" if chk.expect_equal else "<="
+    names = [st.task for st in res.stats if st.task not in chk.unbounded]
+    if not chk.unbounded:
+        text = f"observed {rel} analysed for every process"
+    elif names:
+        text = f"observed {rel} analysed for {', '.join(names)}"
+    else:
+        text = "no analysed bound to compare with"
+    if chk.expect_equal and names:
+        text += " (synchronous fixed priority, implicit deadlines)"
+    stats = {st.task: st for st in res.stats}
+    kinds = {p.name: p.response_kind.value for p in run.analysis.processes}
+    for name in chk.unbounded:
+        st = stats[name]
+        why = "not computed" if kinds.get(name) == "not_computed" else "unbounded"
+        seen = ("no job completed" if st.max_response_ns is None
+                else f"observed up to {format_time(st.max_response_ns)}")
+        unfinished = st.jobs - st.completed
+        text += (f"; {name}: analysed {why}, {seen}"
+                 + (f", {unfinished} of {st.jobs} jobs unfinished" if unfinished else "")
+                 + f", {st.misses} miss{'es' if st.misses != 1 else ''}")
+    if run.synchronous and run.implicit_deadlines and res.horizon_ns >= \
+            run.taskset.hyperperiod_ns:
+        text += ("; deadline misses observed, as the analysis predicts" if res.misses
+                 else "; no deadline missed, as the analysis predicts")
+    elif res.misses:
+        text += "; deadline misses observed"
+    return text
 
 
 def _round(x: Fraction) -> int:
