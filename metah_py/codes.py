@@ -131,3 +131,34 @@ TRANSLATE_INPUT_KIND = _c("ML405", "input is neither a .cdl, .cnl nor .json netw
 TRANSLATE_NO_NETWORK = _c("ML406", "mission produced no robot network")
 TRANSLATE_INVALID = _c("ML407", "generated model does not validate")
 TRANSLATE_BAD_OPTION = _c("ML408", "bad command-line value")
+
+# --- MH6xx: synthesis (free choices, quantities, constraints; metah synthesize) --------
+UNKNOWN_UNIT = _c("MH601", "unknown unit")
+DIMENSION = _c("MH602", "quantities of different dimensions combined or compared")
+UNKNOWN_QUANTITY = _c("MH604", "unknown constant, parameter or process in an expression")
+UNKNOWN_PROCESS_ATTRIBUTE = _c("MH605", "expressions use only .period, .deadline, .response")
+BAD_PERIOD_DOMAIN = _c("MH606", "free period with no values, a bad range or a bad step")
+NOT_FREE_ATTRIBUTE = _c("MH607", "only 'period' can be free (one of / step)")
+BAD_PARAMETER = _c("MH608", "parameter range or step is invalid")
+NOT_CONSTANT = _c("MH609", "constant or bound uses a parameter or a process attribute")
+DIVISION_BY_ZERO = _c("MH610", "division by zero in a constant expression")
+UNIT_NAME_CLASH = _c("MH611", "constant or parameter named like a unit")
+HARMONIC_INFINITE = _c("MH612", "harmonic periods need finite period domains")
+BAD_CHOICE = _c("MH613", "malformed choice (options, processes or nodes)")
+NOT_INTERCHANGEABLE = _c("MH614", "options of a choice feed different in-ports")
+PRIORITY_FREE_IGNORED = _c("MH615", "'priority => free' on a processor that derives priorities")
+FREE_MODEL = _c("MH616", "the model has free choices this command cannot decide")
+
+# --- ML5xx: overlays (worlds) and the robot simulator's TOML ------------------------------
+OVERLAY_IO = _c("ML501", "overlay file cannot be read or is not UTF-8 text")
+OVERLAY_UNKNOWN = _c("ML502", "unknown overlay entry (left out of the world)")
+OVERLAY_MALFORMED = _c("ML503", "malformed overlay entry (left out of the world)")
+OVERLAY_EXTERNAL = _c("ML504", "overlay refers to a file the simulator does not load")
+ROBOT_SYNTAX = _c("ML520", "robot TOML is not valid TOML")
+ROBOT_UNKNOWN_KEY = _c("ML521", "unknown key or table in the robot TOML")
+ROBOT_BAD_VALUE = _c("ML522", "value of the wrong kind or out of range in the robot TOML")
+ROBOT_NO_PLACE = _c("ML523", "robot TOML names a place the overlay does not have")
+
+# --- ML6xx: behaviour library (node implementations) --------------------------------------
+BEHAVIOR_MISSING = _c("ML601", "no implementation of this MissionLab procedure")
+BEHAVIOR_BAD_CONST = _c("ML603", "link constant the behaviour library cannot read")
