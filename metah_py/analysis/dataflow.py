@@ -174,6 +174,14 @@ class BufferReport:
     """Most events one read can lose when the queue overflows (0: none)."""
     slots_exact: bool = False
     terms: HopTerms | None = None
+    max_reads_per_value: int | None = None
+    """Data: most consumer reads that take one value (over-sampling; ``fresh`` is false
+    for all but the first). ``None``: event data, or unbounded."""
+    max_values_skipped: int | None = None
+    """Data: most values published between two reads that no read takes (under-sampling).
+    """
+    freshness_exact: bool = False
+    """Both figures above are attained."""
 
 
 class FlowHop(NamedTuple):
@@ -381,6 +389,8 @@ def analyse_connection(conn: Connection, kind: PortKind, declared_queue: int | N
     terms = HopTerms(forward[0], forward[1], backward[0], backward[1], raw.publish_min,
                      exact, raw.delta[0], raw.delta[1], monotone)
     slots, slots_exact = _slots(conn.timing, p, c) if not is_event else (needed, exact)
+    reads, skipped, fresh_exact = (None, None, False) if is_event else _freshness(
+        conn.timing, p, c)
     return BufferReport(
         connection=conn,
         sampling=sampling,
@@ -404,7 +414,41 @@ def analyse_connection(conn: Connection, kind: PortKind, declared_queue: int | N
         events_lost=lost,
         slots_exact=slots_exact,
         terms=terms,
+        max_reads_per_value=reads,
+        max_values_skipped=skipped,
+        freshness_exact=fresh_exact,
     )
+
+
+def _freshness(timing: Timing, p: ProcTiming, c: ProcTiming
+               ) -> tuple[int | None, int | None, bool]:
+    """Most reads of one value and most values no read takes between two reads.
+
+    Delayed (exact): value ``j`` is read by the dispatches in ``[r_j + D_p, r_j + D_p +
+    T_p)``; values skipped are the publications in ``(a_{k-1}, a_k]`` but the last.
+    Sampled: reads at ``[a_k, a_k + S_c]`` of values published at ``[r_j + C_p, r_j +
+    R_p]`` (bounds: even at the same rate a value can be read twice or skipped).
+    Immediate: the same frame, ``m + 1`` reads and ``m`` skips at most (exact when
+    ``m = 0``: every value read once).
+    """
+    s = c.start_delay_ns
+    if timing is Timing.DELAYED:
+        d = p.deadline_ns
+        reads = _window(c, p, d - 1, d + p.period_ns - 1)
+        pubs = _window(p, c, -c.period_ns - d, -d)
+        return reads, max(0, pubs - 1), p.meets_deadline
+    if s is None:
+        return None, None, False
+    cp = p.best_exec_ns
+    if timing is Timing.IMMEDIATE:
+        m = max(0, (s - cp) // p.period_ns)
+        return m + 1, m, m == 0
+    r = p.response_ns
+    if r is None:
+        return None, None, False
+    reads = _window(c, p, cp - s - 1, p.period_ns + r - 1)
+    pubs = _window(p, c, -c.period_ns - r, s - cp)
+    return reads, max(0, pubs - 1), False
 
 
 def _slots(timing: Timing, p: ProcTiming, c: ProcTiming) -> tuple[int | None, bool]:

@@ -313,6 +313,9 @@ def render_mode(app: str, m: ModeReport, multi: bool) -> list[str]:
     for p in m.processors:
         lines += render_processor(p)
         lines.append("")
+    for name, procs in m.inactive_flows:
+        who = ", ".join(procs)
+        lines += [f"  Flow {name}: not active in this mode ({who} inactive)", ""]
     return lines
 
 

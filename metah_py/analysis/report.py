@@ -101,6 +101,9 @@ class ModeReport:
     name: str
     initial: bool
     processors: tuple[ProcessorReport, ...]
+    inactive_flows: tuple[tuple[str, tuple[str, ...]], ...] = ()
+    """Flows not analysed in this mode (a process of theirs is inactive): (flow, the
+    inactive processes). A stimulus gets no response through them in this mode."""
 
     @property
     def schedulable(self) -> bool:
@@ -216,6 +219,9 @@ def _connection(b: BufferReport) -> dict[str, Any]:
         "min_reaction_ns": b.min_reaction_ns,
         "max_reaction_ns": b.max_reaction_ns,
         "reaction_exact": b.reaction_exact,
+        "max_reads_per_value": b.max_reads_per_value,
+        "max_values_skipped": b.max_values_skipped,
+        "freshness_exact": b.freshness_exact,
         "deterministic": b.deterministic,
     }
 
@@ -346,6 +352,8 @@ def to_json(report: SystemReport) -> dict[str, Any]:
                         "feasible": m.feasible,
                         "schedulable": m.schedulable,
                         "processors": [_processor(p) for p in m.processors],
+                        "inactive_flows": [{"name": n, "inactive_processes": list(ps)}
+                                           for n, ps in m.inactive_flows],
                     }
                     for m in a.modes
                 ],

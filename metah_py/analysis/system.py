@@ -164,10 +164,14 @@ def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> 
         if cpu in buffers:
             buffers[cpu].append(br)
     flows: dict[str, list[FlowReport]] = {c: [] for c in cpu_reports}
+    inactive: list[tuple[str, tuple[str, ...]]] = []
     for f in app.flows:
         keys = [(s.src_process, s.src_port, s.dst_process, s.dst_port) for s in f.steps]
         if not all(k in by_conn for k in keys):
-            continue  # some process of the flow is inactive in this mode
+            names = [f.steps[0].src_process] + [s.dst_process for s in f.steps]
+            inactive.append((f.name, tuple(dict.fromkeys(n for n in names
+                                                         if n not in timing))))
+            continue
         last = f.steps[-1].dst_process
         chain = [timing[f.steps[0].src_process]] + [timing[s.dst_process] for s in f.steps]
         fr = analyse_flow(f, [by_conn[k] for k in keys], chain)
@@ -178,7 +182,7 @@ def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> 
         replace(r, connections=tuple(buffers[name]), flows=tuple(flows[name]))
         for name, r in cpu_reports.items()
     )
-    return ModeReport(mode.name, mode.initial or not app.modes, final)
+    return ModeReport(mode.name, mode.initial or not app.modes, final, tuple(inactive))
 
 
 def _connection(c: Connection, procs: dict[str, Process],

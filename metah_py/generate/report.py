@@ -140,8 +140,12 @@ def _processor(p: ProcessorReport, run: ProcessorRun | None) -> dict[str, Any]:
     for f in p.flows:
         flows.append({
             "name": f.flow.name,
-            "latency": f"{_t(f.min_latency_ns)} .. {_t(f.latency_ns)}",
+            "latency": f"{_t(f.min_latency_ns)} .. {_t(f.latency_ns)}"
+            + ("" if f.reaction_exact else " (bounds)"),
+            "age": f"{_t(f.min_age_ns)} .. {_t(f.max_age_ns)}"
+            + ("" if f.age_exact else " (bounds)"),
             "required": "-" if f.required_ns is None else _t(f.required_ns),
+            "required_age": "-" if f.required_age_ns is None else _t(f.required_age_ns),
             "met": f.met,
         })
     check = None

@@ -41,6 +41,7 @@ from __future__ import annotations
 import bisect
 import random
 from dataclasses import dataclass, field
+from itertools import pairwise
 from math import lcm
 
 from metah_py.analysis.simulate import simulate
@@ -95,6 +96,10 @@ class ConnObs:
     errors: int = 0
     max_live: int = 0
     """Data ports: most live buffer slots."""
+    max_reads_per_value: int = 0
+    """Data ports: most reads that took one value."""
+    max_skipped: int = 0
+    """Data ports: most values published between two reads that neither took."""
     reads: int = 0
 
 
@@ -207,6 +212,16 @@ def _data(c: SimConn, p: SimProc, pj: _Jobs, cj: _Jobs, horizon: int,
         if ok:
             obs.reactions.append(reads[k] - pj.release[j])
     obs.max_live = _live_slots(c, p, pj, cj, pubs, reads, taken, horizon)
+    got = [v[0] for v in taken if v]
+    counts: dict[int, int] = {}
+    for j in got:
+        counts[j] = counts.get(j, 0) + 1
+    last_read = got[-1] if got else -1
+    # a value's read count is final only once a later value has been read
+    obs.max_reads_per_value = max((n for j, n in counts.items() if j < last_read),
+                                  default=0)
+    obs.max_skipped = max((b - a - 1 for a, b in pairwise(got)),
+                          default=0)
     return _Link(taken, first)
 
 

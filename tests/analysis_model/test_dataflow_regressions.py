@@ -160,3 +160,18 @@ def test_age_requirement_gates_the_verdict(capsys: pytest.CaptureFixture[str],
     assert "data age up to 38 ms exceeds the required 30 ms" in reason["message"]
     rc = main(["fmt", str(path)])
     assert rc == 0 and "{ latency => 50 ms; age => 30 ms; }" in capsys.readouterr()[0]
+
+
+def test_flows_through_inactive_processes_are_listed(capsys: pytest.CaptureFixture[str]
+                                                     ) -> None:
+    from tests.conftest import ROOT
+    rc = main(["analyze", str(ROOT / "models" / "multimode_robot.mh"), "--format", "json"])
+    modes = {m["name"]: m for m in json.loads(capsys.readouterr()[0])["applications"][0]
+             ["modes"]}
+    assert rc == 0
+    assert modes["explore"]["inactive_flows"] == [
+        {"name": "target_following", "inactive_processes": ["tracker"]}]
+    assert modes["track"]["inactive_flows"] == []
+    main(["analyze", str(ROOT / "models" / "multimode_robot.mh"), "--mode", "explore"])
+    assert "Flow target_following: not active in this mode (tracker inactive)" in \
+        capsys.readouterr()[0]

@@ -211,6 +211,13 @@ def check(m: Model, obs: Observation, conns: list[BufferReport], flow: FlowRepor
             assert b.slots is None or o.max_live <= b.slots, (label, o.max_live, b.slots)
             if exactness and b.slots_exact:
                 assert o.max_live == b.slots, (label, o.max_live, b.slots)
+            seen = (o.max_reads_per_value, o.max_skipped)
+            if b.max_reads_per_value is not None and b.max_values_skipped is not None:
+                assert o.max_reads_per_value <= b.max_reads_per_value, (label, seen)
+                assert o.max_skipped <= b.max_values_skipped, (label, seen)
+                if exactness and b.freshness_exact:
+                    assert seen == (b.max_reads_per_value, b.max_values_skipped), (
+                        label, seen, b.max_reads_per_value, b.max_values_skipped)
         if exactness and b.exact_age:
             _attained(b.min_age_ns, b.max_age_ns, o.ages, f"{label} age")
         if exactness and b.reaction_exact:
