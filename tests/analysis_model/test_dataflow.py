@@ -89,3 +89,42 @@ def test_immediate_same_frame() -> None:
     assert r.queue_needed == 3 and r.overflow and r.events_lost == 2
     d = analyse_connection(conn, PortKind.DATA, None, None, p, late)
     assert d.slots == 2 and d.terms is not None and d.terms.backward_min_ns == -20 * MS
+
+
+def _one_cpu(procs: list[tuple[str, int, int, int, int]], conn: tuple[str, str, str],
+             ) -> tuple[int | None, bool, int]:
+    """Analyse one data connection on one RM processor (``(name, period, deadline,
+    wcet, priority)``, all ms) and simulate it: (slots, slots exact, observed)."""
+    from metah_py.analysis.rta import response_times
+    from metah_py.analysis.taskset import Policy, Task, TaskSet
+    from tests.analysis_model.portsim import SimConn, SimProc, run
+
+    tasks = tuple(Task(n, t * MS, d * MS, c * MS, priority=pr) for n, t, d, c, pr in procs)
+    ts = TaskSet(tasks, Policy.FIXED_PRIORITY)
+    resp = {r.task: r.response_ns for r in response_times(ts).responses}
+    timing = {n: ProcTiming(t * MS, d * MS, 0, c * MS, resp[n]) for n, t, d, c, _ in procs}
+    src, dst, kind = conn
+    r = analyse_connection(Connection(src, "o", dst, "i", timing=Timing(kind)),
+                           PortKind.DATA, None, None, timing[src], timing[dst])
+    sim = run([SimProc(n, "cpu", t * MS, d * MS, 0, c * MS, c * MS, pr)
+               for n, t, d, c, pr in procs], [SimConn(src, dst, kind, False)], [],
+              {"cpu": Policy.FIXED_PRIORITY})
+    return r.slots, r.slots_exact, sim.conns[0].max_live
+
+
+SPAN = [("p", 8, 8, 1, 3), ("x", 16, 16, 5, 2), ("c", 8, 16, 4, 1)]
+
+
+def test_let_readers_that_outlive_a_publication_hold_a_slot() -> None:
+    """The reader (8 ms period, 16 ms deadline) runs up to 11 ms: the value it read is
+    superseded at its next dispatch while it still uses it."""
+    slots, exact, seen = _one_cpu(SPAN, ("p", "c", "delayed"))
+    assert seen == 3 and slots is not None and slots >= seen and not exact
+
+
+def test_immediate_reader_past_its_period_needs_a_second_slot() -> None:
+    slots, exact, seen = _one_cpu(SPAN, ("p", "c", "immediate"))
+    assert (slots, exact, seen) == (2, False, 2)
+    slots, exact, seen = _one_cpu([("p", 4, 4, 1, 3), ("c", 4, 4, 2, 1)],
+                                  ("p", "c", "immediate"))
+    assert (slots, exact, seen) == (1, True, 1)

@@ -175,3 +175,12 @@ def test_flows_through_inactive_processes_are_listed(capsys: pytest.CaptureFixtu
     main(["analyze", str(ROOT / "models" / "multimode_robot.mh"), "--mode", "explore"])
     assert "Flow target_following: not active in this mode (tracker inactive)" in \
         capsys.readouterr()[0]
+
+
+def test_tutorial_flow_excerpt_is_true(capsys: pytest.CaptureFixture[str]) -> None:
+    from tests.conftest import ROOT
+    text = (ROOT / "docs" / "tutorial.md").read_text(encoding="utf-8")
+    at = text.index("  Flows:\n    obstacle_reaction")
+    shown = text[at:text.index("```", at)].rstrip("\n")
+    main(["analyze", str(ROOT / "models" / "multimode_robot.mh"), "--mode", "explore"])
+    assert shown in capsys.readouterr()[0]
