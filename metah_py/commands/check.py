@@ -49,7 +49,8 @@ def run(args: argparse.Namespace) -> int:
             )
         else:
             procs = sum(len(r.system.processes) for r in results if r.system)
-            sys.stdout.write(f"Success: no errors{_w(n_warn)} in {files} ({procs} processes)\n")
+            sys.stdout.write(f"Success: no errors{_w(n_warn)} in {files} ({procs} process"
+                             f"{'' if procs == 1 else 'es'})\n")
     return 1 if n_err else 0
 
 

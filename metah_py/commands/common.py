@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 from metah_py import codes, exit_status
 from metah_py.diagnostics import Diagnostic, Diagnostics, render_text
@@ -79,7 +80,29 @@ def load_model(path: str, purpose: str, *, allow_free: bool = False) -> System |
 
 
 def known_modes(system: System) -> set[str]:
-    return {m.name for a in system.applications for m in a.modes} | {"default"}
+    """The mode names ``--mode`` accepts: every declared mode, and ``default`` only for an
+    application without modes (its one implicit mode)."""
+    names = {m.name for a in system.applications for m in a.modes}
+    if any(not a.modes for a in system.applications):
+        names.add("default")
+    return names
+
+
+def distinct_outputs(command: str, outputs: dict[str, Path | None],
+                     inputs: tuple[str, ...] = ()) -> None:
+    """:class:`UsageError` when two output options name the same file, or an output
+    names an input (one would silently overwrite the other)."""
+    seen: dict[Path, str] = {}
+    for src in inputs:
+        seen[Path(src).resolve()] = f"the input {src}"
+    for option, path in outputs.items():
+        if path is None:
+            continue
+        key = path.resolve()
+        if key in seen:
+            raise UsageError(command, f"{option} {path} is also {seen[key]}: give each "
+                                      f"output its own file [{codes.USAGE}]")
+        seen[key] = option
 
 
 def check_modes(command: str, system: System, modes: list[str] | None, path: str) -> int | None:

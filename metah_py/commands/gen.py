@@ -70,8 +70,11 @@ def _err(message: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if (args.file is None) == (args.network is None):
-        _err("give either a MODEL or --network NET (not both) [{codes.USAGE}]")
+    if args.file is None and args.network is None:
+        _err(f"give a MODEL or --network NET [{codes.USAGE}]")
+        return EXIT_USAGE
+    if args.file is not None and args.network is not None:
+        _err(f"give either a MODEL or --network NET, not both [{codes.USAGE}]")
         return EXIT_USAGE
     default_period = positive_time("gen dot", "--default-period", args.default_period)
     result = (_model_views(args) if args.file is not None

@@ -26,6 +26,7 @@ from metah_py.commands.common import (
     EXIT_OK,
     EXIT_VERDICT_FALSE,
     check_modes,
+    distinct_outputs,
     load_model,
     positive_time,
 )
@@ -81,6 +82,7 @@ def simulate_all(system: System, modes: tuple[str, ...] | None, horizon: int | N
 
 def run(args: argparse.Namespace) -> int:
     horizon = positive_time("report", "--horizon", args.horizon)
+    distinct_outputs("report", {"-o": args.output}, (args.file,))
     system = load_model(args.file, "report on")
     if isinstance(system, int):
         return system

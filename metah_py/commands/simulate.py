@@ -30,7 +30,15 @@ from typing import Any
 from metah_py import codes, exit_status
 from metah_py.analysis.render import policy_name, response_cell
 from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
-from metah_py.commands.common import EXIT_ERRORS, EXIT_OK, EXIT_USAGE, load_model, positive_time
+from metah_py.commands.common import (
+    EXIT_ERRORS,
+    EXIT_OK,
+    EXIT_USAGE,
+    distinct_outputs,
+    known_modes,
+    load_model,
+    positive_time,
+)
 from metah_py.generate.timeline import (
     ProcessorRun,
     check_summary,
@@ -52,7 +60,8 @@ MAX_JOBS = 5_000_000
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("simulate", help="simulate the schedule and cross-check the analysis")
     p.add_argument("file", metavar="MODEL")
-    p.add_argument("--mode", metavar="MODE", help="mode to simulate (default: initial mode)")
+    p.add_argument("--mode", action="append", dest="modes", metavar="MODE",
+                   help="mode to simulate (repeatable; default: the initial mode)")
     p.add_argument("--horizon", metavar="TIME",
                    help="simulated time, e.g. '2 s' (default: the hyperperiod)")
     p.add_argument("--format", choices=("text", "json"), default="text")
@@ -66,30 +75,35 @@ def _err(message: str) -> None:
     sys.stderr.write(f"metah simulate: error: {message}\n")
 
 
-def select_modes(system: System, mode: str | None) -> list[tuple[Application, Mode]] | str:
-    """(application, mode) pairs to simulate, or an error message (unknown mode)."""
+def select_modes(system: System, modes: list[str] | None
+                 ) -> list[tuple[Application, Mode]] | str:
+    """(application, mode) pairs to simulate (each requested mode, in the order given;
+    by default the initial mode), or an error message (unknown mode)."""
+    if modes:
+        known = known_modes(system)
+        unknown = [m for m in modes if m not in known]
+        if unknown:
+            return (f"no mode {', '.join(unknown)} in the model (modes: "
+                    f"{', '.join(sorted(known))}) [{codes.UNKNOWN_MODE}]")
     out: list[tuple[Application, Mode]] = []
     for app in system.applications:
-        if mode is None:
+        if not modes:
             out.append((app, app.initial_mode or DEFAULT_MODE))
             continue
-        if not app.modes and mode == "default":
-            out.append((app, DEFAULT_MODE))
-        for m in app.modes:
-            if m.name == mode:
-                out.append((app, m))
-    if not out:
-        known = sorted({m.name for a in system.applications for m in a.modes} | {"default"})
-        return f"no mode {mode} in the model (modes: {', '.join(known)}) [{codes.UNKNOWN_MODE}]"
+        for name in dict.fromkeys(modes):  # repeated names once, in the order given
+            if not app.modes and name == "default":
+                out.append((app, DEFAULT_MODE))
+            out.extend((app, m) for m in app.modes if m.name == name)
     return out
 
 
 def run(args: argparse.Namespace) -> int:
     horizon = positive_time("simulate", "--horizon", args.horizon)
+    distinct_outputs("simulate", {"--trace": args.trace, "--gantt": args.gantt}, (args.file,))
     system = load_model(args.file, "simulate")
     if isinstance(system, int):
         return system
-    selected = select_modes(system, args.mode)
+    selected = select_modes(system, args.modes)
     if isinstance(selected, str):
         _err(selected)
         return EXIT_USAGE

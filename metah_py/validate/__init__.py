@@ -13,6 +13,7 @@ import networkx as nx
 
 from metah_py import codes
 from metah_py.diagnostics import Diagnostic, Diagnostics, Span
+from metah_py.lang.times import format_time
 from metah_py.model import (
     Application,
     Connection,
@@ -113,8 +114,8 @@ def _process(p: Process, types: set[str], diags: Diagnostics) -> None:
     if t is not None and deadline is not None and deadline > 0 and t.worst > deadline:
         where = at.get("execution_time") or at.get("nodes") or p.span
         diags.warning(where, codes.EXEC_ABOVE_DEADLINE.code,
-                      f"execution time of process '{p.name}' ({t.worst} ns) exceeds its "
-                      f"deadline ({deadline} ns): it can never meet it")
+                      f"execution time of process '{p.name}' ({format_time(t.worst)}) "
+                      f"exceeds its deadline ({format_time(deadline)}): it can never meet it")
 
 
 def _application(
