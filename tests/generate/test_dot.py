@@ -178,7 +178,7 @@ def test_cli_without_dot_writes_dot_only(tmp_path: Path, monkeypatch: pytest.Mon
      "syntax_error.mh:4:1: error:"),
     (["gen", "dot", str(MODELS / "figure8.mh"), "-o", "{out}", "--mode", "nope"], 2,
      "no mode nope"),
-    (["gen", "dot", "-o", "{out}"], 2, "give either a MODEL or --network"),
+    (["gen", "dot", "-o", "{out}"], 2, "give a MODEL or --network NET [MH501]"),
     (["gen", "dot", "--network", "nowhere.json", "-o", "{out}"], 1, "input file not found"),
     (["gen", "dot", "--network", "x.json", "--default-period", "3 parsecs", "-o", "{out}"],
      2, "--default-period"),
