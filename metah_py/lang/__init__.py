@@ -119,12 +119,20 @@ class _Loader:
             return
         if target in self.done:
             return
+        if target.is_dir():
+            self.diags.error(span, codes.IO_ERROR.code,
+                             f"imported '{imp}' is a directory ({target}); import a .mh file")
+            return
         try:
             data = target.read_bytes()
-        except OSError:
+        except FileNotFoundError:
             self.diags.error(
                 span, codes.IMPORT_NOT_FOUND.code, f"imported file '{imp}' not found ({target})"
             )
+            return
+        except OSError as exc:
+            self.diags.error(span, codes.IO_ERROR.code,
+                             f"cannot read imported file '{imp}': {exc.strerror} ({target})")
             return
         self.file(data, _display(target), target.parent)
 

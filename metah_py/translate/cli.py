@@ -35,7 +35,7 @@ from metah_py.translate.emit import (
     missing_exec_message,
     translate_network,
 )
-from metah_py.translate.network import Network, load_network_json
+from metah_py.translate.network import NETWORK_SHAPE, Network, network_from_json, shape_error
 from metah_py.translate.periods import located
 from metah_py.translate.profile import (
     Profile,
@@ -130,6 +130,11 @@ def load_networks(path: Path, library: Path | None, diags: Diagnostics) -> list[
     """The per-robot networks of a ``.cdl`` mission, a ``.cnl`` file or a ``.json``
     network (``cnlnet2json/1``, a single network or ``{"networks": [...]}``)."""
     suffix = path.suffix.lower()
+    if path.is_dir():
+        diags.error(Span(str(path), 1, 1), codes.CNL_IO.code,
+                    "is a directory: give one .cdl mission, .cnl network or .json network "
+                    "(mlab2mh coverage takes folders)")
+        return []
     if not path.is_file():
         diags.error(Span(str(path), 1, 1), codes.CNL_IO.code, "input file not found")
         return []
@@ -149,21 +154,38 @@ def load_networks(path: Path, library: Path | None, diags: Diagnostics) -> list[
         net = cnl.read_network(path, diags)
         return [net] if net is not None else []
     if suffix == ".json":
-        try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-            if isinstance(data, dict) and "networks" in data:
-                from metah_py.translate.network import network_from_json
-
-                return [network_from_json(d, Span(str(path))) for d in data["networks"]]
-            return [load_network_json(path)]
-        except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as exc:
-            diags.error(Span(str(path), 1, 1), codes.CNL_IO.code,
-                        f"not a network JSON file: {type(exc).__name__}: {exc}")
-            return []
+        return _json_networks(path, diags)
     diags.error(Span(str(path), 1, 1), codes.TRANSLATE_INPUT_KIND.code,
                 f"input must be a .cdl mission, a .cnl network or a .json network, not "
                 f"'{path.name}'")
     return []
+
+
+def _json_networks(path: Path, diags: Diagnostics) -> list[Network]:
+    """A ``cnlnet2json/1`` network, or ``{"networks": [...]}`` of them; every problem of
+    shape is reported with its JSON path (``nodes[3].proc must be a string``)."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        diags.error(Span(str(path), 1, 1), codes.CNL_IO.code,
+                    f"cannot read network file: {exc.strerror}")
+        return []
+    except UnicodeDecodeError as exc:
+        diags.error(Span(str(path), 1, 1), codes.CNL_ENCODING.code,
+                    f"network file is not valid UTF-8 text (byte {exc.start})")
+        return []
+    except json.JSONDecodeError as exc:
+        diags.error(Span(str(path), exc.lineno, exc.colno), codes.NETWORK_JSON.code,
+                    f"not a JSON file: {exc.msg}")
+        return []
+    many = isinstance(data, dict) and "networks" in data
+    err = shape_error(data, {"networks": [NETWORK_SHAPE]} if many else NETWORK_SHAPE)
+    if err is not None:
+        diags.error(Span(str(path), 1, 1), codes.NETWORK_JSON.code,
+                    f"not a cnlnet2json/1 network: {err}")
+        return []
+    return [network_from_json(d, Span(str(path))) for d in (data["networks"] if many
+                                                             else [data])]
 
 
 def file_stem(module: str) -> str:
@@ -266,6 +288,12 @@ def _translate(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     diags = Diagnostics()
     if args.library is not None and not args.library.is_dir():
         return _usage(err, f"--library {args.library}: not a folder")
+    if args.library is not None and args.input.suffix.lower() == ".cdl":
+        from metah_py.translate.cdl.library import check_library
+
+        if not check_library(args.library, diags):  # before reading anything under it
+            _report(diags, err)
+            return EXIT_MODEL
     profile = load_profile(args.profile, diags)
     index = cnl.library_index(args.library, diags) if args.library else ProcedureIndex()
     nets = load_networks(args.input, args.library, diags)

@@ -176,8 +176,93 @@ class Network:
         }
 
 
+_Shape = Any
+"""A JSON shape: a Python type, ``None`` (null), a tuple of alternatives, a one-element
+list (a list of that shape) or a dict of keys (``?key``: optional) to shapes."""
+
+_PROC_INPUT: _Shape = {"name": str, "type": str, "?list": bool}
+NETWORK_SHAPE: _Shape = {
+    "module": str,
+    "?modules": [str],
+    "?includes": [str],
+    "?procedures": [{"name": str, "?kind": str, "?output": str, "?inputs": [_PROC_INPUT],
+                     "?sections": [str]}],
+    "nodes": [{"name": str, "proc": str, "?desc": (str, None)}],
+    "links": [{"node": str, "input": str,
+               "source": {"?node": (str, None), "?const": (str, None)}}],
+    "?fsas": [{"node": str, "proc": str, "?desc": (str, None), "society": [str],
+               "triggers": [str],
+               "states": [{"index": int, "name": str, "?label": str, "?task": str,
+                           "behaviour": str, "?triggers": [str]}],
+               "?rules": [{"from": str, "to": str, "trigger": str, "trigger_index": int,
+                           "priority": int}]}],
+}
+
+
+def _kind(value: Any) -> str:
+    if value is None:
+        return "null"
+    return {bool: "a boolean", int: "a number", float: "a number", str: "a string",
+            list: "a list", dict: "an object"}.get(type(value), type(value).__name__)
+
+
+def _want(shape: _Shape) -> str:
+    if shape is None:
+        return "null"
+    if isinstance(shape, tuple):
+        return " or ".join(_want(s) for s in shape)
+    if isinstance(shape, list):
+        return "a list"
+    if isinstance(shape, dict):
+        return "an object"
+    return {bool: "a boolean", int: "a whole number", str: "a string"}[shape]
+
+
+def shape_error(value: Any, shape: _Shape = NETWORK_SHAPE, where: str = "") -> str | None:
+    """The first place where ``value`` does not have ``shape`` (a JSON path and what was
+    expected), or ``None``: the ``cnlnet2json/1`` network schema by default."""
+    if isinstance(shape, tuple):
+        if any(shape_error(value, s, where) is None for s in shape):
+            return None
+        return f"{where or 'the file'} must be {_want(shape)}, not {_kind(value)}"
+    if shape is None:
+        ok = value is None
+    elif isinstance(shape, list):
+        if not isinstance(value, list):
+            return f"{where or 'the file'} must be a list, not {_kind(value)}"
+        for i, item in enumerate(value):
+            err = shape_error(item, shape[0], f"{where}[{i}]")
+            if err is not None:
+                return err
+        return None
+    elif isinstance(shape, dict):
+        if not isinstance(value, dict):
+            return f"{where or 'the file'} must be an object, not {_kind(value)}"
+        for key, sub in shape.items():
+            optional = key.startswith("?")
+            name = key.lstrip("?")
+            path = f"{where}.{name}" if where else name
+            if name not in value:
+                if optional:
+                    continue
+                return f"{where or 'the file'} has no '{name}'"
+            if optional and value[name] is None and sub is not None and not (
+                    isinstance(sub, tuple) and None in sub):
+                continue  # an optional key given as null: absent
+            err = shape_error(value[name], sub, path)
+            if err is not None:
+                return err
+        return None
+    elif shape is int:
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    else:
+        ok = isinstance(value, shape)
+    return None if ok else f"{where or 'the file'} must be {_want(shape)}, not {_kind(value)}"
+
+
 def network_from_json(data: dict[str, Any], origin: Span = NO_SPAN) -> Network:
-    """Load one network in the ``cnlnet2json/1`` schema (e.g. an ``expected/`` file)."""
+    """Load one network in the ``cnlnet2json/1`` schema (e.g. an ``expected/`` file).
+    Check it with :func:`shape_error` first: this assumes the shape."""
     nodes = tuple(NetNode(n["name"], n["proc"], n.get("desc")) for n in data["nodes"])
     links = tuple(
         Link(

@@ -39,6 +39,25 @@ def library_files(library: Path) -> list[Path]:
     return out
 
 
+MARKERS = tuple(f"{prefix}.gen" for prefix in PREFIXES)
+"""Files every CDL library has (``default.gen``, ``agents.gen``): checked before anything
+is read, so a wrong ``--library`` fails at once however big the folder is."""
+
+
+def check_library(library: Path, diags: Diagnostics) -> bool:
+    """Is ``library`` a CDL library folder (its marker files present)? ``ML104`` if not."""
+    if not library.is_dir():
+        diags.error(Span(str(library), 1, 1), codes.CDL_LIBRARY.code,
+                    f"CDL library folder '{library}' does not exist")
+        return False
+    missing = [m for m in MARKERS if not (library / m).is_file()]
+    for m in missing:
+        diags.error(Span(str(library / m), 1, 1), codes.CDL_LIBRARY.code,
+                    f"CDL library file '{m}' is missing: '{library}' is not a MissionLab "
+                    "CDL library folder (it holds default.gen, agents.gen, default.AuRA, ...)")
+    return not missing
+
+
 def _cache_dir() -> Path:
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "metah-py"
@@ -61,13 +80,9 @@ def load_library(library: Path, diags: Diagnostics) -> World | None:
         diags.error(Span(str(library), 1, 1), codes.CDL_LIBRARY.code,
                     f"CDL library folder '{library}' does not exist")
         return None
-    files = library_files(library)
-    missing = [f for f in files if not f.is_file()]
-    if missing:
-        for f in missing:
-            diags.error(Span(str(f), 1, 1), codes.CDL_LIBRARY.code,
-                        f"CDL library file '{f.name}' is missing")
+    if not check_library(library, diags):
         return None
+    files = library_files(library)
     try:
         key = _key(files)
     except OSError as exc:

@@ -59,6 +59,10 @@ def parse_text(text: str, path: str, diags: Diagnostics) -> ast.CdlFile | None:
     except RecursionError:
         diags.error(Span(path, 1, 1), codes.CDL_SYNTAX.code, "CDL syntax error: nesting too deep")
         return None
+    if not hasattr(model, "_tx_parser"):
+        # textX returns a plain string when the root matched nothing (an empty or
+        # comment-only file): no statements.
+        return ast.CdlFile(path, ())
     return _Lowerer(path, model).file()
 
 
