@@ -47,6 +47,9 @@ class Kind(enum.StrEnum):
 
     PROCESSOR_INFEASIBLE = "processor_infeasible"
     FLOW_LATENCY_VIOLATED = "flow_latency_violated"
+    """The flow's reaction time can exceed its ``latency =>`` requirement."""
+    FLOW_AGE_VIOLATED = "flow_age_violated"
+    """The flow's data age can exceed its ``age =>`` requirement."""
     QUEUE_OVERFLOW = "queue_overflow"
     """A reason: the queue loses events and the model does not allow it."""
     QUEUE_OVERFLOW_ALLOWED = "queue_overflow_allowed"
@@ -95,8 +98,11 @@ def mode_verdict(app: str, mode: ModeReport) -> Verdict:
                         mode.name, p.name, b.connection.label, p, connection=b)
             (warnings if allowed else reasons).append(f)
         for fl in p.flows:
-            if fl.met is False:
+            if fl.latency_met is False:
                 reasons.append(Finding(Kind.FLOW_LATENCY_VIOLATED, app, mode.name, p.name,
+                                       fl.flow.name, p, flow=fl))
+            if fl.age_met is False:
+                reasons.append(Finding(Kind.FLOW_AGE_VIOLATED, app, mode.name, p.name,
                                        fl.flow.name, p, flow=fl))
     return Verdict(tuple(reasons), tuple(warnings))
 
@@ -188,10 +194,15 @@ def describe(f: Finding) -> str:
         fl = f.flow
         assert fl is not None
         if fl.latency_ns is None:
-            return (f"flow {f.subject}: latency is unbounded, required "
+            return (f"flow {f.subject}: latency (reaction time) is unbounded, required "
                     f"{_t(fl.required_ns)}")
-        return (f"flow {f.subject}: latency up to {_t(fl.latency_ns)} exceeds the required "
-                f"{_t(fl.required_ns)}")
+        return (f"flow {f.subject}: latency up to {_t(fl.latency_ns)} (reaction time) "
+                f"exceeds the required {_t(fl.required_ns)}")
+    if f.kind is Kind.FLOW_AGE_VIOLATED:
+        fl = f.flow
+        assert fl is not None
+        return (f"flow {f.subject}: data age up to {_t(fl.max_age_ns)} exceeds the "
+                f"required {_t(fl.required_age_ns)}")
     b = f.connection
     assert b is not None
     needed = "an unbounded queue" if b.queue_needed is None else (
