@@ -2,8 +2,9 @@
 
 Expressions are printed with the fewest parentheses that give back the same tree when
 parsed (left-associative ``+ - * /``, unary minus below ``^``), and a number keeps the
-text it was written with. A number with a unit is parenthesised where the next token
-would otherwise continue its unit (``(2 m) * s`` is not ``2 m*s``).
+text it was written with. An operand whose text ends with a number's unit is
+parenthesised where the next token would otherwise continue that unit (``(2 m) * s`` is
+not ``2 m*s``, ``(-3 m) * s`` not ``-(3 m*s)``, ``(x * 2 m) / s`` not ``x * (2 m/s)``).
 """
 
 from __future__ import annotations
@@ -45,6 +46,19 @@ def _has_unit(e: Expr) -> bool:
     return isinstance(e, Num) and not re.fullmatch(r"[0-9.]+", e.text)
 
 
+def _ends_with_unit(e: Expr) -> bool:
+    """Does the printed text of ``e`` end with a number's unit (so that a following
+    ``* s`` would continue that unit)? The rightmost leaf decides, unless parentheses
+    close the text first."""
+    if isinstance(e, Num):
+        return _has_unit(e)
+    if isinstance(e, Neg):
+        return _prec(e.operand) >= 4 and _ends_with_unit(e.operand)
+    if isinstance(e, BinOp):
+        return _prec(e.right) > _PREC[e.op] and _ends_with_unit(e.right)
+    return False
+
+
 def expr(e: Expr) -> str:
     """The canonical text of an expression."""
     if isinstance(e, Num):
@@ -67,8 +81,9 @@ def expr(e: Expr) -> str:
         left = f"({left})"
     if _prec(e.right) <= p:
         right = f"({right})"
-    if e.op in "*/" and _has_unit(e.left) and _UNIT_START.match(right):
-        left = f"({left})"
+    if (e.op in "*/" and _prec(e.left) >= p and _ends_with_unit(e.left)
+            and _UNIT_START.match(right)):
+        left = f"({left})"  # '-3 m * s' would read as -(3 m*s)
     return f"{left} {e.op} {right}"
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from metah_py.diagnostics import Diagnostics
@@ -160,6 +160,9 @@ def _extend(children: st.SearchStrategy[Expr]) -> st.SearchStrategy[Expr]:
 
 @settings(max_examples=150, deadline=None)
 @given(st.recursive(_leaf, _extend, max_leaves=8))
+# found by random seeds: a unit at the end of a negation or product swallowed '* s'
+@example(BinOp("*", Neg(Num(Fraction(3), (1, 0), "3 m")), Name("s")))
+@example(BinOp("/", BinOp("*", Name("speed"), Num(Fraction(3), (1, 0), "3 m")), Name("s")))
 def test_expression_printing_round_trips(e: Expr) -> None:
     text = f"""
 processor cpu is
