@@ -46,6 +46,7 @@ END_MISMATCH = _c("MH203", "'end NAME' does not match the declaration")
 UNKNOWN_ATTRIBUTE = _c("MH204", "unknown attribute")
 UNKNOWN_ENUM = _c("MH205", "unknown enumeration value")
 DUPLICATE_ATTRIBUTE = _c("MH206", "attribute given twice")
+RESERVED_NAME = _c("MH207", "reserved word used as a name")
 
 # --- MH3xx: times and values ------------------------------------------------------------
 MISSING_PERIOD = _c("MH301", "process has no period")

@@ -13,7 +13,7 @@ from pathlib import Path
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span
 from metah_py.lang.lower import Lowered, lower
-from metah_py.lang.parser import decode, parse_text
+from metah_py.lang.parser import blank_comments, decode, parse_blanked
 from metah_py.lang.source import Layout, add_extents, scan
 from metah_py.model import System
 from metah_py.perf import gc_paused
@@ -93,10 +93,11 @@ class _Loader:
         text = decode(data, path, self.diags)
         if text is None:
             return None
-        tree = parse_text(text, path, self.diags)
+        blanked = blank_comments(text)
+        tree = parse_blanked(blanked, path, self.diags)
         if tree is None:
             return None
-        lowered = lower(tree, path, text, self.diags)
+        lowered = lower(tree, path, blanked, self.diags)
         if self.layouts is not None and not self.layouts:
             layout = scan(text, path)
             add_extents(layout, tree, text)

@@ -17,8 +17,14 @@ from typing import Any, TypeVar
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span
 from metah_py.lang import lower_synth
-from metah_py.lang.parser import location, offset_span
-from metah_py.lang.times import TimeError, checked_ns
+from metah_py.lang.parser import keywords, location, offset_span
+from metah_py.lang.times import (
+    NUMBER_WORD,
+    UNIT_NS,
+    TimeError,
+    checked_ns,
+    spelling_problem,
+)
 from metah_py.model import (
     Application,
     Binding,
@@ -43,12 +49,18 @@ E = TypeVar("E", bound=Enum)
 
 _TIME = re.compile(r"(-?[0-9]+(?:\.[0-9]+)?)\s*(ns|us|ms|s)\Z")
 _NUMBER = re.compile(r"-?[0-9]+(?:\.[0-9]+)?\Z")
+_MAX_DIGITS = 18  # whole numbers (priorities, queue sizes) fit in 64 bits
 
 
 @dataclass(frozen=True, slots=True)
 class _Val:
     """A lowered attribute value: ``kind`` is TimeValue, NumberValue, StrValue, NameValue,
-    RangeValue (``low``/``high``) or NodeList (``items``)."""
+    RangeValue (``low``/``high``), NodeList (``items``), OneOf (``items``) or Invalid (a
+    misspelt number or an unknown unit, already reported).
+
+    ``span`` is the attribute's; :meth:`_Lowerer.span` of a value finds the value itself
+    (only when a diagnostic needs it): it is the token ``text`` written after the ``=>``
+    of the attribute or node starting at offset ``at``, plus ``sub`` characters."""
 
     kind: str
     span: Span
@@ -58,6 +70,9 @@ class _Val:
     low: _Val | None = None
     high: _Val | None = None
     items: tuple[tuple[str, _Val, Span], ...] = ()
+    at: int = -1
+    text: str = ""
+    sub: int = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -91,37 +106,90 @@ class _Lowerer:
     # --- helpers ---------------------------------------------------------------------
 
     def span(self, obj: Any) -> Span:
-        if isinstance(obj, (_Val, _Prop)):
+        if isinstance(obj, _Val):
+            return self.value_span(obj)
+        if isinstance(obj, _Prop):
             return obj.span
         pos = getattr(obj, "_tx_position", None)
         if pos is None:
             return location(obj, self.path)
+        return self.offset_span(pos)
+
+    def offset_span(self, pos: int) -> Span:
         line = bisect.bisect_right(self.line_starts, pos)
         return Span(self.path, line, pos - self.line_starts[line - 1] + 1)
 
-    def value(self, v: Any, span: Span) -> _Val:
+    def value_span(self, v: _Val, extra: int = 0) -> Span:
+        """Where the value ``v`` (plus ``extra`` characters) is written."""
+        if v.at < 0 or not v.text:
+            return v.span
+        arrow = self.text.find("=>", v.at)
+        m = re.compile(r"(?<![\w.])" + re.escape(v.text)).search(self.text, arrow + 2)
+        if arrow < 0 or m is None:
+            return v.span
+        return self.offset_span(m.start() + v.sub + extra)
+
+    def value(self, v: Any, span: Span, at: int = -1) -> _Val:
+        """Classify a value token (see :class:`_Val`); ``at``: offset of the attribute or
+        node the value belongs to."""
         if isinstance(v, str):
-            if ".." in v and not v.startswith('"'):
-                low, high = v.split("..", 1)
-                return _Val("RangeValue", span, low=self.value(low.strip(), span),
-                            high=self.value(high.strip(), span))
-            m = _TIME.match(v)
-            if m:
-                return _Val("TimeValue", span, amount=m.group(1), unit=m.group(2))
-            if _NUMBER.match(v):
-                return _Val("NumberValue", span, amount=v)
-            if v.startswith('"'):
-                return _Val("StrValue", span, value=v[1:-1])
-            return _Val("NameValue", span, value=v)
+            return self.atom(v, span, at, v, 0)
         if _cls(v) == "OneOf":
-            return _Val("OneOf", span, items=tuple(("", self.value(it, span), span)
+            return _Val("OneOf", span, items=tuple(("", self.value(it, span, at), span)
                                                    for it in v.items))
-        items = tuple(
-            (it.name, self.value(it.value, self.span(it)), self.span(it)) for it in v.items
-        )
-        return _Val("NodeList", span, items=items)
+        items = []
+        for it in v.items:
+            sp = self.span(it)
+            items.append((it.name, self.value(it.value, sp, it._tx_position), sp))
+        return _Val("NodeList", span, items=tuple(items))
+
+    def atom(self, v: str, span: Span, at: int, text: str, sub: int) -> _Val:
+        if v.startswith('"'):
+            return _Val("StrValue", span, value=v[1:-1], at=at, text=text, sub=sub)
+        if ".." in v:
+            cut = v.index("..")
+            high = cut + 2 + (len(v) - cut - 2 - len(v[cut + 2:].lstrip()))
+            return _Val("RangeValue", span, low=self.atom(v[:cut].strip(), span, at, text, sub),
+                        high=self.atom(v[high:], span, at, text, sub + high),
+                        at=at, text=text, sub=sub)
+        m = _TIME.match(v)
+        if m:
+            return _Val("TimeValue", span, amount=m.group(1), unit=m.group(2),
+                        at=at, text=text, sub=sub)
+        if _NUMBER.match(v):
+            return _Val("NumberValue", span, amount=v, at=at, text=text, sub=sub)
+        m = NUMBER_WORD.match(v)
+        if m is None:
+            return _Val("NameValue", span, value=v, at=at, text=text, sub=sub)
+        amount, unit = m.group(1), m.group(2)
+        problem = spelling_problem(amount, unit)
+        if problem is None:  # a plain number and a known unit, spaced unusually
+            return _Val("TimeValue" if unit else "NumberValue", span, amount=amount,
+                        unit=unit or "", at=at, text=text, sub=sub)
+        bad = _Val("Invalid", span, amount=amount, unit=unit or "", at=at, text=text, sub=sub)
+        where = m.start(2) if unit and unit not in UNIT_NS else 0
+        self.diags.error(self.value_span(bad, where), codes.BAD_VALUE.code, problem)
+        return bad
+
+    def reserved(self, obj: Any, kind: str, skip: int = 1) -> None:
+        """MH207 when the name of ``obj`` (after ``skip`` leading words: ``process``,
+        ``initial mode``, ...) is a keyword of the grammar."""
+        if obj.name not in keywords():
+            return
+        pos = obj._tx_position
+        m = re.compile(rf"(?:[A-Za-z_]\w*\s+){{{skip}}}").match(self.text, pos)
+        self.reserved_name(obj.name, self.offset_span(m.end() if m else pos), kind)
+
+    def reserved_name(self, name: str, where: Span, kind: str) -> None:
+        if name in keywords():
+            article = "an" if kind[0] in "aeiou" else "a"
+            self.diags.error(where, codes.RESERVED_NAME.code,
+                             f"'{name}' is a reserved word and cannot name {article} {kind}; "
+                             f"choose another name (e.g. '{name}_')")
 
     def check_end(self, obj: Any, kind: str) -> None:
+        """``end NAME`` must repeat the name (MH203), which must not be a keyword."""
+        self.reserved(obj, kind, 2 if getattr(obj, "initial", False) else 1)
         if obj.end != obj.name:
             self.diags.error(
                 offset_span(obj, self.path, self.text, obj.end),
@@ -135,8 +203,9 @@ class _Lowerer:
         for raw in props:
             sp = self.span(raw)
             step = getattr(raw, "step", None)
-            p = _Prop(raw.name, self.value(raw.value, sp), sp,
-                      self.value(step, sp) if step is not None else None)
+            at = raw._tx_position
+            p = _Prop(raw.name, self.value(raw.value, sp, at), sp,
+                      self.value(step, sp, at) if step is not None else None)
             if p.name != "period" and (p.step is not None or p.value.kind == "OneOf"):
                 self.diags.error(sp, codes.NOT_FREE_ATTRIBUTE.code,
                                  f"'{p.name}' cannot be free: only a process 'period' takes "
@@ -160,6 +229,8 @@ class _Lowerer:
         return out
 
     def kind_error(self, prop: Any, wanted: str) -> None:
+        if _cls(prop.value) == "Invalid":
+            return  # reported where it was read
         self.diags.error(
             self.span(prop.value),
             codes.BAD_VALUE.code,
@@ -179,7 +250,7 @@ class _Lowerer:
         if kind == "NumberValue":
             self.diags.error(self.span(v), codes.BAD_VALUE.code,
                              f"'{prop.name}' needs a unit: write e.g. '{v.amount} ms'")
-        else:
+        elif kind != "Invalid":
             self.diags.error(self.span(v), codes.BAD_VALUE.code,
                              f"'{prop.name}' needs {wanted}, not {_describe(v)}")
         return None
@@ -212,6 +283,10 @@ class _Lowerer:
         if _cls(v) != "NumberValue" or "." in v.amount:
             self.kind_error(prop, "a whole number")
             return None
+        if len(v.amount.lstrip("-")) > _MAX_DIGITS:
+            self.diags.error(self.span(v), codes.BAD_VALUE.code,
+                             f"'{prop.name}': {v.amount} has more than {_MAX_DIGITS} digits")
+            return None
         value = int(v.amount)
         if positive and value <= 0:
             self.diags.error(
@@ -227,6 +302,8 @@ class _Lowerer:
             return None
         v = prop.value
         allowed = [e.value for e in enum]
+        if _cls(v) == "Invalid":
+            return None
         if _cls(v) != "NameValue" or v.value not in allowed:
             shown = v.value if _cls(v) == "NameValue" else _describe(v)
             self.diags.error(
@@ -238,6 +315,10 @@ class _Lowerer:
         return enum(v.value)
 
     # --- declarations ----------------------------------------------------------------
+
+    def type_decl(self, d: Any) -> TypeDef:
+        self.reserved(d, "type")
+        return TypeDef(d.name, self.span(d))
 
     def processor(self, d: Any) -> Processor:
         self.check_end(d, "processor")
@@ -254,6 +335,7 @@ class _Lowerer:
         )
 
     def port(self, d: Any) -> Port:
+        self.reserved(d, "port", 0)
         kind = PortKind.EVENT_DATA if d.kind.startswith("event") else PortKind.DATA
         p = self.props(d.props or [], {"queue_size", "overflow"}, "a port")
         if kind is PortKind.DATA and p:
@@ -311,6 +393,7 @@ class _Lowerer:
             return None
         out = []
         for name, value, span in v.items:
+            self.reserved_name(name, span, "node")
             t = self.exec_time(value, prop)
             if t is not None:
                 out.append(Node(name, t, span))
@@ -397,6 +480,7 @@ class _Lowerer:
         )
 
     def flow(self, f: Any) -> Flow:
+        self.reserved(f, "flow")
         p = self.props(f.props or [], {"latency"}, "a flow")
         steps = tuple(
             FlowStep(*_ref(s.src), *_ref(s.dst), self.span(s)) for s in f.steps
@@ -406,14 +490,14 @@ class _Lowerer:
 
 
 def lower(tree: Any, path: str, text: str, diags: Diagnostics) -> Lowered:
-    """Lower one parsed file."""
+    """Lower one parsed file; ``text`` is what was parsed (comments blanked out)."""
     lw = _Lowerer(path, text, diags)
     out = Lowered(path)
     if not hasattr(tree, "decls"):  # textX returns "" for a file with nothing in it
         return out
-    out.imports = [(imp.path, lw.span(imp)) for imp in tree.imports]
+    out.imports = [(imp.path[1:-1], lw.span(imp)) for imp in tree.imports]
     handlers: dict[str, Callable[[Any], None]] = {
-        "TypeDecl": lambda d: out.types.append(TypeDef(d.name, lw.span(d))),
+        "TypeDecl": lambda d: out.types.append(lw.type_decl(d)),
         "ProcessorDecl": lambda d: out.processors.append(lw.processor(d)),
         "ProcessDecl": lambda d: out.processes.append(lw.process(d)),
         "ApplicationDecl": lambda d: out.applications.append(lw.application(d)),

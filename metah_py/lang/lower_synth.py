@@ -182,15 +182,18 @@ def app_item(lw: _Lowerer, item: Any, acc: AppSynth) -> None:
         names = tuple(r.name for r in item.names) if item.names else None
         acc.harmonic.append(Harmonic(names, span))
     elif kind == "ConstantDecl":
+        lw.reserved(item, "constant")
         e = expr(lw, item.value)
         if e is not None:
             acc.constants.append(Constant(item.name, e, span))
     elif kind == "ParameterDecl":
+        lw.reserved(item, "parameter")
         low, high = expr(lw, item.low), expr(lw, item.high)
         step = expr(lw, item.step) if item.step is not None else None
         if low is not None and high is not None and (item.step is None or step is not None):
             acc.parameters.append(Parameter(item.name, low, high, step, span))
     elif kind == "ConstraintDecl":
+        lw.reserved(item, "constraint")
         left, right = expr(lw, item.left), expr(lw, item.right)
         if left is not None and right is not None:
             op = "==" if item.op == "=" else item.op

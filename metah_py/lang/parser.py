@@ -40,6 +40,24 @@ def metamodel(*, comments: bool = True) -> Any:
     )
 
 
+_GRAMMAR_COMMENT = re.compile(r"/\*.*?\*/|//[^\n]*", re.DOTALL)
+_QUOTED_WORD = re.compile(r"'([A-Za-z_][A-Za-z0-9_]*)'")
+# a regular expression of words only: /(in|out)\b/, /event\s+data\b/
+_WORDS_REGEX = re.compile(r"/((?:[a-z]+|\\s\+|\\b|[()|])+)/")
+
+
+@cache
+def keywords() -> frozenset[str]:
+    """The reserved words of ``.mh``: every word the grammar (``metamodel/metah.tx``)
+    matches literally (a quoted word, or a word of a regex made only of words). None of
+    them may be a name (MH207)."""
+    text = _GRAMMAR_COMMENT.sub("", grammar("metah.tx").read_text(encoding="utf-8"))
+    words = set(_QUOTED_WORD.findall(text))
+    for m in _WORDS_REGEX.finditer(text):
+        words.update(re.findall(r"[a-z]+", m.group(1).replace("\\s", " ").replace("\\b", " ")))
+    return frozenset(words)
+
+
 def blank_comments(text: str) -> str:
     """``text`` with every ``-- comment`` replaced by spaces (strings are left alone)."""
 
@@ -56,11 +74,14 @@ def decode(data: bytes, path: str, diags: Diagnostics) -> str | None:
 
 def parse_text(text: str, path: str, diags: Diagnostics) -> Any | None:
     """The textX model of ``text``, or ``None`` with an MH101 diagnostic."""
+    return parse_blanked(blank_comments(text), path, diags)
+
+
+def parse_blanked(blanked: str, path: str, diags: Diagnostics) -> Any | None:
+    """:func:`parse_text` of a text whose comments :func:`blank_comments` blanked out."""
     try:
         # textX reads the file itself when given an empty string: never let it.
-        return metamodel(comments=False).model_from_str(
-            blank_comments(text) or "\n", file_name=path
-        )
+        return metamodel(comments=False).model_from_str(blanked or "\n", file_name=path)
     except TextXError as exc:
         line = int(getattr(exc, "line", 0) or 0)
         col = int(getattr(exc, "col", 0) or 0)

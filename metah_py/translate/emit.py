@@ -25,6 +25,8 @@ from typing import Any
 
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics
+from metah_py.lang.parser import keywords
+from metah_py.lang.times import UNIT_NS
 from metah_py.model import (
     Application,
     Binding,
@@ -52,12 +54,9 @@ from metah_py.translate.periods import (
 )
 from metah_py.translate.profile import Profile, format_time
 
-# Words of the .mh language (and time units) that an identifier must not be.
-KEYWORDS = frozenset({
-    "import", "type", "processor", "is", "end", "process", "attributes", "in", "out",
-    "data", "event", "application", "processes", "connections", "on", "modes", "initial",
-    "mode", "nodes", "flows", "flow", "ns", "us", "ms", "s",
-})
+# Words of the .mh language (derived from its grammar) and time units: an identifier must
+# not be one.
+KEYWORDS = keywords() | frozenset(UNIT_NS)
 FALLBACK_TYPE = "cnl_value"
 
 # Types whose CDL name differs from the CNL one (FORMATS.md §3).

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from hypothesis import strategies as st
 
+from metah_py.lang.parser import keywords
 from metah_py.model import (
     Application,
     Binding,
@@ -25,10 +26,7 @@ from metah_py.model import (
     TypeDef,
 )
 
-KEYWORDS = {"type", "processor", "process", "is", "end", "attributes", "in", "out", "event",
-            "data", "application", "processes", "connections", "on", "modes", "initial",
-            "mode", "nodes", "flows", "flow", "import"}
-names = st.from_regex(r"\A[A-Za-z_][A-Za-z0-9_]{0,10}\Z").filter(lambda s: s not in KEYWORDS)
+names = st.from_regex(r"\A[A-Za-z_][A-Za-z0-9_]{0,10}\Z").filter(lambda s: s not in keywords())
 times = st.integers(min_value=0, max_value=10**13)
 positive = st.integers(min_value=1, max_value=10**13)
 
