@@ -2,13 +2,17 @@
 
 The JSON names are a contract (``docs/analysis.md``): utilizations are floats (fractions
 of 1), every time is an integer in ns, ``response_time_ns`` is null only when the busy
-period is unbounded, and a model without modes has one mode named ``default``.
+period is unbounded or its computation reached a cap on an infeasible processor
+(``response_time_kind`` says which), and a model without modes has one mode named
+``default``.
 """
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 from fractions import Fraction
+from itertools import pairwise
 from typing import Any
 
 from metah_py.analysis.breakdown import Breakdown
@@ -21,8 +25,23 @@ from metah_py.analysis.utilization import UtilizationInfo
 from metah_py.analysis.verdict import Verdict, combine, mode_verdict, verdict_json
 from metah_py.model import Scheduling
 
-__all__ = ["AppReport", "ModeReport", "ProcessReport", "ProcessorReport", "SystemReport",
-           "to_json"]
+__all__ = ["AppReport", "ModeReport", "ProcessReport", "ProcessorReport", "ResponseKind",
+           "SystemReport", "rate_monotonic_order", "to_json"]
+
+
+class ResponseKind(enum.StrEnum):
+    """What ``response_time_ns`` of a process is (JSON ``response_time_kind``)."""
+
+    COMPUTED = "computed"
+    """The worst-case response computed by the exact analysis."""
+    DEADLINE_BOUND = "deadline_bound"
+    """EDF: the response computation reached its cap, but the exact processor-demand
+    test proves every deadline met, so the deadline bounds the response (safe, maybe
+    pessimistic)."""
+    NOT_COMPUTED = "not_computed"
+    """The computation reached its cap on an infeasible processor (value null)."""
+    UNBOUNDED = "unbounded"
+    """The busy period is unbounded (level utilization above 1; value null)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,6 +67,11 @@ class ProcessReport:
     sensitivity_exact: bool
     detail: ResponseTime | EdfResponse
     """The analysis' own result (busy window, interference), for renderers that show more."""
+    response_kind: ResponseKind = ResponseKind.COMPUTED
+    sensitivity_status: str = "exact"
+    """``max_execution_time_ns`` is ``exact``, a verified ``lower_bound``, ``none`` (no
+    execution time makes the processor feasible), ``not_computed`` (the search reached
+    its work cap) or ``skipped`` (``--no-sensitivity``)."""
 
     @property
     def best_effective_ns(self) -> int:
@@ -77,6 +101,9 @@ class ModeReport:
     name: str
     initial: bool
     processors: tuple[ProcessorReport, ...]
+    inactive_flows: tuple[tuple[str, tuple[str, ...]], ...] = ()
+    """Flows not analysed in this mode (a process of theirs is inactive): (flow, the
+    inactive processes). A stimulus gets no response through them in this mode."""
 
     @property
     def schedulable(self) -> bool:
@@ -124,6 +151,17 @@ class SystemReport:
         return self.verdict.ok
 
 
+def rate_monotonic_order(p: ProcessorReport) -> bool:
+    """Do the Liu & Layland and hyperbolic bounds apply: fixed priorities in
+    rate-monotonic order (shorter period never below a longer one) and implicit
+    deadlines? True for ``rate_monotonic``, for ``deadline_monotonic`` with implicit
+    deadlines, and for ``fixed_priority`` when the declared order happens to be RM."""
+    if p.policy is Scheduling.EDF or not p.utilization.implicit_deadlines:
+        return False
+    ranked = sorted(p.processes, key=lambda x: x.priority or 0)
+    return all(a.period_ns <= b.period_ns for a, b in pairwise(ranked))
+
+
 # --- JSON -----------------------------------------------------------------------------
 
 
@@ -149,9 +187,11 @@ def _process(p: ProcessReport) -> dict[str, Any]:
         "priority": p.priority,
         "declared_priority": p.declared_priority,
         "response_time_ns": p.response_time_ns,
+        "response_time_kind": p.response_kind.value,
         "slack_ns": p.slack_ns,
         "schedulable": p.schedulable,
         "max_execution_time_ns": p.max_execution_time_ns,
+        "max_execution_time_status": p.sensitivity_status,
     }
 
 
@@ -165,13 +205,23 @@ def _connection(b: BufferReport) -> dict[str, Any]:
         "sampling": b.sampling.value,
         "rate_ratio": f"{b.ratio_num}:{b.ratio_den}",
         "slots": b.slots,
+        "slots_exact": b.slots_exact,
         "queue_needed": b.queue_needed,
+        "queue_exact": b.queue_exact,
+        "startup_backlog": b.startup_backlog,
         "queue_declared": b.queue_declared,
         "overflow_policy": b.overflow_policy.value if b.overflow_policy else None,
         "overflow": b.overflow,
+        "events_lost": b.events_lost,
         "min_age_ns": b.min_age_ns,
         "max_age_ns": b.max_age_ns,
         "ages_exact": b.exact_age,
+        "min_reaction_ns": b.min_reaction_ns,
+        "max_reaction_ns": b.max_reaction_ns,
+        "reaction_exact": b.reaction_exact,
+        "max_reads_per_value": b.max_reads_per_value,
+        "max_values_skipped": b.max_values_skipped,
+        "freshness_exact": b.freshness_exact,
         "deterministic": b.deterministic,
     }
 
@@ -183,7 +233,20 @@ def _flow(f: FlowReport) -> dict[str, Any]:
         "min_latency_ns": f.min_latency_ns,
         "required_latency_ns": f.required_ns,
         "met": f.met,
-        "hops": [{"connection": h[0], "min_age_ns": h[1], "max_age_ns": h[2]} for h in f.hops],
+        "latency_constrains": "reaction_time",
+        "reaction_ns": f.latency_ns,
+        "min_reaction_ns": f.min_latency_ns,
+        "reaction_exact": f.reaction_exact,
+        "latency_met": f.latency_met,
+        "min_age_ns": f.min_age_ns,
+        "max_age_ns": f.max_age_ns,
+        "age_exact": f.age_exact,
+        "required_age_ns": f.required_age_ns,
+        "age_met": f.age_met,
+        "loses_events": f.loses_events,
+        "hops": [{"connection": h.connection, "min_age_ns": h.min_age_ns,
+                  "max_age_ns": h.max_age_ns, "min_reaction_ns": h.min_reaction_ns,
+                  "max_reaction_ns": h.max_reaction_ns} for h in f.hops],
         "last_response_time_ns": f.last_response_ns,
     }
 
@@ -230,6 +293,7 @@ def _explanation(e: Explanation) -> dict[str, Any]:
                 for c in a.wcet_cuts
             ],
             "fixed_priority_order_exists": None if a.audsley is None else a.audsley.feasible,
+            "deadline_monotonic_feasible": a.deadline_monotonic,
             "fixed_priority_order": list(a.audsley.names)
             if a.audsley is not None and a.audsley.names else None,
             "edf_feasible": None if e.policy is Policy.EDF else a.edf.feasible,
@@ -257,6 +321,7 @@ def _processor(p: ProcessorReport) -> dict[str, Any]:
         "feasible": p.feasible,
         "liu_layland_bound": float(u.liu_layland_bound),
         "liu_layland_ok": u.liu_layland_ok,
+        "utilization_bounds_apply": rate_monotonic_order(p),
         "hyperbolic_ok": u.hyperbolic_ok,
         "context_switch_ns": p.context_switch_ns,
         "dispatch_overhead_ns": p.dispatch_overhead_ns,
@@ -287,6 +352,8 @@ def to_json(report: SystemReport) -> dict[str, Any]:
                         "feasible": m.feasible,
                         "schedulable": m.schedulable,
                         "processors": [_processor(p) for p in m.processors],
+                        "inactive_flows": [{"name": n, "inactive_processes": list(ps)}
+                                           for n, ps in m.inactive_flows],
                     }
                     for m in a.modes
                 ],

@@ -29,17 +29,19 @@ from metah_py.analysis.dataflow import (
     analyse_connection,
     analyse_flow,
 )
-from metah_py.analysis.edf_response import EdfResponse, edf_response_times
+from metah_py.analysis.edf_response import EdfResponse, EdfResponseStatus, edf_response_times
 from metah_py.analysis.explain import explain
 from metah_py.analysis.report import (
     AppReport,
     ModeReport,
     ProcessorReport,
     ProcessReport,
+    ResponseKind,
     SystemReport,
 )
-from metah_py.analysis.rta import ResponseTime
-from metah_py.analysis.sensitivity import sensitivity
+from metah_py.analysis.rta import ResponseStatus, ResponseTime
+from metah_py.analysis.scaling import LimitStatus
+from metah_py.analysis.sensitivity import MAX_EVALUATIONS, sensitivity
 from metah_py.analysis.taskset import Policy, Task, TaskSet
 from metah_py.model import Application, Connection, Mode, Process, Scheduling, System
 
@@ -61,6 +63,10 @@ class AnalysisConfig:
     """Analyse only these modes (``None``: all)."""
     sensitivity: bool = True
     advice: bool = True
+    sensitivity_evaluations: int = MAX_EVALUATIONS
+    """Work cap of the fixed-priority sensitivity search per processor (demand
+    evaluations; deterministic). Past it the remaining processes' max exec is "not
+    computed"."""
 
 
 DEFAULT_MODE = Mode("default", initial=True)
@@ -158,12 +164,17 @@ def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> 
         if cpu in buffers:
             buffers[cpu].append(br)
     flows: dict[str, list[FlowReport]] = {c: [] for c in cpu_reports}
+    inactive: list[tuple[str, tuple[str, ...]]] = []
     for f in app.flows:
         keys = [(s.src_process, s.src_port, s.dst_process, s.dst_port) for s in f.steps]
         if not all(k in by_conn for k in keys):
-            continue  # some process of the flow is inactive in this mode
+            names = [f.steps[0].src_process] + [s.dst_process for s in f.steps]
+            inactive.append((f.name, tuple(dict.fromkeys(n for n in names
+                                                         if n not in timing))))
+            continue
         last = f.steps[-1].dst_process
-        fr = analyse_flow(f, [by_conn[k] for k in keys], timing[last])
+        chain = [timing[f.steps[0].src_process]] + [timing[s.dst_process] for s in f.steps]
+        fr = analyse_flow(f, [by_conn[k] for k in keys], chain)
         cpu = app.processor_of(last)
         if cpu in flows:
             flows[cpu].append(fr)
@@ -171,7 +182,7 @@ def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> 
         replace(r, connections=tuple(buffers[name]), flows=tuple(flows[name]))
         for name, r in cpu_reports.items()
     )
-    return ModeReport(mode.name, mode.initial or not app.modes, final)
+    return ModeReport(mode.name, mode.initial or not app.modes, final, tuple(inactive))
 
 
 def _connection(c: Connection, procs: dict[str, Process],
@@ -187,21 +198,44 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
                cfg: AnalysisConfig) -> ProcessorReport:
     cpu = system.processor_map()[cpu_name]
     bd = breakdown(ts)
-    sens = {s.task: s for s in sensitivity(ts)} if cfg.sensitivity else {}
-    why = explain(ts, advice=cfg.advice)
-    responses: dict[str, tuple[int | None, int | None, ResponseTime | EdfResponse]] = {}
+    sens_all = (sensitivity(ts, max_evaluations=cfg.sensitivity_evaluations)
+                if cfg.sensitivity else None)
+    sens = {s.task: s for s in sens_all} if sens_all is not None else {}
+    why = explain(ts, advice=cfg.advice, cuts=cfg.sensitivity, scaling=bd,
+                  sensitivities=sens_all)
+    responses: dict[str, tuple[int | None, int | None, ResponseTime | EdfResponse,
+                               ResponseKind]] = {}
     if ts.policy is Policy.EDF:
         for er in edf_response_times(ts).responses:
-            responses[er.task] = (er.response_ns, None, er)
+            if er.status is EdfResponseStatus.BOUNDED:
+                responses[er.task] = (er.response_ns, None, er, ResponseKind.COMPUTED)
+            elif er.status is EdfResponseStatus.UNBOUNDED:
+                responses[er.task] = (None, None, er, ResponseKind.UNBOUNDED)
+            elif why.schedulable:
+                # the exact demand test proves every deadline met: D bounds the response
+                responses[er.task] = (er.deadline_ns, None, er, ResponseKind.DEADLINE_BOUND)
+            else:
+                responses[er.task] = (None, None, er, ResponseKind.NOT_COMPUTED)
     else:
         assert why.rta is not None
         for r in why.rta.responses:
-            responses[r.task] = (r.response_ns, r.rank + 1, r)
+            kind = (ResponseKind.COMPUTED if r.status is ResponseStatus.BOUNDED
+                    else ResponseKind.UNBOUNDED if r.status is ResponseStatus.UNBOUNDED
+                    else ResponseKind.NOT_COMPUTED)
+            responses[r.task] = (r.response_ns, r.rank + 1, r, kind)
     processes = []
     for m, task in zip(members, ts.tasks, strict=True):
         p = m.process
-        resp, rank, detail = responses[task.name]
+        resp, rank, detail, kind = responses[task.name]
         s = sens.get(task.name)
+        if s is None:
+            sens_status = "skipped"
+        elif s.status is LimitStatus.CAP:
+            sens_status = "not_computed"
+        elif s.max_wcet_ns is None:
+            sens_status = "none"
+        else:
+            sens_status = "exact" if s.exact else "lower_bound"
         processes.append(ProcessReport(
             name=p.name,
             period_ns=task.period_ns,
@@ -219,6 +253,8 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
             max_execution_time_ns=None if s is None else s.max_wcet_ns,
             sensitivity_exact=True if s is None else s.exact,
             detail=detail,
+            response_kind=kind,
+            sensitivity_status=sens_status,
         ))
     return ProcessorReport(
         name=cpu_name,

@@ -335,6 +335,8 @@ def _flow(f: Flow) -> Item:
     props = []
     if f.latency_ns is not None:
         props.append(_attr("latency", format_time(f.latency_ns), f.attr_spans))
+    if f.age_ns is not None:
+        props.append(_attr("age", format_time(f.age_ns), f.attr_spans))
     return _props(f"flow {f.name} : {steps}", props, f.span, group="flows")
 
 
