@@ -1,6 +1,7 @@
 """Text rendering of a :class:`~metah_py.analysis.report.SystemReport`.
 
-Starts, per processor, in the paper's words::
+Starts with the verdict of the whole analysis and its reasons (:mod:`.verdict`), then,
+per processor, in the paper's words::
 
     Processor robot_cpu (rate monotonic)
       Total utilization = 83.5%
@@ -13,16 +14,25 @@ Percentages are rounded half-up to one decimal from the exact fractions.
 
 from __future__ import annotations
 
-from fractions import Fraction
-
 from metah_py.analysis.dataflow import BufferReport, FlowReport
 from metah_py.analysis.explain import Explanation
-from metah_py.analysis.limited import LimitedEdfResult, LimitedFpResult
-from metah_py.analysis.report import ModeReport, ProcessorReport, SystemReport, window_ns
+from metah_py.analysis.report import (
+    ModeReport,
+    ProcessorReport,
+    ProcessReport,
+    ResponseKind,
+    SystemReport,
+    rate_monotonic_order,
+    window_ns,
+)
+from metah_py.analysis.scaling import LimitStatus
+from metah_py.analysis.verdict import Finding, describe, infeasibility_reason, pct
 from metah_py.lang.times import format_time
 from metah_py.model import Scheduling
 
-__all__ = ["pct", "policy_name", "render_text", "verdict_sentence"]
+__all__ = ["breakdown_cell", "max_exec_cell", "pct", "policy_name", "render_text",
+           "render_verdict", "response_cell", "response_note", "slack_cell", "verdict_sentence",
+           "work_cap_note"]
 
 _POLICY = {
     Scheduling.RATE_MONOTONIC: "rate monotonic",
@@ -36,78 +46,95 @@ def policy_name(s: Scheduling) -> str:
     return _POLICY[s]
 
 
-def pct(x: Fraction | None) -> str:
-    """``0.8354`` -> ``"83.5%"`` (exact, half-up)."""
-    if x is None:
-        return "n/a"
-    tenths = (x * 1000 + Fraction(1, 2)).__floor__()
-    return f"{tenths // 10}.{tenths % 10}%"
-
-
 def _t(ns: int | None) -> str:
     return "unbounded" if ns is None else format_time(ns)
+
+
+def response_cell(x: ProcessReport) -> str:
+    """The response column: the value, ``<= D`` (EDF bound), ``not computed``, ``unbounded``."""
+    if x.response_kind is ResponseKind.DEADLINE_BOUND:
+        return f"<= {_t(x.response_time_ns)}"
+    if x.response_kind is ResponseKind.NOT_COMPUTED:
+        return "not computed"
+    return _t(x.response_time_ns)
+
+
+def slack_cell(x: ProcessReport) -> str:
+    if x.slack_ns is None:
+        return "-"
+    return (">= " if x.response_kind is ResponseKind.DEADLINE_BOUND else "") + _t(x.slack_ns)
+
+
+def max_exec_cell(x: ProcessReport) -> str:
+    if x.sensitivity_status == "not_computed":
+        return "not computed"
+    return "-" if x.max_execution_time_ns is None else _t(x.max_execution_time_ns)
+
+
+def breakdown_cell(p: ProcessorReport) -> str:
+    bd = p.breakdown
+    if bd.status is LimitStatus.CAP:
+        return "not computed (the exact search reached its work cap)"
+    return pct(bd.breakdown_utilization) + ("" if bd.exact else " (lower bound)")
+
+
+def work_cap_note(p: ProcessorReport) -> str | None:
+    """When breakdown or sensitivity stopped at a work cap: say so, and when to skip it."""
+    capped = [x.name for x in p.processes if x.sensitivity_status == "not_computed"]
+    parts = []
+    if p.breakdown.status is LimitStatus.CAP:
+        parts.append("the breakdown utilization")
+    if capped:
+        parts.append("the max exec of " + ", ".join(capped))
+    if not parts:
+        return None
+    return (f"Not computed: {' and '.join(parts)}: the exact search stopped at its work cap "
+            "(deadlines beyond the periods at high utilization make busy periods long). "
+            "The verdict and the response times are exact; use --no-sensitivity to skip "
+            "the per-process search.")
+
+
+def response_note(p: ProcessorReport) -> str | None:
+    """Why some responses are bounds or missing (``None`` when all were computed)."""
+    kinds = {x.response_kind for x in p.processes}
+    if ResponseKind.DEADLINE_BOUND in kinds:
+        return ("Responses marked <= are the deadlines: the exact response computation "
+                "stopped at its cap (too many jobs in the busy period), and the exact "
+                "processor-demand test proves every deadline is met.")
+    if ResponseKind.NOT_COMPUTED in kinds:
+        return ("Responses not computed: the exact computation stopped at its cap (too "
+                "many jobs or iterations); such processes are treated as missing their "
+                "deadlines.")
+    return None
 
 
 def verdict_sentence(p: ProcessorReport) -> str:
     """The one-line verdict with its reason."""
     if p.feasible:
         return "Processor schedule is feasible"
-    if p.limited is not None:
-        return "Processor schedule is infeasible: " + limited_reason(p)
-    return "Processor schedule is infeasible: " + _reason(p.explanation, p)
+    return "Processor schedule is infeasible: " + infeasibility_reason(p)
 
 
-def limited_reason(p: ProcessorReport) -> str:
-    """Why a processor is infeasible when preemption happens between nodes only."""
-    lim = p.limited
-    if isinstance(lim, LimitedEdfResult):
-        v = lim.violation
-        if not lim.preemptive.feasible:
-            return _reason(p.explanation, p) + " (even with full preemption)"
-        if v is None:
-            return "the limited-preemption demand test did not complete (treated as infeasible)"
-        return (f"at t = {_t(v.t_ns)} the jobs due need {_t(v.demand_ns)} and a node of "
-                f"{v.blocker} that started just before can hold the processor "
-                f"{_t(v.blocking_ns)}: {_t(v.demand_ns + v.blocking_ns - v.t_ns)} too much")
-    assert isinstance(lim, LimitedFpResult)
-    bad = [r for r in lim.responses if not r.schedulable]
-    parts = []
-    for r in sorted(bad, key=lambda r: r.rank):
-        if r.response_ns is None:
-            parts.append(f"{r.task}: active period unbounded")
-            continue
-        by = f", blocked {_t(r.blocking_ns)} by a node of {r.blocker}" if r.blocker else ""
-        parts.append(f"{r.task} can respond in {_t(r.response_ns)} > deadline "
-                     f"{_t(r.deadline_ns)} (job {r.critical_job} of its active period{by})")
-    return "; ".join(parts)
+def _where(f: Finding, multi: bool) -> str:
+    return f"{f.application}, mode {f.mode}: " if multi else ""
 
 
-def _reason(e: Explanation, p: ProcessorReport) -> str:
-    u_frac = e.utilization.utilization
-    u = pct(u_frac)
-    if u_frac > 1:
-        return f"the processes need {u} of the processor"
-    if p.policy is Scheduling.EDF:
-        v = e.edf.first_violation if e.edf is not None else None
-        if v is None:
-            return "the processor-demand test did not complete (treated as infeasible)"
-        return (f"processor demand exceeds the time available by {_t(v.excess_ns)} "
-                f"at t = {_t(v.t_ns)}")
-    parts = []
-    aud = e.advice.audsley if e.advice is not None else None
-    if aud is not None and not aud.feasible:
-        parts.append(f"infeasible under any fixed-priority order although utilization is {u}")
-    elif aud is not None:
-        parts.append(f"infeasible under {policy_name(p.policy)} priorities, but a feasible "
-                     f"fixed-priority order exists")
+def render_verdict(report: SystemReport) -> list[str]:
+    """The leading block: the verdict, every reason, every warning (one line each)."""
+    v = report.verdict
+    multi = _multi(report)
+    n = len(v.reasons)
+    if v.ok:
+        lines = ["Verdict: feasible: every requirement holds"]
     else:
-        n = len(e.misses)
-        parts.append(f"{n} process{'es' if n != 1 else ''} can miss "
-                     f"{'their deadlines' if n != 1 else 'its deadline'}")
-    if e.advice is not None:
-        parts.append("feasible under EDF" if e.advice.edf.feasible
-                     else "infeasible under EDF too, so under every policy")
-    return "; ".join(parts)
+        lines = [f"Verdict: INFEASIBLE: {n} requirement{'s do' if n != 1 else ' does'} "
+                 "not hold"]
+        lines += [f"  - {_where(f, multi)}{describe(f)}" for f in v.reasons]
+    if v.warnings:
+        k = len(v.warnings)
+        lines.append(f"Warning{'s' if k != 1 else ''}:")
+        lines += [f"  - {_where(f, multi)}{describe(f)}" for f in v.warnings]
+    return lines
 
 
 def _table(p: ProcessorReport) -> list[str]:
@@ -121,11 +148,9 @@ def _table(p: ProcessorReport) -> list[str]:
             x.name, _t(x.period_ns), _t(x.deadline_ns), _t(x.execution_time_ns),
             _t(x.effective_execution_time_ns),
             "-" if x.priority is None else str(x.priority),
-            "unknown" if x.response_time_ns is None and isinstance(p.limited, LimitedEdfResult)
-            else _t(x.response_time_ns),
-            "-" if x.slack_ns is None else _t(x.slack_ns),
-            _t(x.blocking_ns) if p.preemption == "nodes"
-            else "-" if x.max_execution_time_ns is None else _t(x.max_execution_time_ns),
+            response_cell(x),
+            slack_cell(x),
+            _t(x.blocking_ns) if p.preemption == "nodes" else max_exec_cell(x),
             "yes" if x.schedulable else "MISS",
         ])
     widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
@@ -146,9 +171,15 @@ def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
         jobs = ", ".join(f"{k} x {n}" for n, k in v.jobs)
         out.append(f"    jobs due by t = {_t(v.t_ns)} need {_t(v.demand_ns)} ({jobs}): "
                    f"{_t(v.excess_ns)} more than the time available")
+    kinds = {x.name: x.response_kind for x in p.processes}
     for m in e.misses:
         if m.response_ns is None:
-            out.append(f"    {m.task}: busy period unbounded (level utilization above 100%)")
+            if kinds.get(m.task) is ResponseKind.NOT_COMPUTED:
+                out.append(f"    {m.task}: response not computed (the busy-period iteration "
+                           "reached its cap; treated as a miss)")
+            else:
+                out.append(f"    {m.task}: busy period unbounded (level utilization above "
+                           "100%)")
             continue
         out.append(f"    {m.task} misses its deadline {_t(m.deadline_ns)} by "
                    f"{_t(m.lateness_ns)}: worst response {_t(m.response_ns)} "
@@ -169,7 +200,10 @@ def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
     for c in a.wcet_cuts:
         out.append(f"    or cut {c.task} alone from {_t(c.wcet_ns)} to "
                    f"{_t(c.max_wcet_ns)} (-{_t(c.cut_ns)})")
-    if a.audsley is not None and a.audsley.feasible and a.audsley.names:
+    if a.deadline_monotonic:
+        out.append("    or use deadline-monotonic priorities (scheduling => "
+                   "deadline_monotonic)")
+    elif a.audsley is not None and a.audsley.feasible and a.audsley.names:
         out.append("    or use explicit priorities (fixed_priority), highest first: "
                    + ", ".join(a.audsley.names))
     if p.policy is not Scheduling.EDF and a.edf.feasible:
@@ -180,19 +214,35 @@ def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
     return out
 
 
+def _range(lo: int | None, hi: int | None, exact: bool) -> str:
+    """``lo .. hi``, marked ``(bounds)`` unless both are attained."""
+    return f"{_t(lo)} .. {_t(hi)}" + ("" if exact else " (bounds)")
+
+
 def _connections(bs: tuple[BufferReport, ...]) -> list[str]:
     if not bs:
         return []
     out = ["  Connections:"]
     for b in bs:
         c = b.connection
-        ages = (f"age {_t(b.min_age_ns)} .. {_t(b.max_age_ns)}"
-                + ("" if b.exact_age else " (bounds)"))
-        buf = (f"queue {b.queue_needed} needed" if b.queue_needed is not None
-               else f"{b.slots} slot{'s' if b.slots != 1 else ''}")
-        if b.queue_declared is not None:
-            buf += f", {b.queue_declared} declared"
-        flag = "  OVERFLOW" if b.overflow else ""
+        if b.queue_needed is not None or b.queue_declared is not None or b.slots is None:
+            need = "unbounded" if b.queue_needed is None else str(b.queue_needed)
+            buf = f"queue {need} needed"
+            if b.queue_declared is not None:
+                buf += f", {b.queue_declared} declared"
+            ages = f"event age {_range(b.min_age_ns, b.max_age_ns, b.exact_age)}"
+        else:
+            buf = f"{b.slots} slot{'s' if b.slots != 1 else ''}"
+            ages = (f"age {_range(b.min_age_ns, b.max_age_ns, b.exact_age)}, reaction "
+                    f"{_range(b.min_reaction_ns, b.max_reaction_ns, b.reaction_exact)}")
+        if b.port_kind.value == "data" and b.slots is None:
+            buf = "unbounded slots"
+        flag = ""
+        if b.overflow:
+            lost = (f"up to {b.events_lost} event{'s' if b.events_lost != 1 else ''} lost "
+                    "per read" if b.events_lost else "events lost")
+            policy = f", {b.overflow_policy.value}" if b.overflow_policy else ""
+            flag = f"  OVERFLOW ({lost}{policy})"
         out.append(f"    {c.label} [{c.timing.value}] {b.sampling.value} "
                    f"{b.ratio_num}:{b.ratio_den}, {buf}, {ages}{flag}")
     return out
@@ -205,17 +255,27 @@ def _flows(fs: tuple[FlowReport, ...]) -> list[str]:
     for f in fs:
         req = ""
         if f.required_ns is not None:
-            req = f", required {_t(f.required_ns)}: {'met' if f.met else 'VIOLATED'}"
-        out.append(f"    {f.flow.name}: latency {_t(f.min_latency_ns)} .. "
-                   f"{_t(f.latency_ns)}{req}")
+            req = (f", latency required {_t(f.required_ns)}: "
+                   f"{'met' if f.latency_met else 'VIOLATED'}")
+        out.append(f"    {f.flow.name}: reaction time "
+                   f"{_range(f.min_latency_ns, f.latency_ns, f.reaction_exact)}{req}")
+        age_req = ""
+        if f.required_age_ns is not None:
+            age_req = (f", age required {_t(f.required_age_ns)}: "
+                       f"{'met' if f.age_met else 'VIOLATED'}")
+        pad = " " * (len(f.flow.name) + 6)
+        out.append(f"{pad}data age {_range(f.min_age_ns, f.max_age_ns, f.age_exact)}"
+                   f"{age_req}")
+        if f.loses_events:
+            out.append(f"{pad}a queue of this flow can drop events (see Connections)")
     return out
 
 
 def _bounds(p: ProcessorReport) -> list[str]:
-    """The sufficient utilization bounds, as information (fixed priority, implicit
+    """The sufficient utilization bounds, as information (rate-monotonic order, implicit
     deadlines: Liu & Layland 1973; Bini, Buttazzo & Buttazzo 2003)."""
     u = p.utilization
-    if p.policy is Scheduling.EDF or not u.implicit_deadlines or not p.processes:
+    if not rate_monotonic_order(p) or not p.processes:
         return []
     ll = "met" if u.liu_layland_ok else "not met"
     hb = "met" if u.hyperbolic_ok else "not met"
@@ -227,8 +287,7 @@ def render_processor(p: ProcessorReport) -> list[str]:
     lines = [
         f"Processor {p.name} ({policy_name(p.policy)})",
         f"  Total utilization = {pct(p.utilization.utilization)}",
-        f"  Breakdown utilization = {pct(p.breakdown.breakdown_utilization)}"
-        + ("" if p.breakdown.exact else " (lower bound)"),
+        f"  Breakdown utilization = {breakdown_cell(p)}",
         f"  {verdict_sentence(p)}",
     ]
     if p.preemption == "nodes":
@@ -238,6 +297,9 @@ def render_processor(p: ProcessorReport) -> list[str]:
         "",
     ]
     lines += _table(p)
+    for note in (response_note(p), work_cap_note(p)):
+        if note is not None:
+            lines.append(f"  {note}")
     if p.breakdown.scaling_factor is not None:
         lines.append(f"  Scaling factor = {float(p.breakdown.scaling_factor):.6f} "
                      f"({p.breakdown.scaling_factor})")
@@ -258,13 +320,24 @@ def render_mode(app: str, m: ModeReport, multi: bool) -> list[str]:
     for p in m.processors:
         lines += render_processor(p)
         lines.append("")
+    for name, procs in m.inactive_flows:
+        who = ", ".join(procs)
+        lines += [f"  Flow {name}: not active in this mode ({who} inactive)", ""]
     return lines
 
 
+def _multi(report: SystemReport) -> bool:
+    """Does the output name applications and modes (more than the one default mode)?"""
+    return len(report.applications) > 1 or any(
+        len(a.modes) > 1 or (a.modes and a.modes[0].name != "default")
+        for a in report.applications)
+
+
 def render_text(report: SystemReport) -> str:
-    lines: list[str] = []
+    """The verdict with its reasons first, then every mode and processor."""
+    lines = [*render_verdict(report), ""]
+    multi = _multi(report)
     for a in report.applications:
-        multi = len(a.modes) > 1 or a.modes[0].name != "default" or len(report.applications) > 1
         for m in a.modes:
             lines += render_mode(a.name, m, multi)
     return "\n".join(lines).rstrip() + "\n"

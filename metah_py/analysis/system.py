@@ -29,11 +29,12 @@ from metah_py.analysis.dataflow import (
     analyse_connection,
     analyse_flow,
 )
-from metah_py.analysis.edf_response import EdfResponse, edf_response_times
+from metah_py.analysis.edf_response import EdfResponse, EdfResponseStatus, edf_response_times
 from metah_py.analysis.explain import explain
 from metah_py.analysis.limited import (
     LimitedEdfResult,
     LimitedFpResult,
+    LimitedStatus,
     limited_breakdown,
     limited_edf_test,
     limited_fp_response_times,
@@ -43,11 +44,12 @@ from metah_py.analysis.report import (
     ModeReport,
     ProcessorReport,
     ProcessReport,
+    ResponseKind,
     SystemReport,
 )
-from metah_py.analysis.rta import ResponseTime
+from metah_py.analysis.rta import ResponseStatus, ResponseTime
 from metah_py.analysis.scaling import LimitStatus
-from metah_py.analysis.sensitivity import sensitivity
+from metah_py.analysis.sensitivity import MAX_EVALUATIONS, sensitivity
 from metah_py.analysis.taskset import Policy, Task, TaskSet
 from metah_py.model import Application, Connection, Mode, Process, Scheduling, System
 
@@ -77,6 +79,10 @@ class AnalysisConfig:
     (one interpreter, ``--isolation none``), analysed with :mod:`.limited` (blocking by the
     longest lower-priority node). Sensitivity is not computed for ``nodes``; the breakdown
     is a verified lower bound."""
+    sensitivity_evaluations: int = MAX_EVALUATIONS
+    """Work cap of the fixed-priority sensitivity search per processor (demand
+    evaluations; deterministic). Past it the remaining processes' max exec is "not
+    computed"."""
 
 
 DEFAULT_MODE = Mode("default", initial=True)
@@ -186,12 +192,17 @@ def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> 
         if cpu in buffers:
             buffers[cpu].append(br)
     flows: dict[str, list[FlowReport]] = {c: [] for c in cpu_reports}
+    inactive: list[tuple[str, tuple[str, ...]]] = []
     for f in app.flows:
         keys = [(s.src_process, s.src_port, s.dst_process, s.dst_port) for s in f.steps]
         if not all(k in by_conn for k in keys):
-            continue  # some process of the flow is inactive in this mode
+            names = [f.steps[0].src_process] + [s.dst_process for s in f.steps]
+            inactive.append((f.name, tuple(dict.fromkeys(n for n in names
+                                                         if n not in timing))))
+            continue
         last = f.steps[-1].dst_process
-        fr = analyse_flow(f, [by_conn[k] for k in keys], timing[last])
+        chain = [timing[f.steps[0].src_process]] + [timing[s.dst_process] for s in f.steps]
+        fr = analyse_flow(f, [by_conn[k] for k in keys], chain)
         cpu = app.processor_of(last)
         if cpu in flows:
             flows[cpu].append(fr)
@@ -199,7 +210,7 @@ def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> 
         replace(r, connections=tuple(buffers[name]), flows=tuple(flows[name]))
         for name, r in cpu_reports.items()
     )
-    return ModeReport(mode.name, mode.initial or not app.modes, final)
+    return ModeReport(mode.name, mode.initial or not app.modes, final, tuple(inactive))
 
 
 def _connection(c: Connection, procs: dict[str, Process],
@@ -219,16 +230,34 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
                        None, exact=False)
     else:
         bd = breakdown(ts) if chunks is None else limited_breakdown(ts, chunks)
-    sens = {s.task: s for s in sensitivity(ts)} if cfg.sensitivity and chunks is None else {}
-    why = explain(ts, advice=cfg.advice)
-    responses: dict[str, tuple[int | None, int | None, ResponseTime | EdfResponse]] = {}
+    # Sensitivity is a fully preemptive search: not computed with preemption between
+    # nodes only (it would be optimistic there).
+    sens_all = (sensitivity(ts, max_evaluations=cfg.sensitivity_evaluations)
+                if cfg.sensitivity and chunks is None else None)
+    sens = {s.task: s for s in sens_all} if sens_all is not None else {}
+    why = explain(ts, advice=cfg.advice, cuts=cfg.sensitivity and chunks is None,
+                  scaling=bd if chunks is None and cfg.breakdown else None,
+                  sensitivities=sens_all)
+    responses: dict[str, tuple[int | None, int | None, ResponseTime | EdfResponse,
+                               ResponseKind]] = {}
     if ts.policy is Policy.EDF:
         for er in edf_response_times(ts).responses:
-            responses[er.task] = (er.response_ns, None, er)
+            if er.status is EdfResponseStatus.BOUNDED:
+                responses[er.task] = (er.response_ns, None, er, ResponseKind.COMPUTED)
+            elif er.status is EdfResponseStatus.UNBOUNDED:
+                responses[er.task] = (None, None, er, ResponseKind.UNBOUNDED)
+            elif why.schedulable:
+                # the exact demand test proves every deadline met: D bounds the response
+                responses[er.task] = (er.deadline_ns, None, er, ResponseKind.DEADLINE_BOUND)
+            else:
+                responses[er.task] = (None, None, er, ResponseKind.NOT_COMPUTED)
     else:
         assert why.rta is not None
         for r in why.rta.responses:
-            responses[r.task] = (r.response_ns, r.rank + 1, r)
+            kind = (ResponseKind.COMPUTED if r.status is ResponseStatus.BOUNDED
+                    else ResponseKind.UNBOUNDED if r.status is ResponseStatus.UNBOUNDED
+                    else ResponseKind.NOT_COMPUTED)
+            responses[r.task] = (r.response_ns, r.rank + 1, r, kind)
     limited: LimitedFpResult | LimitedEdfResult | None = None
     blocking: dict[str, int] = {}
     feasible = why.schedulable
@@ -237,8 +266,16 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
     processes = []
     for m, task in zip(members, ts.tasks, strict=True):
         p = m.process
-        resp, rank, detail = responses[task.name]
+        resp, rank, detail, kind = responses[task.name]
         s = sens.get(task.name)
+        if s is None:
+            sens_status = "skipped"
+        elif s.status is LimitStatus.CAP:
+            sens_status = "not_computed"
+        elif s.max_wcet_ns is None:
+            sens_status = "none"
+        else:
+            sens_status = "exact" if s.exact else "lower_bound"
         processes.append(ProcessReport(
             name=p.name,
             period_ns=task.period_ns,
@@ -256,6 +293,8 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
             max_execution_time_ns=None if s is None else s.max_wcet_ns,
             sensitivity_exact=(True if s is None else s.exact) if chunks is None else False,
             detail=detail,
+            response_kind=kind,
+            sensitivity_status=sens_status,
             blocking_ns=blocking.get(task.name, 0),
         ))
     return ProcessorReport(
@@ -276,20 +315,26 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
 
 
 def _limited(ts: TaskSet, chunks: list[list[int]],
-             responses: dict[str, tuple[int | None, int | None, ResponseTime | EdfResponse]],
+             responses: dict[str, tuple[int | None, int | None, ResponseTime | EdfResponse,
+                                        ResponseKind]],
              blocking: dict[str, int]) -> tuple[LimitedFpResult | LimitedEdfResult, bool]:
     """Replace the responses by the limited-preemptive ones (in place); the verdict."""
     if ts.policy is Policy.EDF:
         res = limited_edf_test(ts, chunks)
         for t, b in zip(ts.tasks, res.blocking_ns, strict=True):
             blocking[t.name] = b
-            _, rank, detail = responses[t.name]
+            _, rank, detail, _ = responses[t.name]
             # Feasible: every job meets its deadline, the bound reported; else unknown.
-            responses[t.name] = (t.deadline_ns if res.feasible else None, rank, detail)
+            responses[t.name] = ((t.deadline_ns, rank, detail, ResponseKind.DEADLINE_BOUND)
+                                 if res.feasible else
+                                 (None, rank, detail, ResponseKind.NOT_COMPUTED))
         return res, res.feasible
     lim = limited_fp_response_times(ts, chunks)
     for r in lim.responses:
         blocking[r.task] = r.blocking_ns
-        _, rank, detail = responses[r.task]
-        responses[r.task] = (r.response_ns, rank, detail)
+        _, rank, detail, _ = responses[r.task]
+        kind = (ResponseKind.COMPUTED if r.status is LimitedStatus.BOUNDED
+                else ResponseKind.UNBOUNDED if r.status is LimitedStatus.UNBOUNDED
+                else ResponseKind.NOT_COMPUTED)
+        responses[r.task] = (r.response_ns, rank, detail, kind)
     return lim, lim.schedulable

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 
-from metah_py import codes
+from metah_py import codes, exit_status
 from metah_py.diagnostics import Diagnostic, Diagnostics, render_text
 from metah_py.lang import load_file
 from metah_py.lang.times import TimeError, parse_time
@@ -42,7 +43,8 @@ def print_diagnostics(diags: list[Diagnostic]) -> None:
     sys.stderr.write(render_text(diags))
 
 
-EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
+EXIT_OK, EXIT_ERRORS, EXIT_USAGE = exit_status.OK, exit_status.ERRORS, exit_status.USAGE
+EXIT_VERDICT_FALSE, EXIT_MISMATCH = exit_status.VERDICT_FALSE, exit_status.MISMATCH
 
 
 def usage_error(command: str, message: str) -> int:
@@ -51,9 +53,10 @@ def usage_error(command: str, message: str) -> int:
     return EXIT_USAGE
 
 
-def load_model(path: str, purpose: str) -> System | int:
+def load_model(path: str, purpose: str, *, allow_free: bool = False) -> System | int:
     """The validated model of ``path`` (warnings printed), or the exit status after
-    printing its errors. ``purpose`` completes "the model has no application to ..."."""
+    printing its errors. ``purpose`` completes "the model has no application to ...".
+    A model with free choices (``metah synthesize``) is an error unless ``allow_free``."""
     loaded = load_checked(path)
     print_diagnostics(loaded.diagnostics)
     if not loaded.ok or loaded.system is None:
@@ -62,11 +65,44 @@ def load_model(path: str, purpose: str) -> System | int:
         sys.stderr.write(f"{path}: error: the model has no application to {purpose} "
                          f"[{codes.NO_APPLICATION}]\n")
         return EXIT_ERRORS
+    if not allow_free:
+        from metah_py.synth.determine import free_items
+
+        free = [it for app in loaded.system.applications
+                for it in free_items(loaded.system, app)]
+        if free:
+            shown = ", ".join(it.name for it in free[:6]) + (", ..." if len(free) > 6 else "")
+            sys.stderr.write(f"{free[0].span}: error: the model has free choices ({shown}); "
+                             f"choose them with 'metah synthesize {path} -o OUT.mh' before "
+                             f"you {purpose} it [{codes.FREE_MODEL}]\n")
+            return EXIT_ERRORS
     return loaded.system
 
 
 def known_modes(system: System) -> set[str]:
-    return {m.name for a in system.applications for m in a.modes} | {"default"}
+    """The mode names ``--mode`` accepts: every declared mode, and ``default`` only for an
+    application without modes (its one implicit mode)."""
+    names = {m.name for a in system.applications for m in a.modes}
+    if any(not a.modes for a in system.applications):
+        names.add("default")
+    return names
+
+
+def distinct_outputs(command: str, outputs: dict[str, Path | None],
+                     inputs: tuple[str, ...] = ()) -> None:
+    """:class:`UsageError` when two output options name the same file, or an output
+    names an input (one would silently overwrite the other)."""
+    seen: dict[Path, str] = {}
+    for src in inputs:
+        seen[Path(src).resolve()] = f"the input {src}"
+    for option, path in outputs.items():
+        if path is None:
+            continue
+        key = path.resolve()
+        if key in seen:
+            raise UsageError(command, f"{option} {path} is also {seen[key]}: give each "
+                                      f"output its own file [{codes.USAGE}]")
+        seen[key] = option
 
 
 def check_modes(command: str, system: System, modes: list[str] | None, path: str) -> int | None:

@@ -27,12 +27,21 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from metah_py import codes
-from metah_py.analysis.render import policy_name
+from metah_py import codes, exit_status
+from metah_py.analysis.render import policy_name, response_cell
 from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
-from metah_py.commands.common import EXIT_ERRORS, EXIT_OK, EXIT_USAGE, load_model, positive_time
+from metah_py.commands.common import (
+    EXIT_ERRORS,
+    EXIT_OK,
+    EXIT_USAGE,
+    distinct_outputs,
+    known_modes,
+    load_model,
+    positive_time,
+)
 from metah_py.generate.timeline import (
     ProcessorRun,
+    check_summary,
     chrome_trace,
     estimated_jobs,
     gantt_svg,
@@ -43,7 +52,7 @@ from metah_py.lang.times import format_time
 from metah_py.model import Application, Mode, System
 from metah_py.output import OutputError, write_outputs
 
-EXIT_MISSES, EXIT_MISMATCH = 3, 4
+EXIT_MISSES, EXIT_MISMATCH = exit_status.VERDICT_FALSE, exit_status.MISMATCH
 MAX_JOBS = 5_000_000
 """Refuse (usage error) to simulate more jobs than this without an explicit horizon."""
 
@@ -51,7 +60,8 @@ MAX_JOBS = 5_000_000
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("simulate", help="simulate the schedule and cross-check the analysis")
     p.add_argument("file", metavar="MODEL")
-    p.add_argument("--mode", metavar="MODE", help="mode to simulate (default: initial mode)")
+    p.add_argument("--mode", action="append", dest="modes", metavar="MODE",
+                   help="mode to simulate (repeatable; default: the initial mode)")
     p.add_argument("--horizon", metavar="TIME",
                    help="simulated time, e.g. '2 s' (default: the hyperperiod)")
     p.add_argument("--format", choices=("text", "json"), default="text")
@@ -65,30 +75,35 @@ def _err(message: str) -> None:
     sys.stderr.write(f"metah simulate: error: {message}\n")
 
 
-def select_modes(system: System, mode: str | None) -> list[tuple[Application, Mode]] | str:
-    """(application, mode) pairs to simulate, or an error message (unknown mode)."""
+def select_modes(system: System, modes: list[str] | None
+                 ) -> list[tuple[Application, Mode]] | str:
+    """(application, mode) pairs to simulate (each requested mode, in the order given;
+    by default the initial mode), or an error message (unknown mode)."""
+    if modes:
+        known = known_modes(system)
+        unknown = [m for m in modes if m not in known]
+        if unknown:
+            return (f"no mode {', '.join(unknown)} in the model (modes: "
+                    f"{', '.join(sorted(known))}) [{codes.UNKNOWN_MODE}]")
     out: list[tuple[Application, Mode]] = []
     for app in system.applications:
-        if mode is None:
+        if not modes:
             out.append((app, app.initial_mode or DEFAULT_MODE))
             continue
-        if not app.modes and mode == "default":
-            out.append((app, DEFAULT_MODE))
-        for m in app.modes:
-            if m.name == mode:
-                out.append((app, m))
-    if not out:
-        known = sorted({m.name for a in system.applications for m in a.modes} | {"default"})
-        return f"no mode {mode} in the model (modes: {', '.join(known)}) [{codes.UNKNOWN_MODE}]"
+        for name in dict.fromkeys(modes):  # repeated names once, in the order given
+            if not app.modes and name == "default":
+                out.append((app, DEFAULT_MODE))
+            out.extend((app, m) for m in app.modes if m.name == name)
     return out
 
 
 def run(args: argparse.Namespace) -> int:
     horizon = positive_time("simulate", "--horizon", args.horizon)
+    distinct_outputs("simulate", {"--trace": args.trace, "--gantt": args.gantt}, (args.file,))
     system = load_model(args.file, "simulate")
     if isinstance(system, int):
         return system
-    selected = select_modes(system, args.mode)
+    selected = select_modes(system, args.modes)
     if isinstance(selected, str):
         _err(selected)
         return EXIT_USAGE
@@ -186,8 +201,7 @@ def render_text(runs: list[ProcessorRun]) -> str:
             mean = None if st.mean_response_ns is None else math.floor(
                 st.mean_response_ns + Fraction(1, 2))
             rows.append([st.task, str(st.jobs), _t(st.max_response_ns), _t(mean),
-                         "unbounded" if a.response_time_ns is None
-                         else format_time(a.response_time_ns),
+                         response_cell(a),
                          format_time(a.deadline_ns),
                          str(st.misses) if not st.misses else f"{st.misses} MISS"])
         widths = [max(len(x[i]) for x in rows) for i in range(len(head))]
@@ -197,20 +211,10 @@ def render_text(runs: list[ProcessorRun]) -> str:
             lines.append("    " + "  ".join(cells).rstrip())
             if k == 0:
                 lines.append("    " + "  ".join("-" * w for w in widths))
-        chk = r.check
-        if not chk.ok:
-            lines.append("  Cross-check: FAILED -- " + "; ".join(chk.problems))
+        verdict = "OK" if r.check.ok else "FAILED"
+        if r.check.ok:
+            lines.append(f"  Cross-check: {check_summary(r)}: {verdict}")
         else:
-            rel = ("observed = analysed for every process (synchronous fixed priority, "
-                   "implicit deadlines)" if chk.expect_equal
-                   else "observed <= analysed for every process")
-            miss = ""
-            if r.synchronous and r.implicit_deadlines and res.horizon_ns >= \
-                    r.taskset.hyperperiod_ns:
-                miss = ("; deadline misses observed, as the analysis predicts"
-                        if res.misses else "; no deadline missed, as the analysis predicts")
-            elif res.misses:
-                miss = "; deadline misses observed"
-            lines.append(f"  Cross-check: {rel}{miss}: OK")
+            lines.append(f"  Cross-check: {verdict} -- {check_summary(r)}")
         lines.append("")
     return "\n".join(lines).rstrip() + "\n"

@@ -17,12 +17,24 @@ from typing import Any
 from markupsafe import Markup
 
 from metah_py import __version__
-from metah_py.analysis.render import pct, policy_name, render_processor, verdict_sentence
+from metah_py.analysis.render import (
+    breakdown_cell,
+    max_exec_cell,
+    pct,
+    policy_name,
+    render_processor,
+    response_cell,
+    response_note,
+    slack_cell,
+    verdict_sentence,
+    work_cap_note,
+)
 from metah_py.analysis.report import ModeReport, ProcessorReport, SystemReport
+from metah_py.analysis.verdict import Finding, describe
 from metah_py.generate.dot import architecture_graph
 from metah_py.generate.dotgraph import render_graph
 from metah_py.generate.templates import html_environment
-from metah_py.generate.timeline import ProcessorRun, gantt_svg
+from metah_py.generate.timeline import ProcessorRun, check_summary, gantt_svg
 from metah_py.lang.times import format_time
 from metah_py.model import Mode, System
 
@@ -97,9 +109,9 @@ def _processor(p: ProcessorReport, run: ProcessorRun | None) -> dict[str, Any]:
             "name": x.name, "period": _t(x.period_ns), "deadline": _t(x.deadline_ns),
             "exec": _t(x.execution_time_ns), "effective": _t(x.effective_execution_time_ns),
             "priority": "-" if x.priority is None else str(x.priority),
-            "response": _t(x.response_time_ns),
-            "slack": "-" if x.slack_ns is None else _t(x.slack_ns),
-            "max_exec": "-" if x.max_execution_time_ns is None else _t(x.max_execution_time_ns),
+            "response": response_cell(x),
+            "slack": slack_cell(x),
+            "max_exec": max_exec_cell(x),
             "observed": "-" if st is None or st.max_response_ns is None
             else _t(st.max_response_ns),
             "misses": "-" if st is None else str(st.misses),
@@ -128,31 +140,32 @@ def _processor(p: ProcessorReport, run: ProcessorRun | None) -> dict[str, Any]:
     for f in p.flows:
         flows.append({
             "name": f.flow.name,
-            "latency": f"{_t(f.min_latency_ns)} .. {_t(f.latency_ns)}",
+            "latency": f"{_t(f.min_latency_ns)} .. {_t(f.latency_ns)}"
+            + ("" if f.reaction_exact else " (bounds)"),
+            "age": f"{_t(f.min_age_ns)} .. {_t(f.max_age_ns)}"
+            + ("" if f.age_exact else " (bounds)"),
             "required": "-" if f.required_ns is None else _t(f.required_ns),
+            "required_age": "-" if f.required_age_ns is None else _t(f.required_age_ns),
             "met": f.met,
         })
     check = None
     if run is not None:
-        chk = run.check
-        if chk.ok:
-            check = ("Simulation: observed worst responses equal the analysed ones "
-                     "(synchronous fixed priority, implicit deadlines)" if chk.expect_equal
-                     else "Simulation: observed worst responses are within the analysed "
-                     "ones")
-            check += f"; {run.result.misses} deadline miss" + (
-                "es" if run.result.misses != 1 else "") + f" in {_t(run.result.horizon_ns)}."
+        if run.check.ok:
+            check = (f"Simulation: {check_summary(run)}; {run.result.misses} deadline miss"
+                     + ("es" if run.result.misses != 1 else "")
+                     + f" in {_t(run.result.horizon_ns)}.")
         else:
-            check = "Simulation CONTRADICTS the analysis: " + "; ".join(chk.problems)
+            check = "Simulation CONTRADICTS the analysis: " + check_summary(run)
     return {
         "name": p.name,
         "policy": policy_name(p.policy),
         "utilization": pct(p.utilization.utilization),
-        "breakdown": pct(p.breakdown.breakdown_utilization)
-        + ("" if p.breakdown.exact else " (lower bound)"),
+        "breakdown": breakdown_cell(p),
         "verdict": verdict_sentence(p),
         "feasible": p.feasible,
         "rows": rows,
+        "response_note": " ".join(n for n in (response_note(p), work_cap_note(p)) if n)
+        or None,
         "explanation": None if p.feasible else _explanation(p),
         "connections": conns,
         "flows": flows,
@@ -180,18 +193,25 @@ def render_report(system: System, model_path: str, report: SystemReport,
             mr = sim_of.get((a.name, mrep.name))
             runs = {r.processor: r for r in mr.runs} if mr is not None else {}
             sections.append(_section(system, app.name, mode, mrep, mr, runs, svg))
-    infeasible = sum(1 for a in report.applications for m in a.modes for p in m.processors
-                     if not p.feasible)
-    summary = ("Every processor schedule is feasible in every mode" if infeasible == 0
-               else f"{infeasible} processor schedule{'s are' if infeasible != 1 else ' is'} "
-                    "infeasible")
+    verdict = report.verdict
+    multi = len(sections) > 1 or any(m.name != "default" for a in report.applications
+                                     for m in a.modes)
+
+    def line(f: Finding) -> str:
+        return (f"{f.application}, mode {f.mode}: " if multi else "") + describe(f)
+
+    n = len(verdict.reasons)
+    summary = ("Feasible: every requirement holds" if verdict.ok
+               else f"Infeasible: {n} requirement{'s do' if n != 1 else ' does'} not hold")
     tpl = html_environment().get_template("report.html.j2")
     return tpl.render(
         title=f"metah report: {model_path}",
         model=model_path,
         version=__version__,
-        feasible=report.feasible,
+        feasible=verdict.ok,
         summary=summary,
+        reasons=[line(f) for f in verdict.reasons],
+        warnings=[line(f) for f in verdict.warnings],
         sections=sections,
         graphviz=svg is not None,
     )

@@ -133,13 +133,18 @@ def build_application(system: System, app_name: str | None = None) -> Applicatio
         reps = buffers.get((c.src_process, c.src_port, c.dst_process, c.dst_port), [])
         event = dp.kind is PortKind.EVENT_DATA
         declared = c.queue_size if c.queue_size is not None else dp.queue_size
-        needed = [b.queue_needed for b in reps if b.queue_needed is not None]
-        capacity = declared if declared is not None else (max(needed) if needed else 1)
+        needed = [b.queue_needed for b in reps]
+        capacity = declared if declared is not None else (
+            max(x for x in needed if x is not None)
+            if needed and all(x is not None for x in needed) else None)
+        slots = [b.slots for b in reps]
         policy = c.overflow or dp.overflow or sp.overflow
         maxes = [b.max_age_ns for b in reps]
         connections.append(ConnectionSpec(
             c.src_process, c.src_port, c.dst_process, c.dst_port, c.timing.value,
-            dp.kind.value, max((b.slots for b in reps), default=2) if not event else 0,
+            dp.kind.value,
+            0 if event or not slots or any(x is None for x in slots)
+            else max(x for x in slots if x is not None),
             capacity if event else None,
             policy.value if policy else "drop_oldest",
             any(b.overflow for b in reps),

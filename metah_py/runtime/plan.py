@@ -122,7 +122,7 @@ def plan_memory(app: ApplicationSpec, isolation: str, message_bytes: int,
         delay = _delay(app, cons, isolation)
         if c.is_event:
             per_window = _ceil(prod.deadline_ns + delay, prod.period_ns) + 1
-            capacity = c.queue_capacity or 1
+            capacity = c.queue_capacity or per_window
             ring = max(8, 2 * (capacity + per_window))
             ev = EventInput(ci, c.dst_port, c, pi, ring, capacity)
             event_inputs.append(ev)

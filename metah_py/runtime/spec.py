@@ -106,9 +106,12 @@ class ConnectionSpec:
     kind: str
     """``data`` | ``event data``."""
     slots: int
-    """Analysed buffer slots (data) for a copy taken at the consumer's dispatch instant."""
+    """Analysed buffer slots (data) that never overwrite a live value (0: the analysis
+    found no bound; the runtime then sizes the buffer by its own rule, see
+    :mod:`metah_py.runtime.plan`)."""
     queue_capacity: int | None = None
-    """Event data: the declared queue size, else the analysed capacity that loses nothing."""
+    """Event data: the declared queue size, else the analysed capacity that loses nothing
+    (``None``: unbounded by the analysis; the runtime uses its per-window bound)."""
     overflow: str = "drop_oldest"
     overflow_expected: bool = False
     """The analysis says the declared queue is too small (events will be dropped)."""

@@ -13,6 +13,7 @@ import networkx as nx
 
 from metah_py import codes
 from metah_py.diagnostics import Diagnostic, Diagnostics, Span
+from metah_py.lang.times import format_time
 from metah_py.model import (
     Application,
     Connection,
@@ -24,6 +25,8 @@ from metah_py.model import (
     Timing,
 )
 from metah_py.perf import gc_paused
+from metah_py.validate.synth import check_application as _synth_application
+from metah_py.validate.synth import exclusive_options
 
 __all__ = ["validate"]
 
@@ -43,6 +46,7 @@ def _validate(system: System) -> list[Diagnostic]:
     processors = system.processor_map()
     for app in system.applications:
         _application(app, procs, processors, diags)
+        _synth_application(app, procs, processors, diags)
     return diags.items
 
 
@@ -114,8 +118,8 @@ def _process(p: Process, types: set[str], diags: Diagnostics) -> None:
     if t is not None and deadline is not None and deadline > 0 and t.worst > deadline:
         where = at.get("execution_time") or at.get("nodes") or p.span
         diags.warning(where, codes.EXEC_ABOVE_DEADLINE.code,
-                      f"execution time of process '{p.name}' ({t.worst} ns) exceeds its "
-                      f"deadline ({deadline} ns): it can never meet it")
+                      f"execution time of process '{p.name}' ({format_time(t.worst)}) "
+                      f"exceeds its deadline ({format_time(deadline)}): it can never meet it")
 
 
 def _application(
@@ -134,6 +138,12 @@ def _application(
         members[name] = span
         if name not in procs:
             diags.error(span, codes.UNRESOLVED.code, f"unknown process '{name}'")
+    for choice in app.choices:  # an option's processes join when it is chosen
+        for opt in choice.options:
+            for name in opt.processes:
+                if name in members or name not in procs:
+                    continue  # reported by validate.synth
+                members[name] = opt.ref_spans.get(name, opt.span)
 
     def member(name: str, span: Span, what: str) -> Process | None:
         if name not in procs:
@@ -146,7 +156,7 @@ def _application(
             return None
         return procs[name]
 
-    _connections(app, member, diags)
+    _connections(app, member, diags, exclusive_options(app))
     _bindings(app, procs, processors, members, diags)
     _immediate(app, procs, processors, members, diags)
     _modes(app, member, diags)
@@ -154,7 +164,8 @@ def _application(
     _unconnected(app, procs, members, diags)
 
 
-def _connections(app: Application, member, diags: Diagnostics) -> None:  # type: ignore[no-untyped-def]
+def _connections(app: Application, member, diags: Diagnostics,  # type: ignore[no-untyped-def]
+                 exclusive: frozenset[tuple[str, str]] = frozenset()) -> None:
     writers: dict[tuple[str, str], Connection] = {}
     graph: nx.DiGraph = nx.DiGraph()
     for c in app.connections:
@@ -194,7 +205,9 @@ def _connections(app: Application, member, diags: Diagnostics) -> None:  # type:
                         f"connection {c.label} has queue settings but ends at a data port")
         if dp.kind is PortKind.DATA and dp.direction is PortDirection.IN:
             key = (c.dst_process, c.dst_port)
-            if key in writers:
+            if key in writers and (writers[key].src_process, c.src_process) in exclusive:
+                pass  # writers in different options of one choice never coexist
+            elif key in writers:
                 diags.error(c.span, codes.TWO_WRITERS.code,
                             f"data in-port '{c.dst_process}.{c.dst_port}' already has a writer "
                             f"({writers[key].label} at {writers[key].span}); a data port takes "
@@ -243,10 +256,13 @@ def _bindings(app: Application, procs: dict[str, Process], processors: Mapping[s
             continue
         seen: dict[int, str] = {}
         for p in plist:
+            if p.priority is None and p.priority_free:
+                continue  # chosen by metah synthesize
             if p.priority is None:
                 diags.error(p.span, codes.MISSING_PRIORITY.code,
                             f"process '{p.name}' runs on fixed_priority processor '{cpu}' "
-                            f"but has no priority")
+                            f"but has no priority (give one, or 'priority => free;' for "
+                            f"metah synthesize to choose it)")
             elif p.priority in seen:
                 diags.error(p.attr_spans.get("priority", p.span), codes.DUPLICATE_PRIORITY.code,
                             f"processes '{seen[p.priority]}' and '{p.name}' on '{cpu}' share "
@@ -276,6 +292,9 @@ def _immediate(app: Application, procs: dict[str, Process], processors: Mapping[
                         f"immediate connection {c.label} joins processes on different "
                         f"processors; make it delayed")
             continue
+        if src.period_domain is not None or dst.period_domain is not None \
+                or src.priority_free or dst.priority_free:
+            continue  # metah synthesize gives both one period and the producer precedence
         if src.period_ns != dst.period_ns or src.offset_ns != dst.offset_ns:
             diags.error(c.span, codes.IMMEDIATE_RATES.code,
                         f"immediate connection {c.label} joins processes of different periods "
@@ -362,6 +381,8 @@ def _flows(app: Application, diags: Diagnostics) -> None:
             prev = s
         if f.latency_ns is not None and f.latency_ns <= 0:
             diags.error(f.span, codes.BAD_VALUE.code, f"flow '{f.name}': latency must be positive")
+        if f.age_ns is not None and f.age_ns <= 0:
+            diags.error(f.span, codes.BAD_VALUE.code, f"flow '{f.name}': age must be positive")
 
 
 def _unconnected(app: Application, procs: dict[str, Process], members: dict[str, Span],
