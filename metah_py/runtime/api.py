@@ -20,7 +20,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from metah_py import codes
+from metah_py import codes, exit_status
 from metah_py.runtime import realtime
 from metah_py.runtime.clock import (
     WAITS,
@@ -42,7 +42,7 @@ __all__ = ["DEFAULT_SPIN_NS", "Progress", "RunError", "RunHandle", "RunOptions",
 
 DEFAULT_SPIN_NS = 0
 """Final busy-wait before each release (see ``bench/bench_runtime.py``)."""
-EXIT_FINDINGS = 5
+EXIT_FINDINGS = exit_status.RUN_FAILED
 
 
 class RunError(Exception):

@@ -49,6 +49,16 @@ __all__ = ["ExecOptions", "Executive", "ModeRequestError", "request_switch",
 _NONE = pickle.dumps(None)
 
 
+def enforcement_grace_ns(budget_ns: int) -> int:
+    """How far past its budget a job runs before the budget is *enforced* (demotion,
+    restart): ``max(1 ms, 10 %)``. The overrun is recorded from the first nanosecond past
+    the budget; enforcement waits this long because the thread's CPU clock also counts
+    time the hypervisor or an interrupt took from it (measured here: up to ~1 ms under
+    load), and demoting an innocent job would make it miss. Other groups therefore see at
+    most ``budget + grace`` of a job at its priority."""
+    return max(1_000_000, budget_ns // 10)
+
+
 class _Abort(BaseException):
     """Raised into a running node by the budget timer (restart policy)."""
 
@@ -443,7 +453,8 @@ class Executive:
         job = self._current
         if job is None:
             return
-        left = job.budget - job.exec - (self.clock.cpu() - self._node_cpu0)
+        left = (job.budget + enforcement_grace_ns(job.budget) - job.exec
+                - (self.clock.cpu() - self._node_cpu0))
         if left > 0:
             signal.setitimer(signal.ITIMER_REAL, left / 1e9)
             return
@@ -508,7 +519,8 @@ class Executive:
             self._node_cpu0 = c0
             self._current = job
             if self._use_timer:
-                signal.setitimer(signal.ITIMER_REAL, max(job.budget - used, 1_000) / 1e9)
+                left = job.budget + enforcement_grace_ns(job.budget) - used
+                signal.setitimer(signal.ITIMER_REAL, max(left, 1_000) / 1e9)
             try:
                 if fn is None or self.opts.synthetic is not None:
                     burn_ns(cost, c0)
@@ -536,7 +548,8 @@ class Executive:
             job.flags |= Flag.NODE_OVER
         if job.exec > job.budget:
             job.flags |= Flag.OVERRUN
-        if aborted or (job.flags & Flag.OVERRUN and p.spec.on_overrun == "restart"):
+        enforce = job.exec > job.budget + enforcement_grace_ns(job.budget)
+        if aborted or (enforce and p.spec.on_overrun == "restart"):
             job.flags |= Flag.OVERRUN | Flag.ABORTED | Flag.RESTARTED
             self._finish(job, completed=False)
             if self.opts.on_restart is not None:

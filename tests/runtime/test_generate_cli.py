@@ -50,7 +50,7 @@ HOSTILE = '''
 type None;
 processor class is scheduling => rate_monotonic; end class;
 process def is
-  import : out data None;
+  return : out data None;
 attributes
   period => 10 ms;
   nodes => (print => 1 ms { implementation => "os:system"; }, __import__ => 1 ms, lambda => 1 ms);
@@ -62,7 +62,7 @@ attributes
 end True;
 application match is
   processes def, True;
-  connections def.import -> True.if;
+  connections def.return -> True.if;
   on class;
 end match;
 '''
