@@ -28,7 +28,7 @@ from metah_py.analysis.report import (
 from metah_py.analysis.scaling import LimitStatus
 from metah_py.analysis.verdict import Finding, describe, infeasibility_reason, pct
 from metah_py.lang.times import format_time
-from metah_py.model import Scheduling
+from metah_py.model import PortKind, Scheduling
 
 __all__ = ["breakdown_cell", "max_exec_cell", "pct", "policy_name", "render_text",
            "render_verdict", "response_cell", "response_note", "slack_cell", "verdict_sentence",
@@ -223,18 +223,17 @@ def _connections(bs: tuple[BufferReport, ...]) -> list[str]:
     out = ["  Connections:"]
     for b in bs:
         c = b.connection
-        if b.queue_needed is not None or b.queue_declared is not None or b.slots is None:
+        if b.port_kind is PortKind.EVENT_DATA:
             need = "unbounded" if b.queue_needed is None else str(b.queue_needed)
             buf = f"queue {need} needed"
             if b.queue_declared is not None:
                 buf += f", {b.queue_declared} declared"
             ages = f"event age {_range(b.min_age_ns, b.max_age_ns, b.exact_age)}"
         else:
-            buf = f"{b.slots} slot{'s' if b.slots != 1 else ''}"
+            buf = ("unbounded slots" if b.slots is None
+                   else f"{b.slots} slot{'s' if b.slots != 1 else ''}")
             ages = (f"age {_range(b.min_age_ns, b.max_age_ns, b.exact_age)}, reaction "
                     f"{_range(b.min_reaction_ns, b.max_reaction_ns, b.reaction_exact)}")
-        if b.port_kind.value == "data" and b.slots is None:
-            buf = "unbounded slots"
         flag = ""
         if b.overflow:
             lost = (f"up to {b.events_lost} event{'s' if b.events_lost != 1 else ''} lost "

@@ -158,6 +158,8 @@ def _connection_label(b: BufferReport | None, timing: Timing) -> str:
         if b.overflow:
             q += "  OVERFLOW"
         lines.append(q)
+    elif b.slots is None:
+        lines.append("unbounded slots")
     else:
         lines.append(f"{b.slots} slot{'s' if b.slots != 1 else ''}")
     lines.append(f"age {_t(b.min_age_ns)} .. {_t(b.max_age_ns)}")

@@ -127,7 +127,8 @@ def _processor(p: ProcessorReport, run: ProcessorRun | None) -> dict[str, Any]:
             if b.overflow_policy is not None:
                 buf += f" ({b.overflow_policy.value})"
         else:
-            buf = f"{b.slots} slot{'s' if b.slots != 1 else ''}"
+            buf = ("unbounded slots" if b.slots is None
+                   else f"{b.slots} slot{'s' if b.slots != 1 else ''}")
         conns.append({
             "label": f"{c.src_process}.{c.src_port} \u2192 {c.dst_process}.{c.dst_port}",
             "timing": c.timing.value, "sampling": b.sampling.value,

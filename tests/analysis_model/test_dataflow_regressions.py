@@ -184,3 +184,23 @@ def test_tutorial_flow_excerpt_is_true(capsys: pytest.CaptureFixture[str]) -> No
     shown = text[at:text.index("```", at)].rstrip("\n")
     main(["analyze", str(ROOT / "models" / "multimode_robot.mh"), "--mode", "explore"])
     assert shown in capsys.readouterr()[0]
+
+
+def test_unbounded_reader_means_unbounded_slots(capsys: pytest.CaptureFixture[str],
+                                               tmp_path: Path) -> None:
+    """An overloaded processor: the reader's response is unbounded, so it may hold a
+    value for ever and no finite buffer is safe; every output says so."""
+    text = (CASES / "let_deadline_beyond_period.mh").read_text(encoding="utf-8").replace(
+        "  period => 10 ms;\n  execution_time => 1 ms;\nend C;",
+        "  period => 10 ms;\n  deadline => 30 ms;\n  execution_time => 10 ms;\nend C;")
+    path = tmp_path / "overload.mh"
+    path.write_text(text, encoding="utf-8")
+    assert main(["analyze", str(path), "--format", "json"]) == 3
+    (conn,) = cpu0(json.loads(capsys.readouterr()[0]))["connections"]
+    assert conn["slots"] is None and conn["slots_exact"] is False
+    main(["analyze", str(path)])
+    assert "P.o -> C.i [delayed] same rate 1:1, unbounded slots" in capsys.readouterr()[0]
+    assert main(["gen", "dot", str(path), "-o", str(tmp_path / "dot")]) == 0
+    capsys.readouterr()
+    dots = [p.read_text(encoding="utf-8") for p in (tmp_path / "dot").glob("*.dot")]
+    assert any("unbounded slots" in d for d in dots)
