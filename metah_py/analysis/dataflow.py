@@ -295,6 +295,7 @@ class _Raw:
     publish_min: int
     read_jitter: int | None
     exact: bool
+    queue_exact: bool = False
 
 
 def _delayed(p: ProcTiming, c: ProcTiming) -> _Raw:
@@ -307,7 +308,7 @@ def _delayed(p: ProcTiming, c: ProcTiming) -> _Raw:
                 forward=(f_lo, f_hi if ok else None),
                 backward_data=(a_lo, a_hi if ok else None), delta=(d, d if ok else None),
                 queue=queue, backlog=_backlog(p, c, -d), publish_min=d, read_jitter=0,
-                exact=ok)
+                exact=ok, queue_exact=ok)
 
 
 def _immediate(p: ProcTiming, c: ProcTiming) -> _Raw:
@@ -320,7 +321,7 @@ def _immediate(p: ProcTiming, c: ProcTiming) -> _Raw:
     return _Raw(age=(p.best_exec_ns, s), reaction=(p.best_exec_ns, s),
                 forward=(low, 0), backward_data=(low, 0), delta=(low, 0),
                 queue=None if m is None else 1 + m, backlog=None if m is None else 1 + m,
-                publish_min=p.best_exec_ns, read_jitter=s, exact=False)
+                publish_min=p.best_exec_ns, read_jitter=s, exact=False, queue_exact=m == 0)
 
 
 def _sampled(p: ProcTiming, c: ProcTiming) -> _Raw:
@@ -409,7 +410,7 @@ def analyse_connection(conn: Connection, kind: PortKind, declared_queue: int | N
         min_reaction_ns=reaction[0],
         max_reaction_ns=reaction[1],
         reaction_exact=exact,
-        queue_exact=is_event and raw.exact,
+        queue_exact=is_event and raw.queue_exact,
         startup_backlog=raw.backlog if is_event else None,
         events_lost=lost,
         slots_exact=slots_exact,

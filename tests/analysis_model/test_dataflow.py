@@ -82,7 +82,7 @@ def test_immediate_same_frame() -> None:
     conn = Connection("p", "o", "c", "i", timing=Timing.IMMEDIATE)
     r = analyse_connection(conn, PortKind.EVENT_DATA, 1, None, p, c)
     assert (r.min_age_ns, r.max_age_ns) == (2 * MS, 7 * MS)
-    assert r.queue_needed == 1 and not r.overflow and r.queue_exact is False
+    assert r.queue_needed == 1 and not r.overflow and r.queue_exact is True
     assert r.terms is not None and (r.terms.forward_min_ns, r.terms.forward_max_ns) == (0, 0)
     late = ProcTiming(10 * MS, 30 * MS, 0, 1 * MS, 25 * MS)  # starts up to 24 ms late
     r = analyse_connection(conn, PortKind.EVENT_DATA, 1, None, p, late)
