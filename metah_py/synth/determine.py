@@ -129,9 +129,15 @@ def determine(system: System, app_name: str, a: Assignment) -> System:
     harmonic = tuple(replace(h, processes=tuple(x for x in h.processes
                                                 if x not in dropped_procs))
                      if h.processes is not None else h for h in app.harmonic)
+    bindings = tuple(
+        replace(b, processes=tuple(x for x in b.processes if x not in dropped_procs))
+        if b.processes is not None else b
+        for b in app.bindings
+        if b.processes is None or any(x not in dropped_procs for x in b.processes))
     new_app = replace(
         app,
         processes=members,
+        bindings=bindings,
         connections=connections,
         flows=flows,
         modes=modes,

@@ -1,0 +1,215 @@
+"""The parameter sub-problem: constraints with parameters (or non-linear in periods),
+decided exactly for one proposal of the main search.
+
+The main encoding (:mod:`metah_py.synth.encode`) stays linear over integers, where Z3 is
+complete. For a proposal (periods, options, and the response times the analysis
+computed), what remains is a conjunction of polynomial constraints over the real
+parameters: non-linear real arithmetic, which Z3 decides completely (nlsat, Jovanović &
+de Moura 2012) and in which it represents irrational optima exactly, as algebraic numbers.
+
+When the sub-problem fails for a proposal, the search learns a *no-good*: the proposal's
+values of the periods, responses and options the constraints use cannot work. Periods
+are generalised to intervals proved hopeless at once: the constraint system is solved
+with the period as a real variable ranging over the interval (a real relaxation of the
+integer periods, so "unsatisfiable" is a proof for every integer in it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+import z3
+
+from metah_py.lang.quantities import UNITS
+from metah_py.model.synth import Attr, BinOp, Constraint, Expr, Name, Neg, Num, Pow
+from metah_py.synth.encode import q
+from metah_py.synth.expr import NS_PER_S, attrs_used
+from metah_py.synth.problem import Problem, cond_holds
+
+__all__ = ["Inner", "Query"]
+
+
+@dataclass(frozen=True, slots=True)
+class Query:
+    """One proposal's data for the sub-problem."""
+
+    periods: Mapping[str, int]
+    options: Mapping[str, str]
+    responses: Mapping[tuple[str, str], int | None]
+    intervals: Mapping[str, tuple[int, int]] | None = None
+    """Periods to treat as real variables over ``[lo, hi]`` ns (generalisation)."""
+
+
+class Inner:
+    def __init__(self, prob: Problem) -> None:
+        self.prob = prob
+        self.params = {p.name: z3.Real(f"par|{p.name}") for p in prob.parameters}
+        self.steps: dict[str, Any] = {}
+        for p in prob.parameters:
+            if prob.parameter_bounds[p.name][2] is not None:
+                self.steps[p.name] = z3.Int(f"parstep|{p.name}")
+        self.uses = {p for c in prob.inner for p, _ in attrs_used(c.left) | attrs_used(c.right)}
+
+    @property
+    def active(self) -> bool:
+        return bool(self.prob.inner) or bool(self.prob.parameters)
+
+    def periods_used(self) -> set[str]:
+        return {p for c in self.prob.inner for p, a in attrs_used(c.left) | attrs_used(c.right)
+                if a in ("period", "deadline")}
+
+    def responses_used(self) -> set[str]:
+        return {p for c in self.prob.inner for p, a in attrs_used(c.left) | attrs_used(c.right)
+                if a == "response"}
+
+    def bounds(self) -> list[Any]:
+        out = []
+        for p in self.prob.parameters:
+            v = self.params[p.name]
+            lo, hi, st = self.prob.parameter_bounds[p.name]
+            out += [v >= q(lo), v <= q(hi)]
+            if st is not None:
+                k = self.steps[p.name]
+                out += [k >= 0, v == q(lo) + q(st) * z3.ToReal(k)]
+        return out
+
+    def formula(self, query: Query) -> tuple[Any, dict[str, Any]]:
+        """The sub-problem of ``query`` and the real variables of its interval periods."""
+        prob = self.prob
+        tvars: dict[str, Any] = {}
+        parts = list(self.bounds())
+        for name, (lo, hi) in (query.intervals or {}).items():
+            t = z3.Real(f"Treal|{name}")
+            tvars[name] = t
+            parts += [t >= q(Fraction(lo, NS_PER_S)), t <= q(Fraction(hi, NS_PER_S))]
+        for c in prob.inner:
+            used = attrs_used(c.left) | attrs_used(c.right)
+            if not all(prob.is_present(p, query.options) for p, _ in used):
+                continue  # the constraint leaves with an unchosen option
+            resp = sorted({p for p, a in used if a == "response"})
+            modes: list[str | None] = [None]
+            if resp:
+                modes = [m.name for m in prob.modes
+                         if all(cond_holds(prob.presence[(p, m.name)], query.options)
+                                for p in resp)]
+            for mode in modes:
+                parts.append(self._constraint(c, mode, query, tvars))
+        return z3.And(parts), tvars
+
+    def _constraint(self, c: Constraint, mode: str | None, query: Query,
+                    tvars: dict[str, Any]) -> Any:
+        prob = self.prob
+        side: list[Any] = []
+
+        def period(p: str) -> Any:
+            if p in tvars:
+                return tvars[p]
+            return q(Fraction(query.periods[p], NS_PER_S))
+
+        def go(x: Expr) -> Any:
+            if isinstance(x, Num):
+                return q(x.value)
+            if isinstance(x, Name):
+                if x.name in prob.constants:
+                    return q(prob.constants[x.name])
+                if x.name in self.params:
+                    return self.params[x.name]
+                return q(UNITS[x.name][0])
+            if isinstance(x, Attr):
+                if x.attr == "period":
+                    return period(x.process)
+                if x.attr == "deadline":
+                    d = prob.explicit_deadline(x.process)
+                    return period(x.process) if d is None else q(Fraction(d, NS_PER_S))
+                assert mode is not None
+                r = query.responses.get((x.process, mode))
+                if r is None:
+                    side.append(z3.BoolVal(False))  # unbounded: the constraint fails
+                    return q(0)
+                return q(Fraction(r, NS_PER_S))
+            if isinstance(x, Neg):
+                return -go(x.operand)
+            if isinstance(x, Pow):
+                b = go(x.base)
+                out = q(1)
+                for _ in range(abs(x.exponent)):
+                    out = out * b
+                if x.exponent < 0:
+                    side.append(b != 0)
+                    return 1 / out
+                return out
+            assert isinstance(x, BinOp)
+            a, b = go(x.left), go(x.right)
+            if x.op == "+":
+                return a + b
+            if x.op == "-":
+                return a - b
+            if x.op == "*":
+                return a * b
+            side.append(b != 0)
+            return a / b
+
+        left, right = go(c.left), go(c.right)
+        rel = {">=": left >= right, "<=": left <= right, ">": left > right,
+               "<": left < right, "==": left == right}[c.op]
+        return z3.And(*side, rel)
+
+    def solver(self) -> Any:
+        if self.steps:
+            return z3.Solver()
+        return z3.SolverFor("QF_NRA")
+
+    def check(self, query: Query, extra: list[Any] | None = None,
+              timeout_ms: int = 60_000) -> tuple[Any, Any]:
+        """``(sat | unsat | unknown, model)``."""
+        f, _ = self.formula(query)
+        s = self.solver()
+        s.set("timeout", timeout_ms)
+        s.add(f)
+        for e in extra or ():
+            s.add(e)
+        r = s.check()
+        return r, (s.model() if r == z3.sat else None)
+
+    def maximise(self, query: Query, param: str, maximise: bool, timeout_ms: int
+                 ) -> tuple[Any, Any]:
+        """The exact optimum of ``param`` for ``query`` (``(value, model)``; ``value`` a Z3
+        numeral, possibly algebraic), proved by "nothing beyond it"; ``(None, None)`` if
+        infeasible, ``("unknown", None)`` if Z3 cannot decide."""
+        f, _ = self.formula(query)
+        v = self.params[param]
+        opt = z3.Optimize()
+        opt.set("timeout", timeout_ms)
+        opt.add(f)
+        if maximise:
+            opt.maximize(v)
+        else:
+            opt.minimize(v)
+        r = opt.check()
+        model = opt.model() if r == z3.sat else None
+        if r == z3.unsat:
+            return None, None
+        s = self.solver()
+        s.set("timeout", timeout_ms)
+        s.add(f)
+        if model is None:  # Optimize gave up: take any feasible point
+            if s.check() != z3.sat:
+                return (None, None) if s.check() == z3.unsat else ("unknown", None)
+            model = s.model()
+        best = model.eval(v, model_completion=True)
+        for _ in range(64):  # climb until nothing is better (usually at once)
+            s.push()
+            s.add(v > best if maximise else v < best)
+            r = s.check()
+            better = s.model() if r == z3.sat else None
+            s.pop()
+            if r == z3.unsat:
+                return best, model
+            if better is None:
+                return "unknown", None
+            model = better
+            best = model.eval(v, model_completion=True)
+        return "unknown", None

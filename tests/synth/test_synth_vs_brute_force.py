@@ -1,0 +1,137 @@
+"""Brute force is the judge: on random small models the synthesized optimum equals the
+optimum found by enumerating every assignment with the exact analysis, and
+``infeasible`` is returned only when enumeration finds nothing.
+
+Models: 3-6 processes, choice sets of 3-5 periods (some fixed), 1-2 processors under
+RM, DM, fixed priorities (some priorities free) or EDF, with and without explicit
+deadlines, constraints (on periods and on response times), ``harmonic`` and a choice
+between alternatives. ``METAH_HYPOTHESIS_EXAMPLES=400`` for a deep run.
+"""
+
+from __future__ import annotations
+
+import os
+from fractions import Fraction
+
+from hypothesis import HealthCheck, assume, event, given, settings
+from hypothesis import strategies as st
+
+from metah_py.diagnostics import Diagnostics
+from metah_py.lang import load_text
+from metah_py.model import System
+from metah_py.synth.synthesize import synthesize
+from metah_py.validate import validate
+from tests.synth.brute import assignments, count, feasible, max_rate, quality
+
+EXAMPLES = int(os.environ.get("METAH_HYPOTHESIS_EXAMPLES", "12"))
+POOL = [4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40]
+POLICIES = ["rate_monotonic", "deadline_monotonic", "fixed_priority", "edf"]
+
+
+@st.composite
+def models(draw: st.DrawFn) -> tuple[str, int]:
+    n = draw(st.integers(3, 6))
+    n_cpu = draw(st.integers(1, 2))
+    cpus = [draw(st.sampled_from(POLICIES)) for _ in range(n_cpu)]
+    lines = []
+    for k, pol in enumerate(cpus):
+        lines += [f"processor cpu{k} is", f"  scheduling => {pol};", f"end cpu{k};"]
+    size = 1
+    names = []
+    bound: dict[str, int] = {}
+    for i in range(n):
+        name = f"p{i}"
+        names.append(name)
+        cpu = draw(st.integers(0, n_cpu - 1))
+        bound[name] = cpu
+        fixed = draw(st.booleans()) and draw(st.booleans())
+        if fixed:
+            vals = [draw(st.sampled_from(POOL))]
+            period = f"{vals[0]} ms"
+        else:
+            vals = sorted(draw(st.sets(st.sampled_from(POOL), min_size=3, max_size=5)))
+            size *= len(vals)
+            period = f"one of ({', '.join(f'{v} ms' for v in vals)})"
+        # at the shortest periods the processes load their processor 60 % .. 160 %:
+        # schedulability is at stake where max-rate pushes
+        share = draw(st.integers(60, 160)) / (100 * max(1, n // n_cpu))
+        cost = f"{max(100, round(share * vals[0] * 1000))} us"
+        attrs = [f"  period => {period};", f"  execution_time => {cost};"]
+        if draw(st.integers(0, 4)) == 0:
+            attrs.append(f"  deadline => {draw(st.sampled_from(POOL))} ms;")
+        if cpus[cpu] == "fixed_priority":
+            attrs.append("  priority => free;" if draw(st.booleans())
+                         else f"  priority => {10 * (i + 1) + draw(st.integers(0, 5))};")
+        lines += [f"process {name} is", "attributes", *attrs, f"end {name};"]
+    alt = draw(st.booleans())
+    app = ["application app is"]
+    members = list(names)
+    if alt:
+        # two alternatives for one more process: expensive and good, or cheap
+        for nm, cost, q in (("fancy", draw(st.integers(2, 8)), 10), ("plain", 1, 3)):
+            per = f"one of ({', '.join(f'{v} ms' for v in (10, 20, 40))})"
+            lines += [f"process {nm} is", "attributes", f"  period => {per};",
+                      f"  execution_time => {cost} ms;"]
+            if cpus[0] == "fixed_priority":
+                lines.append("  priority => free;")
+            lines.append(f"end {nm};")
+        size *= 3
+    app.append(f"  processes {', '.join(members)};")
+    if alt:
+        app += ["  choice pick is", "    option fancy_opt is", "      processes fancy;",
+                "      quality => 10;", "    end fancy_opt;", "    option plain_opt is",
+                "      processes plain;", "      quality => 3;", "    end plain_opt;",
+                "  end pick;"]
+    for k in range(n_cpu):
+        on = [nm for nm in names if bound[nm] == k] + (["fancy", "plain"] if alt and k == 0
+                                                        else [])
+        if on:
+            app.append(f"  on cpu{k} ({', '.join(on)});")
+    extra = draw(st.integers(0, 3))
+    if extra == 1:
+        a, b = draw(st.sampled_from(names)), draw(st.sampled_from(names))
+        app.append(f"  constraint sum: {a}.period + {b}.period >= "
+                   f"{draw(st.sampled_from([20, 30, 45]))} ms;")
+    elif extra == 2:
+        a = draw(st.sampled_from(names))
+        app.append(f"  constraint quick: {a}.response <= {draw(st.sampled_from([3, 6, 9]))} ms;")
+    elif extra == 3:
+        app.append("  harmonic;")
+    app.append("end app;")
+    return "\n".join(lines + app) + "\n", size
+
+
+def _load(text: str) -> System:
+    diags = Diagnostics()
+    system = load_text(text, "<random>", diags)
+    assert system is not None and not diags.has_errors, diags.items
+    errors = [d for d in validate(system) if d.severity.value == "error"]
+    assert not errors, errors
+    return system
+
+
+@settings(max_examples=EXAMPLES, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+@given(models())
+def test_synthesis_equals_enumeration(case: tuple[str, int]) -> None:
+    text, _ = case
+    system = _load(text)
+    assume(count(system, "app") <= 400)
+    good = [a for a in assignments(system, "app") if feasible(system, "app", a)]
+    has_choice = bool(system.applications[0].choices)
+    result = synthesize(system, objectives="max-quality,max-rate" if has_choice else None,
+                        timeout_s=120, explain=False)
+    event(f"status {result.status}, {'with' if result.cuts else 'no'} cuts")
+    if not good:
+        assert result.status == "infeasible", text
+        return
+    assert result.status == "optimal", (result.status, text)
+    assert result.assignment is not None
+    assert feasible(system, "app", result.assignment), text
+    if has_choice:
+        best_q = max(quality(system, "app", a) for a in good)
+        assert quality(system, "app", result.assignment) == best_q, text
+        good = [a for a in good if quality(system, "app", a) == best_q]
+    best = min(max_rate(system, "app", a) for a in good)
+    assert max_rate(system, "app", result.assignment) == best, text
+    assert result.objectives[-1].value == Fraction(best)
