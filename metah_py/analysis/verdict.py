@@ -47,6 +47,9 @@ class Kind(enum.StrEnum):
 
     PROCESSOR_INFEASIBLE = "processor_infeasible"
     FLOW_LATENCY_VIOLATED = "flow_latency_violated"
+    """The flow's reaction time can exceed its ``latency =>`` requirement."""
+    FLOW_AGE_VIOLATED = "flow_age_violated"
+    """The flow's data age can exceed its ``age =>`` requirement."""
     QUEUE_OVERFLOW = "queue_overflow"
     """A reason: the queue loses events and the model does not allow it."""
     QUEUE_OVERFLOW_ALLOWED = "queue_overflow_allowed"
@@ -95,8 +98,11 @@ def mode_verdict(app: str, mode: ModeReport) -> Verdict:
                         mode.name, p.name, b.connection.label, p, connection=b)
             (warnings if allowed else reasons).append(f)
         for fl in p.flows:
-            if fl.met is False:
+            if fl.latency_met is False:
                 reasons.append(Finding(Kind.FLOW_LATENCY_VIOLATED, app, mode.name, p.name,
+                                       fl.flow.name, p, flow=fl))
+            if fl.age_met is False:
+                reasons.append(Finding(Kind.FLOW_AGE_VIOLATED, app, mode.name, p.name,
                                        fl.flow.name, p, flow=fl))
     return Verdict(tuple(reasons), tuple(warnings))
 
@@ -114,11 +120,20 @@ def _t(ns: int | None) -> str:
 
 
 def pct(x: Fraction | None) -> str:
-    """``0.8354`` -> ``"83.5%"`` (exact, half-up)."""
+    """``0.8354`` -> ``"83.5%"`` (exact, half-up to one decimal). A value other than 1
+    that would round to ``100.0%`` gets more decimals (``99.99997%``, ``100.0004%``): at
+    the boundary of feasibility a rounded 100% would contradict the verdict."""
     if x is None:
         return "n/a"
-    tenths = (x * 1000 + Fraction(1, 2)).__floor__()
-    return f"{tenths // 10}.{tenths % 10}%"
+    digits = 1
+    while True:
+        scale = 10 ** (digits + 2)
+        units = (x * scale + Fraction(1, 2)).__floor__()
+        if x == 1 or units != scale or digits >= 9:
+            break
+        digits += 1
+    whole, frac = divmod(units, 10 ** digits)
+    return f"{whole}.{frac:0{digits}d}%"
 
 
 _POLICY = {
@@ -147,6 +162,9 @@ def infeasibility_reason(p: ProcessorReport) -> str:
     aud = e.advice.audsley if e.advice is not None else None
     if aud is not None and not aud.feasible:
         parts.append(f"infeasible under any fixed-priority order although utilization is {u}")
+    elif e.advice is not None and e.advice.deadline_monotonic:
+        parts.append(f"infeasible under {_POLICY[p.policy]} priorities, but "
+                     f"deadline-monotonic priorities are feasible")
     elif aud is not None:
         parts.append(f"infeasible under {_POLICY[p.policy]} priorities, but a feasible "
                      f"fixed-priority order exists")
@@ -176,10 +194,15 @@ def describe(f: Finding) -> str:
         fl = f.flow
         assert fl is not None
         if fl.latency_ns is None:
-            return (f"flow {f.subject}: latency is unbounded, required "
+            return (f"flow {f.subject}: latency (reaction time) is unbounded, required "
                     f"{_t(fl.required_ns)}")
-        return (f"flow {f.subject}: latency up to {_t(fl.latency_ns)} exceeds the required "
-                f"{_t(fl.required_ns)}")
+        return (f"flow {f.subject}: latency up to {_t(fl.latency_ns)} (reaction time) "
+                f"exceeds the required {_t(fl.required_ns)}")
+    if f.kind is Kind.FLOW_AGE_VIOLATED:
+        fl = f.flow
+        assert fl is not None
+        return (f"flow {f.subject}: data age up to {_t(fl.max_age_ns)} exceeds the "
+                f"required {_t(fl.required_age_ns)}")
     b = f.connection
     assert b is not None
     needed = "an unbounded queue" if b.queue_needed is None else (

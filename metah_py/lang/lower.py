@@ -250,6 +250,7 @@ class _Lowerer:
             context_switch_ns=self.time(p.get("context_switch")) or 0,
             dispatch_overhead_ns=self.time(p.get("dispatch_overhead")) or 0,
             span=self.span(d),
+            attr_spans={k: v.span for k, v in p.items()},
         )
 
     def port(self, d: Any) -> Port:
@@ -271,6 +272,7 @@ class _Lowerer:
             overflow=self.enum(p.get("overflow"), Overflow),
             span=self.span(d),
             type_span=offset_span(d, self.path, self.text, d.type),
+            attr_spans={k: v.span for k, v in p.items()},
         )
 
     def process(self, d: Any) -> Process:
@@ -299,7 +301,7 @@ class _Lowerer:
             priority=None if free_priority else self.integer(p.get("priority")),
             criticality=self.integer(p.get("criticality")),
             span=self.span(d),
-            attr_spans={k: self.span(v) for k, v in p.items()},
+            attr_spans={k: v.span for k, v in p.items()},
         )
 
     def nodes(self, prop: Any) -> tuple[Node, ...] | None:
@@ -367,6 +369,7 @@ class _Lowerer:
             overflow=self.enum(p.get("overflow"), Overflow),
             transfer_ns=self.time(p.get("transfer_time")) or 0,
             span=self.span(c),
+            attr_spans={k: v.span for k, v in p.items()},
         )
 
     def mode(self, m: Any) -> Mode:
@@ -394,11 +397,13 @@ class _Lowerer:
         )
 
     def flow(self, f: Any) -> Flow:
-        p = self.props(f.props or [], {"latency"}, "a flow")
+        p = self.props(f.props or [], {"latency", "age"}, "a flow")
         steps = tuple(
             FlowStep(*_ref(s.src), *_ref(s.dst), self.span(s)) for s in f.steps
         )
-        return Flow(f.name, steps, self.time(p.get("latency")), self.span(f))
+        return Flow(f.name, steps, self.time(p.get("latency")), self.span(f),
+                    attr_spans={k: v.span for k, v in p.items()},
+                    age_ns=self.time(p.get("age")))
 
 
 def lower(tree: Any, path: str, text: str, diags: Diagnostics) -> Lowered:

@@ -15,7 +15,6 @@ from metah_py.lang.times import format_time
 from metah_py.model.synth import (
     Attr,
     BinOp,
-    Choice,
     Constant,
     Constraint,
     Expr,
@@ -23,7 +22,6 @@ from metah_py.model.synth import (
     Name,
     Neg,
     Num,
-    Option,
     Parameter,
     PeriodDomain,
     Pow,
@@ -83,36 +81,17 @@ def period_domain(d: PeriodDomain) -> str:
 
 
 def constant(c: Constant) -> str:
-    return f"  constant {c.name} => {expr(c.value)};"
+    return f"constant {c.name} => {expr(c.value)};"
 
 
 def parameter(p: Parameter) -> str:
     step = f" step {expr(p.step)}" if p.step is not None else ""
-    return f"  parameter {p.name} => {expr(p.low)} .. {expr(p.high)}{step};"
+    return f"parameter {p.name} => {expr(p.low)} .. {expr(p.high)}{step};"
 
 
 def constraint(c: Constraint) -> str:
-    return f"  constraint {c.name}: {expr(c.left)} {c.op} {expr(c.right)};"
+    return f"constraint {c.name}: {expr(c.left)} {c.op} {expr(c.right)};"
 
 
 def harmonic(h: Harmonic) -> str:
-    return "  harmonic;" if h.processes is None else f"  harmonic ({', '.join(h.processes)});"
-
-
-def _option(o: Option) -> list[str]:
-    lines = [f"    option {o.name} is"]
-    if o.processes:
-        lines.append(f"      processes {', '.join(o.processes)};")
-    if o.nodes:
-        lines.append(f"      nodes {', '.join(f'{p}.{n}' for p, n in o.nodes)};")
-    lines.append(f"      quality => {o.quality_text};")
-    lines.append(f"    end {o.name};")
-    return lines
-
-
-def choice(c: Choice) -> list[str]:
-    lines = [f"  choice {c.name} is"]
-    for o in c.options:
-        lines += _option(o)
-    lines.append(f"  end {c.name};")
-    return lines
+    return "harmonic;" if h.processes is None else f"harmonic ({', '.join(h.processes)});"

@@ -70,6 +70,8 @@ class Processor:
     context_switch_ns: int = 0
     dispatch_overhead_ns: int = 0
     span: Span = field(default=NO_SPAN, compare=False)
+    # Where each attribute was written (as for Process.attr_spans).
+    attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,6 +84,7 @@ class Port:
     overflow: Overflow | None = None
     span: Span = field(default=NO_SPAN, compare=False)
     type_span: Span = field(default=NO_SPAN, compare=False)
+    attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,6 +108,7 @@ class Process:
     priority: int | None = None
     criticality: int | None = None
     span: Span = field(default=NO_SPAN, compare=False)
+    # Where each attribute was written: attribute name -> span of ``name => value;``.
     attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
     period_domain: PeriodDomain | None = None
     """A free period (``one of (...)`` or a range): ``period_ns`` is then ``None`` and
@@ -160,6 +164,7 @@ class Connection:
     overflow: Overflow | None = None
     transfer_ns: int = 0
     span: Span = field(default=NO_SPAN, compare=False)
+    attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
 
     @property
     def label(self) -> str:
@@ -201,12 +206,16 @@ class FlowStep:
 
 @dataclass(frozen=True, slots=True)
 class Flow:
-    """A named end-to-end chain of connections with an optional latency requirement."""
+    """A named end-to-end chain of connections with optional requirements: ``latency``
+    bounds the reaction time (stimulus at the first process to the last one's response),
+    ``age`` the data age of the last process's outputs (``docs/analysis.md``)."""
 
     name: str
     steps: tuple[FlowStep, ...]
     latency_ns: int | None = None
     span: Span = field(default=NO_SPAN, compare=False)
+    attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
+    age_ns: int | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -262,6 +271,7 @@ class System:
     applications: tuple[Application, ...] = ()
     imports: tuple[str, ...] = ()
     path: str = field(default="<model>", compare=False)
+    import_spans: tuple[Span, ...] = field(default=(), compare=False)
 
     def process(self, name: str) -> Process | None:
         for p in self.processes:
