@@ -57,6 +57,14 @@ class Core:
     """Smallest cost of every task of the core."""
 
 
+def _probe(test: Callable[[list[Task], dict[str, int]], bool], keep: list[Task],
+           period: dict[str, int], name: str) -> Callable[[int], bool]:
+    """``test`` with the period of ``name`` replaced."""
+    def probe(p: int) -> bool:
+        return test(keep, {**period, name: p})
+    return probe
+
+
 def fp_core(ts: TaskSet, victim: int, order: Sequence[int], implicit: set[str],
             raise_: Raise) -> Core:
     """Core of a fixed-priority miss of task ``victim`` under ``order`` (highest first).
@@ -82,8 +90,7 @@ def fp_core(ts: TaskSet, victim: int, order: Sequence[int], implicit: set[str],
         if misses(trial, period):
             keep = trial
     for t in [v, *keep]:
-        period[t.name] = raise_(t.name, period[t.name],
-                                lambda p, n=t.name: misses(keep, {**period, n: p}))
+        period[t.name] = raise_(t.name, period[t.name], _probe(misses, keep, period, t.name))
     assert misses(keep, period), "core not proved at its corner"
     names = {t.name for t in keep}
     return Core("fp", v.name, tuple(t.name for t in tasks if t.name in names),
@@ -117,8 +124,7 @@ def _box_core(ts: TaskSet, kind: str, implicit: set[str], raise_: Raise,
         if bad(trial, period):
             keep = trial
     for t in keep:
-        period[t.name] = raise_(t.name, period[t.name],
-                                lambda p, n=t.name: bad(keep, {**period, n: p}))
+        period[t.name] = raise_(t.name, period[t.name], _probe(bad, keep, period, t.name))
     assert bad(keep, period), "core not proved at its corner"
     names = {t.name for t in keep}
     return Core(kind, None, tuple(t.name for t in tasks if t.name in names),

@@ -20,9 +20,9 @@ from typing import Any
 
 import z3
 
+from metah_py.lang.quantities import UNITS
 from metah_py.model import Process, Scheduling
 from metah_py.model.synth import Attr, BinOp, Constraint, Expr, Name, Neg, Num, Pow
-from metah_py.lang.quantities import UNITS
 from metah_py.synth.expr import NS_PER_S, attrs_used
 from metah_py.synth.problem import FALSE, TRUE, Cond, Cost, Problem
 
@@ -68,6 +68,7 @@ class Encoding:
         self.consts = {name: z3.Real(f"const|{name}") for name in prob.constants}
         self.with_responses = responses or bool(prob.response_constraints) \
             or bool(prob.latency_flows)
+        self._memo: dict[tuple[str, str, str], Any] = {}
         self.R: dict[tuple[str, str], Any] = {}
         self.inf: dict[tuple[str, str], Any] = {}
         if self.with_responses:
@@ -87,7 +88,10 @@ class Encoding:
         return z3.Or([z3.And([self.sel[lit] for lit in conj]) for conj in c])
 
     def pres(self, p: str, mode: str) -> Any:
-        return self.cond(self.prob.presence[(p, mode)])
+        key = ("pres", p, mode)
+        if key not in self._memo:
+            self._memo[key] = self.cond(self.prob.presence[(p, mode)])
+        return self._memo[key]
 
     def present(self, p: str) -> Any:
         """The process belongs to the application (its option, if any, is chosen)."""
@@ -95,6 +99,12 @@ class Encoding:
         return z3.BoolVal(True) if lit is None else self.sel[lit]
 
     def cost(self, p: str, mode: str) -> Any:
+        key = ("cost", p, mode)
+        if key not in self._memo:
+            self._memo[key] = self._cost(p, mode)
+        return self._memo[key]
+
+    def _cost(self, p: str, mode: str) -> Any:
         c: Cost = self.prob.cost[(p, mode)]
         return z3.IntVal(c.base) + z3.Sum([z3.If(self.cond(k), z3.IntVal(d), z3.IntVal(0))
                                            for k, d in c.terms]) if c.terms \
@@ -107,6 +117,12 @@ class Encoding:
     def hp(self, j: str, i: str) -> Any:
         """``j`` has a higher priority than ``i`` (same processor, fixed priorities), with
         the tie rules of :func:`metah_py.analysis.taskset.priority_order`."""
+        key = ("hp", j, i)
+        if key not in self._memo:
+            self._memo[key] = self._hp(j, i)
+        return self._memo[key]
+
+    def _hp(self, j: str, i: str) -> Any:
         prob = self.prob
         sched = prob.cpus[prob.cpu_of[i]].scheduling
         before = prob.members.index(j) < prob.members.index(i)
@@ -212,12 +228,13 @@ class Encoding:
             out.append(Tagged(f"harmonic:{idx}", self._harmonic(names)))
         for idx, (src, dst, _) in enumerate(prob.immediate):
             out.append(Tagged(f"immediate:{idx}", self._immediate(src, dst)))
-        for c in prob.constraints:
-            procs = sorted({p for p, _ in attrs_used(c.left) | attrs_used(c.right)})
+        for con in prob.constraints:
+            procs = sorted({p for p, _ in attrs_used(con.left) | attrs_used(con.right)})
             guard = z3.And([self.present(p) for p in procs]) if procs else z3.BoolVal(True)
-            out.append(Tagged(f"constraint:{c.name}", z3.Implies(guard, self.constraint(c, None))))
-        for c in prob.response_constraints:
-            used = attrs_used(c.left) | attrs_used(c.right)
+            out.append(Tagged(f"constraint:{con.name}",
+                              z3.Implies(guard, self.constraint(con, None))))
+        for con in prob.response_constraints:
+            used = attrs_used(con.left) | attrs_used(con.right)
             resp = sorted({p for p, a in used if a == "response"})
             others = sorted({p for p, a in used if a != "response"})
             parts = []
@@ -226,11 +243,11 @@ class Encoding:
                     continue
                 guard = z3.And([self.pres(p, m.name) for p in resp]
                                + [self.present(p) for p in others])
-                parts.append(z3.Implies(guard, self.constraint(c, m.name)))
-            out.append(Tagged(f"constraint:{c.name}", z3.And(parts)))
+                parts.append(z3.Implies(guard, self.constraint(con, m.name)))
+            out.append(Tagged(f"constraint:{con.name}", z3.And(parts)))
         if self.with_responses:
-            for (p, m), r in self.R.items():
-                out.append(Tagged(None, r >= self.cost(p, m)))
+            for (p, mode), r in self.R.items():
+                out.append(Tagged(None, r >= self.cost(p, mode)))
         return out
 
     def _harmonic(self, names: Iterable[str]) -> Any:

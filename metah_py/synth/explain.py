@@ -35,6 +35,10 @@ from metah_py.synth.render import format_value
 
 __all__ = ["Conflict", "Explanation", "Relaxation", "explain_infeasible"]
 
+EXPLAIN_BUDGET_S = 12.0
+"""Most time the conflict and the relaxations take (they are reported as far as done)."""
+PER_CANDIDATE_S = 2.0
+
 
 @dataclass(frozen=True, slots=True)
 class Conflict:
@@ -69,7 +73,7 @@ class Explanation:
 
 
 def explain_infeasible(search: Any, budget_s: float) -> Explanation:
-    deadline = time.monotonic() + budget_s
+    deadline = time.monotonic() + min(budget_s, EXPLAIN_BUDGET_S)
     conflicts = _core(search, deadline)
     relax, untried = _relaxations(search, conflicts, deadline)
     relax.sort(key=lambda r: (r.relative, r.target))
@@ -144,11 +148,12 @@ def _conflict(prob: Problem, tag: str, cut_of: dict[str, Any]) -> Conflict:
                 else f"parameter {name} <= {format_value(hi, dim)}")
         return Conflict(tag, "parameter", text, par.span)
     if kind == "constraint":
-        c = next(x for x in app.constraints if x.name == name)
+        con = next(x for x in app.constraints if x.name == name)
         from metah_py.lang.printer_synth import expr
 
         return Conflict(tag, "constraint",
-                        f"constraint {name}: {expr(c.left)} {c.op} {expr(c.right)}", c.span)
+                        f"constraint {name}: {expr(con.left)} {con.op} {expr(con.right)}",
+                        con.span)
     if kind == "harmonic":
         _, h = prob.harmonic_sets[int(name)]
         return Conflict(tag, "harmonic", "harmonic periods", h.span)  # type: ignore[attr-defined]
@@ -172,7 +177,12 @@ def _conflict(prob: Problem, tag: str, cut_of: dict[str, Any]) -> Conflict:
 
 
 def _feasible(system: System, search: Any, deadline: float) -> bool | None:
-    """Whether ``system`` has a feasible assignment (``None``: out of time)."""
+    """Whether ``system`` has a feasible assignment (``None``: out of time).
+
+    The processor refutations and response lemmas learnt so far (by the search and by
+    earlier probes) are facts about the analysis, true whatever the bounds being relaxed,
+    so every probe starts with all of them; a flow or queue cut depends on the
+    requirements, and is not carried over."""
     from metah_py.synth.search import Objective, SearchOptions, _Search
 
     remaining = deadline - time.monotonic()
@@ -180,11 +190,9 @@ def _feasible(system: System, search: Any, deadline: float) -> bool | None:
         return None
     prob = Problem.build(system, search.prob.app.name)
     s = _Search(prob, SearchOptions([Objective("feasibility")], remaining))
-    # processor refutations are facts about the analysis, true whatever the bounds; a
-    # flow or queue cut depends on the requirement being relaxed
-    s.cuts = [c for c in search.cuts if c.kind in ("processor", "any-order")]
-    s.lemmas = list(search.lemmas)
+    _seed(s, search)
     out = s.run()
+    _harvest(s, search)
     if out.status == "infeasible":
         return False
     if out.check is None:
@@ -216,10 +224,13 @@ def _relaxations(search: Any, conflicts: list[Conflict], deadline: float
             if key in seen:
                 continue
             seen.add(key)
-            if time.monotonic() > deadline:
+            now = time.monotonic()
+            if now > deadline:
                 untried.append(key)
                 continue
-            r = _relax_one(system, search, how, target, deadline)
+            # each candidate gets a share of the time: one slow bound must not hide the rest
+            share = min(deadline, now + max(PER_CANDIDATE_S, (deadline - now) / 4))
+            r = _relax_one(system, search, how, target, share)
             if r is None:
                 untried.append(key)
             else:
@@ -232,41 +243,136 @@ def _relax_one(system: System, search: Any, how: str, target: str, deadline: flo
     prob: Problem = search.prob
     app = prob.app
     if how in ("up", "down"):
-        p = prob.procs[target]
-        dom = p.period_domain
-        cur = dom.maximum if how == "up" and dom else dom.minimum if dom else p.period_ns or 0
-
-        def make(v: int) -> System:
-            return _with_process(system, target, _extend(p.period_domain, p.period_ns, v))
-
-        step = dom.step if dom is not None and dom.step is not None else None
-        found = _int_search(lambda v: _feasible(make(v), search, deadline), cur, how == "up",
-                            step)
-        if found is None:
-            return None
-        span = dom.span if dom is not None else p.attr_spans.get("period", p.span)
-        now = (f"now at most {format_time(cur)}" if how == "up"
-               else f"now at least {format_time(cur)}")
-        verb = "up to" if how == "up" else "down to"
-        return Relaxation(f"{target}.period",
-                          f"allow {target}.period {verb} {format_time(found)} ({now})",
-                          Fraction(abs(found - cur), cur), span)
+        return _relax_period(system, search, target, how == "up", deadline)
     if how == "latency":
-        f = next(x for x in app.flows if x.name == target)
-        assert f.latency_ns is not None
-
-        def make_l(v: int) -> System:
-            return _with_flow(system, app.name, target, v)
-
-        found = _int_search(lambda v: _feasible(make_l(v), search, deadline), f.latency_ns,
-                            True, None)
-        if found is None:
-            return None
-        return Relaxation(f"flow {target}",
-                          f"require flow {target} within {format_time(found)} (now "
-                          f"{format_time(f.latency_ns)})",
-                          Fraction(found - f.latency_ns, f.latency_ns), f.span)
+        return _relax_latency(system, search, target, deadline)
     return _relax_quantity(system, search, how, target, deadline)
+
+
+def _relax_latency(system: System, search: Any, flow: str, deadline: float
+                   ) -> Relaxation | None:
+    """The smallest latency requirement the flow can meet: the least latency over the
+    assignments that meet everything else, by search (each assignment found excludes
+    every other with the same timing of the flow's processes, until none is left)."""
+    from metah_py.analysis.system import AnalysisConfig, analyse_system
+    from metah_py.synth.search import Objective, SearchOptions, Stage, _Search
+
+    prob: Problem = search.prob
+    f = next(x for x in prob.app.flows if x.name == flow)
+    assert f.latency_ns is not None
+    free = _with_flow(system, prob.app.name, flow, None)
+    rprob = Problem.build(free, prob.app.name)
+    s = _Search(rprob, SearchOptions([Objective("feasibility")],
+                                     max(0.1, deadline - time.monotonic())))
+    _seed(s, search)
+    best: int | None = None
+    while time.monotonic() < deadline:
+        st = Stage(Objective("feasibility"))
+        s.best = None
+        if s.stage(st, z3.RealVal(0), first=True) != "optimal" or s.best is None:
+            break
+        chk = s.best
+        report = analyse_system(chk.system, AnalysisConfig(sensitivity=False, advice=False))
+        lat = None
+        mode = None
+        for app in report.applications:
+            for m in app.modes:
+                for cpu in m.processors:
+                    for fr in cpu.flows:
+                        if fr.flow.name == flow and fr.latency_ns is not None:
+                            if lat is None or fr.latency_ns > lat:
+                                lat, mode = fr.latency_ns, m.name
+        if lat is not None and (best is None or lat < best):
+            best = lat
+        names, timed = s.oracle.flow_names(f)
+        key = s.oracle.timing_key(chk, names, timed, mode or prob.modes[0].name)
+        s.base.append(type(search.base[0])(None, z3.Not(z3.And(key))))
+    else:
+        return None  # out of time: the least latency is not proved
+    _harvest(s, search)
+    if best is None or best <= f.latency_ns:
+        return None
+    return Relaxation(f"flow {flow}",
+                      f"require flow {flow} within {format_time(best)} (now "
+                      f"{format_time(f.latency_ns)})",
+                      Fraction(best - f.latency_ns, f.latency_ns), f.span)
+
+
+def _relax_period(system: System, search: Any, target: str, up: bool, deadline: float
+                  ) -> Relaxation | None:
+    """The smallest extension of one period domain that makes the model feasible, as
+    one exact search: the domain gets the values beyond its end up to a new variable
+    ``H`` (down to ``L``), and the search minimises ``H`` (maximises ``L``)."""
+    from metah_py.synth.search import Objective, SearchOptions, Stage, _Search
+
+    prob: Problem = search.prob
+    p = prob.procs[target]
+    dom = p.period_domain
+    values = (dom.enumerate() if dom.finite else None) if dom is not None \
+        else (p.period_ns or 1,)
+    lo_now = dom.minimum if dom is not None else p.period_ns or 1
+    hi_now = dom.maximum if dom is not None else p.period_ns or 1
+    cur = hi_now if up else lo_now
+    step = dom.step if dom is not None and dom.values == () else None
+    limit = 16 * cur if up else max(1, cur // 16)
+    if (not up and cur <= 1) or time.monotonic() > deadline:
+        return None
+    # the relaxed model: the domain widened to the search range (cores generalise there)
+    wide = PeriodDomain(low=min(lo_now, limit), high=max(hi_now, limit), step=step,
+                        span=dom.span if dom is not None else p.span)
+    relaxed = _with_process(system, target, wide)
+    rprob = Problem.build(relaxed, prob.app.name)
+    s = _Search(rprob, SearchOptions([Objective("feasibility")],
+                                     max(0.1, deadline - time.monotonic())))
+    _seed(s, search)
+    t = s.enc.T[target]
+    bound = z3.Int(f"relax|{target}|{'up' if up else 'down'}")
+    if values is not None:
+        original = z3.Or([t == v for v in values])
+    else:
+        assert dom is not None and dom.low is not None and dom.high is not None
+        original = z3.And(t >= dom.low, t <= dom.high)
+    beyond = z3.And(t > cur, t <= bound) if up else z3.And(t < cur, t >= bound)
+    if step is not None:
+        beyond = z3.And(beyond, (t - wide.low) % step == 0)  # type: ignore[operator]
+    tag = f"period:{target}"
+    s.base = [b for b in s.base if b.tag != tag]
+    s.base.append(type(search.base[0])(tag, z3.Or(original, beyond)))
+    s.base.append(type(search.base[0])(None, bound > cur if up else bound < cur))
+    st = Stage(Objective("relax"))  # minimise the new end of the domain
+    result = s.stage(st, bound if up else -bound, first=True)
+    _harvest(s, search)
+    if result != "optimal" or s.best is None:
+        return None
+    found = s.best.assignment.periods.get(target)
+    if found is None:
+        return None
+    span = dom.span if dom is not None else p.attr_spans.get("period", p.span)
+    now = f"now at most {format_time(cur)}" if up else f"now at least {format_time(cur)}"
+    verb = "up to" if up else "down to"
+    return Relaxation(f"{target}.period",
+                      f"allow {target}.period {verb} {format_time(found)} ({now})",
+                      Fraction(abs(found - cur), cur), span)
+
+
+def _seed(s: Any, search: Any) -> None:
+    """Start a probe with every fact learnt so far (see :func:`_feasible`)."""
+    facts = getattr(search, "facts", None)
+    if facts is None:
+        facts = search.facts = ([c for c in search.cuts if c.kind in ("processor",
+                                                                      "any-order")],
+                                list(search.lemmas))
+    s.cuts = list(facts[0])
+    s.lemmas = list(facts[1])
+
+
+def _harvest(s: Any, search: Any) -> None:
+    facts = search.facts
+    n = len(facts[0])
+    known = {c.expr.get_id() for c in facts[0]}
+    facts[0].extend(c for c in s.cuts[n:] if c.kind in ("processor", "any-order")
+                    and c.expr.get_id() not in known)
+    facts[1].extend(s.lemmas[len(facts[1]):])
 
 
 def _extend(dom: PeriodDomain | None, fixed: int | None, v: int) -> PeriodDomain:
@@ -406,7 +512,7 @@ def _frac_search(ok: Any, cur: Fraction, up: bool) -> Fraction | None:
     # a round value: towards the current one if it still works, else away from it
     for towards in (True, False):
         nice = _round(good, up != towards)
-        if nice != good and (up and nice > bad or not up and nice < bad) and ok(nice):
+        if nice != good and ((up and nice > bad) or (not up and nice < bad)) and ok(nice):
             return nice
     return good
 
@@ -443,7 +549,7 @@ def _app(system: System, name: str) -> Any:
     return next(a for a in system.applications if a.name == name)
 
 
-def _with_flow(system: System, app_name: str, flow: str, latency: int) -> System:
+def _with_flow(system: System, app_name: str, flow: str, latency: int | None) -> System:
     app = _app(system, app_name)
     flows = tuple(replace(f, latency_ns=latency) if f.name == flow else f for f in app.flows)
     return _with_app(system, app_name, flows=flows)

@@ -174,8 +174,97 @@ class Inner:
         r = s.check()
         return r, (s.model() if r == z3.sat else None)
 
+    def group(self, param: str) -> set[str]:
+        """The parameters that share a constraint with ``param`` (transitively)."""
+        from metah_py.synth.expr import names_used
+
+        sets = [names_used(c.left) | names_used(c.right) for c in self.prob.inner]
+        out = {param}
+        changed = True
+        while changed:
+            changed = False
+            for used in sets:
+                ps = {x for x in used if x in self.params}
+                if ps & out and not ps <= out:
+                    out |= ps
+                    changed = True
+        return out
+
+    def _boundaries(self, query: Query, param: str) -> list[Any]:
+        """``left - right`` of every constraint instance, as Z3 terms in the parameter."""
+        f, _ = self.formula(query)
+        out = []
+        stack = [f]
+        while stack:
+            e = stack.pop()
+            if z3.is_and(e) or z3.is_or(e) or z3.is_not(e):
+                stack.extend(e.children())
+            elif z3.is_app(e) and e.num_args() == 2 and (
+                    z3.is_le(e) or z3.is_lt(e) or z3.is_ge(e) or z3.is_gt(e) or z3.is_eq(e)):
+                a, b = e.children()
+                if z3.is_arith(a):
+                    out.append(a - b)
+        return out
+
+    def sup(self, query: Query, param: str, maximise: bool, timeout_ms: int
+            ) -> tuple[Any, Any]:
+        """The exact supremum (infimum) of ``param`` when no other parameter shares its
+        constraints: the feasible set is a finite union of intervals whose ends are the
+        bounds or real roots of the constraints' sides, so the optimum is the best such
+        point that is feasible (or the end of a feasible open interval). ``(value, model)``,
+        ``(None, None)`` if infeasible, ``("unknown", None)`` otherwise."""
+        v = self.params[param]
+        f, _ = self.formula(query)
+        feas = self.solver()
+        feas.set("timeout", timeout_ms)
+        feas.add(f)
+        if feas.check() != z3.sat:
+            return (None, None) if feas.check() == z3.unsat else ("unknown", None)
+        lo, hi, _ = self.prob.parameter_bounds[param]
+        cands: list[Any] = [q(lo), q(hi)]
+        roots = z3.SolverFor("QF_NRA")
+        roots.set("timeout", timeout_ms)
+        sides = [d for d in self._boundaries(query, param)]
+        roots.add(v >= q(lo), v <= q(hi), z3.Or([d == 0 for d in sides]) if sides
+                  else z3.BoolVal(False))
+        for _ in range(256):
+            if roots.check() != z3.sat:
+                break
+            r = roots.model().eval(v, model_completion=True)
+            cands.append(r)
+            roots.add(v != r)
+        else:
+            return "unknown", None
+        ordered = _sort(cands)
+
+        def feasible_at(x: Any) -> Any:
+            feas.push()
+            feas.add(v == x)
+            r = feas.check()
+            m = feas.model() if r == z3.sat else None
+            feas.pop()
+            return m
+
+        order = ordered if not maximise else list(reversed(ordered))
+        for i, c in enumerate(order):
+            m = feasible_at(c)
+            if m is not None:
+                return c, m
+            if i + 1 < len(order):
+                mid = _between(c, order[i + 1])
+                m = feasible_at(mid)
+                if m is not None:
+                    return c, m  # the optimum is this end, not attained
+        return None, None
+
     def maximise(self, query: Query, param: str, maximise: bool, timeout_ms: int
                  ) -> tuple[Any, Any]:
+        if self.group(param) == {param}:
+            return self.sup(query, param, maximise, timeout_ms)
+        return self._climb(query, param, maximise, timeout_ms)
+
+    def _climb(self, query: Query, param: str, maximise: bool, timeout_ms: int
+               ) -> tuple[Any, Any]:
         """The exact optimum of ``param`` for ``query`` (``(value, model)``; ``value`` a Z3
         numeral, possibly algebraic), proved by "nothing beyond it"; ``(None, None)`` if
         infeasible, ``("unknown", None)`` if Z3 cannot decide."""
@@ -213,3 +302,33 @@ class Inner:
             model = better
             best = model.eval(v, model_completion=True)
         return "unknown", None
+
+
+def _sort(xs: list[Any]) -> list[Any]:
+    """Z3 numerals (rational or algebraic) in increasing order, duplicates removed."""
+    import functools
+
+    def cmp(a: Any, b: Any) -> int:
+        if z3.is_true(z3.simplify(a < b)):
+            return -1
+        if z3.is_true(z3.simplify(a > b)):
+            return 1
+        return 0
+
+    out: list[Any] = []
+    for x in sorted(xs, key=functools.cmp_to_key(cmp)):
+        if not out or cmp(out[-1], x) != 0:
+            out.append(x)
+    return out
+
+
+def _between(a: Any, b: Any) -> Any:
+    """A rational strictly between two Z3 numerals."""
+    lo, hi = (a, b) if z3.is_true(z3.simplify(a < b)) else (b, a)
+    for digits in range(2, 60):
+        x = lo.approx(digits) if hasattr(lo, "approx") else lo
+        y = hi.approx(digits) if hasattr(hi, "approx") else hi
+        mid = z3.simplify((x + y) / 2)
+        if z3.is_true(z3.simplify(z3.And(lo < mid, mid < hi))):
+            return mid
+    return z3.simplify((lo + hi) / 2)

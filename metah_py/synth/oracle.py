@@ -33,7 +33,7 @@ from metah_py.analysis.system import AnalysisConfig, analyse_system, mode_taskse
 from metah_py.analysis.taskset import Policy, TaskSet
 from metah_py.diagnostics import Span
 from metah_py.lang.times import format_time
-from metah_py.model import PortKind, System
+from metah_py.model import PortKind, System, Timing
 from metah_py.synth.cores import Core, edf_core, fp_core, opa_core
 from metah_py.synth.determine import Assignment, determine
 from metah_py.synth.encode import Encoding
@@ -89,6 +89,8 @@ class Oracle:
         self.inner_extra: list[Any] = []
         """Conditions every later proposal's parameters must meet (a pinned optimum)."""
         self.timeout_ms = 60_000
+        self.used_responses: set[str] | None = None
+        """Processes whose response time matters (``None``: all, for max-slack)."""
         self.seen_lemmas: set[str] = set()
         self.cut_count = 0
         self.checks = 0
@@ -170,8 +172,8 @@ class Oracle:
             vals = list(dom.enumerate()) if dom.finite else None
             lo_lim = dom.minimum
             hi_lim = dom.maximum
-            hi = self._widen(lambda h: hopeless({**box, p: (cur, h)}), cur, hi_lim, vals)
-            lo = self._widen(lambda low: hopeless({**box, p: (low, hi)}), cur, lo_lim, vals,
+            hi = self._widen(_interval(hopeless, box, p, cur, None), cur, hi_lim, vals)
+            lo = self._widen(_interval(hopeless, box, p, None, hi), cur, lo_lim, vals,
                              down=True)
             box[p] = (lo, hi)
         conj: list[Any] = []
@@ -267,9 +269,11 @@ class Oracle:
         if ts.policy is Policy.EDF:
             feasible = edf_demand_test(ts).feasible
             if need_r:
-                for r in edf_response_times(ts).responses:
-                    res.responses[(r.task, mode)] = r.response_ns
-                    self._point_lemma(mode, cpu, ts, r.task, r.response_ns, res, edf=True)
+                for er in edf_response_times(ts).responses:
+                    res.responses[(er.task, mode)] = er.response_ns
+                    if self._guessed_wrong(model, er.task, mode, er.response_ns):
+                        self._point_lemma(mode, cpu, ts, er.task, er.response_ns, res,
+                                          edf=True)
             if not feasible:
                 res.ok = False
                 core = edf_core(ts, self.implicit, self._raise)
@@ -279,8 +283,10 @@ class Oracle:
         rta = response_times(ts)
         for r in rta.responses:
             res.responses[(r.task, mode)] = r.response_ns
-            if need_r:
-                self._point_lemma(mode, cpu, ts, r.task, r.response_ns, res, edf=False)
+            if need_r and self._guessed_wrong(model, r.task, mode, r.response_ns):
+                single = r.jobs_in_busy_period == 1 and r.busy_period_ns is not None
+                self._point_lemma(mode, cpu, ts, r.task, r.response_ns, res, edf=False,
+                                  own_from=max(1, r.busy_period_ns or 0) if single else None)
                 self._box_lemma(mode, ts, r.index, rta.order, r.response_ns, r.status, res)
         if rta.schedulable:
             return
@@ -330,7 +336,7 @@ class Oracle:
         assert core.victim is not None
         conj = self._box(mode, core.victim, core)
         for j in core.tasks:
-            conj += self._box(mode, j, core) + [enc.hp(j, core.victim)]
+            conj += [*self._box(mode, j, core), enc.hp(j, core.victim)]
         self.cut_count += 1
         above = ", ".join(core.tasks) if core.tasks else "nothing"
         text = (f"on {cpu}{self._in_mode(mode)}, {core.victim} misses its deadline with "
@@ -369,11 +375,31 @@ class Oracle:
 
     # --- response lemmas ----------------------------------------------------------------
 
+    def _matters(self, p: str) -> bool:
+        return self.used_responses is None or p in self.used_responses
+
+    def _guessed_wrong(self, model: Any, p: str, mode: str, resp: int | None) -> bool:
+        """Whether Z3's value of a response that matters differs from the analysis'
+        (lemmas are learnt only then: they pin the responses Z3 reasoned wrongly about)."""
+        if not self._matters(p):
+            return False
+        if model is None:
+            return True
+        enc = self.enc
+        inf = z3.is_true(model.eval(enc.inf[(p, mode)], model_completion=True))
+        r = model.eval(enc.R[(p, mode)], model_completion=True).as_long()
+        return (resp is None) != inf or (resp is not None and r != resp)
+
     def _point_lemma(self, mode: str, cpu: str, ts: TaskSet, name: str, resp: int | None,
-                     res: Check, *, edf: bool) -> None:
-        """Exact: everything that determines the response of ``name`` as now -> its value."""
+                     res: Check, *, edf: bool, own_from: int | None = None) -> None:
+        """Exact: everything that determines the response of ``name`` as now -> its value.
+
+        ``own_from``: under fixed priorities, when the level busy period holds one job
+        (it ends at ``w <= T``), the response is the same for every own period ``>= w``."""
         enc, prob = self.enc, self.prob
-        key: list[Any] = [enc.pres(name, mode), enc.T[name] == self._t(ts, name),
+        own = enc.T[name] >= own_from if own_from is not None \
+            else enc.T[name] == self._t(ts, name)
+        key: list[Any] = [enc.pres(name, mode), own,
                           enc.cost(name, mode) == self._c(ts, name)]
         present = {t.name for t in ts.tasks}
         rank = {ts.tasks[i].name: r for r, i in enumerate(ts.order)}
@@ -434,6 +460,8 @@ class Oracle:
             return
         enc = self.enc
         for (p, mode), resp in res.responses.items():
+            if not self._matters(p):
+                continue
             inf = z3.is_true(model.eval(enc.inf[(p, mode)], model_completion=True))
             r = model.eval(enc.R[(p, mode)], model_completion=True).as_long()
             if (resp is None) != inf or (resp is not None and r != resp):
@@ -441,6 +469,46 @@ class Oracle:
                 res.failures.append(f"response of {p} in mode {mode} was guessed")
 
     # --- flows and queues ---------------------------------------------------------------
+
+    def timing_key(self, res: Check, names: set[str], timed: set[str], mode: str
+                   ) -> list[Any]:
+        """The proposal's timing of ``names`` in ``mode`` (periods; responses of
+        ``timed``; the options), as Z3 conditions: what a flow or queue verdict is a
+        function of."""
+        enc = self.enc
+        key: list[Any] = []
+        procs = res.system.process_map()
+        for n in sorted(names):
+            key += [enc.pres(n, mode), enc.T[n] == procs[n].period_ns]
+            if n not in timed:
+                continue
+            rv = res.responses.get((n, mode))
+            r, inf = enc.R[(n, mode)], enc.inf[(n, mode)]
+            key.append(inf if rv is None else z3.And(z3.Not(inf), r == rv))
+        key += [enc.sel[(c, o)] for c, o in res.assignment.options.items()]
+        return key
+
+    def flow_names(self, flow: Any) -> tuple[set[str], set[str]]:
+        steps = flow.steps
+        names = {x.src_process for x in steps} | {x.dst_process for x in steps}
+        return names, self._timed(steps, "")
+
+    def _timed(self, steps: Any, mode: str) -> set[str]:
+        """The processes of a flow whose response time its verdict depends on: the last
+        one, and the producer of every hop that is not delayed. A delayed (LET) hop
+        publishes at the producer's deadline, so its producer's response enters only as
+        "meets its deadline", which every schedulable assignment satisfies
+        (``analysis/dataflow.py``)."""
+        out = {steps[-1].dst_process}
+        timing = {(c.src_process, c.src_port, c.dst_process, c.dst_port): c.timing
+                  for c in self.prob.app.connections}
+        for x in steps:
+            key = (x.src_process, x.src_port, x.dst_process, x.dst_port)
+            if timing.get(key, Timing.DELAYED) is not Timing.DELAYED:
+                out.add(x.src_process)
+                out.add(x.dst_process)
+        del mode
+        return out
 
     def _requirements(self, model: Any, res: Check) -> None:
         """Flow latencies and event queues, judged by the analysis itself."""
@@ -452,24 +520,20 @@ class Oracle:
             if f.application != prob.app.name or f.kind.value == "processor_infeasible":
                 continue
             if f.flow is not None:
-                names = {s.src_process for s in f.flow.flow.steps} | \
-                    {s.dst_process for s in f.flow.flow.steps}
+                steps = f.flow.flow.steps
+                names = {x.src_process for x in steps} | {x.dst_process for x in steps}
+                timed = self._timed(steps, f.mode)
                 kind, span, what = "flow", f.flow.flow.span, f"flow {f.flow.flow.name}"
             elif f.connection is not None:
                 c = f.connection.connection
                 names = {c.src_process, c.dst_process}
+                timed = names if c.timing is not Timing.DELAYED else set()
                 kind, span, what = "queue", c.span, f"queue {c.label}"
             else:
                 continue
             res.ok = False
             res.failures.append(f"{what} in mode {f.mode}")
-            key: list[Any] = []
-            for n in sorted(names):
-                key += [enc.pres(n, f.mode), enc.T[n] == res.system.process_map()[n].period_ns]
-                rv = res.responses.get((n, f.mode))
-                r, inf = enc.R[(n, f.mode)], enc.inf[(n, f.mode)]
-                key.append(inf if rv is None else z3.And(z3.Not(inf), r == rv))
-            key += [enc.sel[(c, o)] for c, o in res.assignment.options.items()]
+            key = self.timing_key(res, names, timed, f.mode)
             self.cut_count += 1
             periods = ", ".join(f"{n}.period = "
                                 f"{format_time(res.system.process_map()[n].period_ns or 0)}"
@@ -478,3 +542,14 @@ class Oracle:
             res.cuts.append(Cut(f"cut:{self.cut_count}", z3.Not(z3.And(key)), kind, text,
                                 span))
         del app_rep
+
+
+def _interval(hopeless: Callable[[dict[str, tuple[int, int]]], bool],
+              box: dict[str, tuple[int, int]], name: str, lo: int | None, hi: int | None
+              ) -> Callable[[int], bool]:
+    """``hopeless`` with the interval of ``name`` from ``lo`` to the probed bound (or
+    from the probed bound to ``hi``)."""
+    def probe(v: int) -> bool:
+        span = (lo, v) if lo is not None else (v, hi if hi is not None else v)
+        return hopeless({**box, name: span})
+    return probe

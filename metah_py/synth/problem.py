@@ -19,7 +19,17 @@ from fractions import Fraction
 from metah_py.analysis.system import DEFAULT_MODE, POLICY
 from metah_py.analysis.taskset import Policy
 from metah_py.model import Application, Mode, Process, Processor, Scheduling, System, Timing
-from metah_py.model.synth import Attr, BinOp, Constraint, Expr, Name, Parameter, PeriodDomain, Pow, walk
+from metah_py.model.synth import (
+    Attr,
+    BinOp,
+    Constraint,
+    Expr,
+    Name,
+    Parameter,
+    PeriodDomain,
+    Pow,
+    walk,
+)
 from metah_py.synth.expr import attrs_used, evaluate
 from metah_py.validate.synth import constant_values, quantity_dims
 
@@ -39,10 +49,7 @@ def cond_and(a: Cond, b: Cond) -> Cond:
 
 def _consistent(conj: tuple[Lit, ...]) -> bool:
     chosen: dict[str, str] = {}
-    for c, o in conj:
-        if chosen.setdefault(c, o) != o:
-            return False
-    return True
+    return all(chosen.setdefault(c, o) == o for c, o in conj)
 
 
 def cond_or(a: Cond, b: Cond) -> Cond:
@@ -148,14 +155,14 @@ class Problem:
             assert lo is not None and hi is not None
             prob.parameter_bounds[par.name] = (lo, hi, st)
         params = {par.name for par in app.parameters}
-        for c in app.constraints:
-            uses = {a for _, a in attrs_used(c.left) | attrs_used(c.right)}
-            if not (linear(c.left, params) and linear(c.right, params)):
-                prob.inner.append(c)
+        for con in app.constraints:
+            uses = {a for _, a in attrs_used(con.left) | attrs_used(con.right)}
+            if not (linear(con.left, params) and linear(con.right, params)):
+                prob.inner.append(con)
             elif "response" in uses:
-                prob.response_constraints.append(c)
+                prob.response_constraints.append(con)
             else:
-                prob.constraints.append(c)
+                prob.constraints.append(con)
         for h in app.harmonic:
             names = h.processes if h.processes is not None else tuple(members)
             prob.harmonic_sets.append((tuple(n for n in names if n in procs), h))
@@ -242,10 +249,20 @@ class Problem:
         """Processes whose response time the constraints or flows use."""
         out = {p for c in (*self.response_constraints, *self.inner)
                for p, a in attrs_used(c.left) | attrs_used(c.right) if a == "response"}
+        timing = {(c.src_process, c.src_port, c.dst_process, c.dst_port): c.timing
+                  for c in self.app.connections}
         for f in self.latency_flows:
-            for s in f.steps:  # type: ignore[attr-defined]
-                out.add(s.src_process)
-                out.add(s.dst_process)
+            steps = f.steps  # type: ignore[attr-defined]
+            out.add(steps[-1].dst_process)
+            for s in steps:
+                if timing.get((s.src_process, s.src_port, s.dst_process, s.dst_port),
+                              Timing.DELAYED) is not Timing.DELAYED:
+                    out.add(s.src_process)
+                    out.add(s.dst_process)
+        for c in self.app.connections:  # event queues of immediate/sampled connections
+            if c.timing is not Timing.DELAYED:
+                out.add(c.src_process)
+                out.add(c.dst_process)
         return out
 
     def needs_responses(self) -> bool:

@@ -35,8 +35,15 @@ from metah_py.synth.encode import Encoding, Tagged, q
 from metah_py.synth.oracle import Check, Cut, Disagreement, Oracle
 from metah_py.synth.problem import Problem, SynthesisError
 
-__all__ = ["Objective", "Progress", "SearchOptions", "SearchOutcome", "Stage", "run_search",
-           "parse_objectives"]
+__all__ = [
+    "Objective",
+    "Progress",
+    "SearchOptions",
+    "SearchOutcome",
+    "Stage",
+    "parse_objectives",
+    "run_search",
+]
 
 LINEAR = ("max-rate", "min-utilization", "max-slack", "max-quality")
 
@@ -140,6 +147,8 @@ class _Search:
         needs_r = prob.needs_responses() or any(o.kind == "max-slack" for o in opts.objectives)
         self.enc = Encoding(prob, responses=needs_r)
         self.oracle = Oracle(prob, self.enc)
+        if not any(o.kind == "max-slack" for o in opts.objectives):
+            self.oracle.used_responses = prob.uses_responses()
         self.base = self.enc.base() + self._facts()
         self.cuts: list[Cut] = []
         self.lemmas: list[Any] = []
@@ -265,9 +274,9 @@ class _Search:
             return u
         assert o.kind == "max-slack"
         s = z3.Real("objective|slack")
-        for (p, m), r in enc.R.items():
+        for (p, mode), r in enc.R.items():
             d_fixed = prob.explicit_deadline(p)
-            pres = enc.pres(p, m)
+            pres = enc.pres(p, mode)
             if d_fixed is not None:
                 self.pins.append(z3.Implies(pres, s * d_fixed <= d_fixed - z3.ToReal(r)))
                 continue
@@ -309,11 +318,14 @@ class _Search:
         Z3's ``Optimize`` proposes the relaxation's optimum; after a verified proposal a
         plain ``Solver`` is asked for any relaxed assignment strictly better: "unsat"
         proves optimality, a model is the next proposal."""
-        opt = self.solver("opt")
+        feasibility = st.objective.kind == "feasibility"
+        opt = self.solver("plain" if feasibility else "opt")
         proof = self.solver("plain")
         maximise = st.objective.maximise
         best_value: Any = None
-        if maximise:
+        if feasibility:
+            pass
+        elif maximise:
             opt.maximize(term)
         else:
             opt.minimize(term)
@@ -362,6 +374,9 @@ class _Search:
                                    f"is not better ({value} vs {best_value})")
             self.best, self.best_model = chk, model
             best_value = value
+            if feasibility:
+                st.value, st.optimal = value, True
+                return "optimal"
 
     def param_stage(self, st: Stage, *, first: bool) -> str:
         """Optimise a parameter: the parameter lives in the sub-problem
@@ -429,7 +444,7 @@ class _Search:
 
 
 def _better(a: Any, b: Any, maximise: bool) -> bool:
-    return z3.is_true(z3.simplify(a > b if maximise else a < b))
+    return bool(z3.is_true(z3.simplify(a > b if maximise else a < b)))
 
 
 def run_search(prob: Problem, opts: SearchOptions) -> tuple[SearchOutcome, _Search]:

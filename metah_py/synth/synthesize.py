@@ -52,6 +52,38 @@ class ObjectiveValue:
     optimal: bool
     achieved: Fraction | None
     """The value of the returned assignment (below an irrational optimum)."""
+    polynomial: tuple[int, ...] | None = None
+    """An irrational optimum is the ``root_index``-th real root (1 = smallest) of the
+    polynomial with these integer coefficients (constant term first)."""
+    root_index: int | None = None
+
+    @property
+    def algebraic_text(self) -> str | None:
+        if self.polynomial is None or self.root_index is None:
+            return None
+        return f"real root #{self.root_index} of {polynomial_text(self.polynomial)}"
+
+
+def polynomial_text(coeffs: tuple[int, ...]) -> str:
+    """``250000000 x^2 + 19822917 x - 750000000`` from ascending coefficients."""
+    terms = []
+    for k in range(len(coeffs) - 1, -1, -1):
+        c = coeffs[k]
+        if c == 0:
+            continue
+        mag = abs(c)
+        body = "x" if k == 1 else f"x^{k}" if k else ""
+        text = (str(mag) if mag != 1 or not body else "") + (" " if body and mag != 1 else "")
+        text += body
+        sign = "-" if c < 0 else "+"
+        terms.append((sign, text))
+    if not terms:
+        return "0"
+    first_sign, first = terms[0]
+    out = ("-" if first_sign == "-" else "") + first
+    for sign, text in terms[1:]:
+        out += f" {sign} {text}"
+    return out
 
 
 @dataclass(frozen=True)
@@ -98,7 +130,7 @@ def synthesize(system: System, app_name: str | None = None, *, objectives: str |
         return Result(outcome.status, app.name, None, None, None, [], _values(outcome, None),
                       outcome.iterations, len(outcome.cuts), outcome.elapsed_s, outcome,
                       prob, expl, notes)
-    params, exact, extra = _parameters(search, outcome)
+    params, _, extra = _parameters(search, outcome)
     notes += extra
     a = outcome.check.assignment
     a = Assignment(a.periods, a.priorities, params, a.options)
@@ -160,7 +192,7 @@ def verify(system: System, app_name: str, a: Assignment
 
 
 def _is_rational(v: Any) -> bool:
-    return z3.is_rational_value(v) or z3.is_int_value(v)
+    return bool(z3.is_rational_value(v) or z3.is_int_value(v))
 
 
 def _frac(v: Any) -> Fraction:
@@ -268,11 +300,17 @@ def _values(outcome: SearchOutcome, params: dict[str, Fraction] | None) -> list[
         exact = None if v is None else (str(value) if value is not None else v.sexpr())
         dec = None
         if v is not None:
-            dec = v.as_decimal(15) if not _is_rational(v) else _decimal(value)
+            dec = v.as_decimal(15).rstrip("?") + "..." if not _is_rational(v) \
+                else _decimal(value)
         achieved = value
         if st.objective.param and params is not None:
             achieved = params.get(st.objective.param)
-        out.append(ObjectiveValue(st.objective, value, exact, dec, st.optimal, achieved))
+        poly = index = None
+        if v is not None and not _is_rational(v) and hasattr(v, "poly"):
+            poly = tuple(int(str(c).split(".")[0]) for c in v.poly())
+            index = int(v.index())
+        out.append(ObjectiveValue(st.objective, value, exact, dec, st.optimal, achieved,
+                                  poly, index))
     return out
 
 

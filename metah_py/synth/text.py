@@ -85,8 +85,10 @@ def _objective_line(ov: ObjectiveValue, result: Result) -> str:
     if ov.value is not None:
         return f"  {ov.objective.text}: {format_value(ov.value, dim)} ({state}, exact)"
     achieved = format_value(ov.achieved, dim) if ov.achieved is not None else "?"
-    return (f"  {ov.objective.text}: {ov.decimal} ({state}; irrational: {ov.exact}); the "
-            f"model uses {achieved}, just below it and verified")
+    where = "below" if ov.objective.kind == "max" else "above"
+    return (f"  {ov.objective.text}: {ov.decimal} ({state}), irrational: the "
+            f"{ov.algebraic_text} (SI units); the model uses {achieved}, just {where} it, "
+            f"verified")
 
 
 def result_text(result: Result, reasons: list[WhyNot], written: str | None) -> str:
@@ -122,9 +124,9 @@ def result_text(result: Result, reasons: list[WhyNot], written: str | None) -> s
                 for m in app.modes:
                     where = "" if len(app.modes) == 1 and m.name == "default" else \
                         f" (mode {m.name})"
-                    for cpu in m.processors:
-                        lines.append(f"  {cpu.name}{where}: utilization "
-                                     f"{float(cpu.utilization.utilization):.1%}, feasible")
+                    for pr in m.processors:
+                        lines.append(f"  {pr.name}{where}: utilization "
+                                     f"{float(pr.utilization.utilization):.1%}, feasible")
         req = render_requirements([r for r in result.requirements
                                    if r.application == result.application],
                                   requirement_dims(result.system))
@@ -145,8 +147,8 @@ def result_text(result: Result, reasons: list[WhyNot], written: str | None) -> s
                          "options of the other choices")
         else:
             lines.append(f"  undecided ({w.status})")
-    lines.append(f"Search: {_n(result.iterations, 'proposal')}, {_n(result.cuts, 'cut')} learnt from the "
-                 f"exact analysis, {result.elapsed_s:.2f} s")
+    lines.append(f"Search: {_n(result.iterations, 'proposal')}, {_n(result.cuts, 'cut')} "
+                 f"learnt from the exact analysis, {result.elapsed_s:.2f} s")
     if written:
         lines.append(f"Wrote {written}")
     return "\n".join(lines) + "\n"
@@ -197,7 +199,10 @@ def result_json(result: Result, model: str, reasons: list[WhyNot],
             "order": [o.objective.text for o in result.objectives],
             "terms": [{"kind": o.objective.text, "value": frac(o.value), "exact": o.exact,
                        "decimal": o.decimal, "optimal": o.optimal,
-                       "achieved": frac(o.achieved)} for o in result.objectives],
+                       "achieved": frac(o.achieved),
+                       "algebraic": None if o.polynomial is None else
+                       {"polynomial": [str(c) for c in o.polynomial],
+                        "root_index": o.root_index}} for o in result.objectives],
         },
         "assignment": None,
         "verification": None,

@@ -68,7 +68,7 @@ def models(draw: st.DrawFn) -> tuple[str, int]:
     members = list(names)
     if alt:
         # two alternatives for one more process: expensive and good, or cheap
-        for nm, cost, q in (("fancy", draw(st.integers(2, 8)), 10), ("plain", 1, 3)):
+        for nm, cost in (("fancy", draw(st.integers(2, 8))), ("plain", 1)):
             per = f"one of ({', '.join(f'{v} ms' for v in (10, 20, 40))})"
             lines += [f"process {nm} is", "attributes", f"  period => {per};",
                       f"  execution_time => {cost} ms;"]
