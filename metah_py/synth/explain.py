@@ -240,8 +240,6 @@ def _relaxations(search: Any, conflicts: list[Conflict], deadline: float
 
 def _relax_one(system: System, search: Any, how: str, target: str, deadline: float
                ) -> Relaxation | None:
-    prob: Problem = search.prob
-    app = prob.app
     if how in ("up", "down"):
         return _relax_period(system, search, target, how == "up", deadline)
     if how == "latency":
@@ -279,9 +277,9 @@ def _relax_latency(system: System, search: Any, flow: str, deadline: float
             for m in app.modes:
                 for cpu in m.processors:
                     for fr in cpu.flows:
-                        if fr.flow.name == flow and fr.latency_ns is not None:
-                            if lat is None or fr.latency_ns > lat:
-                                lat, mode = fr.latency_ns, m.name
+                        if fr.flow.name == flow and fr.latency_ns is not None and (
+                                lat is None or fr.latency_ns > lat):
+                            lat, mode = fr.latency_ns, m.name
         if lat is not None and (best is None or lat < best):
             best = lat
         names, timed = s.oracle.flow_names(f)
@@ -334,7 +332,7 @@ def _relax_period(system: System, search: Any, target: str, up: bool, deadline: 
         original = z3.And(t >= dom.low, t <= dom.high)
     beyond = z3.And(t > cur, t <= bound) if up else z3.And(t < cur, t >= bound)
     if step is not None:
-        beyond = z3.And(beyond, (t - wide.low) % step == 0)  # type: ignore[operator]
+        beyond = z3.And(beyond, (t - wide.low) % step == 0)
     tag = f"period:{target}"
     s.base = [b for b in s.base if b.tag != tag]
     s.base.append(type(search.base[0])(tag, z3.Or(original, beyond)))

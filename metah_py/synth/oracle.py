@@ -512,7 +512,7 @@ class Oracle:
 
     def _requirements(self, model: Any, res: Check) -> None:
         """Flow latencies and event queues, judged by the analysis itself."""
-        prob, enc = self.prob, self.enc
+        prob = self.prob
         report = analyse_system(res.system, AnalysisConfig(sensitivity=False, advice=False))
         app_rep = next(a for a in report.applications if a.name == prob.app.name)
         verdict = report.verdict

@@ -157,15 +157,13 @@ def test_json_contract_and_priorities(tmp_path: Path, capsys: pytest.CaptureFixt
 
 def test_infeasible_explained_with_minimal_relaxation(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    rc, out, _ = run(capsys, "synthesize", model(tmp_path,
-                                                 "  constraint quick: a.period + b.period <= 12 ms;\n"))
+    quick = "  constraint quick: a.period + b.period <= 12 ms;\n"
+    rc, out, _ = run(capsys, "synthesize", model(tmp_path, quick))
     assert rc == 3
     assert "infeasible" in out.splitlines()[0]
     assert "m.mh:20:3: constraint quick: a.period + b.period <= 12 ms" in out
     assert "Smallest single relaxation" in out
-    rc, out, _ = run(capsys, "synthesize", model(tmp_path,
-                                                 "  constraint quick: a.period + b.period <= 12 ms;\n"),
-                     "--format", "json")
+    rc, out, _ = run(capsys, "synthesize", model(tmp_path, quick), "--format", "json")
     doc = json.loads(out)
     assert doc["status"] == "infeasible" and doc["assignment"] is None
     assert doc["explanation"]["minimal_relaxation"] == "relax constraint quick by 1 ms"
