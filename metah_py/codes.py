@@ -63,6 +63,8 @@ BAD_VALUE = _c("MH311", "value of the wrong kind for this attribute")
 BAD_QUEUE_SIZE = _c("MH312", "queue size must be a positive integer")
 OFFSET_TOO_LARGE = _c("MH313", "offset is not smaller than the period")
 DUPLICATE_PRIORITY = _c("MH314", "two processes on one processor share a priority")
+PRIORITY_IGNORED = _c("MH320", "priority ignored by the processor's scheduling policy")
+ZERO_EXECUTION_TIME = _c("MH321", "process has a worst-case execution time of zero")
 
 # --- MH4xx: structure -------------------------------------------------------------------
 PORT_DIRECTION = _c("MH401", "connection direction mismatch")
@@ -83,6 +85,7 @@ SAMPLED_CONNECTION = _c("MH416", "sampled connection is non-deterministic")
 NODE_NOT_IN_MODE_PROCESS = _c("MH417", "mode names a node no active process contains")
 IMMEDIATE_RATES = _c("MH418", "immediate connection between different processors or periods")
 IMMEDIATE_PRECEDENCE = _c("MH419", "immediate connection against the processor's priorities")
+EMPTY_MODE = _c("MH420", "mode lists nothing, so every process is active in it")
 
 # --- MH5xx: analysis and usage ----------------------------------------------------------
 USAGE = _c("MH501", "command-line usage error")

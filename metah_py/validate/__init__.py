@@ -47,7 +47,8 @@ def _validate(system: System) -> list[Diagnostic]:
     for app in system.applications:
         _application(app, procs, processors, diags)
         _synth_application(app, procs, processors, diags)
-    return diags.items
+    # a problem found through two applications is reported once
+    return list(dict.fromkeys(diags.items))
 
 
 def _dup(diags: Diagnostics, span: Span, kind: str, name: str, first: Span) -> None:
@@ -110,6 +111,12 @@ def _process(p: Process, types: set[str], diags: Diagnostics) -> None:
         diags.error(p.span, codes.MISSING_EXEC.code,
                     f"process '{p.name}' has neither execution_time nor nodes")
     t = p.declared_time()
+    if t is not None and t.worst == 0:
+        where = at.get("execution_time") or at.get("nodes") or p.span
+        diags.warning(where, codes.ZERO_EXECUTION_TIME.code,
+                      f"process '{p.name}' takes no time (worst-case execution time 0 ns): "
+                      f"the analysis then counts only its overheads; measure it or give "
+                      f"an upper bound")
     deadline = p.effective_deadline_ns
     if t is not None and deadline is not None and deadline > 0 and t.worst > deadline:
         where = at.get("execution_time") or at.get("nodes") or p.span
@@ -248,7 +255,10 @@ def _bindings(app: Application, procs: dict[str, Process], processors: Mapping[s
             by_cpu[cpu].append(procs[name])
     for cpu, plist in by_cpu.items():
         proc = processors.get(cpu)
-        if getattr(proc, "scheduling", None) is not Scheduling.FIXED_PRIORITY:
+        sched = getattr(proc, "scheduling", None)
+        if sched is not Scheduling.FIXED_PRIORITY:
+            if sched is not None:
+                _ignored_priorities(cpu, sched, plist, diags)
             continue
         seen: dict[int, str] = {}
         for p in plist:
@@ -265,6 +275,23 @@ def _bindings(app: Application, procs: dict[str, Process], processors: Mapping[s
                             f"priority {p.priority}")
             else:
                 seen[p.priority] = p.name
+
+
+_ORDER = {Scheduling.RATE_MONOTONIC: "the shorter period runs first",
+          Scheduling.DEADLINE_MONOTONIC: "the shorter deadline runs first",
+          Scheduling.EDF: "the earliest absolute deadline runs first"}
+
+
+def _ignored_priorities(cpu: str, sched: Scheduling, plist: list[Process],
+                        diags: Diagnostics) -> None:
+    """A ``priority`` on a processor whose policy derives the order itself is ignored by
+    the analysis (and the runtime): say so rather than let it look meaningful."""
+    for p in plist:
+        if p.priority is not None:
+            diags.warning(p.attr_spans.get("priority", p.span), codes.PRIORITY_IGNORED.code,
+                          f"priority of process '{p.name}' is ignored: processor '{cpu}' "
+                          f"schedules {sched.value} ({_ORDER[sched]}); use 'scheduling => "
+                          f"fixed_priority;' for explicit priorities, or remove it")
 
 
 def _immediate(app: Application, procs: dict[str, Process], processors: Mapping[str, object],
@@ -333,6 +360,11 @@ def _modes(app: Application, member, diags: Diagnostics) -> None:  # type: ignor
         if m.name in seen:
             _dup(diags, m.span, "mode", m.name, seen[m.name])
         seen[m.name] = m.span
+        if m.processes is None and not m.nodes:
+            diags.warning(m.span, codes.EMPTY_MODE.code,
+                          f"mode '{m.name}' lists no processes and no nodes, so every "
+                          f"process of application '{app.name}' is active in it; list them "
+                          f"('processes a, b;') if that is not meant")
         active = set(m.processes) if m.processes is not None else set(app.processes)
         for name in m.processes or ():
             member(name, m.ref_spans.get(name, m.span), f"mode '{m.name}'")
