@@ -52,13 +52,13 @@ one, or equal to one with blocking) or a reached cap yields ``response_ns = None
 
 from __future__ import annotations
 
-import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 
 from metah_py.analysis.breakdown import Breakdown
 from metah_py.analysis.edf import DemandBound, EdfResult, edf_demand_test
+from metah_py.analysis.rta import ResponseStatus
 from metah_py.analysis.scaling import LimitStatus
 from metah_py.analysis.taskset import Policy, Task, TaskSet, exact_ratio_sum
 
@@ -80,13 +80,10 @@ DEFAULT_MAX_JOBS = 100_000
 DEFAULT_MAX_POINTS = 2_000_000
 
 
-class LimitedStatus(enum.Enum):
-    BOUNDED = "bounded"
-    UNBOUNDED = "unbounded"
-    """The level-i active period is unbounded (level utilization > 1, or = 1 with
-    blocking)."""
-    ITERATION_CAP = "iteration-cap"
-    """A cap was reached; treated as unbounded (pessimistic)."""
+LimitedStatus = ResponseStatus
+"""How a limited-preemptive response computation ended (the statuses of :mod:`.rta`;
+``UNBOUNDED``: the level-i active period is unbounded, i.e. level utilization above 1, or
+equal to 1 with blocking)."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -123,9 +123,14 @@ def _attrs_filter(attrs: dict[str, str | int | float | None]) -> Raw:
     return dot_attrs(**attrs)
 
 
+def _printable(text: str) -> str:
+    """``text`` without control characters (nothing can end a comment line early)."""
+    return "".join(ch for ch in str(text) if ch >= " " and ch != "\x7f")
+
+
 def _comment(line: str) -> Raw:
     """A ``//`` comment line; control characters are dropped so nothing escapes it."""
-    return Raw("// " + "".join(ch for ch in line if ch >= " " and ch != "\x7f"))
+    return Raw("// " + _printable(line))
 
 
 def _verbatim(text: str) -> Raw:
@@ -134,22 +139,27 @@ def _verbatim(text: str) -> Raw:
     return Raw(text.rstrip("\n"))
 
 
-@cache
-def dot_environment() -> jinja2.Environment:
+def _environment(kind: str, finalize: Any, filters: dict[str, Any]) -> jinja2.Environment:
+    """A code-emitting environment (no HTML escaping; ``finalize`` makes every value safe
+    for the target language)."""
     env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(template_dir("graphviz"))),
+        loader=jinja2.FileSystemLoader(str(template_dir(kind))),
         undefined=jinja2.StrictUndefined,
         keep_trailing_newline=True,
         trim_blocks=True,
         lstrip_blocks=True,
         autoescape=False,
-        finalize=_dot_finalize,
+        finalize=finalize,
     )
-    env.filters["attrs"] = _attrs_filter
-    env.filters["attrs_key"] = _attrs_key
-    env.filters["comment"] = _comment
-    env.filters["verbatim"] = _verbatim
+    env.filters.update(filters)
     return env
+
+
+@cache
+def dot_environment() -> jinja2.Environment:
+    return _environment("graphviz", _dot_finalize, {
+        "attrs": _attrs_filter, "attrs_key": _attrs_key, "comment": _comment,
+        "verbatim": _verbatim})
 
 
 @cache
@@ -196,26 +206,15 @@ def _py_ns(value: int | None) -> Raw:
 
 
 def _py_comment(text: str) -> Raw:
-    """Text for a ``#`` comment: control characters dropped so nothing escapes the line."""
-    return Raw("".join(ch for ch in str(text) if ch >= " " and ch != "\x7f"))
+    """Text for a ``#`` comment or a docstring line (model names and times only):
+    control characters dropped so nothing escapes the line."""
+    return Raw(_printable(text))
 
 
 @cache
 def python_environment() -> jinja2.Environment:
-    env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(template_dir("runtime"))),
-        undefined=jinja2.StrictUndefined,
-        keep_trailing_newline=True,
-        trim_blocks=True,
-        lstrip_blocks=True,
-        autoescape=False,
-        finalize=_py_finalize,
-    )
-    env.filters["ident"] = py_ident
-    env.filters["ns"] = _py_ns
-    env.filters["comment"] = _py_comment
-    env.filters["time"] = _py_time
-    return env
+    return _environment("runtime", _py_finalize, {
+        "ident": py_ident, "ns": _py_ns, "comment": _py_comment, "time": _py_time})
 
 
 def _py_time(value: int) -> Raw:

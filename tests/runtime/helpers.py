@@ -59,3 +59,15 @@ def need_realtime() -> None:
 
 
 ROOT = Path(__file__).resolve().parents[2]
+
+
+def node_module(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, name: str,
+                source: str) -> object:
+    """Write ``source`` as module ``name`` in ``tmp_path``, import it fresh."""
+    import importlib
+    import sys
+
+    (tmp_path / f"{name}.py").write_text(source)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    sys.modules.pop(name, None)
+    return importlib.import_module(name)

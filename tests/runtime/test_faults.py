@@ -6,14 +6,13 @@ on timing except where the margin is generous (a 3x overrun, a 60 ms node agains
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
 
 from metah_py.runtime import RunOptions, current_call, run
 from metah_py.runtime.records import Flag
-from tests.runtime.helpers import need_realtime, spec_of
+from tests.runtime.helpers import need_realtime, node_module, spec_of
 
 MS = 1_000_000
 
@@ -33,7 +32,7 @@ application a is processes p; on cpu; end a;
 
 @pytest.fixture
 def fnodes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> object:
-    (tmp_path / "fnodes.py").write_text(
+    return node_module(tmp_path, monkeypatch, "fnodes", (
         "from metah_py.runtime.synthetic import burn_ns\n"
         "states = []\n"
         "def counting_overrun(ctx):\n"
@@ -43,12 +42,7 @@ def fnodes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> object:
         "        burn_ns(3 * ctx.budget_ns)\n"
         "def boom(ctx):\n"
         "    if ctx.job == 2:\n"
-        "        raise ValueError('boom at job 2')\n")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    sys.modules.pop("fnodes", None)
-    import fnodes  # type: ignore[import-not-found]
-
-    return fnodes
+        "        raise ValueError('boom at job 2')\n"))
 
 
 def _run(text: str, isolation: str = "none", duration: int = 200, **kw: object) -> object:
@@ -131,7 +125,7 @@ application a is processes fast, slow; on cpu; end a;
 @pytest.mark.parametrize("isolation", ["none", "process"])
 def test_devices_are_proxied_and_timestamped(isolation: str, tmp_path: Path,
                                              monkeypatch: pytest.MonkeyPatch) -> None:
-    (tmp_path / "dnodes.py").write_text(
+    node_module(tmp_path, monkeypatch, "dnodes", (
         "def _use(ctx):\n"
         "    got = ctx.device('rec').hit(ctx.job)\n"
         "    assert got == 2 * ctx.job, got\n"
@@ -142,9 +136,7 @@ def test_devices_are_proxied_and_timestamped(isolation: str, tmp_path: Path,
         "        assert 'absent' in str(exc)\n"
         "    else:\n"
         "        raise AssertionError('no KeyError')\n"
-        "IMPLEMENTATIONS = {'fast.use': _use, 'slow.use': _use}\n")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    sys.modules.pop("dnodes", None)
+        "IMPLEMENTATIONS = {'fast.use': _use, 'slow.use': _use}\n"))
     rec = Recorder()
     res = run(spec_of(DEVICES), devices={"rec": rec},
               options=RunOptions(duration_ns=120 * MS, isolation=isolation, impl="dnodes"))
@@ -158,7 +150,7 @@ def test_devices_are_proxied_and_timestamped(isolation: str, tmp_path: Path,
 
 @pytest.fixture
 def rnodes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> object:
-    (tmp_path / "rnodes.py").write_text(
+    return node_module(tmp_path, monkeypatch, "rnodes", (
         "from metah_py.runtime.synthetic import burn_ns\n"
         "def slow_work(ctx):\n"
         "    ctx.state['n'] = ctx.state.get('n', 0) + 1\n"
@@ -166,12 +158,7 @@ def rnodes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> object:
         "    if ctx.job == 1:\n"
         "        burn_ns(3 * ctx.budget_ns)\n"
         "def fast_work(ctx):\n"
-        "    pass\n")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    sys.modules.pop("rnodes", None)
-    import rnodes  # type: ignore[import-not-found]
-
-    return rnodes
+        "    pass\n"))
 
 
 class Log:

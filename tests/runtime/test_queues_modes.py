@@ -4,14 +4,13 @@ virtual clock."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
 
 from metah_py.runtime import RunOptions, run
 from metah_py.runtime.records import Flag
-from tests.runtime.helpers import spec_of, virtual
+from tests.runtime.helpers import node_module, spec_of, virtual
 
 MS = 1_000_000
 
@@ -42,17 +41,12 @@ end a;
 
 @pytest.fixture
 def qnodes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> object:
-    (tmp_path / "qnodes.py").write_text(
+    return node_module(tmp_path, monkeypatch, "qnodes", (
         "got = []\n"
         "def P(ctx):\n"
         "    ctx.emit('e', ctx.job)\n"
         "def C(ctx):\n"
-        "    got.append(ctx.inputs['e'])\n")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    sys.modules.pop("qnodes", None)
-    import qnodes  # type: ignore[import-not-found]
-
-    return qnodes
+        "    got.append(ctx.inputs['e'])\n"))
 
 
 def _run(text: str) -> object:
@@ -125,7 +119,7 @@ end a;
 
 def test_mode_switch_at_the_hyperperiod_boundary(tmp_path: Path,
                                                  monkeypatch: pytest.MonkeyPatch) -> None:
-    (tmp_path / "mnodes.py").write_text(
+    node_module(tmp_path, monkeypatch, "mnodes", (
         "def fast_sense(ctx):\n"
         "    if ctx.job == 3 and ctx.mode == 'explore':\n"
         "        ctx.request_mode('track')\n"
@@ -134,9 +128,7 @@ def test_mode_switch_at_the_hyperperiod_boundary(tmp_path: Path,
         "def fast_report(ctx):\n"
         "    pass\n"
         "def slow(ctx):\n"
-        "    pass\n")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    sys.modules.pop("mnodes", None)
+        "    pass\n"))
     app = spec_of(MODES)
     res = run(app, options=RunOptions(duration_ns=200 * MS, isolation="none",
                                       clock="virtual", impl="mnodes"))
@@ -156,13 +148,11 @@ def test_mode_switch_at_the_hyperperiod_boundary(tmp_path: Path,
 
 def test_unknown_mode_request_is_a_fault(tmp_path: Path,
                                          monkeypatch: pytest.MonkeyPatch) -> None:
-    (tmp_path / "bnodes.py").write_text(
+    node_module(tmp_path, monkeypatch, "bnodes", (
         "def fast_sense(ctx):\n    ctx.request_mode('nope')\n"
         "def fast_track(ctx):\n    pass\n"
         "def fast_report(ctx):\n    pass\n"
-        "def slow(ctx):\n    pass\n")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    sys.modules.pop("bnodes", None)
+        "def slow(ctx):\n    pass\n"))
     res = run(spec_of(MODES), options=RunOptions(duration_ns=30 * MS, isolation="none",
                                                  clock="virtual", impl="bnodes"))
     assert res.exit_status == 5
