@@ -68,8 +68,10 @@ def blank_comments(text: str) -> str:
 
 
 def decode(data: bytes, path: str, diags: Diagnostics) -> str | None:
-    """UTF-8 text of ``data``, or ``None`` with a located MH102 diagnostic."""
-    return decode_source(data, path, diags, codes.ENCODING.code)
+    """UTF-8 text of ``data`` (a leading byte-order mark, as some editors write, is
+    dropped), or ``None`` with a located MH102 diagnostic."""
+    text = decode_source(data, path, diags, codes.ENCODING.code)
+    return None if text is None else text.removeprefix("\ufeff")
 
 
 def parse_text(text: str, path: str, diags: Diagnostics) -> Any | None:
@@ -85,35 +87,93 @@ def parse_blanked(blanked: str, path: str, diags: Diagnostics) -> Any | None:
     except TextXError as exc:
         line = int(getattr(exc, "line", 0) or 0)
         col = int(getattr(exc, "col", 0) or 0)
-        diags.error(Span(path, line, col), codes.SYNTAX.code, _syntax_message(exc))
+        diags.error(Span(path, line, col), codes.SYNTAX.code,
+                    _syntax_message(exc, _found(blanked, line, col)))
     except RecursionError:
         diags.error(Span(path, 1, 1), codes.SYNTAX.code, "input is nested too deeply to parse")
     return None
 
 
-def _syntax_message(exc: TextXError) -> str:
+_TOKEN = re.compile(r'[A-Za-z_][A-Za-z0-9_]*|[0-9][0-9.]*|"[^"\n]*"?|=>|->|\.\.|\S')
+
+
+def _found(text: str, line: int, col: int) -> str:
+    """What the text holds at ``line:col``: a word or a symbol, or the end of the file."""
+    lines = text.split("\n")
+    if line < 1 or line > len(lines):
+        return "the end of the file"
+    offset = sum(len(ln) + 1 for ln in lines[: line - 1]) + max(col - 1, 0)
+    m = _TOKEN.search(text, offset)
+    if m is None:
+        return "the end of the file"
+    return f"'{m.group(0)[:24]}'"
+
+
+def _syntax_message(exc: TextXError, found: str) -> str:
     expected = getattr(exc, "expected_rules", None)
     if expected:
-        names = sorted({_rule_text(r) for r in expected})
-        shown = ", ".join(names[:8]) + (", ..." if len(names) > 8 else "")
-        return f"syntax error: expected {shown}"
+        names = sorted({_rule_text(r) for r in expected}, key=_rank)
+        if "the end of the file" in names and len(names) > 1:
+            # at the top level: something other than a declaration
+            names = ["a declaration (type, processor, process, application)"] + [
+                n for n in names if n not in _TOP_LEVEL]
+        shown = ", ".join(names[:6]) + (", ..." if len(names) > 6 else "")
+        if len(names) > 1:
+            shown = "one of " + shown
+        return f"syntax error: expected {shown}, found {found}"
     msg = str(exc.message if hasattr(exc, "message") else exc)
     return "syntax error: " + msg.split(" at position")[0].strip()
 
 
+_TOP_LEVEL = {"'import'", "'type'", "'processor'", "'process'", "'application'",
+              "the end of the file"}
+
+
+def _rank(name: str) -> tuple[int, str]:
+    """Symbols first (the usual slip is a missing ';'), then words, then descriptions."""
+    if name.startswith("'") and not name[1:2].isalpha():
+        return (0, name)
+    return (1 if name.startswith("'") else 2, name)
+
+
 def _rule_text(rule: Any) -> str:
+    """A grammar element as users know it: ``';'``, ``'end'``, "a name" (never a rule name
+    such as ``Atom``)."""
+    named = _RULE_NAMES.get(getattr(rule, "rule_name", "") or "")
+    if named:
+        return named
     to_match = getattr(rule, "to_match", None)
     if isinstance(to_match, str):
         if rule.__class__.__name__ == "RegExMatch":
-            return _REGEX_NAMES.get(to_match, rule.rule_name or "token")
+            word = to_match.removesuffix("\\b")
+            if re.fullmatch(r"[A-Za-z_]+", word):  # a keyword (textX autokwd)
+                return "'one of (...)'" if word == "one" else f"'{word}'"
+            if to_match in _REGEX_NAMES:
+                return _REGEX_NAMES[to_match]
+            return "a number" if to_match.startswith("[0-9]") else (
+                "a name" if to_match.startswith("[A-Za-z_]") else "a token")
         return f"'{to_match}'"
-    return str(getattr(rule, "rule_name", "") or rule)
+    if rule.__class__.__name__ == "EndOfFile":
+        return "the end of the file"
+    return "a token"
 
+
+_RULE_NAMES = {
+    "Name": "a name",
+    "NameRef": "a name",
+    "VarRef": "a name",
+    "Atom": "a value (a time such as '10 ms', a number or a name)",
+    "Direction": "'in' or 'out'",
+    "PortKind": "'data' or 'event data'",
+    "PortRef": "a port 'process.port'",
+    "String": "a string in double quotes",
+    "EOF": "the end of the file",
+    "Quantity": "a number (with a unit)",
+    "CmpOp": "a comparison (>=, <=, =, <, >)",
+}
 
 _REGEX_NAMES = {
     r"[A-Za-z_][A-Za-z0-9_]*": "a name",
-    r"-?[0-9]+(\.[0-9]+)?": "a number",
-    r"(ns|us|ms|s)\b": "a time unit (ns, us, ms, s)",
     r"event\s+data\b": "'event data'",
 }
 

@@ -51,6 +51,7 @@ Extending the printer for new syntax
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
@@ -392,30 +393,33 @@ def _extent(item: Item, layout: Layout) -> tuple[Pos, Pos]:
 
 def _attach(owner: Item, comments: list[Comment], layout: Layout, top: bool = False) -> None:
     """Give each comment (all inside ``owner``, in source order) its place among
-    ``owner``'s children; recurse into children with a body. See the module docstring."""
+    ``owner``'s children; recurse into children with a body. See the module docstring.
+    Anchored children are in source order, so each comment is placed by bisection."""
     kids = owner.children
+    index = {id(k): i for i, k in enumerate(kids)}
     placed = [(_extent(k, layout), k) for k in kids if k.anchors]
+    starts = [s for (s, _), _ in placed]
     inner: dict[int, list[Comment]] = {}
     head_line = owner.anchors[0].line if owner.anchors and not top else -1
     for c in comments:
         p = c.pos
-        host = next((k for (s, e), k in placed if s <= p < e), None)
-        if host is not None:
+        i = bisect.bisect_right(starts, p) - 1  # the last child starting at or before c
+        if i >= 0 and p < placed[i][0][1]:
+            host = placed[i][1]
             if host.is_block:
                 inner.setdefault(id(host), []).append(c)
             else:
                 host.leading.append(c)
             continue
-        nxt = next((k for (s, _), k in placed if s > p), None)
+        nxt = placed[i + 1][1] if i + 1 < len(placed) else None
         if c.trailing:
-            prev = [(e, k) for (_, e), k in placed if e <= p]
-            if prev and _end_line(prev[-1][0]) == c.line and prev[-1][1].trailing is None:
-                prev[-1][1].trailing = c
+            if i >= 0 and _end_line(placed[i][0][1]) == c.line and placed[i][1].trailing is None:
+                placed[i][1].trailing = c
                 continue
-            if c.line == head_line and owner.head_comment is None and not prev:
+            if c.line == head_line and owner.head_comment is None and i < 0:
                 owner.head_comment = c
                 continue
-            j = kids.index(nxt) if nxt is not None else len(kids)
+            j = index[id(nxt)] if nxt is not None else len(kids)
             if (j > 0 and kids[j - 1].keyword and kids[j - 1].trailing is None
                     and (nxt is None or not nxt.leading)):
                 kids[j - 1].trailing = c

@@ -78,6 +78,13 @@ def _process(p: Process, types: set[str], diags: Diagnostics) -> None:
             _dup(diags, port.span, f"port of process '{p.name}'", port.name, seen_ports[port.name])
         else:
             seen_ports[port.name] = port.span
+        if (port.direction is PortDirection.OUT and port.kind is PortKind.EVENT_DATA
+                and port.queue_size is not None):
+            diags.warning(port.attr_spans.get("queue_size", port.span),
+                          codes.QUEUE_ON_OUT_PORT.code,
+                          f"queue_size of out port '{p.name}.{port.name}' is ignored: a queue "
+                          f"belongs to the receiving in-port (give queue_size there or on "
+                          f"the connection)")
         if port.type not in types:
             diags.error(
                 port.type_span if port.type_span.line else port.span,

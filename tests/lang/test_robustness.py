@@ -188,3 +188,31 @@ def test_attribute_values_never_crash(attr: str, value: str) -> None:
         f.write_text(text, encoding="utf-8")
         loaded = load_checked(str(f))  # must not raise
         assert all(x.span.line >= 1 for x in loaded.diagnostics)
+
+
+@pytest.mark.parametrize(("text", "col", "message"), [
+    ("process p is\nattributes\n  period => 10 ms\n  execution_time => 1 ms;\nend p;\n",
+     (4, 3), "expected one of ';', 'step', found 'execution_time'"),
+    ("process p is\n  x : inout data T;\nend p;\n", (2, 7),
+     "expected 'in' or 'out', found 'inout'"),
+    ("proces p is end p;", (1, 1),
+     "expected a declaration (type, processor, process, application), found 'proces'"),
+    ("import lib.mh;\n", (1, 8), "expected a string in double quotes, found 'lib'"),
+    ("process p is end p", (1, 19), "expected ';', found the end of the file"),
+    ("application a is\n  connections\n    p.o -> q;\nend a;\n", (3, 12),
+     "expected a port 'process.port', found 'q'"),
+    ("process p is\nattributes\n  period => ;\nend p;", (3, 13), "a value (a time such as"),
+])
+def test_syntax_errors_speak_the_language(text: str, col: tuple[int, int], message: str) -> None:
+    """Syntax errors name what was expected as a user writes it, and what was found;
+    never a grammar rule (Atom, Direction, EOF, token)."""
+    from metah_py.diagnostics import Diagnostics
+    from metah_py.lang import load_text
+
+    d = Diagnostics()
+    load_text(text, "<s>", d)
+    (diag,) = d.items
+    assert (diag.span.line, diag.span.col, diag.code) == (*col, "MH101")
+    assert message in diag.message, diag.message
+    for jargon in ("Atom", "Direction", "String", "EOF", "token", "RegExMatch"):
+        assert jargon not in diag.message
