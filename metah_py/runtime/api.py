@@ -311,6 +311,8 @@ def _run_inline(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFuncti
         loop.close()
         _runs.pop()
         saved.restore()
+        if not virtual:
+            realtime.unfreeze_gc()
     wall = time.monotonic_ns() - t0
     changes = tuple((t, app.modes[m].name) for t, m in log.entries()[1:])
     modes_run = sorted({mode} | {m for _, m in log.entries()[1:]})

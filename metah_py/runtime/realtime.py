@@ -14,7 +14,7 @@ import os
 import resource
 
 __all__ = ["Scheduling", "cores_for", "demote", "freeze_gc", "pin", "rt_backstop",
-           "set_fifo", "set_other"]
+           "set_fifo", "set_other", "unfreeze_gc"]
 
 FIFO_BASE = 10
 """FIFO priority of the lowest-priority rate group; groups count up from here."""
@@ -98,6 +98,12 @@ def rt_backstop(limit_ns: int) -> bool:
         return True
     except (OSError, ValueError, AttributeError):
         return False
+
+
+def unfreeze_gc() -> None:
+    """Undo :func:`freeze_gc` (one interpreter: the caller's objects become collectable
+    again after the run)."""
+    gc.unfreeze()
 
 
 def freeze_gc() -> None:
