@@ -273,6 +273,9 @@ def _run_inline(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFuncti
         else:
             warnings.append("SCHED_FIFO not permitted: the executive runs as SCHED_OTHER "
                             "and other programs can delay its releases")
+    was_frozen = realtime.frozen()
+    if not virtual:
+        realtime.freeze_gc()
     t0 = time.monotonic_ns()
     clock: Clock = VirtualClock() if virtual else RealClock(t0 + opts.startup_ns,
                                                              opts.spin_ns, opts.wait)
@@ -301,8 +304,6 @@ def _run_inline(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFuncti
     try:
         if opts.on_start is not None:
             opts.on_start(handle)
-        if not virtual:
-            realtime.freeze_gc()
         with qos:
             loop.run_until_complete(ex.run(idle))
     except ModeRequestError as exc:
@@ -312,7 +313,7 @@ def _run_inline(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFuncti
         _runs.pop()
         saved.restore()
         if not virtual:
-            realtime.unfreeze_gc()
+            realtime.unfreeze_gc(was_frozen)
     wall = time.monotonic_ns() - t0
     changes = tuple((t, app.modes[m].name) for t, m in log.entries()[1:])
     modes_run = sorted({mode} | {m for _, m in log.entries()[1:]})

@@ -223,6 +223,10 @@ def run_isolated(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFunct
     sys.stderr.flush()
     keepers: dict[int, int] = {}
     rankers: list[int] = []
+    # Freeze the host's objects across the forks: no collection in a child ever touches
+    # (and so copies) the inherited heap.
+    was_frozen = realtime.frozen()
+    realtime.freeze_gc()
     for grp in groups:
         pid = os.fork()
         if pid == 0:  # pragma: no cover - runs in the child
@@ -234,6 +238,7 @@ def run_isolated(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFunct
         if pid == 0:  # pragma: no cover - runs in the child
             _ranker(app, k, cores[k] if cores else None, shared, end, r_fd, fifo_ok, opts)
         rankers.append(pid)
+    realtime.unfreeze_gc(was_frozen)
     for grp in groups:
         grp.sock.close()
     for r_fd, w_fd in wakes.values():
@@ -246,9 +251,13 @@ def run_isolated(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFunct
             realtime.set_fifo(realtime.HOST_PRIORITY)
     # Start barrier: the epoch is set once every group is built and waiting for it.
     limit = time.monotonic_ns() + 60_000_000_000
+    start_failure: str | None = None
     while not all(shared.status(g)[7] for g in range(len(app.processes))):
-        if time.monotonic_ns() > limit or any(
-                os.waitpid(pid, os.WNOHANG)[0] for pid in keepers):
+        dead = [keepers[pid] for pid in keepers if os.waitpid(pid, os.WNOHANG)[0]]
+        if dead or time.monotonic_ns() > limit:
+            names = ", ".join(app.processes[g].name for g in dead) or "some group"
+            start_failure = (f"rate group {names} failed during start-up"
+                             if dead else "the rate groups did not start within 60 s")
             shared.stop()
             shared.set_epoch(time.monotonic_ns())
             break
@@ -258,6 +267,8 @@ def run_isolated(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFunct
     clock = RealClock(epoch)
     host = _Host(app, shared, lock, devices, host_socks, keepers, rankers, clock, opts, end,
                  mode)
+    if start_failure is not None:
+        host.warnings.append(start_failure + ": nothing ran")
     try:
         host.serve()
     finally:
@@ -516,11 +527,7 @@ def _work(app: ApplicationSpec, grp: _Group, shared: _Shared, lock: Any,
     prio = _fifo_priority(app, g)
     if grp.core is not None:
         realtime.pin({grp.core})
-    if fifo_ok:
-        realtime.set_fifo(realtime.FIFO_BASE if cpu.edf else prio)
-        budget = sum(n.worst_ns for n in spec.nodes)
-        realtime.rt_backstop(max(4 * budget + 20_000_000, 2 * spec.deadline_ns, 100_000_000))
-    else:
+    if not fifo_ok:
         realtime.set_other(nice=min(19, spec.rank))
     clock = RealClock(shared.epoch(), opts.spin_ns, opts.wait)
     ring = shared.rings[g]
@@ -626,7 +633,13 @@ def _work(app: ApplicationSpec, grp: _Group, shared: _Shared, lock: Any,
             ex.stop()
 
     loop = new_event_loop(opts.wait)
+    # Set-up (a collection of everything inherited from the host can take a while) runs
+    # before the real-time class and its backstop, which counts CPU time without blocking.
     realtime.freeze_gc()
+    if fifo_ok:
+        realtime.set_fifo(realtime.FIFO_BASE if cpu.edf else prio)
+        budget = sum(n.worst_ns for n in spec.nodes)
+        realtime.rt_backstop(max(4 * budget + 20_000_000, 2 * spec.deadline_ns, 100_000_000))
     shared.set_status(g, 7, 1)
     clock.epoch_ns = shared.wait_epoch()
     try:

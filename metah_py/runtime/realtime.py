@@ -100,14 +100,20 @@ def rt_backstop(limit_ns: int) -> bool:
         return False
 
 
-def unfreeze_gc() -> None:
-    """Undo :func:`freeze_gc` (one interpreter: the caller's objects become collectable
-    again after the run)."""
-    gc.unfreeze()
+def unfreeze_gc(was_frozen: int = 0) -> None:
+    """Undo :func:`freeze_gc` in the caller's process, unless the caller had frozen
+    objects itself (``was_frozen``: ``gc.get_freeze_count()`` before)."""
+    if not was_frozen:
+        gc.unfreeze()
+
+
+def frozen() -> int:
+    return gc.get_freeze_count()
 
 
 def freeze_gc() -> None:
     """Move every object alive after start-up out of the collector's reach: later
-    collections only scan what the run allocates (no full-GC pauses)."""
-    gc.collect()
+    collections only scan what the run allocates (no full-GC pauses). No collection
+    first: on a large heap it costs seconds, and in a forked child it would touch (and
+    so copy) every inherited page."""
     gc.freeze()
