@@ -288,6 +288,7 @@ def _run_inline(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFuncti
                    sink=records.append,
                    notice=lambda m: notices.append(m) if len(notices) < 20 else None)
     handle = RunHandle(clock, lambda name: ex.request_mode(name), ex.stop)
+    ex.warm_up()
     last = [0]
 
     def idle(now: int) -> None:

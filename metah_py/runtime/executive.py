@@ -297,6 +297,37 @@ class Executive:
         """Release no more jobs (those running or ready still complete)."""
         self._stop = True
 
+    def warm_up(self) -> None:
+        """Run the dispatch paths once without effect, before the epoch: the first job of
+        a freshly forked process otherwise pays for copy-on-write faults on every
+        inherited page it touches and for first calls (measured: a few hundred
+        microseconds). Reads buffers (no write), unpickles and pickles a value, builds a
+        frame and a job, arms and disarms the budget timer; no node runs."""
+        clock = self.clock
+        entries = self.log.entries()
+        for p in self.procs:
+            for d in p.data_in:
+                self._expected(self.app.processes[d.producer], -1, True, entries)
+                if d.out.channel is not None:
+                    d.out.channel.newest()
+            for e in p.ev_in:
+                if e.queue is not None:
+                    e.queue.lost()
+            nodes = self._nodes(p, self.log.mode_at(0)) or ()
+            job = _Job(p, -1, 0, 0, nodes, 0)
+            frame = JobFrame(-1, 0, 0, "", MappingProxyType({}), MappingProxyType({}),
+                             MappingProxyType({}), MappingProxyType({}))
+            for ctx in p.contexts:
+                ctx._frame = frame
+                ctx._frame = None
+            pickle.loads(pickle.dumps(job.k, protocol=pickle.HIGHEST_PROTOCOL))
+            del job
+        if self._use_timer:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+        clock.cpu()
+        clock.now()
+        burn_ns(0)
+
     def _nodes(self, p: _Proc, mode: int) -> tuple[int, ...] | None:
         key = (p.index, mode)
         if key not in self._active:
@@ -474,24 +505,34 @@ class Executive:
         return node.worst_ns
 
     def _run_node(self, job: _Job) -> bool:
-        """Run the job's next node; ``True`` if the job is over (completed or aborted)."""
+        """Run the job's next node; ``True`` if the job is over (completed or aborted).
+
+        Everything this call does besides the node itself (the job's start, its inputs,
+        the node's wrapper and budget timer, its outputs and record) is charged to the
+        job's runtime overhead (CPU time)."""
         p = job.proc
         clock = self.clock
+        entry = clock.cpu()
+        took = 0
+
+        def charged() -> None:
+            if not clock.virtual:
+                job.ovh += clock.cpu() - entry - took
+
         if job.pos == 0:
             if self._demoted and self.opts.demote is not None:
                 self._demoted = False
                 self.opts.demote(False)
             if self.opts.on_job_start is not None:
                 self.opts.on_job_start(job.release, job.deadline)
-            c0 = clock.cpu()
             job.start = clock.now()
             try:
                 job.frame = self._resolve(job)
             except Exception as exc:
+                charged()
                 self._fault(job, f"inputs of {p.spec.name} job {job.k}: "
                             f"{type(exc).__name__}: {exc}")
                 return True
-            job.ovh += clock.cpu() - c0
             if clock.virtual:
                 clock.advance(p.spec.overhead_ns)
         n = job.nodes[job.pos]
@@ -533,6 +574,7 @@ class Executive:
                 self._disarm()
                 job.exec += took
                 job.node_ns[n] = took
+                charged()
                 self._fault(job, self._trace(p, n, job))
                 ctx._frame = None
                 return True
@@ -551,6 +593,7 @@ class Executive:
         enforce = job.exec > job.budget + enforcement_grace_ns(job.budget)
         if aborted or (enforce and p.spec.on_overrun == "restart"):
             job.flags |= Flag.OVERRUN | Flag.ABORTED | Flag.RESTARTED
+            charged()
             self._finish(job, completed=False)
             if self.opts.on_restart is not None:
                 self.opts.on_restart()
@@ -558,15 +601,16 @@ class Executive:
             return True
         job.pos += 1
         if job.pos < len(job.nodes):
+            charged()
             return False
-        c0 = clock.cpu()
         try:
             self._publish(job)
         except Exception as exc:
+            charged()
             self._fault(job, f"outputs of {p.spec.name} job {job.k}: "
                         f"{type(exc).__name__}: {exc}")
             return True
-        job.ovh += clock.cpu() - c0
+        charged()
         self._finish(job, completed=True)
         return True
 
@@ -656,10 +700,13 @@ class Executive:
                     p.skip_next = False
                     self._skip(p, k, t, mode)
                     continue
+                c0 = clock.cpu()
                 job = _Job(p, k, t, mode, nodes, now)
                 key = ((t + p.spec.deadline_ns, rank, t) if self.edf else (rank, t))
                 heapq.heappush(ready, (key, seq, job))
                 seq += 1
+                if not clock.virtual:
+                    job.ovh += clock.cpu() - c0
             if ready:
                 if now >= opts.end_ns:
                     for _, _, job in ready:

@@ -633,6 +633,7 @@ def _work(app: ApplicationSpec, grp: _Group, shared: _Shared, lock: Any,
             ex.stop()
 
     loop = new_event_loop(opts.wait)
+    ex.warm_up()
     # Set-up (a collection of everything inherited from the host can take a while) runs
     # before the real-time class and its backstop, which counts CPU time without blocking.
     realtime.freeze_gc()

@@ -28,11 +28,11 @@ def slack_ns(ns: int) -> int:
 
 def tolerance_ns(ns: int) -> int:
     """How far a synthetic busy-wait of ``ns`` may measure above ``ns`` and still count as
-    ``ns``: ``max(100 us, 1 %)``. On a virtual machine the thread's CPU clock also runs
+    ``ns``: ``max(200 us, 2 %)``. On a virtual machine the thread's CPU clock also runs
     while the hypervisor holds the virtual CPU, so the read that ends the wait can come
-    tens of microseconds late (measured here: p99 42 us, max 75 us over 1 ms waits under
-    load). User code gets no tolerance: what it measures is what it took."""
-    return max(100_000, ns // 100)
+    late (measured here over 1 ms waits under load: p99 42 us, seen up to 140 us). User
+    code gets no tolerance: what it measures is what it took."""
+    return max(200_000, ns // 50)
 
 
 def burn_ns(ns: int, cpu0: int | None = None) -> None:

@@ -81,13 +81,13 @@ def test_goto_exact_numbers_and_contract(capsys: pytest.CaptureFixture[str]) -> 
         for k, v in p.items():
             if k.endswith("_ns"):
                 assert v is None or isinstance(v, int), (k, v)
-    # effective = declared + 2 x 20 us context switch + 10 us dispatch
-    assert procs["steer"]["effective_execution_time_ns"] == 37 * MS + 50 * US
-    assert procs["localize"]["effective_execution_time_ns"] == 15 * MS + 50 * US
-    # hand-computed RTA: R_steer = 37.05; R_localize = 15.05 + 37.05; R_goal = 1.05 + both
-    assert procs["steer"]["response_time_ns"] == 37_050_000
-    assert procs["localize"]["response_time_ns"] == 52_100_000
-    assert procs["goal_input"]["response_time_ns"] == 53_150_000
+    # effective = declared + 2 x 50 us context switch + 800 us dispatch
+    assert procs["steer"]["effective_execution_time_ns"] == 37 * MS + 900 * US
+    assert procs["localize"]["effective_execution_time_ns"] == 15 * MS + 900 * US
+    # hand-computed RTA: R_steer = 37.9; R_localize = 15.9 + 37.9; R_goal = 1.9 + both
+    assert procs["steer"]["response_time_ns"] == 37_900_000
+    assert procs["localize"]["response_time_ns"] == 53_800_000
+    assert procs["goal_input"]["response_time_ns"] == 55_700_000
     assert [procs[n]["priority"] for n in ("steer", "localize", "goal_input")] == [1, 2, 3]
     conns = {(c["source"], c["destination"]): c for c in cpu["connections"]}
     goal = conns[("goal_input.goal", "steer.goal")]

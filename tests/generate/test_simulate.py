@@ -59,10 +59,10 @@ def test_goto_xy_json_contract(capsys: pytest.CaptureFixture[str]) -> None:
     assert cpu["release"] == "synchronous" and cpu["complete"] is True
     got = {p["name"]: (p["jobs"], p["max_response_time_ns"], p["analysed_response_time_ns"])
            for p in cpu["processes"]}
-    # hand-computed in tests/analysis_model: steer 37.05, localize 52.1, goal_input 53.15 ms
-    assert got == {"goal_input": (1, 53_150_000, 53_150_000),
-                   "localize": (2, 52_100_000, 52_100_000),
-                   "steer": (5, 37_050_000, 37_050_000)}
+    # hand-computed in tests/analysis_model: steer 37.9, localize 53.8, goal_input 55.7 ms
+    assert got == {"goal_input": (1, 55_700_000, 55_700_000),
+                   "localize": (2, 53_800_000, 53_800_000),
+                   "steer": (5, 37_900_000, 37_900_000)}
     assert cpu["cross_check"] == {"ok": True, "expect_equal": True, "problems": []}
 
 
