@@ -8,6 +8,7 @@ The single rendering is ``path:line:col: severity: message [CODE]``.
 
 from __future__ import annotations
 
+import difflib
 import json
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -128,6 +129,13 @@ def decode_source(data: bytes, path: str, diags: Diagnostics, code: str,
                     f"{what} holds binary data (a NUL character)")
         return None
     return text
+
+
+def did_you_mean(word: str, candidates: Iterable[str]) -> str:
+    """``"; did you mean 'period'?"`` for the candidate closest to a misspelt ``word``
+    (``""`` when none is close): appended to messages about unknown names."""
+    close = difflib.get_close_matches(word, sorted(set(candidates)), n=1, cutoff=0.75)
+    return f"; did you mean '{close[0]}'?" if close else ""
 
 
 def render_text(diags: Iterable[Diagnostic]) -> str:

@@ -15,7 +15,7 @@ from enum import Enum
 from typing import Any, TypeVar
 
 from metah_py import codes
-from metah_py.diagnostics import Diagnostics, Span
+from metah_py.diagnostics import Diagnostics, Span, did_you_mean
 from metah_py.lang import lower_synth
 from metah_py.lang.parser import keywords, location, offset_span
 from metah_py.lang.times import (
@@ -141,7 +141,7 @@ class _Lowerer:
         for it in v.items:
             sp = self.span(it)
             items.append((it.name, self.value(it.value, sp, it._tx_position), sp))
-        return _Val("NodeList", span, items=tuple(items))
+        return _Val("NodeList", span, items=tuple(items), at=at, text="(")
 
     def atom(self, v: str, span: Span, at: int, text: str, sub: int) -> _Val:
         if v.startswith('"'):
@@ -216,7 +216,7 @@ class _Lowerer:
                     self.span(p),
                     codes.UNKNOWN_ATTRIBUTE.code,
                     f"unknown attribute '{p.name}' for {owner}; "
-                    f"expected one of: {', '.join(sorted(known))}",
+                    f"expected one of: {', '.join(sorted(known))}{did_you_mean(p.name, known)}",
                 )
             elif p.name in out:
                 self.diags.error(
@@ -305,11 +305,14 @@ class _Lowerer:
         if _cls(v) == "Invalid":
             return None
         if _cls(v) != "NameValue" or v.value not in allowed:
-            shown = v.value if _cls(v) == "NameValue" else _describe(v)
+            shown = f"'{v.value}' is not" if _cls(v) == "NameValue" else f"{_describe(v)} is not"
+            hint = (f"; write {v.value} without quotes"
+                    if _cls(v) == "StrValue" and v.value in allowed else
+                    did_you_mean(v.value, allowed) if _cls(v) == "NameValue" else "")
             self.diags.error(
                 self.span(v),
                 codes.UNKNOWN_ENUM.code,
-                f"'{shown}' is not a valid '{prop.name}'; expected one of: {' | '.join(allowed)}",
+                f"{shown} a valid '{prop.name}'; expected one of: {' | '.join(allowed)}{hint}",
             )
             return None
         return enum(v.value)

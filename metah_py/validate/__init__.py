@@ -12,7 +12,7 @@ from collections.abc import Iterable, Mapping
 import networkx as nx
 
 from metah_py import codes
-from metah_py.diagnostics import Diagnostic, Diagnostics, Span
+from metah_py.diagnostics import Diagnostic, Diagnostics, Span, did_you_mean
 from metah_py.lang.times import format_time
 from metah_py.model import (
     Application,
@@ -89,8 +89,10 @@ def _process(p: Process, types: set[str], diags: Diagnostics) -> None:
             diags.error(
                 port.type_span if port.type_span.line else port.span,
                 codes.UNRESOLVED.code,
-                f"unknown type '{port.type}' for port '{p.name}.{port.name}'; "
-                f"declare it with 'type {port.type};'",
+                f"unknown type '{port.type}' for port '{p.name}.{port.name}'"
+                + (f"{did_you_mean(port.type, types)} Otherwise declare"
+                   if did_you_mean(port.type, types) else "; declare")
+                + f" it with 'type {port.type};'",
             )
     seen_nodes: dict[str, Span] = {}
     for node in p.nodes or ():
@@ -147,7 +149,8 @@ def _application(
             continue
         members[name] = span
         if name not in procs:
-            diags.error(span, codes.UNRESOLVED.code, f"unknown process '{name}'")
+            diags.error(span, codes.UNRESOLVED.code,
+                        f"unknown process '{name}'{did_you_mean(name, procs)}")
     for choice in app.choices:  # an option's processes join when it is chosen
         for opt in choice.options:
             for name in opt.processes:
@@ -157,7 +160,8 @@ def _application(
 
     def member(name: str, span: Span, what: str) -> Process | None:
         if name not in procs:
-            diags.error(span, codes.UNRESOLVED.code, f"unknown process '{name}' in {what}")
+            diags.error(span, codes.UNRESOLVED.code,
+                        f"unknown process '{name}' in {what}{did_you_mean(name, procs)}")
             return None
         if name not in members:
             diags.error(span, codes.NOT_IN_APPLICATION.code,
@@ -185,10 +189,12 @@ def _connections(app: Application, member, diags: Diagnostics,  # type: ignore[n
         dp = dst.port(c.dst_port) if dst else None
         if src and sp is None:
             diags.error(c.span, codes.UNRESOLVED.code,
-                        f"process '{src.name}' has no port '{c.src_port}'")
+                        f"process '{src.name}' has no port '{c.src_port}'"
+                        f"{did_you_mean(c.src_port, (x.name for x in src.ports))}")
         if dst and dp is None:
             diags.error(c.span, codes.UNRESOLVED.code,
-                        f"process '{dst.name}' has no port '{c.dst_port}'")
+                        f"process '{dst.name}' has no port '{c.dst_port}'"
+                        f"{did_you_mean(c.dst_port, (x.name for x in dst.ports))}")
         if c.timing is Timing.SAMPLED:
             diags.warning(c.span, codes.SAMPLED_CONNECTION.code,
                           f"connection {c.label} is sampled: what the consumer reads depends "
@@ -238,7 +244,8 @@ def _bindings(app: Application, procs: dict[str, Process], processors: Mapping[s
     explicit: dict[str, str] = {}
     for b in app.bindings:
         if b.processor not in processors:
-            diags.error(b.span, codes.UNRESOLVED.code, f"unknown processor '{b.processor}'")
+            diags.error(b.span, codes.UNRESOLVED.code,
+                        f"unknown processor '{b.processor}'{did_you_mean(b.processor, processors)}")
         for name in b.processes or ():
             if name not in members:
                 code = codes.UNRESOLVED if name not in procs else codes.NOT_IN_APPLICATION
@@ -382,7 +389,8 @@ def _modes(app: Application, member, diags: Diagnostics) -> None:  # type: ignor
                 continue
             if proc.node(nname) is None:
                 diags.error(where, codes.UNRESOLVED.code,
-                            f"process '{pname}' has no node '{nname}' (mode '{m.name}')")
+                            f"process '{pname}' has no node '{nname}' (mode '{m.name}')"
+                            f"{did_you_mean(nname, (n.name for n in proc.nodes or ()))}")
             elif pname not in active:
                 diags.error(where, codes.NODE_NOT_IN_MODE_PROCESS.code,
                             f"mode '{m.name}' activates node '{pname}.{nname}' but not "

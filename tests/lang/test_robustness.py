@@ -216,3 +216,20 @@ def test_syntax_errors_speak_the_language(text: str, col: tuple[int, int], messa
     assert message in diag.message, diag.message
     for jargon in ("Atom", "Direction", "String", "EOF", "token", "RegExMatch"):
         assert jargon not in diag.message
+
+
+def test_misspellings_get_the_closest_name(tmp_path: Path) -> None:
+    from metah_py.commands.common import load_checked
+
+    f = tmp_path / "m.mh"
+    f.write_text("type Vector;\nprocessor cpu is\n  scheduling => rate_monotnic;\nend cpu;\n"
+                 "process p is\n  out1 : out data Vektor;\nattributes\n  perod => 1 ms;\n"
+                 "  period => 10 ms;\n  execution_time => 1 ms;\nend p;\n"
+                 "application a is\n  processes p;\n  connections\n    p.out2 -> p.out1;\n"
+                 "  on cpus;\nend a;\n", encoding="utf-8")
+    got = {(d.span.line, d.code): d.message for d in load_checked(str(f)).diagnostics}
+    assert got[(3, "MH205")].endswith("did you mean 'rate_monotonic'?")
+    assert "did you mean 'Vector'?" in got[(6, "MH201")]
+    assert got[(8, "MH204")].endswith("did you mean 'period'?")
+    assert got[(15, "MH201")].endswith("did you mean 'out1'?")
+    assert got[(16, "MH201")].endswith("did you mean 'cpu'?")
