@@ -113,10 +113,13 @@ def _process(p: Process, types: set[str], diags: Diagnostics) -> None:
     if p.period_ns and p.offset_ns >= p.period_ns:
         diags.warning(at.get("offset", p.span), codes.OFFSET_TOO_LARGE.code,
                       f"offset of process '{p.name}' is not smaller than its period")
-    if "execution_time" in at and "nodes" in at:
-        diags.error(at["nodes"], codes.BOTH_EXEC_AND_NODES.code,
+    # written (even if its value was wrong and reported) or set by a tool building the model
+    has_exec = "execution_time" in at or p.execution_time is not None
+    has_nodes = "nodes" in at or p.nodes is not None
+    if has_exec and has_nodes:
+        diags.error(at.get("nodes", p.span), codes.BOTH_EXEC_AND_NODES.code,
                     f"process '{p.name}' gives both execution_time and nodes; give one")
-    elif "execution_time" not in at and "nodes" not in at:
+    elif not has_exec and not has_nodes:
         diags.error(p.span, codes.MISSING_EXEC.code,
                     f"process '{p.name}' has neither execution_time nor nodes")
     t = p.declared_time()
