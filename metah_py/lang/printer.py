@@ -102,6 +102,7 @@ class Item:
     kind: str = ""
     keyword: bool = False
     indent: int = 0  # extra depth (items under ``connections``; ``attributes`` is outdented)
+    prefixed: bool = False  # starts with a keyword before its first anchor (`processes a;`)
     # Placed by _attach:
     leading: list[Comment] = field(default_factory=list)
     trailing: Comment | None = None
@@ -114,8 +115,9 @@ class Item:
         return self.close is not None
 
 
-def _leaf(text: str, *anchors: Span | None, group: str | None = None, kind: str = "") -> Item:
-    return Item(text, _spans(anchors), group=group, kind=kind)
+def _leaf(text: str, *anchors: Span | None, group: str | None = None, kind: str = "",
+          prefixed: bool = False) -> Item:
+    return Item(text, _spans(anchors), group=group, kind=kind, prefixed=prefixed)
 
 
 def _spans(anchors: Iterable[Span | None]) -> tuple[Span, ...]:
@@ -321,7 +323,7 @@ def _mode(m: Mode) -> Item:
     items = []
     if m.processes is not None:
         items.append(_leaf(_wrap("processes", m.processes, 3),
-                           *(m.ref_spans.get(n) for n in m.processes)))
+                           *(m.ref_spans.get(n) for n in m.processes), prefixed=True))
     if m.nodes:
         refs = [f"{p}.{n}" for p, n in m.nodes]
         items.append(_leaf(_wrap("nodes", refs, 3), *(m.ref_spans.get(r) for r in refs)))
@@ -347,7 +349,7 @@ def _choice(c: Choice) -> Item:
         items = []
         if o.processes:
             items.append(_leaf(_wrap("processes", o.processes, 3),
-                               *(o.ref_spans.get(n) for n in o.processes)))
+                               *(o.ref_spans.get(n) for n in o.processes), prefixed=True))
         if o.nodes:
             refs = [f"{p}.{n}" for p, n in o.nodes]
             items.append(_leaf(_wrap("nodes", refs, 3), *(o.ref_spans.get(r) for r in refs)))
@@ -361,7 +363,7 @@ def _application(a: Application) -> Item:
     items: list[Item] = []
     if a.processes:
         items.append(_leaf(_wrap("processes", a.processes, 1),
-                           *(a.process_spans.get(n) for n in a.processes)))
+                           *(a.process_spans.get(n) for n in a.processes), prefixed=True))
     items += [_choice(c) for c in a.choices]
     items += [_connection(c) for c in a.connections]
     for b in a.bindings:
@@ -445,12 +447,10 @@ def _blanks(items: list[Item], layout: Layout, after: Pos = (0, 0)) -> None:
             continue
         anchor, end = _extent(it, layout)
         start = layout.outer_start(anchor, after)
-        if start < anchor and i and items[i - 1].keyword:
+        it.blank = layout.blank_before(start if it.prefixed else anchor)
+        if i and items[i - 1].keyword and start < anchor:
             # the blank line before `connections` belongs to the keyword line
             items[i - 1].blank = layout.blank_before(start)
-            it.blank = layout.blank_before(anchor)
-        else:
-            it.blank = layout.blank_before(start)
         _blanks(it.children, layout, anchor)
         after = end
 

@@ -42,9 +42,10 @@ def comments(text: str) -> list[str]:
     return [m.group(0).rstrip() for m in COMMENT_OR_STRING.finditer(text) if not m.group(1)]
 
 
-def model(text: str) -> System:
+def model(text: str, path: str = "<fmt>") -> System:
     diags = Diagnostics()
-    system = load_text(text, "<fmt>", diags)
+    base = Path(path).parent if not path.startswith("<") else None
+    system = load_text(text, path, diags, base=base)
     assert system is not None and not diags.has_errors, (text, diags.items)
     return system
 
@@ -59,7 +60,9 @@ _COMMENT_TEXT = st.text(st.characters(blacklist_categories=("Cc", "Cs"),
 
 def sprinkle(draw: st.DrawFn, text: str) -> str:
     """``text`` with comments (and blank lines) at random token boundaries."""
-    points = sorted({m.start() for m in _BOUNDARY.finditer(text)})
+    inside = [(m.start(), m.end()) for m in COMMENT_OR_STRING.finditer(text)]
+    points = sorted({m.start() for m in _BOUNDARY.finditer(text)
+                     if not any(a < m.start() <= b for a, b in inside)})
     if not points:
         return text
     chosen = sorted(draw(st.lists(st.sampled_from(points), max_size=25)))
@@ -92,14 +95,18 @@ def test_fmt_keeps_comments_and_model(case: tuple[System, str]) -> None:
     assert fmt(once) == once
 
 
-@settings(max_examples=max(10, EXAMPLES // 3), deadline=None)
-@given(st.data())
-def test_fmt_keeps_comments_around_synthesis_syntax(data: st.DataObject) -> None:
-    text = sprinkle(data.draw, SYNTH_MODEL)
-    once = fmt(text)
+@settings(max_examples=max(10, EXAMPLES // 2), deadline=None)
+@given(st.data(), st.sampled_from([None, *MODELS]))
+def test_fmt_keeps_comments_in_written_models(data: st.DataObject, path: Path | None) -> None:
+    """The same on the bundled models as written (hand-wrapped lists, aligned columns,
+    imports) and on the synthesis syntax."""
+    source = SYNTH_MODEL if path is None else path.read_text(encoding="utf-8")
+    where = "<fmt>" if path is None else str(path)
+    text = sprinkle(data.draw, source)
+    once = fmt(text, where)
     assert comments(once) == comments(text), once
-    assert model(once) == model(SYNTH_MODEL)
-    assert fmt(once) == once
+    assert model(once, where) == model(source, where)
+    assert fmt(once, where) == once
 
 
 @pytest.mark.parametrize("path", MODELS, ids=lambda p: p.name)
@@ -226,3 +233,24 @@ def test_fmt_in_place_keeps_comments(tmp_path: Path) -> None:
                    encoding="utf-8")
     assert main(["fmt", "-i", str(src)]) == 0
     assert src.read_text(encoding="utf-8") == original
+
+
+def test_fmt_in_place_is_all_or_nothing(tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    good, bad = tmp_path / "good.mh", tmp_path / "bad.mh"
+    good.write_text("type   T;  -- kept\n", encoding="utf-8")
+    bad.write_text("type U;\nprocess p is\nattributes\n  period => 10 msec;\nend p;\n",
+                   encoding="utf-8")
+    before = good.read_bytes(), bad.read_bytes()
+    assert main(["fmt", "-i", str(good), str(bad)]) == 1
+    assert "[MH311]" in capsys.readouterr().err
+    assert (good.read_bytes(), bad.read_bytes()) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.mh", "good.mh"]
+    assert main(["fmt", "-i", str(good)]) == 0
+    assert good.read_text(encoding="utf-8") == "type T;  -- kept\n"
+
+
+def test_comment_only_and_empty_files() -> None:
+    assert fmt("") == ""
+    assert fmt("-- only\n\n  -- two   \n") == "-- only\n\n-- two\n"
+    assert fmt("type T; -- a\n-- end of file\n") == "type T;  -- a\n-- end of file\n"
