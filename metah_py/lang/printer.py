@@ -446,7 +446,10 @@ def _blanks(items: list[Item], layout: Layout, after: Pos = (0, 0)) -> None:
             items[i - 1].blank = layout.blank_before(start)
             it.blank = layout.blank_before(anchor)
         else:
-            it.blank = layout.blank_before(start)
+            # a blank line right above the item counts too when its enclosing construct
+            # opened on an earlier line (`nodes => (  -- c` then a blank, then `a => ...`)
+            it.blank = layout.blank_before(start) or (
+                start[0] < anchor[0] and layout.blank_before(anchor))
         _blanks(it.children, layout, anchor)
         after = end
 
