@@ -13,15 +13,17 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from textx import generator
+from textx import TextXError, generator
 
 from metah_py.diagnostics import render_text
 
 __all__ = ["dot_generator"]
 
 
-class GenerationError(RuntimeError):
-    """The model has errors (the message holds the located diagnostics)."""
+class GenerationError(TextXError):  # type: ignore[misc]  # textX is untyped
+    """The model has errors (the message holds the located diagnostics). A
+    :class:`~textx.TextXError`, so ``textx generate`` prints it and exits 1 instead of
+    showing a traceback."""
 
 
 def _generate(metamodel: Any, model: Any, output_path: str | None, overwrite: bool,
@@ -35,11 +37,13 @@ def _generate(metamodel: Any, model: Any, output_path: str | None, overwrite: bo
 
     source = getattr(model, "_tx_filename", None)
     if not source:
-        raise GenerationError("the textX model has no file name to load")
+        raise GenerationError("the model is empty (or only comments): nothing to draw")
     loaded = load_checked(str(source))
     errors = [d for d in loaded.diagnostics if d.severity.value == "error"]
     if errors or loaded.system is None:
         raise GenerationError(render_text(loaded.diagnostics).rstrip())
+    if not loaded.system.applications:
+        raise GenerationError(f"{source}: the model has no application to draw")
     out_dir = Path(output_path) if output_path else Path(str(source)).parent
     files = render_images(architecture_views(loaded.system), False, dot_program())
     todo = {out_dir / name: data for name, data in sorted(files.items())

@@ -92,3 +92,25 @@ def test_mh308_formats_times(capsys: pytest.CaptureFixture[str], tmp_path: Path)
     assert rc == 0 and "[MH308]" in out + err
     assert "(3 ms) exceeds its deadline (2.5 ms)" in out + err
     assert "(1 process)" in out
+
+
+@pytest.mark.parametrize("text", ["-- only a comment\n",
+                                  "processor cpu is\nend cpu;\n",
+                                  "process p is\nattributes\n  period => 10;\nend p;\n"])
+def test_textx_generate_reports_bad_models_without_a_traceback(text: str,
+                                                               tmp_path: Path) -> None:
+    import os
+    import subprocess
+    import sys
+
+    textx = Path(sys.executable).with_name("textx")
+    if not textx.exists():
+        pytest.skip("textx console script not installed")
+    model = tmp_path / "m.mh"
+    model.write_text(text, encoding="utf-8")
+    proc = subprocess.run([str(textx), "generate", str(model), "--target", "dot", "-o",
+                           str(tmp_path / "out")], capture_output=True, text=True,
+                          timeout=120, check=False, env={**os.environ})
+    said = proc.stdout + proc.stderr
+    assert proc.returncode == 1, said
+    assert "Traceback" not in said and not (tmp_path / "out").exists()
