@@ -76,6 +76,14 @@ def run(args: argparse.Namespace) -> int:
     if args.file is not None and args.network is not None:
         _err(f"give either a MODEL or --network NET, not both [{codes.USAGE}]")
         return EXIT_USAGE
+    if args.file is not None:
+        extra = [opt for opt, v in (("--library", args.library), ("--profile", args.profile),
+                                    ("--default-period", args.default_period)) if v is not None]
+        if extra:
+            verb = "apply" if len(extra) > 1 else "applies"
+            _err(f"{', '.join(extra)} {verb} to --network NET only, not to a MODEL "
+                 f"[{codes.USAGE}]")
+            return EXIT_USAGE
     default_period = positive_time("gen dot", "--default-period", args.default_period)
     result = (_model_views(args) if args.file is not None
               else _network_views(args, default_period))

@@ -114,3 +114,11 @@ def test_textx_generate_reports_bad_models_without_a_traceback(text: str,
     said = proc.stdout + proc.stderr
     assert proc.returncode == 1, said
     assert "Traceback" not in said and not (tmp_path / "out").exists()
+
+
+def test_gen_dot_network_options_with_a_model_are_refused(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    rc, _, err = run(capsys, "gen", "dot", MODELS / "figure8.mh", "--default-period", "1 s",
+                     "-o", tmp_path / "x")
+    assert rc == 2 and "--default-period applies to --network NET only" in err
+    assert not (tmp_path / "x").exists()
