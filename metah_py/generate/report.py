@@ -151,9 +151,7 @@ def _processor(p: ProcessorReport, run: ProcessorRun | None) -> dict[str, Any]:
     check = None
     if run is not None:
         if run.check.ok:
-            check = (f"Simulation: {check_summary(run)}; {run.result.misses} deadline miss"
-                     + ("es" if run.result.misses != 1 else "")
-                     + f" in {_t(run.result.horizon_ns)}.")
+            check = f"Simulation of {_t(run.result.horizon_ns)}: {check_summary(run)}."
         else:
             check = "Simulation CONTRADICTS the analysis: " + check_summary(run)
     return {

@@ -171,12 +171,12 @@ def check_summary(run: ProcessorRun) -> str:
         text += (f"; {name}: analysed {why}, {seen}"
                  + (f", {unfinished} of {st.jobs} jobs unfinished" if unfinished else "")
                  + f", {st.misses} miss{'es' if st.misses != 1 else ''}")
+    n = res.misses
+    text += "; " + ("no deadline missed" if n == 0
+                    else f"{n} deadline miss{'es' if n != 1 else ''}")
     if run.synchronous and run.implicit_deadlines and res.horizon_ns >= \
             run.taskset.hyperperiod_ns:
-        text += ("; deadline misses observed, as the analysis predicts" if res.misses
-                 else "; no deadline missed, as the analysis predicts")
-    elif res.misses:
-        text += "; deadline misses observed"
+        text += ", as the analysis predicts"
     return text
 
 

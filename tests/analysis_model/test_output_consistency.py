@@ -128,6 +128,7 @@ def test_cross_check_says_what_was_observed_when_unbounded(
     assert "for every process" not in line
     assert "observed = analysed for a" in line
     assert "b: analysed unbounded, observed up to 28 ms, 1 miss" in line
+    assert line.endswith("; 1 deadline miss, as the analysis predicts: OK")
 
 
 D_BEYOND_T = [(425_000, 805_955, 41_808), (621_000, 930_176, 269_100),

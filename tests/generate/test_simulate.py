@@ -35,7 +35,7 @@ def test_figure8_misses_as_analysed(capsys: pytest.CaptureFixture[str]) -> None:
     assert row.split() == ["B", "5", "7.25", "ms", "5.9", "ms", "7.25", "ms", "7", "ms", "1",
                            "MISS"]
     assert ("Cross-check: observed = analysed for every process (synchronous fixed priority, "
-            "implicit deadlines); deadline misses observed, as the analysis predicts: OK") in out
+            "implicit deadlines); 1 deadline miss, as the analysis predicts: OK") in out
 
 
 def test_figure8_edf_meets_every_deadline(capsys: pytest.CaptureFixture[str]) -> None:
