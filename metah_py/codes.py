@@ -46,6 +46,7 @@ END_MISMATCH = _c("MH203", "'end NAME' does not match the declaration")
 UNKNOWN_ATTRIBUTE = _c("MH204", "unknown attribute")
 UNKNOWN_ENUM = _c("MH205", "unknown enumeration value")
 DUPLICATE_ATTRIBUTE = _c("MH206", "attribute given twice")
+RESERVED_NAME = _c("MH207", "reserved word used as a name")
 
 # --- MH3xx: times and values ------------------------------------------------------------
 MISSING_PERIOD = _c("MH301", "process has no period")
@@ -62,6 +63,8 @@ BAD_VALUE = _c("MH311", "value of the wrong kind for this attribute")
 BAD_QUEUE_SIZE = _c("MH312", "queue size must be a positive integer")
 OFFSET_TOO_LARGE = _c("MH313", "offset is not smaller than the period")
 DUPLICATE_PRIORITY = _c("MH314", "two processes on one processor share a priority")
+PRIORITY_IGNORED = _c("MH320", "priority ignored by the processor's scheduling policy")
+ZERO_EXECUTION_TIME = _c("MH321", "process has a worst-case execution time of zero")
 
 # --- MH4xx: structure -------------------------------------------------------------------
 PORT_DIRECTION = _c("MH401", "connection direction mismatch")
@@ -82,6 +85,8 @@ SAMPLED_CONNECTION = _c("MH416", "sampled connection is non-deterministic")
 NODE_NOT_IN_MODE_PROCESS = _c("MH417", "mode names a node no active process contains")
 IMMEDIATE_RATES = _c("MH418", "immediate connection between different processors or periods")
 IMMEDIATE_PRECEDENCE = _c("MH419", "immediate connection against the processor's priorities")
+EMPTY_MODE = _c("MH420", "mode lists nothing, so every process is active in it")
+QUEUE_ON_OUT_PORT = _c("MH421", "queue_size on an out port is ignored")
 
 # --- MH5xx: analysis and usage ----------------------------------------------------------
 USAGE = _c("MH501", "command-line usage error")

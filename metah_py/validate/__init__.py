@@ -12,7 +12,7 @@ from collections.abc import Iterable, Mapping
 import networkx as nx
 
 from metah_py import codes
-from metah_py.diagnostics import Diagnostic, Diagnostics, Span
+from metah_py.diagnostics import Diagnostic, Diagnostics, Span, did_you_mean
 from metah_py.lang.times import format_time
 from metah_py.model import (
     Application,
@@ -47,7 +47,8 @@ def _validate(system: System) -> list[Diagnostic]:
     for app in system.applications:
         _application(app, procs, processors, diags)
         _synth_application(app, procs, processors, diags)
-    return diags.items
+    # a problem found through two applications is reported once
+    return list(dict.fromkeys(diags.items))
 
 
 def _dup(diags: Diagnostics, span: Span, kind: str, name: str, first: Span) -> None:
@@ -77,12 +78,21 @@ def _process(p: Process, types: set[str], diags: Diagnostics) -> None:
             _dup(diags, port.span, f"port of process '{p.name}'", port.name, seen_ports[port.name])
         else:
             seen_ports[port.name] = port.span
+        if (port.direction is PortDirection.OUT and port.kind is PortKind.EVENT_DATA
+                and port.queue_size is not None):
+            diags.warning(port.attr_spans.get("queue_size", port.span),
+                          codes.QUEUE_ON_OUT_PORT.code,
+                          f"queue_size of out port '{p.name}.{port.name}' is ignored: a queue "
+                          f"belongs to the receiving in-port (give queue_size there or on "
+                          f"the connection)")
         if port.type not in types:
             diags.error(
                 port.type_span if port.type_span.line else port.span,
                 codes.UNRESOLVED.code,
-                f"unknown type '{port.type}' for port '{p.name}.{port.name}'; "
-                f"declare it with 'type {port.type};'",
+                f"unknown type '{port.type}' for port '{p.name}.{port.name}'"
+                + (f"{did_you_mean(port.type, types)} Otherwise declare"
+                   if did_you_mean(port.type, types) else "; declare")
+                + f" it with 'type {port.type};'",
             )
     seen_nodes: dict[str, Span] = {}
     for node in p.nodes or ():
@@ -103,13 +113,22 @@ def _process(p: Process, types: set[str], diags: Diagnostics) -> None:
     if p.period_ns and p.offset_ns >= p.period_ns:
         diags.warning(at.get("offset", p.span), codes.OFFSET_TOO_LARGE.code,
                       f"offset of process '{p.name}' is not smaller than its period")
-    if "execution_time" in at and "nodes" in at:
-        diags.error(at["nodes"], codes.BOTH_EXEC_AND_NODES.code,
+    # written (even if its value was wrong and reported) or set by a tool building the model
+    has_exec = "execution_time" in at or p.execution_time is not None
+    has_nodes = "nodes" in at or p.nodes is not None
+    if has_exec and has_nodes:
+        diags.error(at.get("nodes", p.span), codes.BOTH_EXEC_AND_NODES.code,
                     f"process '{p.name}' gives both execution_time and nodes; give one")
-    elif "execution_time" not in at and "nodes" not in at:
+    elif not has_exec and not has_nodes:
         diags.error(p.span, codes.MISSING_EXEC.code,
                     f"process '{p.name}' has neither execution_time nor nodes")
     t = p.declared_time()
+    if t is not None and t.worst == 0:
+        where = at.get("execution_time") or at.get("nodes") or p.span
+        diags.warning(where, codes.ZERO_EXECUTION_TIME.code,
+                      f"process '{p.name}' takes no time (worst-case execution time 0 ns): "
+                      f"the analysis then counts only its overheads; measure it or give "
+                      f"an upper bound")
     deadline = p.effective_deadline_ns
     if t is not None and deadline is not None and deadline > 0 and t.worst > deadline:
         where = at.get("execution_time") or at.get("nodes") or p.span
@@ -133,7 +152,8 @@ def _application(
             continue
         members[name] = span
         if name not in procs:
-            diags.error(span, codes.UNRESOLVED.code, f"unknown process '{name}'")
+            diags.error(span, codes.UNRESOLVED.code,
+                        f"unknown process '{name}'{did_you_mean(name, procs)}")
     for choice in app.choices:  # an option's processes join when it is chosen
         for opt in choice.options:
             for name in opt.processes:
@@ -143,7 +163,8 @@ def _application(
 
     def member(name: str, span: Span, what: str) -> Process | None:
         if name not in procs:
-            diags.error(span, codes.UNRESOLVED.code, f"unknown process '{name}' in {what}")
+            diags.error(span, codes.UNRESOLVED.code,
+                        f"unknown process '{name}' in {what}{did_you_mean(name, procs)}")
             return None
         if name not in members:
             diags.error(span, codes.NOT_IN_APPLICATION.code,
@@ -171,10 +192,12 @@ def _connections(app: Application, member, diags: Diagnostics,  # type: ignore[n
         dp = dst.port(c.dst_port) if dst else None
         if src and sp is None:
             diags.error(c.span, codes.UNRESOLVED.code,
-                        f"process '{src.name}' has no port '{c.src_port}'")
+                        f"process '{src.name}' has no port '{c.src_port}'"
+                        f"{did_you_mean(c.src_port, (x.name for x in src.ports))}")
         if dst and dp is None:
             diags.error(c.span, codes.UNRESOLVED.code,
-                        f"process '{dst.name}' has no port '{c.dst_port}'")
+                        f"process '{dst.name}' has no port '{c.dst_port}'"
+                        f"{did_you_mean(c.dst_port, (x.name for x in dst.ports))}")
         if c.timing is Timing.SAMPLED:
             diags.warning(c.span, codes.SAMPLED_CONNECTION.code,
                           f"connection {c.label} is sampled: what the consumer reads depends "
@@ -224,7 +247,8 @@ def _bindings(app: Application, procs: dict[str, Process], processors: Mapping[s
     explicit: dict[str, str] = {}
     for b in app.bindings:
         if b.processor not in processors:
-            diags.error(b.span, codes.UNRESOLVED.code, f"unknown processor '{b.processor}'")
+            diags.error(b.span, codes.UNRESOLVED.code,
+                        f"unknown processor '{b.processor}'{did_you_mean(b.processor, processors)}")
         for name in b.processes or ():
             if name not in members:
                 code = codes.UNRESOLVED if name not in procs else codes.NOT_IN_APPLICATION
@@ -248,7 +272,10 @@ def _bindings(app: Application, procs: dict[str, Process], processors: Mapping[s
             by_cpu[cpu].append(procs[name])
     for cpu, plist in by_cpu.items():
         proc = processors.get(cpu)
-        if getattr(proc, "scheduling", None) is not Scheduling.FIXED_PRIORITY:
+        sched = getattr(proc, "scheduling", None)
+        if sched is not Scheduling.FIXED_PRIORITY:
+            if sched is not None:
+                _ignored_priorities(cpu, sched, plist, diags)
             continue
         seen: dict[int, str] = {}
         for p in plist:
@@ -265,6 +292,23 @@ def _bindings(app: Application, procs: dict[str, Process], processors: Mapping[s
                             f"priority {p.priority}")
             else:
                 seen[p.priority] = p.name
+
+
+_ORDER = {Scheduling.RATE_MONOTONIC: "the shorter period runs first",
+          Scheduling.DEADLINE_MONOTONIC: "the shorter deadline runs first",
+          Scheduling.EDF: "the earliest absolute deadline runs first"}
+
+
+def _ignored_priorities(cpu: str, sched: Scheduling, plist: list[Process],
+                        diags: Diagnostics) -> None:
+    """A ``priority`` on a processor whose policy derives the order itself is ignored by
+    the analysis (and the runtime): say so rather than let it look meaningful."""
+    for p in plist:
+        if p.priority is not None:
+            diags.warning(p.attr_spans.get("priority", p.span), codes.PRIORITY_IGNORED.code,
+                          f"priority of process '{p.name}' is ignored: processor '{cpu}' "
+                          f"schedules {sched.value} ({_ORDER[sched]}); use 'scheduling => "
+                          f"fixed_priority;' for explicit priorities, or remove it")
 
 
 def _immediate(app: Application, procs: dict[str, Process], processors: Mapping[str, object],
@@ -333,6 +377,11 @@ def _modes(app: Application, member, diags: Diagnostics) -> None:  # type: ignor
         if m.name in seen:
             _dup(diags, m.span, "mode", m.name, seen[m.name])
         seen[m.name] = m.span
+        if m.processes is None and not m.nodes:
+            diags.warning(m.span, codes.EMPTY_MODE.code,
+                          f"mode '{m.name}' lists no processes and no nodes, so every "
+                          f"process of application '{app.name}' is active in it; list them "
+                          f"('processes a, b;') if that is not meant")
         active = set(m.processes) if m.processes is not None else set(app.processes)
         for name in m.processes or ():
             member(name, m.ref_spans.get(name, m.span), f"mode '{m.name}'")
@@ -343,7 +392,8 @@ def _modes(app: Application, member, diags: Diagnostics) -> None:  # type: ignor
                 continue
             if proc.node(nname) is None:
                 diags.error(where, codes.UNRESOLVED.code,
-                            f"process '{pname}' has no node '{nname}' (mode '{m.name}')")
+                            f"process '{pname}' has no node '{nname}' (mode '{m.name}')"
+                            f"{did_you_mean(nname, (n.name for n in proc.nodes or ()))}")
             elif pname not in active:
                 diags.error(where, codes.NODE_NOT_IN_MODE_PROCESS.code,
                             f"mode '{m.name}' activates node '{pname}.{nname}' but not "
