@@ -208,34 +208,55 @@ def _relaxations(search: Any, conflicts: list[Conflict], deadline: float
     untried: list[str] = []
     flows: dict[str, Flow] = {f.name: f for f in prob.app.flows}
     seen: set[str] = set()
+    victims = {name for c in conflicts if c.tag.startswith("cut:")
+               for name in _core_names(search, c.tag)}
+    ordered: list[tuple[int, str, str]] = []
     for c in conflicts:
         kind, _, name = c.tag.partition(":")
-        tries: list[tuple[str, Any]] = []
         if kind == "period":
-            tries = [("up", name), ("down", name)]
+            ordered.append((1 if name in victims else 3, "up", name))
+            ordered.append((4, "down", name))
         elif kind in ("parameter-low", "parameter-high", "constant", "constraint"):
-            tries = [(kind, name)]
+            ordered.append((2, kind, name))
         elif c.kind == "flow":
             fname = c.text.split()[1]
             if fname in flows:
-                tries = [("latency", fname)]
-        for how, target in tries:
-            key = f"{how}:{target}"
-            if key in seen:
-                continue
-            seen.add(key)
-            now = time.monotonic()
-            if now > deadline:
-                untried.append(key)
-                continue
-            # each candidate gets a share of the time: one slow bound must not hide the rest
-            share = min(deadline, now + max(PER_CANDIDATE_S, (deadline - now) / 4))
-            r = _relax_one(system, search, how, target, share)
-            if r is None:
-                untried.append(key)
-            else:
-                out.append(r)
+                ordered.append((0, "latency", fname))
+        elif c.kind == "constraints":  # the parameter sub-problem: its quantities
+            from metah_py.synth.expr import names_used
+
+            used = {n for x in prob.inner for n in names_used(x.left) | names_used(x.right)}
+            ordered += [(2, "constant", n) for n in sorted(used & set(prob.constants))]
+            for par in prob.parameters:
+                if par.name in used:
+                    ordered += [(2, "parameter-high", par.name), (2, "parameter-low", par.name)]
+            ordered += [(2, "constraint", x.name) for x in prob.inner]
+    # the likely repairs first: a flow's requirement, the periods of the processes the
+    # analysis refuted, then the model's quantities, then the rest
+    for _, how, target in sorted(ordered):
+        key = f"{how}:{target}"
+        if key in seen:
+            continue
+        seen.add(key)
+        now = time.monotonic()
+        if now > deadline:
+            untried.append(key)
+            continue
+        # each candidate gets a share of the time: one slow bound must not hide the rest
+        share = min(deadline, now + max(PER_CANDIDATE_S, (deadline - now) / 4))
+        r = _relax_one(system, search, how, target, share)
+        if r is None:
+            untried.append(key)
+        else:
+            out.append(r)
     return out, untried
+
+
+def _core_names(search: Any, tag: str) -> set[str]:
+    cut = next((c for c in search.cuts if c.tag == tag), None)
+    if cut is None or cut.core is None:
+        return set()
+    return set(cut.core.tasks) | ({cut.core.victim} if cut.core.victim else set())
 
 
 def _relax_one(system: System, search: Any, how: str, target: str, deadline: float

@@ -58,6 +58,8 @@ class Cut:
     text: str
     span: Span
     core: Core | None = None
+    box: dict[str, tuple[int, int]] | None = None
+    """For no-goods: the period intervals it covers."""
 
 
 @dataclass
@@ -199,7 +201,7 @@ class Oracle:
                 f"no parameter value beats the best one found when {shown}")
         span = prob.inner[0].span if prob.inner else prob.app.span
         return Cut(f"cut:{self.cut_count}", z3.Not(z3.And(conj)) if conj else z3.BoolVal(False),
-                   kind, text, span)
+                   kind, text, span, box=box)
 
     @staticmethod
     def _widen(ok: Callable[[int], bool], cur: int, limit: int, vals: list[int] | None,

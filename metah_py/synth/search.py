@@ -390,11 +390,17 @@ class _Search:
         var = inner.params[param]
         s = self.solver("plain")
         best: Any = None
+        # Guidance only (correctness comes from the cuts): once a bound cut shows that
+        # longer (shorter) values of a period cannot beat the best, ask Z3 for the
+        # shortest (longest) such period first.
+        prefer: dict[str, int] = {}
+        guided: Any = None
         while True:
             if self.expired():
                 return self._give_up_param(st, best, var)
-            s.set("timeout", self.remaining_ms())
-            r = s.check()
+            solver = guided if guided is not None else s
+            solver.set("timeout", self.remaining_ms())
+            r = solver.check()
             self.iterations += 1
             self.progress(st.objective.text)
             if r == z3.unsat:
@@ -408,12 +414,12 @@ class _Search:
                 return "optimal"
             if r != z3.sat:
                 return self._give_up_param(st, best, var)
-            model = s.model()
+            model = solver.model()
             chk = self.oracle.check(model)
             if chk.undecided:
                 return self._give_up_param(st, best, var)
             if not chk.ok:
-                self.learn(chk, s)
+                self.learn(chk, s, *([guided] if guided is not None else []))
                 continue
             periods = {p: model.eval(self.enc.T[p], model_completion=True).as_long()
                        for p in self.prob.members}
@@ -429,6 +435,22 @@ class _Search:
             cut = self.oracle.nogood(chk, periods, bound, "bound")
             self.cuts.append(cut)
             s.add(cut.expr)
+            if guided is not None:
+                guided.add(cut.expr)
+            changed = False
+            for p, (lo, hi) in (cut.box or {}).items():
+                dom = self.prob.period_domain(p)
+                if dom is None or p in prefer:
+                    continue
+                if hi >= dom.maximum and lo > dom.minimum:
+                    prefer[p], changed = -1, True
+                elif lo <= dom.minimum and hi < dom.maximum:
+                    prefer[p], changed = 1, True
+            if changed:
+                guided = self.solver("opt")
+                guided.minimize(z3.Sum([-z3.ToReal(self.enc.T[p]) if d > 0
+                                        else z3.ToReal(self.enc.T[p])
+                                        for p, d in prefer.items()]))
 
     def _give_up_param(self, st: Stage, best: Any, var: Any) -> str:
         if best is not None:
