@@ -51,12 +51,12 @@ _NONE = pickle.dumps(None)
 
 def enforcement_grace_ns(budget_ns: int) -> int:
     """How far past its budget a job runs before the budget is *enforced* (demotion,
-    restart): ``max(1 ms, 10 %)``. The overrun is recorded from the first nanosecond past
+    restart): ``max(2 ms, 25 %)``. The overrun is recorded from the first nanosecond past
     the budget; enforcement waits this long because the thread's CPU clock also counts
-    time the hypervisor or an interrupt took from it (measured here: up to ~1 ms under
+    time interrupts or the hypervisor took from it (seen here: over 1 ms under heavy
     load), and demoting an innocent job would make it miss. Other groups therefore see at
     most ``budget + grace`` of a job at its priority."""
-    return max(1_000_000, budget_ns // 10)
+    return max(2_000_000, budget_ns // 4)
 
 
 class _Abort(BaseException):

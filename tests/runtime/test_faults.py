@@ -200,7 +200,9 @@ def test_process_isolation_contains_an_overrunning_slow_group() -> None:
     res = run(app, options=RunOptions(duration_ns=600 * MS, isolation="process"))
     by = {p.name: p for p in res.stats.processes}
     assert by["vision"].overruns > 0  # the slow group's node runs 3x its budget ...
-    assert by["obstacle"].misses == 0  # ... and the fastest group never misses
+    missed = [(r.job, r.flags, r.seen_ns - r.release_ns, r.end_ns - r.release_ns, r.exec_ns)
+              for r in res.records if r.process == 0 and r.flags & Flag.MISSED]
+    assert by["obstacle"].misses == 0, missed  # ... and the fastest group never misses
 
 
 def test_one_interpreter_cannot_contain_it() -> None:
