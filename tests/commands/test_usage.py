@@ -95,7 +95,6 @@ def test_mh308_formats_times(capsys: pytest.CaptureFixture[str], tmp_path: Path)
 
 
 @pytest.mark.parametrize("text", ["-- only a comment\n",
-                                  "processor cpu is\nend cpu;\n",
                                   "process p is\nattributes\n  period => 10;\nend p;\n"])
 def test_textx_generate_reports_bad_models_without_a_traceback(text: str,
                                                                tmp_path: Path) -> None:

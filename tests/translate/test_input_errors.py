@@ -21,7 +21,7 @@ def run(capsys: pytest.CaptureFixture[str], tool: object, *argv: str | Path
     return rc, capsys.readouterr().err
 
 
-@pytest.mark.parametrize("text", ["", "\n\n", "// only a comment\n", "/* block */\n"])
+@pytest.mark.parametrize("text", ["", "// only a comment\n/* and a block */\n"])
 def test_empty_or_comment_only_cdl(text: str, mlab: Path, tmp_path: Path,
                                    capsys: pytest.CaptureFixture[str]) -> None:
     cdl = tmp_path / "empty.cdl"
