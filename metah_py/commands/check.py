@@ -23,6 +23,7 @@ def run(args: argparse.Namespace) -> int:
     n_warn = sum(1 for r in results for d in r.diagnostics if d.severity.value == "warning")
     if args.format == "json":
         doc = {
+            "schema": "metah-check/1",
             "files": [
                 {
                     "path": r.path,

@@ -406,7 +406,8 @@ def _network(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         return EXIT_MODEL
     _report(diags, err)
     if args.format == "json":
-        doc = json.dumps({"networks": [n.to_json() for n in nets]}, indent=2) + "\n"
+        doc = json.dumps({"schema": "mlab2mh-network/1",
+                          "networks": [n.to_json() for n in nets]}, indent=2) + "\n"
         if args.output is None:
             out.write(doc)
             return EXIT_OK

@@ -121,3 +121,18 @@ def test_gen_dot_network_options_with_a_model_are_refused(
                      "-o", tmp_path / "x")
     assert rc == 2 and "--default-period applies to --network NET only" in err
     assert not (tmp_path / "x").exists()
+
+
+def test_every_json_output_names_its_schema(capsys: pytest.CaptureFixture[str]) -> None:
+    from metah_py.translate.cli import main as mlab2mh
+
+    for argv, schema in ((["check", MODELS / "figure8.mh", "--format", "json"], "metah-check/1"),
+                         (["analyze", MODELS / "figure8.mh", "--format", "json"],
+                          "metah-analyze/1"),
+                         (["simulate", MODELS / "figure8.mh", "--format", "json"],
+                          "metah-simulate/1")):
+        _, out, _ = run(capsys, *argv)
+        assert json.loads(out)["schema"] == schema
+    cnl = ROOT / "tests" / "translate" / "data" / "goto_xy.cnl"
+    mlab2mh(["network", str(cnl)])
+    assert json.loads(capsys.readouterr().out)["schema"] == "mlab2mh-network/1"
