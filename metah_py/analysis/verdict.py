@@ -129,7 +129,10 @@ def pct(x: Fraction | None) -> str:
     while True:
         scale = 10 ** (digits + 2)
         units = (x * scale + Fraction(1, 2)).__floor__()
-        if x == 1 or units != scale or digits >= 9:
+        if x == 1 or units != scale:
+            break
+        if digits >= 9:  # round away from 100%: below stays below, above stays above
+            units = (x * scale).__floor__() if x < 1 else (x * scale).__ceil__()
             break
         digits += 1
     whole, frac = divmod(units, 10 ** digits)

@@ -165,3 +165,15 @@ def test_work_cap_is_said_with_the_way_out() -> None:
     assert "not computed" in out and "use --no-sensitivity" in out
     procs = report.applications[0].modes[0].processors[0].processes
     assert {x.sensitivity_status for x in procs} >= {"not_computed"}
+
+
+def test_percentages_never_round_onto_100() -> None:
+    from fractions import Fraction
+
+    from metah_py.analysis.verdict import pct
+
+    assert pct(Fraction(1)) == "100.0%" and pct(Fraction(4177, 5000)) == "83.5%"
+    assert pct(Fraction(11999999, 12000002)) == "99.99998%"
+    assert pct(Fraction(2501, 2500)) == "100.04%"
+    assert pct(1 - Fraction(1, 10**13)) == "99.999999999%"
+    assert pct(1 + Fraction(1, 10**13)) == "100.000000001%"
