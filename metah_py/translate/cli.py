@@ -358,8 +358,12 @@ def _coverage(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     files: list[Path] = []
     for p in args.inputs:
         if p.is_dir():
-            files += sorted(q for q in p.rglob("*") if q.suffix.lower() in (".cdl", ".cnl",
+            found = sorted(q for q in p.rglob("*") if q.suffix.lower() in (".cdl", ".cnl",
                                                                             ".json"))
+            if not found:
+                diags.error(Span(str(p), 1, 1), codes.TRANSLATE_INPUT_KIND.code,
+                            "no .cdl mission, .cnl or .json network in this folder")
+            files += found
         else:
             files.append(p)
     uses: list[tuple[str, bool]] = []

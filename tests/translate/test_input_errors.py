@@ -102,3 +102,10 @@ def test_library_markers_are_checked_before_anything_is_read(
     assert rc == 1
     assert "'default.gen' is missing" in err and "[ML104]" in err
     assert "not a MissionLab CDL library folder" in err
+
+
+def test_coverage_of_a_folder_without_networks_says_so(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "notes.txt").write_text("nothing here", encoding="utf-8")
+    rc, err = run(capsys, mlab2mh, "coverage", tmp_path)
+    assert rc == 1 and "no .cdl mission, .cnl or .json network" in err and "[ML405]" in err
