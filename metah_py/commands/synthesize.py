@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from metah_py import codes, exit_status
-from metah_py.commands.common import UsageError, load_model, positive_time
+from metah_py.commands.common import UsageError, distinct_outputs, load_model, positive_time
 from metah_py.lang.printer import format_system
 from metah_py.output import OutputError, write_outputs
 from metah_py.synth.problem import SynthesisError
@@ -98,6 +98,9 @@ def run(args: argparse.Namespace) -> int:
     timeout_ns = positive_time("synthesize", "--timeout", args.timeout)
     assert timeout_ns is not None
     weights = _weights(args.weight)
+    # writing the determined model over its source would lose the free choices
+    distinct_outputs("synthesize", {"-o": Path(args.output) if args.output else None},
+                     (args.file,))
     system = load_model(args.file, "synthesize", allow_free=True)
     if isinstance(system, int):
         return system

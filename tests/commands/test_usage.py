@@ -70,6 +70,8 @@ def test_simulate_outputs_must_differ(capsys: pytest.CaptureFixture[str],
     assert model.read_bytes() == (MODELS / "figure8.mh").read_bytes()
     rc, _, err = run(capsys, "report", model, "-o", model)
     assert rc == 2 and model.read_bytes() == (MODELS / "figure8.mh").read_bytes()
+    rc, _, err = run(capsys, "synthesize", model, "-o", model)  # would lose the choices
+    assert rc == 2 and model.read_bytes() == (MODELS / "figure8.mh").read_bytes()
 
 
 def test_gen_dot_says_what_is_missing(capsys: pytest.CaptureFixture[str],
