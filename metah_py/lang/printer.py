@@ -445,7 +445,7 @@ def _blanks(items: list[Item], layout: Layout, after: Pos = (0, 0)) -> None:
             continue
         anchor, end = _extent(it, layout)
         start = layout.outer_start(anchor, after)
-        if start < anchor and i and items[i - 1].keyword:
+        if i and items[i - 1].keyword and start < anchor:
             # the blank line before `connections` belongs to the keyword line
             items[i - 1].blank = layout.blank_before(start)
             it.blank = layout.blank_before(anchor)
