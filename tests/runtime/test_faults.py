@@ -127,6 +127,7 @@ def test_devices_are_proxied_and_timestamped(isolation: str, tmp_path: Path,
                                              monkeypatch: pytest.MonkeyPatch) -> None:
     node_module(tmp_path, monkeypatch, "dnodes", (
         "def _use(ctx):\n"
+        "    assert ctx.config['gain'] == (2 if ctx.process == 'fast' else 3)\n"
         "    got = ctx.device('rec').hit(ctx.job)\n"
         "    assert got == 2 * ctx.job, got\n"
         "    ctx.device('rec')  # cached proxy\n"
@@ -139,6 +140,7 @@ def test_devices_are_proxied_and_timestamped(isolation: str, tmp_path: Path,
         "IMPLEMENTATIONS = {'fast.use': _use, 'slow.use': _use}\n"))
     rec = Recorder()
     res = run(spec_of(DEVICES), devices={"rec": rec},
+              node_config={"fast.use": {"gain": 2}, "slow.use": {"gain": 3}},
               options=RunOptions(duration_ns=120 * MS, isolation=isolation, impl="dnodes"))
     assert not res.notices, res.notices
     assert {p for p, _, _ in rec.calls} == {"fast", "slow"}

@@ -176,3 +176,66 @@ def test_run_usage_and_input_errors(capsys: pytest.CaptureFixture[str],
     bad = tmp_path / "bad.mh"
     bad.write_text("process p is attributes period => 1; end p;")
     assert main(["run", str(bad), "--duration", "1s", "--synthetic"]) == 1
+
+
+def test_analyze_isolation_none_cli(capsys: pytest.CaptureFixture[str]) -> None:
+    """metah analyze --isolation none: the limited-preemptive verdict (Figure 8: A, not B,
+    can miss: blocked 3.25 ms by B's one node)."""
+    rc = main(["analyze", str(MODELS / "figure8.mh"), "--isolation", "none", "--format",
+               "json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc == 3
+    cpu = doc["applications"][0]["modes"][0]["processors"][0]
+    assert cpu["preemption"] == "nodes" and not cpu["feasible"]
+    procs = {p["name"]: p for p in cpu["processes"]}
+    assert procs["A"]["blocking_ns"] == 3_250_000 and not procs["A"]["schedulable"]
+    assert procs["B"]["schedulable"]
+    lim = {p["process"]: p for p in cpu["limited_preemption"]["processes"]}
+    assert lim["A"]["blocker"] == "B" and lim["A"]["response_time_ns"] == 5_250_000
+    rc = main(["analyze", str(MODELS / "figure8.mh"), "--isolation", "none"])
+    out = capsys.readouterr().out
+    assert "blocked 3.25 ms by a node of B" in out and "Preemption between nodes only" in out
+
+
+CPUS3 = """
+processor a is end a;
+processor b is end b;
+processor c is end c;
+process p is attributes period => 10 ms; execution_time => 1 ms; end p;
+process q is attributes period => 10 ms; execution_time => 1 ms; end q;
+process r is attributes period => 10 ms; execution_time => 1 ms; end r;
+application x is processes p, q, r; on a (p); on b (q); on c (r); end x;
+"""
+
+
+def test_processors_need_cores(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    model = tmp_path / "three.mh"
+    model.write_text(CPUS3)
+    n = len(os.sched_getaffinity(0))
+    if n < 3:
+        assert main(["run", str(model), "--synthetic", "--duration", "50ms"]) == 2
+        assert "[MH562]" in capsys.readouterr().err
+    rc = main(["run", str(model), "--synthetic", "--duration", "50ms", "--share-cores",
+               "--format", "json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc in (0, 5) and {c["processor"] for c in doc["cores"]} == {"a", "b", "c"}
+    assert main(["run", str(model), "--synthetic", "--duration", "50ms", "--isolation",
+                 "none"]) == 2
+    assert "[MH563]" in capsys.readouterr().err
+
+
+def test_figure8_edf_meets_every_deadline_with_process_isolation(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """EDF by the ranker (FIFO priorities re-ranked by absolute deadline at every
+    release): the Figure 8 pair that misses under RM meets every deadline. A timing
+    claim: asserted where SCHED_FIFO is permitted and the machine is not overloaded."""
+    from tests.runtime.helpers import need_realtime
+
+    need_realtime()
+    if os.getloadavg()[0] > 2 * (os.cpu_count() or 1):
+        pytest.skip("machine overloaded: a timing claim would not be meaningful now")
+    rc = main(["run", str(MODELS / "figure8_edf.mh"), "--synthetic", "--duration", "700ms",
+               "--format", "json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["isolation"] == "process" and rc in (0, 5)
+    assert all(p["misses"] == 0 for p in doc["processes"]), doc["processes"]

@@ -164,3 +164,34 @@ def test_initial_mode_option() -> None:
     res = virtual(app, 80 * MS, mode="track")
     assert res.mode == "track"
     assert {r.process for r in res.records} == {0, 1}
+
+
+def test_mode_switch_across_processes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Process isolation: the requesting group writes the switch to the shared mode log
+    (at 40 ms, the same rule); every group switches there."""
+    node_module(tmp_path, monkeypatch, "pmnodes", (
+        "def fast_sense(ctx):\n"
+        "    if ctx.job == 3 and ctx.mode == 'explore':\n"
+        "        ctx.request_mode('track')\n"
+        "def fast_track(ctx):\n    pass\n"
+        "def fast_report(ctx):\n    pass\n"
+        "def slow(ctx):\n    pass\n"))
+    app = spec_of(MODES)
+    res = run(app, options=RunOptions(duration_ns=200 * MS, isolation="process",
+                                      impl="pmnodes"))
+    assert res.mode_changes == ((40 * MS, "track"),)
+    fast, slow = app.index("fast"), app.index("slow")
+    for r in res.records:
+        if r.process == fast and r.start_ns >= 0:
+            assert r.mode == (0 if r.release_ns < 40 * MS else 1)
+    assert [r.job for r in res.records if r.process == slow] == [1, 2, 3, 4]
+
+
+def test_host_requests_a_mode() -> None:
+    """The host asks through the run handle (on_start, or current_run() from a device)."""
+    app = spec_of(MODES)
+    res = run(app, options=RunOptions(
+        duration_ns=100 * MS, isolation="none", clock="virtual", synthetic="worst",
+        on_start=lambda h: h.request_mode("track")))
+    assert res.mode_changes == ((0, "track"),)
+    assert {r.mode for r in res.records} == {1}
