@@ -153,3 +153,44 @@ def test_across_processes_in_real_time() -> None:
         checked += 1
     assert checked >= 30
     assert not any(f.kind == "semantics" for f in res.stats.findings)
+
+
+def test_a_late_producer_makes_a_stale_read_never_a_silent_old_one() -> None:
+    """P (10 ms, deadline 3 ms) overruns to 6 ms; C (5 ms, offset 4 ms, higher priority)
+    preempts it at 4 ms + 10 k, when P's job k should be visible (since 3 ms) but is not
+    published yet: the read is flagged stale (the previous value is given, marked), and
+    the report says so; every read that is not flagged is exact."""
+    ms = 1_000_000
+    text = """
+type T;
+processor cpu is end cpu;
+process P is
+  o : out data T;
+attributes
+  period => 10 ms; deadline => 3 ms;
+  nodes => (work => 2 ms { implementation => "metah_py.runtime.synthetic:overrun"; });
+end P;
+process C is
+  i : in data T;
+attributes
+  period => 5 ms; offset => 4 ms;
+  nodes => (use => 100 us { implementation => "metah_py.runtime.synthetic:burn"; });
+end C;
+application a is processes P, C; connections P.o -> C.i; on cpu; end a;
+"""
+    app = spec_of(text)
+    res = run(app, options=RunOptions(duration_ns=100 * ms, isolation="process"))
+    c = app.index("C")
+    reads = [r for r in res.records if r.process == c and r.start_ns >= 0]
+    stale = [r for r in reads if r.stale & 1]
+    assert stale and all(r.flags & Flag.STALE for r in stale)
+    # at 4 ms + 10 k at least (P, demoted once past its budget, may finish later still)
+    assert any((r.release_ns - 4 * ms) % (10 * ms) == 0 for r in stale)
+    for r in reads:
+        if not r.stale & 1:
+            want = let_expected(r.release_ns, 10 * ms, 0, 3 * ms)
+            assert r.inputs[0] == (-1 if want is None else want)
+        else:  # the newest older value, never a value the analysis does not allow
+            want = let_expected(r.release_ns, 10 * ms, 0, 3 * ms)
+            assert want is not None and r.inputs[0] < want
+    assert any(f.kind == "stale" for f in res.stats.findings)
