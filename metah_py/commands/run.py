@@ -4,7 +4,7 @@ compare what was measured with what the analysis predicted.
 ::
 
     metah run MODEL.mh [--app A] [--mode M] --duration T [--impl MODULE]
-              [--synthetic [worst|random]] [--seed N] [--isolation process|none]
+              [--synthetic [--draw worst|random] [--seed N]] [--isolation process|none]
               [--trace FILE] [--format text|json] [--spin T] [--wait sleep|select|epoll]
               [--clock real|virtual] [--share-cores] [--no-realtime]
 
@@ -48,10 +48,12 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--impl", metavar="MODULE",
                    help="module with the node functions the model does not name "
                    "(IMPLEMENTATIONS table, or functions <process>_<node>)")
-    p.add_argument("--synthetic", nargs="?", const="worst", choices=("worst", "random"),
-                   help="no user code: every node busy-waits its declared execution time "
-                   "(worst case, or a seeded draw in best .. worst)")
-    p.add_argument("--seed", type=int, default=0, help="seed of --synthetic random")
+    p.add_argument("--synthetic", action="store_true",
+                   help="no user code: every node busy-waits its declared execution time")
+    p.add_argument("--draw", choices=("worst", "random"), default="worst",
+                   help="with --synthetic: the worst case (default) or a seeded draw in "
+                   "best .. worst")
+    p.add_argument("--seed", type=int, default=0, help="seed of --draw random")
     p.add_argument("--isolation", choices=("process", "none"),
                    help="process: one OS process per rate group, SCHED_FIFO, fully "
                    "preemptive (default with several rate groups); none: one interpreter, "
@@ -138,7 +140,8 @@ def execute(app: Any, args: argparse.Namespace) -> int:
     progress = _Progress() if (sys.stderr.isatty() and duration >= PROGRESS_MIN_NS
                                and args.format == "text") else None
     opts = RunOptions(duration_ns=duration, mode=args.mode, isolation=args.isolation,
-                      synthetic=args.synthetic, seed=args.seed, impl=args.impl,
+                      synthetic=args.draw if args.synthetic else None, seed=args.seed,
+                      impl=args.impl,
                       clock=args.clock, spin_ns=_spin(args.spin), wait=args.wait,
                       realtime=not args.no_realtime, share_cores=args.share_cores,
                       progress=progress, trace=args.trace is not None)

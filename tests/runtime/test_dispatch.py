@@ -118,3 +118,20 @@ application x is processes hi, lo; on cpu; end x;
     assert (lo, 0, 1, 4_000_000, 7_000_000) in slices
     hi_first = next(r for r in res.records if r.process == hi and r.job == 0)
     assert hi_first.seen_ns == 3_000_000 and not hi_first.flags & Flag.MISSED
+
+
+def test_seeded_draws_are_deterministic() -> None:
+    text = """
+processor cpu is end cpu;
+process p is attributes period => 10 ms; nodes => (a => 1 ms .. 3 ms, b => 2 ms); end p;
+application x is processes p; on cpu; end x;
+"""
+    app = spec_of(text)
+
+    def execs(seed: int) -> list[int]:
+        res = virtual(app, 200_000_000, synthetic="random", seed=seed)
+        return [r.nodes_ns[0] for r in res.records]
+
+    a, b = execs(1), execs(1)
+    assert a == b and len(set(a)) > 5 and all(1_000_000 <= x <= 3_000_000 for x in a)
+    assert execs(2) != a
