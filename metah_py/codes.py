@@ -87,6 +87,7 @@ IMMEDIATE_RATES = _c("MH418", "immediate connection between different processors
 IMMEDIATE_PRECEDENCE = _c("MH419", "immediate connection against the processor's priorities")
 EMPTY_MODE = _c("MH420", "mode lists nothing, so every process is active in it")
 QUEUE_ON_OUT_PORT = _c("MH421", "queue_size on an out port is ignored")
+DUPLICATE_CONNECTION = _c("MH422", "connection given twice")
 
 # --- MH5xx: analysis and usage ----------------------------------------------------------
 USAGE = _c("MH501", "command-line usage error")

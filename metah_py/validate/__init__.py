@@ -184,8 +184,16 @@ def _application(
 def _connections(app: Application, member, diags: Diagnostics,  # type: ignore[no-untyped-def]
                  exclusive: frozenset[tuple[str, str]] = frozenset()) -> None:
     writers: dict[tuple[str, str], Connection] = {}
+    seen: dict[tuple[str, str, str, str], Connection] = {}
     graph: nx.DiGraph = nx.DiGraph()
     for c in app.connections:
+        ends = (c.src_process, c.src_port, c.dst_process, c.dst_port)
+        if ends in seen:
+            # an event would be delivered twice; a data port would have "two writers"
+            diags.error(c.span, codes.DUPLICATE_CONNECTION.code,
+                        f"connection {c.label} is given twice (first at {seen[ends].span})")
+            continue
+        seen[ends] = c
         src = member(c.src_process, c.span, "a connection")
         dst = member(c.dst_process, c.span, "a connection")
         sp = src.port(c.src_port) if src else None
