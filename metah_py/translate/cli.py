@@ -358,8 +358,12 @@ def _coverage(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     files: list[Path] = []
     for p in args.inputs:
         if p.is_dir():
-            files += sorted(q for q in p.rglob("*") if q.suffix.lower() in (".cdl", ".cnl",
+            found = sorted(q for q in p.rglob("*") if q.suffix.lower() in (".cdl", ".cnl",
                                                                             ".json"))
+            if not found:
+                diags.error(Span(str(p), 1, 1), codes.TRANSLATE_INPUT_KIND.code,
+                            "no .cdl mission, .cnl or .json network in this folder")
+            files += found
         else:
             files.append(p)
     uses: list[tuple[str, bool]] = []
@@ -406,7 +410,8 @@ def _network(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         return EXIT_MODEL
     _report(diags, err)
     if args.format == "json":
-        doc = json.dumps({"networks": [n.to_json() for n in nets]}, indent=2) + "\n"
+        doc = json.dumps({"schema": "mlab2mh-network/1",
+                          "networks": [n.to_json() for n in nets]}, indent=2) + "\n"
         if args.output is None:
             out.write(doc)
             return EXIT_OK

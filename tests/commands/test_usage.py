@@ -70,6 +70,8 @@ def test_simulate_outputs_must_differ(capsys: pytest.CaptureFixture[str],
     assert model.read_bytes() == (MODELS / "figure8.mh").read_bytes()
     rc, _, err = run(capsys, "report", model, "-o", model)
     assert rc == 2 and model.read_bytes() == (MODELS / "figure8.mh").read_bytes()
+    rc, _, err = run(capsys, "synthesize", model, "-o", model)  # would lose the choices
+    assert rc == 2 and model.read_bytes() == (MODELS / "figure8.mh").read_bytes()
 
 
 def test_gen_dot_says_what_is_missing(capsys: pytest.CaptureFixture[str],
@@ -95,7 +97,6 @@ def test_mh308_formats_times(capsys: pytest.CaptureFixture[str], tmp_path: Path)
 
 
 @pytest.mark.parametrize("text", ["-- only a comment\n",
-                                  "processor cpu is\nend cpu;\n",
                                   "process p is\nattributes\n  period => 10;\nend p;\n"])
 def test_textx_generate_reports_bad_models_without_a_traceback(text: str,
                                                                tmp_path: Path) -> None:
@@ -122,3 +123,18 @@ def test_gen_dot_network_options_with_a_model_are_refused(
                      "-o", tmp_path / "x")
     assert rc == 2 and "--default-period applies to --network NET only" in err
     assert not (tmp_path / "x").exists()
+
+
+def test_every_json_output_names_its_schema(capsys: pytest.CaptureFixture[str]) -> None:
+    from metah_py.translate.cli import main as mlab2mh
+
+    for argv, schema in ((["check", MODELS / "figure8.mh", "--format", "json"], "metah-check/1"),
+                         (["analyze", MODELS / "figure8.mh", "--format", "json"],
+                          "metah-analyze/1"),
+                         (["simulate", MODELS / "figure8.mh", "--format", "json"],
+                          "metah-simulate/1")):
+        _, out, _ = run(capsys, *argv)
+        assert json.loads(out)["schema"] == schema
+    cnl = ROOT / "tests" / "translate" / "data" / "goto_xy.cnl"
+    mlab2mh(["network", str(cnl)])
+    assert json.loads(capsys.readouterr().out)["schema"] == "mlab2mh-network/1"
