@@ -140,6 +140,8 @@ def render_verdict(report: SystemReport) -> list[str]:
 def _table(p: ProcessorReport) -> list[str]:
     head = ["process", "period", "deadline", "exec", "effective", "prio", "response", "slack",
             "max exec", "ok"]
+    if p.preemption == "nodes":
+        head[8] = "blocking"
     rows = [head]
     for x in p.processes:
         rows.append([
@@ -148,7 +150,7 @@ def _table(p: ProcessorReport) -> list[str]:
             "-" if x.priority is None else str(x.priority),
             response_cell(x),
             slack_cell(x),
-            max_exec_cell(x),
+            _t(x.blocking_ns) if p.preemption == "nodes" else max_exec_cell(x),
             "yes" if x.schedulable else "MISS",
         ])
     widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
@@ -286,6 +288,11 @@ def render_processor(p: ProcessorReport) -> list[str]:
         f"  Total utilization = {pct(p.utilization.utilization)}",
         f"  Breakdown utilization = {breakdown_cell(p)}",
         f"  {verdict_sentence(p)}",
+    ]
+    if p.preemption == "nodes":
+        lines.append("  Preemption between nodes only (one interpreter, metah run "
+                     "--isolation none): blocking by lower-priority nodes is charged")
+    lines += [
         "",
     ]
     lines += _table(p)
@@ -296,7 +303,7 @@ def render_processor(p: ProcessorReport) -> list[str]:
         lines.append(f"  Scaling factor = {float(p.breakdown.scaling_factor):.6f} "
                      f"({p.breakdown.scaling_factor})")
     lines += _bounds(p)
-    if not p.feasible:
+    if not p.feasible and p.limited is None:
         lines += _explanation(p.explanation, p)
     lines += _connections(p.connections)
     lines += _flows(p.flows)
