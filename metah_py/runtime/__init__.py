@@ -3,7 +3,8 @@
 Public API (``docs/runtime.md``): :class:`NodeContext` (what node functions get),
 :func:`run` with :class:`RunOptions` -> :class:`RunResult`, :func:`load_application`
 (model -> generated runtime, in memory), :func:`current_call` (for device
-implementations), :func:`current_run` (the run in progress, host side).
+implementations), :func:`current_run` (the run in progress, host side), :func:`measure_overhead` (a
+per-job ``dispatch_overhead`` measured on this machine).
 """
 
 from metah_py.runtime.api import (
@@ -13,6 +14,7 @@ from metah_py.runtime.api import (
     RunOptions,
     RunResult,
     current_run,
+    measure_overhead,
     run,
 )
 from metah_py.runtime.context import NodeContext
@@ -33,5 +35,6 @@ __all__ = [
     "current_call",
     "current_run",
     "load_application",
+    "measure_overhead",
     "run",
 ]

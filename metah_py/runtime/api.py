@@ -38,7 +38,7 @@ from metah_py.runtime.records import Flag, JobRecord
 from metah_py.runtime.spec import ApplicationSpec
 
 __all__ = ["DEFAULT_SPIN_NS", "Progress", "RunError", "RunHandle", "RunOptions", "RunResult",
-           "current_run", "run"]
+           "current_run", "measure_overhead", "run"]
 
 DEFAULT_SPIN_NS = 0
 """Final busy-wait before each release (see ``bench/bench_runtime.py``)."""
@@ -335,3 +335,44 @@ def describe_load() -> str:
         return f"load average {parts[0]} {parts[1]} {parts[2]}"
     except OSError:
         return "load average unknown"
+
+
+_PROBE = """type T;
+processor cpu is end cpu;
+process fast is o : out data T; attributes period => 2 ms; execution_time => 50 us; end fast;
+process mid is i : in data T; o : out data T; e : out event data T;
+attributes period => 10 ms; execution_time => 200 us; end mid;
+process slow is i : in data T; j : in data T; e : in event data T;
+attributes period => 40 ms; execution_time => 500 us; end slow;
+application probe is processes fast, mid, slow;
+  connections fast.o -> mid.i; fast.o -> slow.i; mid.o -> slow.j; mid.e -> slow.e;
+  on cpu; end probe;
+"""
+
+
+def measure_overhead(duration_ns: int = 1_000_000_000, isolation: str = "process") -> int:
+    """A measured per-job charge for a model's ``dispatch_overhead`` on this machine (ns):
+    the runtime's largest CPU work per job outside the nodes (inputs resolved by stamp,
+    outputs published, records) plus the p99 release lateness of the top-priority group
+    (its maximum is dominated by rare spikes of a shared machine), from a synthetic run of
+    a small three-rate model (``duration_ns``), rounded up to 10 us. ``metah calibrate``
+    puts it in the timing profile. Takes about ``duration_ns`` plus a second."""
+    from metah_py.diagnostics import Diagnostics
+    from metah_py.lang import load_text
+    from metah_py.runtime.build import build_application
+    from metah_py.validate import validate
+
+    diags = Diagnostics()
+    system = load_text(_PROBE, "<overhead probe>", diags)
+    assert system is not None and not diags.has_errors
+    assert not [d for d in validate(system) if d.severity.value == "error"]
+    app = build_application(system)
+    res = run(app, options=RunOptions(duration_ns=duration_ns, isolation=isolation,
+                                      synthetic="worst"))
+    done = [r for r in res.records if r.end_ns >= 0]
+    from metah_py.runtime.monitor import quantile
+
+    ovh = max((r.overhead_ns for r in done), default=0)
+    top = app.index("fast")
+    late = quantile(sorted(r.lateness_ns for r in done if r.process == top), 99) or 0
+    return -(-(ovh + late) // 10_000) * 10_000

@@ -212,3 +212,10 @@ def test_one_interpreter_cannot_contain_it() -> None:
     res = run(app, options=RunOptions(duration_ns=600 * MS, isolation="none"))
     by = {p.name: p for p in res.stats.processes}
     assert by["obstacle"].misses > 0  # blocked behind a node that cannot be preempted
+
+
+def test_measure_overhead_for_calibration() -> None:
+    from metah_py.runtime import measure_overhead
+
+    ns = measure_overhead(200 * MS)
+    assert isinstance(ns, int) and ns > 0 and ns % 10_000 == 0
