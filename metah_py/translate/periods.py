@@ -82,7 +82,10 @@ def derive_periods(
     if missing:
         if default_period_ns is None:
             procs = sorted({n.proc for n in missing})
-            listing = ", ".join(f"{n.name} ({n.proc})" for n in missing)
+            shown = 10  # a big mission has hundreds: name the procedures, a few nodes
+            listing = ", ".join(f"{n.name} ({n.proc})" for n in missing[:shown])
+            if len(missing) > shown:
+                listing += f" and {len(missing) - shown} more"
             diags.error(
                 located(missing[0].span, net.origin),
                 codes.PERIOD_MISSING.code,

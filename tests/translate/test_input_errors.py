@@ -109,3 +109,20 @@ def test_coverage_of_a_folder_without_networks_says_so(
     (tmp_path / "notes.txt").write_text("nothing here", encoding="utf-8")
     rc, err = run(capsys, mlab2mh, "coverage", tmp_path)
     assert rc == 1 and "no .cdl mission, .cnl or .json network" in err and "[ML405]" in err
+
+
+def test_missing_periods_of_a_big_network_stay_readable() -> None:
+    from metah_py.diagnostics import Diagnostics
+    from metah_py.translate.network import Link, NetNode, Network, Source
+    from metah_py.translate.periods import derive_periods
+    from metah_py.translate.profile import Profile
+
+    nodes = tuple(NetNode(f"s{i}", "GET_LOCATION" if i % 2 else "DETECT") for i in range(40))
+    net = Network("big", (*nodes, NetNode("sink", "SINK")),
+                  tuple(Link("sink", f"in{i}", Source(node=f"s{i}")) for i in range(40)))
+    diags = Diagnostics()
+    assert derive_periods(net, Profile(), None, diags) is None
+    (err,) = diags.errors
+    assert "40 node(s) with no inputs have no period" in err.message
+    assert "and 30 more" in err.message and "s39" not in err.message
+    assert "DETECT, GET_LOCATION" in err.message  # every procedure still named
