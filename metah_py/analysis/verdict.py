@@ -146,10 +146,39 @@ _POLICY = {
 }
 
 
+def limited_reason(p: ProcessorReport) -> str:
+    """Why a processor is infeasible when preemption happens between nodes only
+    (``metah analyze --isolation none``; :mod:`metah_py.analysis.limited`)."""
+    from metah_py.analysis.limited import LimitedEdfResult, LimitedFpResult
+
+    lim = p.limited
+    if isinstance(lim, LimitedEdfResult):
+        v = lim.violation
+        if not lim.preemptive.feasible:
+            return "infeasible even with full preemption (processor demand test)"
+        if v is None:
+            return "the limited-preemption demand test did not complete (treated as infeasible)"
+        return (f"at t = {_t(v.t_ns)} the jobs due need {_t(v.demand_ns)} and a node of "
+                f"{v.blocker} that started just before can hold the processor "
+                f"{_t(v.blocking_ns)}: {_t(v.demand_ns + v.blocking_ns - v.t_ns)} too much")
+    assert isinstance(lim, LimitedFpResult)
+    parts = []
+    for r in sorted((r for r in lim.responses if not r.schedulable), key=lambda r: r.rank):
+        if r.response_ns is None:
+            parts.append(f"{r.task}: active period unbounded")
+            continue
+        by = f", blocked {_t(r.blocking_ns)} by a node of {r.blocker}" if r.blocker else ""
+        parts.append(f"{r.task} can respond in {_t(r.response_ns)} > deadline "
+                     f"{_t(r.deadline_ns)} (job {r.critical_job} of its active period{by})")
+    return "; ".join(parts) or "some process can miss its deadline"
+
+
 def infeasibility_reason(p: ProcessorReport) -> str:
     """Why an infeasible processor is infeasible, in one clause (empty when feasible)."""
     if p.feasible:
         return ""
+    if p.limited is not None:
+        return limited_reason(p)
     e = p.explanation
     u_frac = e.utilization.utilization
     u = pct(u_frac)

@@ -66,6 +66,7 @@ from metah_py.model import (
     ExecTime,
     Flow,
     Mode,
+    Node,
     Port,
     PortKind,
     Process,
@@ -262,7 +263,8 @@ def _process_attrs(p: Process) -> list[Item]:
     if p.execution_time is not None:
         attrs.append(_attr("execution_time", _exec(p.execution_time), at))
     if p.nodes is not None:
-        nodes = [_leaf(f"{n.name} => {_exec(n.time)}", n.span) for n in p.nodes]
+        nodes = [_leaf(f"{n.name} => {_exec(n.time)}{_node_props(n)}", n.span)
+                 for n in p.nodes]
         flat = _wrap("nodes => (", [n.text for n in nodes], 1, ");", hang=" " * 10)
         attrs.append(_block("nodes => (", ");", [at.get("nodes")], nodes, flat=flat, sep=","))
     if p.priority_free:
@@ -271,7 +273,19 @@ def _process_attrs(p: Process) -> list[Item]:
         attrs.append(_attr("priority", str(p.priority), at))
     if p.criticality is not None:
         attrs.append(_attr("criticality", str(p.criticality), at))
+    if p.implementation is not None:
+        attrs.append(_attr("implementation", f'"{p.implementation}"', at))
+    if p.on_overrun is not None:
+        attrs.append(_attr("on_overrun", p.on_overrun.value, at))
+    if p.on_miss is not None:
+        attrs.append(_attr("on_miss", p.on_miss.value, at))
     return attrs
+
+
+def _node_props(n: Node) -> str:
+    if n.implementation is None:
+        return ""
+    return f' {{ implementation => "{n.implementation}"; }}'
 
 
 def _process(p: Process) -> Item:

@@ -122,6 +122,10 @@ def _process(p: Process, types: set[str], diags: Diagnostics) -> None:
     elif not has_exec and not has_nodes:
         diags.error(p.span, codes.MISSING_EXEC.code,
                     f"process '{p.name}' has neither execution_time nor nodes")
+    if p.implementation is not None and p.nodes is not None:
+        diags.error(at.get("implementation", p.span), codes.IMPLEMENTATION_WITH_NODES.code,
+                    f"process '{p.name}' has nodes: give each node its implementation "
+                    f"('name => time {{ implementation => \"pkg.mod:fn\"; }}')")
     t = p.declared_time()
     if t is not None and t.worst == 0:
         where = at.get("execution_time") or at.get("nodes") or p.span
