@@ -459,9 +459,13 @@ def _blanks(items: list[Item], layout: Layout, after: Pos = (0, 0)) -> None:
             continue
         anchor, end = _extent(it, layout)
         start = layout.outer_start(anchor, after)
-        if i and items[i - 1].keyword and start < anchor:
+        keyword = items[i - 1] if i and items[i - 1].keyword else None
+        if keyword is not None and start == anchor:  # `attributes`: no construct of its own
+            at = layout.find_word(keyword.text, after, anchor)
+            start = at if at is not None else start
+        if keyword is not None and start < anchor:
             # the blank line before `connections` belongs to the keyword line
-            items[i - 1].blank = layout.blank_before(start)
+            keyword.blank = layout.blank_before(start)
             it.blank = layout.blank_before(anchor)
         else:
             # a blank line right above the item counts too when its enclosing construct

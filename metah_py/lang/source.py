@@ -58,6 +58,18 @@ class Layout:
     def end_of(self, start: Pos) -> Pos:
         return self.extents.get(start, start)
 
+    def find_word(self, word: str, after: Pos, before: Pos) -> Pos | None:
+        """The last ``word`` (a keyword, outside comments) strictly between two positions."""
+        pattern = re.compile(rf"\b{re.escape(word)}\b")
+        for line in range(min(before[0], len(self.lines)), max(after[0], 1) - 1, -1):
+            text = self.lines[line - 1]
+            cut = next((c.col - 1 for c in self.comments if c.line == line), len(text))
+            for m in reversed(list(pattern.finditer(text, 0, cut))):
+                pos = (line, m.start() + 1)
+                if after < pos < before:
+                    return pos
+        return None
+
     def outer_start(self, anchor: Pos, after: Pos) -> Pos:
         """Where the construct at ``anchor`` really starts: the first start, later than
         ``after``, of a parsed construct that encloses ``anchor`` (``processes a, b;`` is

@@ -254,3 +254,10 @@ def test_comment_only_and_empty_files() -> None:
     assert fmt("") == ""
     assert fmt("-- only\n\n  -- two   \n") == "-- only\n\n-- two\n"
     assert fmt("type T; -- a\n-- end of file\n") == "type T;  -- a\n-- end of file\n"
+
+
+def test_blank_lines_before_keywords_stay() -> None:
+    src = ("type T;\n\nprocess p is\n  a : in data T;\n\nattributes\n  period => 10 ms;\n"
+           "  execution_time => 1 ms;\nend p;\n\napplication x is\n  processes p;\n\n"
+           "  connections\n    p.a -> p.a;\nend x;\n")
+    assert fmt(src) == src
