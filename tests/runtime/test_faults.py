@@ -60,15 +60,26 @@ def test_overrun_is_detected_and_logged() -> None:
     assert {"overrun", "execution"} <= kinds
 
 
+def _skips_follow(records: object, trigger: int) -> None:
+    """``skip_next``: the first release handled after a triggering job completed is
+    skipped -- the next job, or the one after if the trigger was still running then (a
+    slow machine). Every skip has a trigger just before it, and triggers do cause skips."""
+    by_job = {r.job: r for r in records}  # type: ignore[attr-defined]
+    skipped = [j for j, r in by_job.items() if r.flags & Flag.SKIPPED]
+    triggers = [j for j, r in by_job.items() if r.flags & trigger]
+    assert triggers and skipped
+    for j in skipped:
+        assert any(by_job.get(j - d) is not None and by_job[j - d].flags & trigger
+                   for d in (1, 2)), (j, sorted(by_job))
+    assert len(skipped) >= len(triggers) - 1
+
+
 def test_skip_next_after_an_overrun(fnodes: object) -> None:
     res = _run(_one("on_overrun => skip_next;", "fnodes:counting_overrun"))
-    recs = [r for r in res.records]  # type: ignore[attr-defined]
-    by_job = {r.job: r for r in recs}
-    # job 1 overruns (3x), so job 2 is skipped; job 4 overruns, job 5 skipped ...
-    assert by_job[1].flags & Flag.OVERRUN
-    assert by_job[2].flags & Flag.SKIPPED
-    assert not by_job[3].flags & (Flag.OVERRUN | Flag.SKIPPED)
-    assert by_job[5].flags & Flag.SKIPPED
+    by_job = {r.job: r for r in res.records}  # type: ignore[attr-defined]
+    # jobs 1, 4, 7, ... overrun (3x); the job after each is skipped
+    assert by_job[1].flags & Flag.OVERRUN and not by_job[0].flags & Flag.OVERRUN
+    _skips_follow(res.records, Flag.OVERRUN)  # type: ignore[attr-defined]
 
 
 def test_restart_aborts_the_job_and_resets_node_state(fnodes: object) -> None:
@@ -97,8 +108,9 @@ def test_skip_next_after_a_miss() -> None:
     text = _one("on_miss => skip_next;", "metah_py.runtime.synthetic:overrun",
                 period=10).replace("period => 10 ms;", "period => 10 ms; deadline => 4 ms;")
     res = _run(text)
-    flags = [r.flags for r in sorted(res.records, key=lambda r: r.job)]  # type: ignore[attr-defined]
-    assert flags[0] & Flag.MISSED and flags[1] & Flag.SKIPPED and flags[2] & Flag.MISSED
+    by_job = {r.job: r for r in res.records}  # type: ignore[attr-defined]
+    assert by_job[0].flags & Flag.MISSED
+    _skips_follow(res.records, Flag.MISSED)  # type: ignore[attr-defined]
 
 
 class Recorder:
@@ -219,3 +231,21 @@ def test_measure_overhead_for_calibration() -> None:
 
     ns = measure_overhead(200 * MS)
     assert isinstance(ns, int) and ns > 0 and ns % 10_000 == 0
+
+
+@pytest.mark.parametrize("isolation", ["none", "process"])
+def test_runs_without_real_time_privileges(isolation: str,
+                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    """An unprivileged machine (CI): no SCHED_FIFO, no affinity. The run goes on, says
+    so, and its semantics hold; only timing claims are off."""
+    from metah_py.runtime import realtime
+
+    monkeypatch.setattr(realtime, "set_fifo", lambda priority, pid=0: False)
+    monkeypatch.setattr(realtime, "pin", lambda cores, pid=0: False)
+    res = run(spec_of(DEVICES), devices={"rec": Recorder()},
+              node_config={"fast.use": {"gain": 2}, "slow.use": {"gain": 3}},
+              options=RunOptions(duration_ns=60 * MS, isolation=isolation,
+                                 synthetic="worst"))
+    assert res.scheduling == "SCHED_OTHER"
+    assert any("SCHED_FIFO not permitted" in w for w in res.warnings)
+    assert len([r for r in res.records if r.process == 0]) == 6

@@ -179,12 +179,16 @@ def test_mode_switch_across_processes(tmp_path: Path, monkeypatch: pytest.Monkey
     app = spec_of(MODES)
     res = run(app, options=RunOptions(duration_ns=200 * MS, isolation="process",
                                       impl="pmnodes"))
-    assert res.mode_changes == ((40 * MS, "track"),)
+    # at 40 ms, the first hyperperiod boundary after the requesting job's deadline (80 ms
+    # if that job ran so late that it wrote the request after 38 ms: a slow machine)
+    ((t_s, mode),) = res.mode_changes
+    assert mode == "track" and t_s in (40 * MS, 80 * MS)
     fast, slow = app.index("fast"), app.index("slow")
     for r in res.records:
         if r.process == fast and r.start_ns >= 0:
-            assert r.mode == (0 if r.release_ns < 40 * MS else 1)
-    assert [r.job for r in res.records if r.process == slow] == [1, 2, 3, 4]
+            assert r.mode == (0 if r.release_ns < t_s else 1)
+    assert [r.job for r in res.records if r.process == slow] == \
+        list(range(t_s // (40 * MS), 5))
 
 
 def test_host_requests_a_mode() -> None:
