@@ -133,7 +133,7 @@ def request_switch(app: ApplicationSpec, log: ModeLog, name: str, earliest: int,
 class _Proc:
     __slots__ = ("contexts", "data_in", "ev_in", "ev_out", "ev_ports", "fns", "index", "k",
                  "last", "lost", "out_ports", "outs", "rank", "restarts", "seen", "skip_next",
-                 "spec", "synthetic")
+                 "spec", "synthetic", "unconnected")
 
     def __init__(self, spec: ProcessSpec, index: int) -> None:
         self.spec = spec
@@ -157,6 +157,7 @@ class _Proc:
         self.restarts = 0
         self.synthetic = False
         """Every node of this process is synthetic load (measured with a tolerance)."""
+        self.unconnected: dict[str, object] = {}
 
 
 class _Job:
@@ -244,6 +245,9 @@ class Executive:
             p.outs = {o.port: o for o in plan.outs if o.process == i}
             p.ev_out = {e.port: e for e in plan.event_outputs if e.process == i}
             p.seen = [-2] * len(p.data_in)
+            fed = {d.port for d in p.data_in} | {e.port for e in p.ev_in}
+            p.unconnected = {x.name: (() if x.is_event else None) for x in p.spec.ports
+                             if x.direction == "in" and x.name not in fed}
             p.lost = [0] * len(p.ev_in)
             p.fns = [impls[(p.spec.name, n.name)] for n in p.spec.nodes]
             p.synthetic = options.synthetic is not None or all(f is None for f in p.fns)
@@ -365,10 +369,12 @@ class Executive:
         p = job.proc
         a = job.release
         entries = self.log.entries()
-        values: dict[str, object] = {}
-        fresh: dict[str, bool] = {}
-        stale: dict[str, bool] = {}
-        jobs: dict[str, int | None] = {}
+        # every in port is there: an unconnected data port reads None, an event port ()
+        values: dict[str, object] = dict(p.unconnected)
+        data = [k for k, v in p.unconnected.items() if v is None]
+        fresh: dict[str, bool] = dict.fromkeys(data, False)
+        stale: dict[str, bool] = dict.fromkeys(data, False)
+        jobs: dict[str, int | None] = dict.fromkeys(data)
         for i, d in enumerate(p.data_in):
             ch = d.out.channel
             assert ch is not None

@@ -61,3 +61,11 @@ def test_installed_wheel_checks_model(wheel: Path, tmp_path: Path) -> None:
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stdout + res.stderr
     assert res.stdout.startswith("Success: no errors in 1 file")
+    # the runtime's templates are bundled too: generate and run from the installed wheel
+    res = subprocess.run([str(env_dir / "bin" / "metah"), "run", "goto.mh", "--synthetic",
+                          "--duration", "1s", "--clock", "virtual", "--isolation", "none"],
+                         cwd=outside, capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "measured within the analysis" in res.stdout
+    assert "metah_py/_bundled/generators/runtime/wiring.py.j2" in set(
+        zipfile.ZipFile(wheel).namelist())

@@ -199,3 +199,22 @@ def test_host_requests_a_mode() -> None:
         on_start=lambda h: h.request_mode("track")))
     assert res.mode_changes == ((0, "track"),)
     assert {r.mode for r in res.records} == {1}
+
+
+def test_every_in_port_is_in_ctx_inputs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    text = """
+type T;
+processor cpu is end cpu;
+process p is
+  d : in data T;
+  e : in event data T;
+attributes period => 10 ms; execution_time => 1 ms; end p;
+application a is processes p; on cpu; end a;
+"""
+    mod = node_module(tmp_path, monkeypatch, "unodes", (
+        "seen = []\n"
+        "def p(ctx):\n"
+        "    seen.append((dict(ctx.inputs), dict(ctx.fresh), dict(ctx.stale)))\n"))
+    run(spec_of(text), options=RunOptions(duration_ns=20 * MS, isolation="none",
+                                          clock="virtual", impl="unodes"))
+    assert mod.seen[0] == ({"d": None, "e": ()}, {"d": False}, {"d": False})  # type: ignore[attr-defined]
