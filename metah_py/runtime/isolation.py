@@ -32,15 +32,12 @@ import mmap
 import multiprocessing
 import os
 import pickle
-import select
 import signal
 import socket
-import struct
 import sys
 import time
 import traceback
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
 from typing import Any
 
 from metah_py import codes
@@ -54,95 +51,24 @@ from metah_py.runtime.api import (
     _runs,
     hard_end,
 )
-from metah_py.runtime.channels import ModeLog
 from metah_py.runtime.clock import RealClock, latency_qos, new_event_loop
 from metah_py.runtime.context import NodeContext
 from metah_py.runtime.devices import DeviceCall, RemoteDevice, serve_call
 from metah_py.runtime.executive import ExecOptions, Executive, ModeRequestError, request_switch
 from metah_py.runtime.loader import NodeFunction
 from metah_py.runtime.monitor import summarise
-from metah_py.runtime.plan import MemoryPlan, plan_memory
+from metah_py.runtime.ranker import ranker
 from metah_py.runtime.records import Flag, JobRecord, RecordRing
+from metah_py.runtime.shared import (
+    DRAIN_NS,
+    EXIT_RESTART,
+    MODE_GUARD_NS,
+    Shared,
+    layout,
+)
 from metah_py.runtime.spec import ApplicationSpec
 
 __all__ = ["run_isolated"]
-
-EXIT_RESTART = 75
-_STATUS = struct.Struct("<qqqqqqqqqq")
-"""Per group: pid, restarts, last job index, current job deadline (or -1 idle), demoted,
-kills by the backstop, crashes, ready, deadline the EDF ranker last ranked it by, unused."""
-_CTRL = struct.Struct("<qq")  # stop, epoch (CLOCK_MONOTONIC ns; 0 until every group is ready)
-_RANK = struct.Struct("<qq")  # per processor: ranked through (ns), requests
-_DRAIN_NS = 50_000_000
-_MODE_GUARD_NS = 2_000_000
-_RANK_LEAD_NS = 200_000
-"""The EDF ranker ranks each release instant this long before it."""
-
-
-def _ring_capacity(period_ns: int) -> int:
-    per_drain = -(-4 * _DRAIN_NS // period_ns)
-    return max(256, min(65_536, 8 * per_drain))
-
-
-@dataclass
-class _Shared:
-    mem: memoryview
-    plan: MemoryPlan
-    log: ModeLog
-    rings: list[RecordRing]
-
-    def status(self, g: int) -> tuple[int, ...]:
-        base, _ = self.plan.extra[f"status{g}"]
-        return tuple(int(x) for x in _STATUS.unpack_from(self.mem, base))
-
-    def set_status(self, g: int, field: int, value: int) -> None:
-        base, _ = self.plan.extra[f"status{g}"]
-        struct.pack_into("<q", self.mem, base + 8 * field, value)
-
-    def stopped(self) -> bool:
-        base, _ = self.plan.extra["ctrl"]
-        return bool(_CTRL.unpack_from(self.mem, base)[0])
-
-    def stop(self) -> None:
-        base, _ = self.plan.extra["ctrl"]
-        struct.pack_into("<q", self.mem, base, 1)
-
-    def epoch(self) -> int:
-        base, _ = self.plan.extra["ctrl"]
-        return int(_CTRL.unpack_from(self.mem, base)[1])
-
-    def set_epoch(self, t: int) -> None:
-        base, _ = self.plan.extra["ctrl"]
-        struct.pack_into("<q", self.mem, base + 8, t)
-
-    def wait_epoch(self) -> int:
-        while True:
-            e = self.epoch()
-            if e:
-                return e
-            time.sleep(0.001)
-
-    def ranked(self, cpu: int) -> int:
-        base, _ = self.plan.extra[f"rank{cpu}"]
-        return int(_RANK.unpack_from(self.mem, base)[0])
-
-    def set_ranked(self, cpu: int, t: int) -> None:
-        base, _ = self.plan.extra[f"rank{cpu}"]
-        struct.pack_into("<q", self.mem, base, t)
-
-
-def _layout(app: ApplicationSpec, message_bytes: int) -> tuple[MemoryPlan, list[int]]:
-    caps = [_ring_capacity(p.period_ns) for p in app.processes]
-    extra: dict[str, int] = {"ctrl": _CTRL.size}
-    for g, p in enumerate(app.processes):
-        n_in = sum(1 for c in app.connections if c.dst_process == p.name and not c.is_event)
-        n_ev = sum(1 for c in app.connections if c.dst_process == p.name and c.is_event)
-        extra[f"ring{g}"] = RecordRing.size(caps[g], len(p.nodes), n_in, n_ev)
-        extra[f"status{g}"] = _STATUS.size
-    for k in range(len(app.processors)):
-        extra[f"rank{k}"] = _RANK.size
-    return plan_memory(app, "process", message_bytes, extra), caps
-
 
 def _fifo_priority(app: ApplicationSpec, g: int) -> int:
     p = app.processes[g]
@@ -176,7 +102,7 @@ def run_isolated(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFunct
         if isinstance(got, str):
             raise RunError(got, codes.TOO_FEW_CORES.code, 2)
         cores, host_cores = got
-    plan, caps = _layout(app, opts.message_bytes)
+    plan, caps = layout(app, opts.message_bytes)
     raw = mmap.mmap(-1, plan.size)
     mem = memoryview(raw)
     log = plan.bind(mem)
@@ -189,7 +115,7 @@ def run_isolated(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFunct
         ring = RecordRing(mem, base, caps[g], len(p.nodes), n_in, n_ev)
         ring.clear()
         rings.append(ring)
-    shared = _Shared(mem, plan, log, rings)
+    shared = Shared(mem, plan, log, rings)
     for g in range(len(app.processes)):
         shared.set_status(g, 2, -1)
         shared.set_status(g, 3, -1)
@@ -236,7 +162,7 @@ def run_isolated(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFunct
     for k, (r_fd, _) in wakes.items():
         pid = os.fork()
         if pid == 0:  # pragma: no cover - runs in the child
-            _ranker(app, k, cores[k] if cores else None, shared, end, r_fd, fifo_ok, opts)
+            ranker(app, k, cores[k] if cores else None, shared, end, r_fd, fifo_ok, opts)
         rankers.append(pid)
     realtime.unfreeze_gc(was_frozen)
     for grp in groups:
@@ -313,7 +239,7 @@ def run_isolated(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFunct
 
 
 class _Host:
-    def __init__(self, app: ApplicationSpec, shared: _Shared, lock: Any,
+    def __init__(self, app: ApplicationSpec, shared: Shared, lock: Any,
                  devices: dict[str, object], socks: list[socket.socket],
                  keepers: dict[int, int], rankers: list[int], clock: RealClock,
                  opts: RunOptions, end: int, mode: int) -> None:
@@ -344,7 +270,7 @@ class _Host:
 
     def request_mode(self, name: str) -> int:
         return request_switch(self.app, self.shared.log, name,
-                              self.clock.now() + _MODE_GUARD_NS, self._write_mode)
+                              self.clock.now() + MODE_GUARD_NS, self._write_mode)
 
     def _on_message(self, g: int) -> None:
         sock = self.socks[g]
@@ -430,7 +356,7 @@ class _Host:
 
             async def main() -> None:
                 while not self._tick():
-                    await asyncio.sleep(_DRAIN_NS / 1e9)
+                    await asyncio.sleep(DRAIN_NS / 1e9)
 
             try:
                 loop.run_until_complete(main())
@@ -461,7 +387,7 @@ def _child_setup(keep: socket.socket | None, socks: list[socket.socket]) -> None
                 s.close()
 
 
-def _keeper(app: ApplicationSpec, grp: _Group, shared: _Shared, lock: Any,
+def _keeper(app: ApplicationSpec, grp: _Group, shared: Shared, lock: Any,
             impls: Mapping[tuple[str, str], NodeFunction | None],
             config: dict[str, dict[str, object]], opts: RunOptions, end: int,
             fifo_ok: bool, host_socks: list[socket.socket],
@@ -497,7 +423,7 @@ def _keeper(app: ApplicationSpec, grp: _Group, shared: _Shared, lock: Any,
     os._exit(code)
 
 
-def _worker(app: ApplicationSpec, grp: _Group, shared: _Shared, lock: Any,
+def _worker(app: ApplicationSpec, grp: _Group, shared: Shared, lock: Any,
             impls: Mapping[tuple[str, str], NodeFunction | None],
             config: dict[str, dict[str, object]], opts: RunOptions, end: int,
             fifo_ok: bool, incarnation: int,
@@ -515,7 +441,7 @@ def _worker(app: ApplicationSpec, grp: _Group, shared: _Shared, lock: Any,
     os._exit(code)
 
 
-def _work(app: ApplicationSpec, grp: _Group, shared: _Shared, lock: Any,
+def _work(app: ApplicationSpec, grp: _Group, shared: Shared, lock: Any,
           impls: Mapping[tuple[str, str], NodeFunction | None],
           config: dict[str, dict[str, object]], opts: RunOptions, end: int,
           fifo_ok: bool, incarnation: int,
@@ -603,7 +529,7 @@ def _work(app: ApplicationSpec, grp: _Group, shared: _Shared, lock: Any,
                    devices=device, node_config=config,
                    options=ExecOptions(opts.duration_ns, end, "process", opts.synthetic,
                                        opts.seed, demote=demote,
-                                       mode_guard_ns=_MODE_GUARD_NS, start_ns=start,
+                                       mode_guard_ns=MODE_GUARD_NS, start_ns=start,
                                        on_job_start=job_start, on_job_end=job_end,
                                        on_restart=restart),
                    sink=ring.push, notice=notice, mode_writer=write_mode)
@@ -652,101 +578,3 @@ def _work(app: ApplicationSpec, grp: _Group, shared: _Shared, lock: Any,
         realtime.set_other()
         loop.close()
     return 0
-
-
-# --- EDF ranker --------------------------------------------------------------------------
-
-
-def _ranker(app: ApplicationSpec, k: int, core: int | None, shared: _Shared,
-            end: int, wake_fd: int, fifo_ok: bool,
-            opts: RunOptions) -> None:  # pragma: no cover - child process
-    code = 0
-    try:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        _rank_loop(app, k, core, shared, shared.wait_epoch(), end, wake_fd, fifo_ok, opts)
-    except BaseException:
-        code = 70
-    os._exit(code)
-
-
-def _rank_loop(app: ApplicationSpec, k: int, core: int | None, shared: _Shared, epoch: int,
-               end: int, wake_fd: int, fifo_ok: bool,
-               opts: RunOptions) -> None:  # pragma: no cover - child process
-    """Re-rank the FIFO priorities of processor ``k``'s groups by absolute deadline just
-    before each release instant (earliest deadline = highest priority; ties by the
-    analysed order), and whenever a group asks (its job changed)."""
-    cpu = app.processors[k]
-    members = [g for g, p in enumerate(app.processes) if p.processor == cpu.name]
-    if core is not None:
-        realtime.pin({core})
-    if fifo_ok:
-        realtime.set_fifo(realtime.RANKER_PRIORITY)
-    lead = _RANK_LEAD_NS
-    clock = RealClock(epoch)
-    current: dict[int, int] = {}
-
-    def next_release(after: int) -> int | None:
-        best = None
-        for g in members:
-            p = app.processes[g]
-            j = max(0, -(-(after - p.offset_ns) // p.period_ns))
-            t = p.offset_ns + j * p.period_ns
-            if t < opts.duration_ns and (best is None or t < best):
-                best = t
-        return best
-
-    def rank(at: int) -> None:
-        keys = []
-        for g in members:
-            p = app.processes[g]
-            st = shared.status(g)
-            if st[4]:  # demoted (over budget): leave it in the background
-                continue
-            busy = st[3]
-            released = (at - p.offset_ns) >= 0 and (at - p.offset_ns) % p.period_ns == 0
-            if busy >= 0:
-                key = busy
-            elif released:
-                key = at + p.deadline_ns
-            else:
-                j = max(0, -(-(at - p.offset_ns) // p.period_ns))
-                key = p.offset_ns + j * p.period_ns + p.deadline_ns
-            keys.append((key, p.rank, g))
-            shared.set_status(g, 8, key)
-        keys.sort()
-        n = len(members)
-        for pos, (_, _, g) in enumerate(keys):
-            prio = realtime.FIFO_BASE + (n - pos)
-            pid = shared.status(g)[0]
-            if (pid > 0 and fifo_ok and current.get(pid) != prio
-                    and realtime.set_fifo(prio, pid)):
-                current[pid] = prio
-        shared.set_ranked(k, at)
-
-    def latest_release(at: int) -> int:
-        best = -1
-        for g in members:
-            p = app.processes[g]
-            if at >= p.offset_ns:
-                best = max(best, p.offset_ns + (at - p.offset_ns) // p.period_ns * p.period_ns)
-        return best
-
-    t = next_release(0)
-    while True:
-        now = clock.now()
-        if now > end or (shared.stopped() and (t is None or t >= now)):
-            break
-        target = None if t is None else t - lead
-        timeout = 0.05 if target is None else max(0.0, (target - now) / 1e9)
-        ready, _, _ = select.select([wake_fd], [], [], min(timeout, 0.05))
-        if ready:
-            with contextlib.suppress(OSError):
-                os.read(wake_fd, 4096)
-            rank(max(shared.ranked(k), latest_release(clock.now())))
-            continue
-        if t is not None and clock.now() >= t - lead:
-            rank(t)
-            t = next_release(t + 1)
-        elif (t is None and clock.now() > opts.duration_ns
-              and all(shared.status(g)[3] < 0 for g in members)):
-            break  # no releases left and every group idle (until then: serve requests)
