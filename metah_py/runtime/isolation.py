@@ -64,6 +64,7 @@ from metah_py.runtime.shared import (
     EXIT_RESTART,
     MODE_GUARD_NS,
     Shared,
+    St,
     layout,
 )
 from metah_py.runtime.spec import ApplicationSpec
@@ -117,8 +118,8 @@ def run_isolated(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFunct
         rings.append(ring)
     shared = Shared(mem, plan, log, rings)
     for g in range(len(app.processes)):
-        shared.set_status(g, 2, -1)
-        shared.set_status(g, 3, -1)
+        shared.set_status(g, St.LAST_JOB, -1)
+        shared.set_status(g, St.DEADLINE, -1)
     lock = multiprocessing.get_context("fork").Lock()
     cpu_index = {c.name: k for k, c in enumerate(app.processors)}
     wakes: dict[int, tuple[int, int]] = {}
@@ -178,7 +179,7 @@ def run_isolated(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFunct
     # Start barrier: the epoch is set once every group is built and waiting for it.
     limit = time.monotonic_ns() + 60_000_000_000
     start_failure: str | None = None
-    while not all(shared.status(g)[7] for g in range(len(app.processes))):
+    while not all(shared.status(g)[St.READY] for g in range(len(app.processes))):
         dead = [keepers[pid] for pid in keepers if os.waitpid(pid, os.WNOHANG)[0]]
         if dead or time.monotonic_ns() > limit:
             names = ", ".join(app.processes[g].name for g in dead) or "some group"
@@ -205,14 +206,14 @@ def run_isolated(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFunct
     for g, ring in enumerate(rings):
         records += ring.drain(g)
     lost = sum(r.lost() for r in rings)
-    restarts = [shared.status(g)[1] for g in range(len(app.processes))]
+    restarts = [shared.status(g)[St.RESTARTS] for g in range(len(app.processes))]
     for g, st in enumerate(shared.status(g) for g in range(len(app.processes))):
-        if st[5]:
-            host.notices.append(f"{app.processes[g].name}: killed {st[5]} times by the "
+        if st[St.KILLS]:
+            host.notices.append(f"{app.processes[g].name}: killed {st[St.KILLS]} times by the "
                                 "RLIMIT_RTTIME backstop (a runaway the budget timer could "
                                 "not stop) and restarted")
-        if st[6]:
-            host.notices.append(f"{app.processes[g].name}: its OS process died {st[6]} "
+        if st[St.CRASHES]:
+            host.notices.append(f"{app.processes[g].name}: its OS process died {st[St.CRASHES]} "
                                 "times and was restarted")
     records.sort(key=lambda r: (r.release_ns, r.process, r.job))
     entries = log.entries()
@@ -329,7 +330,7 @@ class _Host:
 
     def _kill_all(self, why: str) -> None:
         for g in range(len(self.app.processes)):
-            pid = self.shared.status(g)[0]
+            pid = self.shared.status(g)[St.PID]
             if pid > 0:
                 with contextlib.suppress(OSError):
                     os.kill(pid, signal.SIGKILL)
@@ -402,19 +403,19 @@ def _keeper(app: ApplicationSpec, grp: _Group, shared: Shared, lock: Any,
             if pid == 0:
                 _worker(app, grp, shared, lock, impls, config, opts, end, fifo_ok,
                         incarnation, restarted)
-            shared.set_status(grp.g, 0, pid)
+            shared.set_status(grp.g, St.PID, pid)
             _, status = os.waitpid(pid, 0)
             if os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0:
                 break
             if time.monotonic_ns() - shared.epoch() >= opts.duration_ns or shared.stopped():
                 break
             st = shared.status(grp.g)
-            shared.set_status(grp.g, 1, st[1] + 1)
+            shared.set_status(grp.g, St.RESTARTS, st[St.RESTARTS] + 1)
             if os.WIFSIGNALED(status) and os.WTERMSIG(status) in (signal.SIGXCPU,
                                                                   signal.SIGKILL):
-                shared.set_status(grp.g, 5, st[5] + 1)
+                shared.set_status(grp.g, St.KILLS, st[St.KILLS] + 1)
             elif not (os.WIFEXITED(status) and os.WEXITSTATUS(status) == EXIT_RESTART):
-                shared.set_status(grp.g, 6, st[6] + 1)
+                shared.set_status(grp.g, St.CRASHES, st[St.CRASHES] + 1)
             # a restart the worker asked for recorded its aborted job itself
             restarted = os.WIFEXITED(status) and os.WEXITSTATUS(status) == EXIT_RESTART
             incarnation += 1
@@ -486,7 +487,7 @@ def _work(app: ApplicationSpec, grp: _Group, shared: Shared, lock: Any,
         return ok
 
     def demote(on: bool) -> None:
-        shared.set_status(g, 4, 1 if on else 0)
+        shared.set_status(g, St.DEMOTED, 1 if on else 0)
         if not fifo_ok:
             return
         if on:
@@ -497,29 +498,29 @@ def _work(app: ApplicationSpec, grp: _Group, shared: Shared, lock: Any,
             os.write(grp.wake, b"d")
 
     def job_start(release: int, deadline: int) -> None:
-        shared.set_status(g, 2, (release - spec.offset_ns) // spec.period_ns)
-        shared.set_status(g, 3, deadline)
+        shared.set_status(g, St.LAST_JOB, (release - spec.offset_ns) // spec.period_ns)
+        shared.set_status(g, St.DEADLINE, deadline)
         if grp.wake is None or not fifo_ok:
             return
         # EDF: run only once the ranker has ranked this release; a job that starts late
         # (backlog) asks for a re-rank with its own deadline. The ranker runs above every
         # group, so it has done so when the write returns.
-        if shared.ranked(grp.cpu_index) >= release and shared.status(g)[8] != deadline:
+        if shared.ranked(grp.cpu_index) >= release and shared.status(g)[St.RANKED_BY] != deadline:
             os.write(grp.wake, b"r")  # ranked by an older job's deadline: re-rank now
         limit = time.monotonic_ns() + 5_000_000
-        while (shared.ranked(grp.cpu_index) < release or shared.status(g)[8] != deadline) \
-                and time.monotonic_ns() < limit:
+        while (shared.ranked(grp.cpu_index) < release
+               or shared.status(g)[St.RANKED_BY] != deadline) and time.monotonic_ns() < limit:
             os.write(grp.wake, b"r")
             time.sleep(0)
 
     def job_end() -> None:
-        shared.set_status(g, 3, -1)
+        shared.set_status(g, St.DEADLINE, -1)
 
     def restart() -> None:
         os._exit(EXIT_RESTART)
 
     st = shared.status(g)
-    last, running = st[2], st[3] >= 0
+    last, running = st[St.LAST_JOB], st[St.DEADLINE] >= 0
     if incarnation:
         now = clock.now()
         start = max(now + 2_000_000, 0)
@@ -550,11 +551,11 @@ def _work(app: ApplicationSpec, grp: _Group, shared: Shared, lock: Any,
                 ring.push(JobRecord(g, k, t, now, -1, -1, 0, 0, shared.log.mode_at(t),
                                     Flag.SKIPPED, *blank))
         p.k = k0
-        shared.set_status(g, 3, -1)
+        shared.set_status(g, St.DEADLINE, -1)
     ex_k = ex.procs[0]
 
     def idle(_now: int) -> None:
-        shared.set_status(g, 2, ex_k.k - 1)
+        shared.set_status(g, St.LAST_JOB, ex_k.k - 1)
         if shared.stopped():
             ex.stop()
 
@@ -567,7 +568,7 @@ def _work(app: ApplicationSpec, grp: _Group, shared: Shared, lock: Any,
         realtime.set_fifo(realtime.FIFO_BASE if cpu.edf else prio)
         budget = sum(n.worst_ns for n in spec.nodes)
         realtime.rt_backstop(max(4 * budget + 20_000_000, 2 * spec.deadline_ns, 100_000_000))
-    shared.set_status(g, 7, 1)
+    shared.set_status(g, St.READY, 1)
     clock.epoch_ns = shared.wait_epoch()
     try:
         with latency_qos(opts.latency_qos and opts.realtime):

@@ -13,7 +13,7 @@ import signal
 from metah_py.runtime import realtime
 from metah_py.runtime.api import RunOptions
 from metah_py.runtime.clock import RealClock
-from metah_py.runtime.shared import RANK_LEAD_NS, Shared
+from metah_py.runtime.shared import RANK_LEAD_NS, Shared, St
 from metah_py.runtime.spec import ApplicationSpec
 
 __all__ = ["ranker"]
@@ -63,9 +63,9 @@ def _rank_loop(app: ApplicationSpec, k: int, core: int | None, shared: Shared, e
         for g in members:
             p = app.processes[g]
             st = shared.status(g)
-            if st[4]:  # demoted (over budget): leave it in the background
+            if st[St.DEMOTED]:  # demoted (over budget): leave it in the background
                 continue
-            busy = st[3]
+            busy = st[St.DEADLINE]
             released = (at - p.offset_ns) >= 0 and (at - p.offset_ns) % p.period_ns == 0
             if busy >= 0:
                 key = busy
@@ -75,12 +75,12 @@ def _rank_loop(app: ApplicationSpec, k: int, core: int | None, shared: Shared, e
                 j = max(0, -(-(at - p.offset_ns) // p.period_ns))
                 key = p.offset_ns + j * p.period_ns + p.deadline_ns
             keys.append((key, p.rank, g))
-            shared.set_status(g, 8, key)
+            shared.set_status(g, St.RANKED_BY, key)
         keys.sort()
         n = len(members)
         for pos, (_, _, g) in enumerate(keys):
             prio = realtime.FIFO_BASE + (n - pos)
-            pid = shared.status(g)[0]
+            pid = shared.status(g)[St.PID]
             if (pid > 0 and fifo_ok and current.get(pid) != prio
                     and realtime.set_fifo(prio, pid)):
                 current[pid] = prio
@@ -111,5 +111,5 @@ def _rank_loop(app: ApplicationSpec, k: int, core: int | None, shared: Shared, e
             rank(t)
             t = next_release(t + 1)
         elif (t is None and clock.now() > opts.duration_ns
-              and all(shared.status(g)[3] < 0 for g in members)):
+              and all(shared.status(g)[St.DEADLINE] < 0 for g in members)):
             break  # no releases left and every group idle (until then: serve requests)

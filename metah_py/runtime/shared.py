@@ -13,7 +13,7 @@ from metah_py.runtime.plan import MemoryPlan, plan_memory
 from metah_py.runtime.records import RecordRing
 from metah_py.runtime.spec import ApplicationSpec
 
-__all__ = ["DRAIN_NS", "EXIT_RESTART", "MODE_GUARD_NS", "RANK_LEAD_NS", "Shared", "layout"]
+__all__ = ["DRAIN_NS", "EXIT_RESTART", "MODE_GUARD_NS", "RANK_LEAD_NS", "Shared", "St", "layout"]
 
 EXIT_RESTART = 75
 _STATUS = struct.Struct("<qqqqqqqqqq")
@@ -21,6 +21,25 @@ _STATUS = struct.Struct("<qqqqqqqqqq")
 kills by the backstop, crashes, ready, deadline the EDF ranker last ranked it by, unused."""
 _CTRL = struct.Struct("<qq")  # stop, epoch (CLOCK_MONOTONIC ns; 0 until every group is ready)
 _RANK = struct.Struct("<qq")  # per processor: ranked through (ns), requests
+class St:
+    """Fields of a group's status record (``Shared.status(g)[St.X]``)."""
+
+    PID = 0
+    RESTARTS = 1
+    LAST_JOB = 2
+    """Index of the last job started."""
+    DEADLINE = 3
+    """Absolute deadline of the job in progress, -1 when idle."""
+    DEMOTED = 4
+    KILLS = 5
+    """Kills by the RLIMIT_RTTIME backstop."""
+    CRASHES = 6
+    READY = 7
+    """Built and waiting for the epoch."""
+    RANKED_BY = 8
+    """The deadline the EDF ranker last ranked the group by."""
+
+
 DRAIN_NS = 50_000_000
 MODE_GUARD_NS = 2_000_000
 RANK_LEAD_NS = 200_000
