@@ -1,7 +1,7 @@
 """Synthetic node implementations: CPU load of a declared size.
 
 ``metah run --synthetic`` replaces every node by a busy-wait of its declared execution
-time (the worst case; with ``--synthetic random`` a seeded draw in ``best .. worst``), so
+time (the worst case; with ``--draw random`` a seeded draw in ``best .. worst``), so
 any model can run and be measured without user code. The busy-wait counts CPU time of
 the thread (time spent preempted does not count, as in the analysis) and stops
 ``min(10 us, 10 %)`` short of the target so that the runtime's own measuring does not
