@@ -137,6 +137,12 @@ TRANSLATE_INPUT_KIND = _c("ML405", "input is neither a .cdl, .cnl nor .json netw
 TRANSLATE_NO_NETWORK = _c("ML406", "mission produced no robot network")
 TRANSLATE_INVALID = _c("ML407", "generated model does not validate")
 TRANSLATE_BAD_OPTION = _c("ML408", "bad command-line value")
+HARDWARE_INVALID = _c("ML330", "hardware file is not valid (TOML, keys, kinds)")
+HARDWARE_EXPRESSION = _c("ML331", "bad quantity, period choice or constraint in the hardware file")
+HARDWARE_NO_PERIOD = _c("ML332", "no period choice meets the hardware constraint")
+HARDWARE_CONFLICT = _c("ML333", "period both deduced from the hardware and given in the profile")
+HARDWARE_UNUSED = _c("ML334", "hardware deduction matches no node of the network")
+ALTERNATIVES_INVALID = _c("ML335", "alternatives file is not valid")
 
 # --- MH6xx: synthesis (free choices, quantities, constraints; metah synthesize) --------
 UNKNOWN_UNIT = _c("MH601", "unknown unit")

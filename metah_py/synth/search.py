@@ -68,8 +68,10 @@ def parse_objectives(text: str | None, prob: Problem) -> list[Objective]:
     """``max-quality,max-rate`` -> objectives; the default is ``max-quality,max-rate``
     with choices and ``max-rate`` without. :class:`SynthesisError` for unknown ones."""
     if not text:
-        return [Objective("max-quality"), Objective("max-rate")] if prob.app.choices \
-            else [Objective("max-rate")]
+        out = [Objective("max-quality")] if prob.app.choices else []
+        if prob.free_period or not out:
+            out.append(Objective("max-rate"))
+        return out
     out = []
     params = {p.name for p in prob.parameters}
     for part in (x.strip() for x in text.split(",")):
@@ -138,6 +140,8 @@ class SearchOutcome:
     parameters: dict[str, Fraction] = field(default_factory=dict)
     exact_parameters: dict[str, Any] = field(default_factory=dict)
     message: str = ""
+    heuristic: bool = False
+    """The sensitivity-guided descent gave the first verified assignment."""
 
 
 class _Search:
@@ -159,6 +163,7 @@ class _Search:
         self.best: Check | None = None
         self.best_model: Any = None
         self.last_progress = 0.0
+        self.heuristic_used = False
 
     # --- helpers ------------------------------------------------------------------------
 
@@ -188,6 +193,16 @@ class _Search:
                         terms.append(z3.If(z3.And(enc.pres(p, m.name), enc.T[p] == v), u, q(0)))
                 if finite and terms:
                     out.append(Tagged(f"util:{m.name}:{cpu}", z3.Sum(terms) <= 1))
+                if prob.policy(cpu).is_fixed_priority:
+                    # a job completes no earlier than its cost plus one job of every
+                    # higher-priority process (the first step of the response iteration)
+                    for i in on:
+                        busy = [z3.If(z3.And(enc.pres(j, m.name), enc.hp(j, i)),
+                                      enc.cost(j, m.name), z3.IntVal(0))
+                                for j in on if j != i]
+                        out.append(Tagged(f"util:{m.name}:{cpu}", z3.Implies(
+                            enc.pres(i, m.name),
+                            enc.cost(i, m.name) + z3.Sum(busy) <= enc.deadline(i))))
         return out
 
     def _values(self, p: str) -> tuple[int, ...] | None:
@@ -293,11 +308,16 @@ class _Search:
     def run(self) -> SearchOutcome:
         stages = [Stage(o) for o in self.opts.objectives]
         status = "optimal"
+        incumbent = self.incumbent()
         for k, st in enumerate(stages):
             if st.objective.param is not None:
                 result = self.param_stage(st, first=k == 0)
             else:
-                result = self.stage(st, self.term(st.objective), first=k == 0)
+                start = None
+                if k == 0 and incumbent is not None:
+                    start = q(self.max_rate_value(incumbent))
+                    self.best, self.best_model = incumbent, None
+                result = self.stage(st, self.term(st.objective), first=k == 0, start=start)
             if result == "infeasible":
                 return self.outcome("infeasible", stages)
             if result != "optimal":
@@ -309,9 +329,38 @@ class _Search:
 
     def outcome(self, status: str, stages: list[Stage]) -> SearchOutcome:
         return SearchOutcome(status, self.best, self.best_model, stages, self.cuts, self.base,
-                             self.iterations, time.monotonic() - self.start)
+                             self.iterations, time.monotonic() - self.start,
+                             heuristic=self.heuristic_used)
 
-    def stage(self, st: Stage, term: Any, *, first: bool) -> str:
+    # --- the heuristic incumbent ------------------------------------------------------
+
+    HEURISTIC_FROM = 10
+    """Free periods from which the descent runs first (below it Z3 alone is faster)."""
+
+    def incumbent(self) -> Check | None:
+        """For ``max-rate`` on larger problems: a verified assignment from the
+        sensitivity-guided descent (:mod:`metah_py.synth.heuristic`), within a quarter of
+        the time."""
+        objs = self.opts.objectives
+        if not objs or objs[0].kind != "max-rate" \
+                or len(self.prob.free_period) < self.HEURISTIC_FROM \
+                or self.prob.free_priority_cpus:
+            return None
+        from metah_py.synth.heuristic import descend
+
+        budget = self.start + (self.deadline - self.start) / 4
+        chk = descend(self.prob, self.oracle, self.opts.weights, budget)
+        self.heuristic_used = chk is not None
+        if chk is not None:
+            self.lemmas.extend(chk.lemmas)
+        return chk
+
+    def max_rate_value(self, chk: Check) -> Fraction:
+        return sum((self.opts.weights.get(p, Fraction(1)) * v
+                    for p, v in chk.assignment.periods.items()
+                    if p in self.prob.free_period), Fraction(0))
+
+    def stage(self, st: Stage, term: Any, *, first: bool, start: Any = None) -> str:
         """``optimal``, ``feasible`` (time ran out with a verified assignment),
         ``unknown`` or ``infeasible``.
 
@@ -322,7 +371,7 @@ class _Search:
         opt = self.solver("plain" if feasibility else "opt")
         proof = self.solver("plain")
         maximise = st.objective.maximise
-        best_value: Any = None
+        best_value: Any = start  # a verified incumbent's value, if any
         if feasibility:
             pass
         elif maximise:
@@ -330,6 +379,9 @@ class _Search:
         else:
             opt.minimize(term)
         model: Any = None
+        # With a verified incumbent (the heuristic's), the loop goes top-down at once: a
+        # plain Solver asked for anything strictly better (cheap, where Optimize over many
+        # cuts gets slow); without one, Optimize proposes the relaxation's optimum.
         while True:
             if self.expired():
                 return self._give_up(st, term, best_value)

@@ -213,8 +213,7 @@ def _parameters(search: Any, outcome: SearchOutcome
     inner = oracle.inner
     chk = outcome.check
     assert chk is not None
-    model = outcome.model
-    periods = {p: model.eval(search.enc.T[p], model_completion=True).as_long()
+    periods = {p: chk.assignment.periods.get(p) or prob.fixed_period(p) or 0
                for p in prob.members}
     f, _ = inner.formula(oracle.query(chk, periods))
     s = inner.solver()

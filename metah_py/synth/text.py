@@ -147,8 +147,10 @@ def result_text(result: Result, reasons: list[WhyNot], written: str | None) -> s
                          "options of the other choices")
         else:
             lines.append(f"  undecided ({w.status})")
+    start = ", started from the heuristic's verified assignment" \
+        if result.search.heuristic else ""
     lines.append(f"Search: {_n(result.iterations, 'proposal')}, {_n(result.cuts, 'cut')} "
-                 f"learnt from the exact analysis, {result.elapsed_s:.2f} s")
+                 f"learnt from the exact analysis{start}, {result.elapsed_s:.2f} s")
     if written:
         lines.append(f"Wrote {written}")
     return "\n".join(lines) + "\n"
@@ -212,7 +214,8 @@ def result_json(result: Result, model: str, reasons: list[WhyNot],
                      "explanation": _explanation_json(w.explanation)} for w in reasons],
         "notes": result.notes,
         "search": {"proposals": result.iterations, "cuts": result.cuts,
-                   "elapsed_s": round(result.elapsed_s, 3)},
+                   "elapsed_s": round(result.elapsed_s, 3),
+                   "heuristic_start": result.search.heuristic},
         "output": written,
     }
     if a is not None:

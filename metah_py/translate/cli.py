@@ -4,6 +4,7 @@
 
     mlab2mh translate MISSION.cdl|ROBOT.cnl|NET.json --library DIR --profile P.toml -o OUT
             [--default-period T] [--default-exec-time T]
+            [--hardware ROBOT.toml] [--alternatives FILE.toml]
     mlab2mh network MISSION.cdl|ROBOT.cnl|NET.json [--library DIR] [--format json|cnl] [-o DIR]
 
 Exit codes: 0 success, 1 model or input errors (``path:line:col: error: message [MLnnn]``
@@ -84,6 +85,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="period of nodes with no inputs and no profile period, e.g. '1 s'")
     t.add_argument("--default-exec-time", type=_exec_arg, metavar="TIME",
                    help="execution time of procedures the profile does not list")
+    t.add_argument("--hardware", type=Path, metavar="ROBOT.toml",
+                   help="robot quantities and constraints that deduce critical periods")
+    t.add_argument("--alternatives", type=Path, metavar="FILE.toml",
+                   help="behaviours and their cheaper substitutes (choice points)")
     c = sub.add_parser("coverage", help="procedures the networks use vs the behaviour library")
     c.add_argument("inputs", type=Path, nargs="+",
                    help="missions (.cdl), networks (.cnl, .json) or folders of them")
@@ -295,6 +300,14 @@ def _translate(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             _report(diags, err)
             return EXIT_MODEL
     profile = load_profile(args.profile, diags)
+    hardware = _hardware(args.hardware, profile, diags) if args.hardware else None
+    if hardware is not None and profile is not None:
+        profile = _with_deduced(profile, hardware, diags)
+    alternatives = None
+    if args.alternatives:
+        from metah_py.translate.alternatives import load_alternatives
+
+        alternatives = load_alternatives(args.alternatives, diags)
     index = cnl.library_index(args.library, diags) if args.library else ProcedureIndex()
     nets = load_networks(args.input, args.library, diags)
     if profile is None or not nets or diags.has_errors:
@@ -302,6 +315,10 @@ def _translate(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         return EXIT_MODEL
     opts = Options(args.default_period, args.default_exec_time)
     trs = translate_all(nets, profile, index, opts, diags)
+    if hardware is not None:
+        trs = [_place_hardware(tr, hardware, diags) for tr in trs]
+    if alternatives:
+        trs = [_place_alternatives(tr, alternatives) for tr in trs]
     files: dict[str, str] = {}
     for tr, stem in zip(trs, _unique_stems([t.network for t in trs]), strict=True):
         text = render(tr, diags)
@@ -322,6 +339,73 @@ def _translate(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         if name.endswith(".mh"):
             print(str(args.output / name), file=out)
     return EXIT_OK
+
+
+def _hardware(path: Path, profile: Profile | None, diags: Diagnostics) -> object | None:
+    from metah_py.translate.hardware import deduce, load_hardware
+
+    hw = load_hardware(path, diags)
+    return None if hw is None else deduce(hw, diags)
+
+
+def _with_deduced(profile: Profile, hw: object, diags: Diagnostics) -> Profile:
+    """The profile with the periods the hardware deduces (a period given in both is an
+    error: it has one source)."""
+    from dataclasses import replace
+
+    from metah_py.translate.hardware import Hardware
+
+    assert isinstance(hw, Hardware)
+    procs, nodes = dict(profile.period_procs), dict(profile.period_nodes)
+    for d in hw.deductions:
+        table, key, where = (procs, d.procedure, "procedures") if d.procedure \
+            else (nodes, d.node, "nodes")
+        assert key is not None
+        if key in table:
+            diags.error(profile.span("periods", where, key), codes.HARDWARE_CONFLICT.code,
+                        f"the period of {key} is deduced from the hardware file "
+                        f"([deduce.{d.name}] at {d.span}); remove it from [periods.{where}]")
+            continue
+        table[key] = d.period_ns
+    return replace(profile, period_procs=procs, period_nodes=nodes)
+
+
+def _place_hardware(tr: Translation, hw: object, diags: Diagnostics) -> Translation:
+    """The hardware's constants and constraints in the model, on the processes that run
+    the deduced nodes."""
+    from dataclasses import replace
+
+    from metah_py.translate.hardware import Hardware, place
+
+    assert isinstance(hw, Hardware)
+    where: list[tuple[str, str]] = []
+    for d in hw.deductions:
+        nodes = [n.name for n in tr.network.nodes
+                 if (d.procedure is not None and n.proc == d.procedure) or n.name == d.node]
+        if not nodes:
+            diags.warning(d.span, codes.HARDWARE_UNUSED.code,
+                          f"[deduce.{d.name}]: network '{tr.network.module}' has no node "
+                          f"{d.procedure or d.node}; its constraint is left out")
+            continue
+        procs = sorted({p for p, members in tr.process_members.items()
+                        if any(n in members for n in nodes)})
+        where += [(d.name, p) for p in procs]
+    consts, cons = place(hw, where)
+    app = tr.system.applications[0]
+    app = replace(app, constants=(*app.constants, *consts) if where else app.constants,
+                  constraints=(*app.constraints, *cons))
+    return replace(tr, system=replace(tr.system, applications=(app,)))
+
+
+def _place_alternatives(tr: Translation, alts: object) -> Translation:
+    from dataclasses import replace
+
+    from metah_py.translate.alternatives import apply_alternatives
+
+    assert isinstance(alts, list)
+    system, _ = apply_alternatives(tr.system, tr.network, tr.node_names,
+                                   tr.process_members, alts)
+    return replace(tr, system=system)
 
 
 def report_coverage(nets: Sequence[Network], diags: Diagnostics) -> Coverage:

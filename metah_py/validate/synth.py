@@ -112,9 +112,9 @@ def _choices(app: Application, procs: Mapping[str, Process], diags: Diagnostics)
     members = set(app.processes)
     owner: dict[str, str] = {}
     node_owner: dict[tuple[str, str], str] = {}
-    option_names: dict[str, Span] = {}
     choice_names: dict[str, Span] = {}
     for c in app.choices:
+        option_names: dict[str, Span] = {}
         if c.name in choice_names:
             diags.error(c.span, codes.DUPLICATE.code,
                         f"duplicate choice '{c.name}' (first declared at {choice_names[c.name]})")

@@ -24,6 +24,7 @@ def count(system: System, app_name: str) -> int:
             n *= procs[p].period_domain.size()  # type: ignore[union-attr]
     for c in app.choices:
         n *= len(c.options)
+    n *= len(list(_param_values(system, app_name)))
     cpus = system.processor_map()
     for cpu in {app.processor_of(p) for p in app.members if procs[p].priority_free}:
         if cpus[cpu or ""].scheduling is Scheduling.FIXED_PRIORITY:
@@ -53,9 +54,10 @@ def assignments(system: System, app_name: str) -> Iterator[Assignment]:
                    for a in fixed for b in fixed if a != b):
                 perms.append(ranks)
         orders.append(perms)
+    params = list(_param_values(system, app_name))
     for periods in itertools.product(*doms):
         for opts in itertools.product(*choices):
-            for ords in itertools.product(*orders):
+            for ords, par in itertools.product(itertools.product(*orders), params):
                 prio: dict[str, int] = {}
                 for o in ords:
                     prio.update(o)
@@ -64,7 +66,30 @@ def assignments(system: System, app_name: str) -> Iterator[Assignment]:
                     p for c in app.choices for o in c.options if options[c.name] == o.name
                     for p in o.processes}
                 yield Assignment({p: v for p, v in zip(free, periods, strict=True)
-                                  if p in present}, prio, {}, options)
+                                  if p in present}, prio, par, options)
+
+
+def _param_values(system: System, app_name: str) -> Iterator[dict[str, Fraction]]:
+    """Every combination of the (stepped) parameters' values."""
+    from metah_py.synth.expr import evaluate
+    from metah_py.validate.synth import constant_values
+
+    app = next(a for a in system.applications if a.name == app_name)
+    consts = constant_values(app)
+    axes = []
+    for par in app.parameters:
+        lo = evaluate(par.low, consts, lambda p, a: None)
+        hi = evaluate(par.high, consts, lambda p, a: None)
+        assert par.step is not None and lo is not None and hi is not None, "stepped only"
+        st = evaluate(par.step, consts, lambda p, a: None)
+        assert st is not None
+        vals, v = [], lo
+        while v <= hi:
+            vals.append(v)
+            v += st
+        axes.append([(par.name, x) for x in vals])
+    for combo in itertools.product(*axes):
+        yield dict(combo)
 
 
 def feasible(system: System, app_name: str, a: Assignment) -> bool:

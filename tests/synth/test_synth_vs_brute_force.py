@@ -33,7 +33,7 @@ def models(draw: st.DrawFn) -> tuple[str, int]:
     n = draw(st.integers(3, 6))
     n_cpu = draw(st.integers(1, 2))
     cpus = [draw(st.sampled_from(POLICIES)) for _ in range(n_cpu)]
-    lines = []
+    lines = ["type T;"]
     for k, pol in enumerate(cpus):
         lines += [f"processor cpu{k} is", f"  scheduling => {pol};", f"end cpu{k};"]
     size = 1
@@ -56,13 +56,20 @@ def models(draw: st.DrawFn) -> tuple[str, int]:
         # schedulability is at stake where max-rate pushes
         share = draw(st.integers(60, 160)) / (100 * max(1, n // n_cpu))
         cost = f"{max(100, round(share * vals[0] * 1000))} us"
-        attrs = [f"  period => {period};", f"  execution_time => {cost};"]
+        nodal = i == 2 and draw(st.booleans())  # node alternatives in p2
+        if nodal:
+            cost_ex = f"nodes => (base => {cost}, heavy => {cost}, light => 100 us)"
+        else:
+            cost_ex = f"execution_time => {cost}"
+        attrs = [f"  period => {period};", f"  {cost_ex};"]
         if draw(st.integers(0, 4)) == 0:
             attrs.append(f"  deadline => {draw(st.sampled_from(POOL))} ms;")
         if cpus[cpu] == "fixed_priority":
             attrs.append("  priority => free;" if draw(st.booleans())
                          else f"  priority => {10 * (i + 1) + draw(st.integers(0, 5))};")
-        lines += [f"process {name} is", "attributes", *attrs, f"end {name};"]
+        port = ["  o : out data T;"] if i == 0 else ["  i : in data T;"] if i == 1 else []
+        lines += [f"process {name} is", *port, "attributes", *attrs, f"end {name};"]
+    node_choice = "nodes => (base" in "\n".join(lines)
     alt = draw(st.booleans())
     app = ["application app is"]
     members = list(names)
@@ -82,12 +89,18 @@ def models(draw: st.DrawFn) -> tuple[str, int]:
                 "      quality => 10;", "    end fancy_opt;", "    option plain_opt is",
                 "      processes plain;", "      quality => 3;", "    end plain_opt;",
                 "  end pick;"]
+    if node_choice:
+        app += ["  choice weight is", "    option heavy_opt is", "      nodes p2.heavy;",
+                "      quality => 4;", "    end heavy_opt;", "    option light_opt is",
+                "      nodes p2.light;", "      quality => 1;", "    end light_opt;",
+                "  end weight;"]
+    app += ["  connections", "    p0.o -> p1.i;"]
     for k in range(n_cpu):
         on = [nm for nm in names if bound[nm] == k] + (["fancy", "plain"] if alt and k == 0
                                                         else [])
         if on:
             app.append(f"  on cpu{k} ({', '.join(on)});")
-    extra = draw(st.integers(0, 3))
+    extra = draw(st.integers(0, 6))
     if extra == 1:
         a, b = draw(st.sampled_from(names)), draw(st.sampled_from(names))
         app.append(f"  constraint sum: {a}.period + {b}.period >= "
@@ -97,6 +110,15 @@ def models(draw: st.DrawFn) -> tuple[str, int]:
         app.append(f"  constraint quick: {a}.response <= {draw(st.sampled_from([3, 6, 9]))} ms;")
     elif extra == 3:
         app.append("  harmonic;")
+    elif extra == 4:
+        app += ["  flows", f"    flow f : p0.o -> p1.i {{ latency => "
+                f"{draw(st.sampled_from([30, 50, 80]))} ms; }};"]
+    elif extra == 5:
+        app += ["  parameter g => 1 .. 3 step 1;",
+                f"  constraint par: g * p0.period >= {draw(st.sampled_from([15, 30, 60]))} ms;"]
+    elif extra == 6:
+        app += ["  modes", f"    initial mode full is processes {', '.join(names)}; end full;",
+                "    mode short is processes p0, p1; end short;"]
     app.append("end app;")
     return "\n".join(lines + app) + "\n", size
 
