@@ -40,7 +40,8 @@ from metah_py.output import OutputError, write_outputs
 
 
 def add_parser(sub: Any) -> None:
-    p = sub.add_parser("gen", help="generate artefacts from a model (gen dot: diagrams)")
+    p = sub.add_parser("gen", help="generate artefacts from a model (gen dot: diagrams; "
+                       "gen runtime: the Python runtime)")
     targets = p.add_subparsers(dest="target", metavar="TARGET", required=True,
                                parser_class=type(p))
     d = targets.add_parser(
@@ -63,6 +64,9 @@ def add_parser(sub: Any) -> None:
                    help="only this mode (repeatable)")
     d.add_argument("--png", action="store_true", help="also render PNG images")
     d.set_defaults(run=run)
+    from metah_py.commands.gen_runtime import add_target
+
+    add_target(targets)
 
 
 def _err(message: str) -> None:
@@ -76,6 +80,14 @@ def run(args: argparse.Namespace) -> int:
     if args.file is not None and args.network is not None:
         _err(f"give either a MODEL or --network NET, not both [{codes.USAGE}]")
         return EXIT_USAGE
+    if args.file is not None:
+        extra = [opt for opt, v in (("--library", args.library), ("--profile", args.profile),
+                                    ("--default-period", args.default_period)) if v is not None]
+        if extra:
+            verb = "apply" if len(extra) > 1 else "applies"
+            _err(f"{', '.join(extra)} {verb} to --network NET only, not to a MODEL "
+                 f"[{codes.USAGE}]")
+            return EXIT_USAGE
     default_period = positive_time("gen dot", "--default-period", args.default_period)
     result = (_model_views(args) if args.file is not None
               else _network_views(args, default_period))

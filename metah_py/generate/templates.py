@@ -7,6 +7,11 @@
   built from constants) is wrapped in :class:`Raw`. Integers pass through.
 * HTML templates (``generators/report/``): autoescape on; SVG produced by Graphviz or
   matplotlib is inserted as :class:`markupsafe.Markup`.
+* Python templates (``generators/runtime/``): every ``{{ value }}`` is emitted as a Python
+  literal by ``finalize`` (a ``str`` becomes its ``repr``, so a model's text can never end
+  a string or add code); identifiers go through the ``ident`` filter, which refuses
+  anything but ``[A-Za-z_][A-Za-z0-9_]*`` that is not a keyword; code the generator built
+  from constants is wrapped in :class:`Raw`.
 
 Both use ``StrictUndefined`` (a typo in a template is an error, not an empty string) and
 ``keep_trailing_newline``.
@@ -23,7 +28,7 @@ import jinja2
 from metah_py.resources import template_dir
 
 __all__ = ["HtmlLabel", "Raw", "dot_attrs", "dot_environment", "dot_quote", "html_environment",
-           "html_text"]
+           "html_text", "py_ident", "python_environment"]
 
 
 class Raw(str):
@@ -118,9 +123,14 @@ def _attrs_filter(attrs: dict[str, str | int | float | None]) -> Raw:
     return dot_attrs(**attrs)
 
 
+def _printable(text: str) -> str:
+    """``text`` without control characters (nothing can end a comment line early)."""
+    return "".join(ch for ch in str(text) if ch >= " " and ch != "\x7f")
+
+
 def _comment(line: str) -> Raw:
     """A ``//`` comment line; control characters are dropped so nothing escapes it."""
-    return Raw("// " + "".join(ch for ch in line if ch >= " " and ch != "\x7f"))
+    return Raw("// " + _printable(line))
 
 
 def _verbatim(text: str) -> Raw:
@@ -129,22 +139,27 @@ def _verbatim(text: str) -> Raw:
     return Raw(text.rstrip("\n"))
 
 
-@cache
-def dot_environment() -> jinja2.Environment:
+def _environment(kind: str, finalize: Any, filters: dict[str, Any]) -> jinja2.Environment:
+    """A code-emitting environment (no HTML escaping; ``finalize`` makes every value safe
+    for the target language)."""
     env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(template_dir("graphviz"))),
+        loader=jinja2.FileSystemLoader(str(template_dir(kind))),
         undefined=jinja2.StrictUndefined,
         keep_trailing_newline=True,
         trim_blocks=True,
         lstrip_blocks=True,
         autoescape=False,
-        finalize=_dot_finalize,
+        finalize=finalize,
     )
-    env.filters["attrs"] = _attrs_filter
-    env.filters["attrs_key"] = _attrs_key
-    env.filters["comment"] = _comment
-    env.filters["verbatim"] = _verbatim
+    env.filters.update(filters)
     return env
+
+
+@cache
+def dot_environment() -> jinja2.Environment:
+    return _environment("graphviz", _dot_finalize, {
+        "attrs": _attrs_filter, "attrs_key": _attrs_key, "comment": _comment,
+        "verbatim": _verbatim})
 
 
 @cache
@@ -157,3 +172,53 @@ def html_environment() -> jinja2.Environment:
         lstrip_blocks=True,
         autoescape=True,
     )
+
+
+def _py_finalize(value: Any) -> Any:
+    if isinstance(value, Raw):
+        return str(value)
+    if value is None or isinstance(value, bool | int):
+        return repr(value)
+    if isinstance(value, str):
+        return repr(value)
+    raise TypeError(f"cannot emit {type(value).__name__} into Python")
+
+
+def py_ident(name: str) -> Raw:
+    """``name`` as a Python identifier (a keyword gets a trailing ``_``); anything that is
+    not an identifier is refused (a bug: model names are identifiers by the grammar)."""
+    import keyword
+
+    if not _KEY.match(name):
+        raise ValueError(f"not a Python identifier: {name!r}")
+    if keyword.iskeyword(name) or keyword.issoftkeyword(name):
+        name += "_"
+    return Raw(name)
+
+
+def _py_ns(value: int | None) -> Raw:
+    """An integer of nanoseconds with digit groups (``100_000_000``), or ``None``."""
+    if value is None:
+        return Raw("None")
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise TypeError(f"not an integer: {value!r}")
+    return Raw(f"{value:_}")
+
+
+def _py_comment(text: str) -> Raw:
+    """Text for a ``#`` comment or a docstring line (model names and times only):
+    control characters dropped so nothing escapes the line."""
+    return Raw(_printable(text))
+
+
+@cache
+def python_environment() -> jinja2.Environment:
+    return _environment("runtime", _py_finalize, {
+        "ident": py_ident, "ns": _py_ns, "comment": _py_comment, "time": _py_time})
+
+
+def _py_time(value: int) -> Raw:
+    """A time for a comment or docstring (``100 ms``)."""
+    from metah_py.lang.times import format_time
+
+    return Raw(format_time(int(value)))

@@ -122,6 +122,10 @@ def _process(p: Process, types: set[str], diags: Diagnostics) -> None:
     elif not has_exec and not has_nodes:
         diags.error(p.span, codes.MISSING_EXEC.code,
                     f"process '{p.name}' has neither execution_time nor nodes")
+    if p.implementation is not None and p.nodes is not None:
+        diags.error(at.get("implementation", p.span), codes.IMPLEMENTATION_WITH_NODES.code,
+                    f"process '{p.name}' has nodes: give each node its implementation "
+                    f"('name => time {{ implementation => \"pkg.mod:fn\"; }}')")
     t = p.declared_time()
     if t is not None and t.worst == 0:
         where = at.get("execution_time") or at.get("nodes") or p.span
@@ -184,8 +188,16 @@ def _application(
 def _connections(app: Application, member, diags: Diagnostics,  # type: ignore[no-untyped-def]
                  exclusive: frozenset[tuple[str, str]] = frozenset()) -> None:
     writers: dict[tuple[str, str], Connection] = {}
+    seen: dict[tuple[str, str, str, str], Connection] = {}
     graph: nx.DiGraph = nx.DiGraph()
     for c in app.connections:
+        ends = (c.src_process, c.src_port, c.dst_process, c.dst_port)
+        if ends in seen:
+            # an event would be delivered twice; a data port would have "two writers"
+            diags.error(c.span, codes.DUPLICATE_CONNECTION.code,
+                        f"connection {c.label} is given twice (first at {seen[ends].span})")
+            continue
+        seen[ends] = c
         src = member(c.src_process, c.span, "a connection")
         dst = member(c.dst_process, c.span, "a connection")
         sp = src.port(c.src_port) if src else None

@@ -70,6 +70,8 @@ def test_simulate_outputs_must_differ(capsys: pytest.CaptureFixture[str],
     assert model.read_bytes() == (MODELS / "figure8.mh").read_bytes()
     rc, _, err = run(capsys, "report", model, "-o", model)
     assert rc == 2 and model.read_bytes() == (MODELS / "figure8.mh").read_bytes()
+    rc, _, err = run(capsys, "synthesize", model, "-o", model)  # would lose the choices
+    assert rc == 2 and model.read_bytes() == (MODELS / "figure8.mh").read_bytes()
 
 
 def test_gen_dot_says_what_is_missing(capsys: pytest.CaptureFixture[str],
@@ -92,3 +94,47 @@ def test_mh308_formats_times(capsys: pytest.CaptureFixture[str], tmp_path: Path)
     assert rc == 0 and "[MH308]" in out + err
     assert "(3 ms) exceeds its deadline (2.5 ms)" in out + err
     assert "(1 process)" in out
+
+
+@pytest.mark.parametrize("text", ["-- only a comment\n",
+                                  "process p is\nattributes\n  period => 10;\nend p;\n"])
+def test_textx_generate_reports_bad_models_without_a_traceback(text: str,
+                                                               tmp_path: Path) -> None:
+    import os
+    import subprocess
+    import sys
+
+    textx = Path(sys.executable).with_name("textx")
+    if not textx.exists():
+        pytest.skip("textx console script not installed")
+    model = tmp_path / "m.mh"
+    model.write_text(text, encoding="utf-8")
+    proc = subprocess.run([str(textx), "generate", str(model), "--target", "dot", "-o",
+                           str(tmp_path / "out")], capture_output=True, text=True,
+                          timeout=120, check=False, env={**os.environ})
+    said = proc.stdout + proc.stderr
+    assert proc.returncode == 1, said
+    assert "Traceback" not in said and not (tmp_path / "out").exists()
+
+
+def test_gen_dot_network_options_with_a_model_are_refused(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    rc, _, err = run(capsys, "gen", "dot", MODELS / "figure8.mh", "--default-period", "1 s",
+                     "-o", tmp_path / "x")
+    assert rc == 2 and "--default-period applies to --network NET only" in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_every_json_output_names_its_schema(capsys: pytest.CaptureFixture[str]) -> None:
+    from metah_py.translate.cli import main as mlab2mh
+
+    for argv, schema in ((["check", MODELS / "figure8.mh", "--format", "json"], "metah-check/1"),
+                         (["analyze", MODELS / "figure8.mh", "--format", "json"],
+                          "metah-analyze/1"),
+                         (["simulate", MODELS / "figure8.mh", "--format", "json"],
+                          "metah-simulate/1")):
+        _, out, _ = run(capsys, *argv)
+        assert json.loads(out)["schema"] == schema
+    cnl = ROOT / "tests" / "translate" / "data" / "goto_xy.cnl"
+    mlab2mh(["network", str(cnl)])
+    assert json.loads(capsys.readouterr().out)["schema"] == "mlab2mh-network/1"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import keyword
+
 from hypothesis import strategies as st
 
 from metah_py.lang.parser import keywords
@@ -12,9 +14,11 @@ from metah_py.model import (
     ExecTime,
     Flow,
     FlowStep,
+    MissPolicy,
     Mode,
     Node,
     Overflow,
+    OverrunPolicy,
     Port,
     PortDirection,
     PortKind,
@@ -26,6 +30,9 @@ from metah_py.model import (
     TypeDef,
 )
 
+implementations = st.none() | st.from_regex(
+    r"\A[a-z_][a-z0-9_]{0,6}(\.[a-z_][a-z0-9_]{0,6}){0,2}:[a-z_][a-z0-9_]{0,6}\Z").filter(
+    lambda s: not any(keyword.iskeyword(p) for p in s.replace(":", ".").split(".")))
 names = st.from_regex(r"\A[A-Za-z_][A-Za-z0-9_]{0,10}\Z").filter(lambda s: s not in keywords())
 times = st.integers(min_value=0, max_value=10**13)
 positive = st.integers(min_value=1, max_value=10**13)
@@ -63,10 +70,14 @@ def processes(draw: st.DrawFn) -> Process:
         offset_ns=draw(times),
         execution_time=None if use_nodes else draw(st.none() | exec_times()),
         nodes=tuple(
-            Node(draw(names), draw(exec_times())) for _ in range(draw(st.integers(0, 5)))
+            Node(draw(names), draw(exec_times()), draw(implementations))
+            for _ in range(draw(st.integers(0, 5)))
         ) if use_nodes else None,
         priority=draw(st.none() | st.integers(-5, 1000)),
         criticality=draw(st.none() | st.integers(0, 5)),
+        implementation=None if use_nodes else draw(implementations),
+        on_overrun=draw(st.none() | st.sampled_from(OverrunPolicy)),
+        on_miss=draw(st.none() | st.sampled_from(MissPolicy)),
     )
 
 
