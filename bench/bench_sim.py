@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
                     dt = time.perf_counter() - t0
                     jps = res.jobs_simulated / dt
                     worst = min(worst, jps)
-                    print(f"{n:>5} {u:>4} {policy.value:>6} {record!s:>6} "
+                    print(f"{n:>5} {u:>4} {policy.short:>6} {record!s:>6} "
                           f"{res.jobs_simulated:>9} {len(res.slices):>9} {dt:7.3f} "
                           f"{jps:10.0f}")
     print(f"worst: {worst:,.0f} simulated jobs/s (target 100,000)")

@@ -44,7 +44,7 @@ class PriorityAssignment:
 
 def audsley(ts: TaskSet) -> PriorityAssignment:
     """Find a feasible fixed-priority order with the exact test, or prove none exists."""
-    base = ts.order if ts.policy is not Policy.EDF else priority_order(ts.tasks,
+    base = ts.order if ts.policy.is_fixed_priority else priority_order(ts.tasks,
                                                                       Policy.DEADLINE_MONOTONIC)
     remaining = list(base)  # highest first
     bottom: list[int] = []  # lowest first

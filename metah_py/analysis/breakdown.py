@@ -136,7 +136,9 @@ def edf_breakdown(ts: TaskSet) -> Breakdown:
 
 
 def breakdown(ts: TaskSet) -> Breakdown:
-    """:func:`edf_breakdown` or :func:`fp_breakdown` according to ``ts.policy``."""
-    if ts.policy is Policy.EDF:
-        return edf_breakdown(ts)
-    return fp_breakdown(ts)
+    """The exact critical scaling factor of ``ts`` under its policy (the policy's
+    :class:`~metah_py.analysis.schedulers.Scheduler`: :func:`fp_breakdown` or
+    :func:`edf_breakdown`)."""
+    from metah_py.analysis.schedulers import SCHEDULERS  # the table imports this module
+
+    return SCHEDULERS[ts.policy].breakdown(ts)

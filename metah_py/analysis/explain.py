@@ -11,15 +11,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from metah_py.analysis.audsley import PriorityAssignment, audsley
-from metah_py.analysis.breakdown import Breakdown, edf_breakdown, fp_breakdown
-from metah_py.analysis.edf import EdfResult, edf_demand_test
-from metah_py.analysis.rta import Interference, ResponseTime, RtaResult, response_times
-from metah_py.analysis.sensitivity import Sensitivity, edf_sensitivity, fp_sensitivity
+from metah_py.analysis.audsley import PriorityAssignment
+from metah_py.analysis.breakdown import Breakdown
+from metah_py.analysis.edf import EdfResult
+from metah_py.analysis.rta import Interference, ResponseTime, RtaResult
+from metah_py.analysis.sensitivity import Sensitivity
 from metah_py.analysis.taskset import Policy, TaskSet
-from metah_py.analysis.utilization import UtilizationInfo, utilization_info
+from metah_py.analysis.utilization import UtilizationInfo
 
-__all__ = ["Advice", "Explanation", "Miss", "WcetCut", "explain"]
+__all__ = ["Advice", "Explanation", "Miss", "WcetCut", "cuts_of", "explain", "miss_of"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,12 +85,14 @@ class Explanation:
     """Present when the set is infeasible and advice was requested."""
 
 
-def _miss(r: ResponseTime) -> Miss:
+def miss_of(r: ResponseTime) -> Miss:
+    """The :class:`Miss` that a fixed-priority response explains."""
     return Miss(r.task, r.deadline_ns, r.response_ns, r.lateness_ns, r.busy_period_ns,
                 r.critical_job, r.interference)
 
 
-def _cuts(sens: tuple[Sensitivity, ...]) -> tuple[WcetCut, ...]:
+def cuts_of(sens: tuple[Sensitivity, ...]) -> tuple[WcetCut, ...]:
+    """The single-process wcet cuts that the sensitivities advise, smallest first."""
     # A cut to 0 ns would mean deleting the process: never advice.
     cuts = [WcetCut(s.task, s.wcet_ns, s.max_wcet_ns, s.wcet_ns - s.max_wcet_ns)
             for s in sens if s.max_wcet_ns is not None and 0 < s.max_wcet_ns < s.wcet_ns]
@@ -104,29 +106,9 @@ def explain(ts: TaskSet, *, advice: bool = True, cuts: bool = True,
 
     ``scaling`` and ``sensitivities``, when the caller has them already (the system
     analysis computes both for the report), are reused instead of computed again; with
-    ``cuts=False`` the single-process cuts (a sensitivity analysis) are left out."""
-    info = utilization_info(ts)
-    edf = edf_demand_test(ts)
-    if ts.policy is Policy.EDF:
-        ok = edf.feasible
-        adv = None
-        if advice and not ok:
-            sens = sensitivities if sensitivities is not None else (
-                edf_sensitivity(ts) if cuts else ())
-            adv = Advice(scaling if scaling is not None else edf_breakdown(ts), _cuts(sens),
-                         None, edf)
-        return Explanation(ts.policy, ok, info, None, edf, (), adv)
-    rta = response_times(ts)
-    ok = rta.schedulable
-    misses = tuple(_miss(r) for r in rta.misses)
-    adv = None
-    if advice and not ok:
-        dm = None
-        if ts.policy is not Policy.DEADLINE_MONOTONIC and any(
-                t.deadline_ns != t.period_ns for t in ts.tasks):
-            dm = response_times(ts.with_policy(Policy.DEADLINE_MONOTONIC)).schedulable
-        sens = sensitivities if sensitivities is not None else (
-            fp_sensitivity(ts) if cuts else ())
-        adv = Advice(scaling if scaling is not None else fp_breakdown(ts), _cuts(sens),
-                     audsley(ts), edf, dm)
-    return Explanation(ts.policy, ok, info, rta, None, misses, adv)
+    ``cuts=False`` the single-process cuts (a sensitivity analysis) are left out. The
+    policy's :class:`~metah_py.analysis.schedulers.Scheduler` does the work."""
+    from metah_py.analysis.schedulers import SCHEDULERS  # the table imports this module
+
+    return SCHEDULERS[ts.policy].explain(ts, advice=advice, cuts=cuts, scaling=scaling,
+                                         sensitivities=sensitivities)

@@ -60,7 +60,7 @@ from metah_py.analysis.breakdown import Breakdown
 from metah_py.analysis.edf import DemandBound, EdfResult, edf_demand_test
 from metah_py.analysis.rta import ResponseStatus
 from metah_py.analysis.scaling import LimitStatus
-from metah_py.analysis.taskset import Policy, Task, TaskSet, exact_ratio_sum
+from metah_py.analysis.taskset import Task, TaskSet, exact_ratio_sum
 
 __all__ = [
     "LimitedEdfResult",
@@ -209,7 +209,7 @@ def limited_fp_response_times(ts: TaskSet, chunks: Sequence[Sequence[int]],
 
     ``order`` (highest first) overrides ``ts.order``; an EDF set needs one."""
     if order is None:
-        if ts.policy is Policy.EDF:
+        if not ts.policy.is_fixed_priority:
             raise ValueError("limited_fp_response_times needs a fixed-priority order")
         order = ts.order
     order = tuple(order)
@@ -319,10 +319,11 @@ def limited_edf_test(ts: TaskSet, chunks: Sequence[Sequence[int]], *,
 
 
 def limited_schedulable(ts: TaskSet, chunks: Sequence[Sequence[int]]) -> bool:
-    """Verdict of ``ts`` under its policy with preemption only between chunks."""
-    if ts.policy is Policy.EDF:
-        return limited_edf_test(ts, chunks).feasible
-    return limited_fp_response_times(ts, chunks).schedulable
+    """Verdict of ``ts`` under its policy with preemption only between chunks (the
+    policy's :class:`~metah_py.analysis.schedulers.Scheduler`)."""
+    from metah_py.analysis.schedulers import SCHEDULERS  # the table imports this module
+
+    return SCHEDULERS[ts.policy].limited(ts, chunks).feasible
 
 
 _BREAKDOWN_BITS = 16

@@ -34,16 +34,9 @@ __all__ = ["breakdown_cell", "max_exec_cell", "pct", "policy_name", "render_text
            "render_verdict", "response_cell", "response_note", "slack_cell", "verdict_sentence",
            "work_cap_note"]
 
-_POLICY = {
-    Scheduling.RATE_MONOTONIC: "rate monotonic",
-    Scheduling.DEADLINE_MONOTONIC: "deadline monotonic",
-    Scheduling.FIXED_PRIORITY: "fixed priority",
-    Scheduling.EDF: "earliest deadline first",
-}
-
-
 def policy_name(s: Scheduling) -> str:
-    return _POLICY[s]
+    """The policy in prose (``rate monotonic`` ... ``earliest deadline first``)."""
+    return s.label
 
 
 def _t(ns: int | None) -> str:
@@ -167,7 +160,7 @@ def _table(p: ProcessorReport) -> list[str]:
 def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
     out = ["  Why:"]
     v = e.edf.first_violation if e.edf is not None else None
-    if p.policy is Scheduling.EDF and v is not None:
+    if not p.policy.is_fixed_priority and v is not None:
         jobs = ", ".join(f"{k} x {n}" for n, k in v.jobs)
         out.append(f"    jobs due by t = {_t(v.t_ns)} need {_t(v.demand_ns)} ({jobs}): "
                    f"{_t(v.excess_ns)} more than the time available")
@@ -206,7 +199,7 @@ def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
     elif a.audsley is not None and a.audsley.feasible and a.audsley.names:
         out.append("    or use explicit priorities (fixed_priority), highest first: "
                    + ", ".join(a.audsley.names))
-    if p.policy is not Scheduling.EDF and a.edf.feasible:
+    if p.policy.is_fixed_priority and a.edf.feasible:
         out.append("    or schedule the processor with EDF (scheduling => edf)")
     elif not a.edf.feasible:
         out.append("    no scheduling policy can help on one processor (EDF is optimal): "

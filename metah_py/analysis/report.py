@@ -21,7 +21,6 @@ from metah_py.analysis.edf_response import EdfResponse
 from metah_py.analysis.explain import Explanation
 from metah_py.analysis.limited import LimitedEdfResult, LimitedFpResult
 from metah_py.analysis.rta import ResponseTime
-from metah_py.analysis.taskset import Policy
 from metah_py.analysis.utilization import UtilizationInfo
 from metah_py.analysis.verdict import Verdict, combine, mode_verdict, verdict_json
 from metah_py.model import Scheduling
@@ -165,7 +164,7 @@ def rate_monotonic_order(p: ProcessorReport) -> bool:
     rate-monotonic order (shorter period never below a longer one) and implicit
     deadlines? True for ``rate_monotonic``, for ``deadline_monotonic`` with implicit
     deadlines, and for ``fixed_priority`` when the declared order happens to be RM."""
-    if p.policy is Scheduling.EDF or not p.utilization.implicit_deadlines:
+    if not p.policy.is_fixed_priority or not p.utilization.implicit_deadlines:
         return False
     ranked = sorted(p.processes, key=lambda x: x.priority or 0)
     return all(a.period_ns <= b.period_ns for a, b in pairwise(ranked))
@@ -306,7 +305,7 @@ def _explanation(e: Explanation) -> dict[str, Any]:
             "deadline_monotonic_feasible": a.deadline_monotonic,
             "fixed_priority_order": list(a.audsley.names)
             if a.audsley is not None and a.audsley.names else None,
-            "edf_feasible": None if e.policy is Policy.EDF else a.edf.feasible,
+            "edf_feasible": None if not e.policy.is_fixed_priority else a.edf.feasible,
         }
     return out
 

@@ -278,7 +278,7 @@ def response_times(ts: TaskSet, order: Sequence[int] | None = None, *,
     fast.
     """
     if order is None:
-        if ts.policy is Policy.EDF:
+        if not ts.policy.is_fixed_priority:
             raise ValueError("response_times needs a fixed-priority policy or an explicit order")
         order = ts.order
     order = tuple(order)

@@ -32,7 +32,7 @@ from functools import partial
 from metah_py.analysis._kernel import Budget, BudgetExhausted, Demand
 from metah_py.analysis.rta import level_schedulable
 from metah_py.analysis.scaling import LimitStatus, ParamLimit, edf_limit
-from metah_py.analysis.taskset import Policy, Task, TaskSet, exact_ratio_sum
+from metah_py.analysis.taskset import Task, TaskSet, exact_ratio_sum
 
 __all__ = ["MAX_EVALUATIONS", "Sensitivity", "edf_sensitivity", "fp_sensitivity",
            "sensitivity"]
@@ -257,7 +257,9 @@ def edf_sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None
 
 def sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None, *,
                 max_evaluations: int | None = MAX_EVALUATIONS) -> tuple[Sensitivity, ...]:
-    """:func:`edf_sensitivity` or :func:`fp_sensitivity` according to ``ts.policy``."""
-    if ts.policy is Policy.EDF:
-        return edf_sensitivity(ts, tasks)
-    return fp_sensitivity(ts, tasks=tasks, max_evaluations=max_evaluations)
+    """The wcet sensitivity of ``ts`` under its policy (the policy's
+    :class:`~metah_py.analysis.schedulers.Scheduler`: :func:`fp_sensitivity` or
+    :func:`edf_sensitivity`)."""
+    from metah_py.analysis.schedulers import SCHEDULERS  # the table imports this module
+
+    return SCHEDULERS[ts.policy].sensitivity(ts, tasks, max_evaluations=max_evaluations)

@@ -183,7 +183,10 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
     rank = [0] * n
     for r, idx in enumerate(ts.order):
         rank[idx] = r
-    edf = ts.policy is Policy.EDF
+    # The dispatch rule is the policy's (the scheduler table); the rest is independent.
+    from metah_py.analysis.schedulers import SCHEDULERS, Dispatch  # table imports analyses
+
+    edf = SCHEDULERS[ts.policy].dispatch is Dispatch.DEADLINE
     periods = [t.period_ns for t in tasks]
     rel_dl = [t.deadline_ns for t in tasks]
     if execution == "bcet":

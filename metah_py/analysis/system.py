@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from metah_py.analysis.breakdown import Breakdown, breakdown
+from metah_py.analysis.breakdown import Breakdown
 from metah_py.analysis.dataflow import (
     BufferReport,
     FlowReport,
@@ -29,39 +29,21 @@ from metah_py.analysis.dataflow import (
     analyse_connection,
     analyse_flow,
 )
-from metah_py.analysis.edf_response import EdfResponse, EdfResponseStatus, edf_response_times
-from metah_py.analysis.explain import explain
-from metah_py.analysis.limited import (
-    LimitedEdfResult,
-    LimitedFpResult,
-    LimitedStatus,
-    limited_breakdown,
-    limited_edf_test,
-    limited_fp_response_times,
-)
+from metah_py.analysis.limited import LimitedEdfResult, LimitedFpResult
 from metah_py.analysis.report import (
     AppReport,
     ModeReport,
     ProcessorReport,
     ProcessReport,
-    ResponseKind,
     SystemReport,
 )
-from metah_py.analysis.rta import ResponseStatus, ResponseTime
 from metah_py.analysis.scaling import LimitStatus
-from metah_py.analysis.sensitivity import MAX_EVALUATIONS, sensitivity
-from metah_py.analysis.taskset import Policy, Task, TaskSet
-from metah_py.model import Application, Connection, Mode, Process, Scheduling, System
+from metah_py.analysis.schedulers import SCHEDULERS
+from metah_py.analysis.sensitivity import MAX_EVALUATIONS
+from metah_py.analysis.taskset import Task, TaskSet
+from metah_py.model import Application, Connection, Mode, Process, System
 
 __all__ = ["AnalysisConfig", "analyse_system", "chunks_of", "mode_tasksets"]
-
-POLICY = {
-    Scheduling.RATE_MONOTONIC: Policy.RATE_MONOTONIC,
-    Scheduling.DEADLINE_MONOTONIC: Policy.DEADLINE_MONOTONIC,
-    Scheduling.FIXED_PRIORITY: Policy.FIXED_PRIORITY,
-    Scheduling.EDF: Policy.EDF,
-}
-
 
 @dataclass(frozen=True, slots=True)
 class AnalysisConfig:
@@ -140,7 +122,7 @@ def mode_tasksets(system: System, app: Application, mode: Mode
             tasks.append(Task(p.name, p.period_ns, deadline, m.declared_worst,
                               per_job + m.transfer, min(m.declared_best, m.declared_worst),
                               p.offset_ns, p.priority))
-        out[cpu.name] = (TaskSet(tuple(tasks), POLICY[proc.scheduling]), on_cpu)
+        out[cpu.name] = (TaskSet(tuple(tasks), proc.scheduling), on_cpu)
     return out
 
 
@@ -225,48 +207,36 @@ def _connection(c: Connection, procs: dict[str, Process],
 def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member],
                cfg: AnalysisConfig, chunks: list[list[int]] | None = None) -> ProcessorReport:
     cpu = system.processor_map()[cpu_name]
+    sched = SCHEDULERS[ts.policy]
     if not cfg.breakdown:
         bd = Breakdown(ts.policy, LimitStatus.CAP, None, None, ts.utilization, None, None,
                        None, exact=False)
     else:
-        bd = breakdown(ts) if chunks is None else limited_breakdown(ts, chunks)
+        bd = sched.breakdown(ts) if chunks is None else sched.limited_breakdown(ts, chunks)
     # Sensitivity is a fully preemptive search: not computed with preemption between
     # nodes only (it would be optimistic there).
-    sens_all = (sensitivity(ts, max_evaluations=cfg.sensitivity_evaluations)
+    sens_all = (sched.sensitivity(ts, max_evaluations=cfg.sensitivity_evaluations)
                 if cfg.sensitivity and chunks is None else None)
     sens = {s.task: s for s in sens_all} if sens_all is not None else {}
-    why = explain(ts, advice=cfg.advice, cuts=cfg.sensitivity and chunks is None,
-                  scaling=bd if chunks is None and cfg.breakdown else None,
-                  sensitivities=sens_all)
-    responses: dict[str, tuple[int | None, int | None, ResponseTime | EdfResponse,
-                               ResponseKind]] = {}
-    if ts.policy is Policy.EDF:
-        for er in edf_response_times(ts).responses:
-            if er.status is EdfResponseStatus.BOUNDED:
-                responses[er.task] = (er.response_ns, None, er, ResponseKind.COMPUTED)
-            elif er.status is EdfResponseStatus.UNBOUNDED:
-                responses[er.task] = (None, None, er, ResponseKind.UNBOUNDED)
-            elif why.schedulable:
-                # the exact demand test proves every deadline met: D bounds the response
-                responses[er.task] = (er.deadline_ns, None, er, ResponseKind.DEADLINE_BOUND)
-            else:
-                responses[er.task] = (None, None, er, ResponseKind.NOT_COMPUTED)
-    else:
-        assert why.rta is not None
-        for r in why.rta.responses:
-            kind = (ResponseKind.COMPUTED if r.status is ResponseStatus.BOUNDED
-                    else ResponseKind.UNBOUNDED if r.status is ResponseStatus.UNBOUNDED
-                    else ResponseKind.NOT_COMPUTED)
-            responses[r.task] = (r.response_ns, r.rank + 1, r, kind)
+    why = sched.explain(ts, advice=cfg.advice, cuts=cfg.sensitivity and chunks is None,
+                        scaling=bd if chunks is None and cfg.breakdown else None,
+                        sensitivities=sens_all)
+    responses = sched.responses(ts, why)
     limited: LimitedFpResult | LimitedEdfResult | None = None
     blocking: dict[str, int] = {}
     feasible = why.schedulable
     if chunks is not None:
-        limited, feasible = _limited(ts, chunks, responses, blocking)
+        # preemption between nodes only: the limited-preemptive bounds replace the
+        # fully preemptive ones (rank and explanation kept)
+        lim = sched.limited(ts, chunks)
+        limited, feasible, blocking = lim.result, lim.feasible, lim.blocking_ns
+        for name, (bound, kind) in lim.responses.items():
+            responses[name] = replace(responses[name], response_ns=bound, kind=kind)
     processes = []
     for m, task in zip(members, ts.tasks, strict=True):
         p = m.process
-        resp, rank, detail, kind = responses[task.name]
+        row = responses[task.name]
+        resp, rank, detail, kind = row.response_ns, row.rank, row.detail, row.kind
         s = sens.get(task.name)
         if s is None:
             sens_status = "skipped"
@@ -313,28 +283,3 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
         limited=limited,
     )
 
-
-def _limited(ts: TaskSet, chunks: list[list[int]],
-             responses: dict[str, tuple[int | None, int | None, ResponseTime | EdfResponse,
-                                        ResponseKind]],
-             blocking: dict[str, int]) -> tuple[LimitedFpResult | LimitedEdfResult, bool]:
-    """Replace the responses by the limited-preemptive ones (in place); the verdict."""
-    if ts.policy is Policy.EDF:
-        res = limited_edf_test(ts, chunks)
-        for t, b in zip(ts.tasks, res.blocking_ns, strict=True):
-            blocking[t.name] = b
-            _, rank, detail, _ = responses[t.name]
-            # Feasible: every job meets its deadline, the bound reported; else unknown.
-            responses[t.name] = ((t.deadline_ns, rank, detail, ResponseKind.DEADLINE_BOUND)
-                                 if res.feasible else
-                                 (None, rank, detail, ResponseKind.NOT_COMPUTED))
-        return res, res.feasible
-    lim = limited_fp_response_times(ts, chunks)
-    for r in lim.responses:
-        blocking[r.task] = r.blocking_ns
-        _, rank, detail, _ = responses[r.task]
-        kind = (ResponseKind.COMPUTED if r.status is LimitedStatus.BOUNDED
-                else ResponseKind.UNBOUNDED if r.status is LimitedStatus.UNBOUNDED
-                else ResponseKind.NOT_COMPUTED)
-        responses[r.task] = (r.response_ns, rank, detail, kind)
-    return lim, lim.schedulable

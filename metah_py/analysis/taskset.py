@@ -7,6 +7,8 @@ inter-arrival time) tasks that share one processor in one mode, plus the schedul
 
 Conventions (see ``docs/analysis-core.md``):
 
+* :class:`Policy` is the model's own enum (:mod:`metah_py.model.policy`): one concept,
+  one type, from the ``.mh`` text to the reports.
 * All times are ``int`` nanoseconds.  Derived quantities are ``int`` or
   :class:`fractions.Fraction`; floats never appear inside an analysis.
 * The processor time a job needs is its **cost** ``wcet_ns + overhead_ns``.  The overhead
@@ -23,31 +25,14 @@ Conventions (see ``docs/analysis-core.md``):
 
 from __future__ import annotations
 
-import enum
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 from math import gcd
 
+from metah_py.model.policy import Policy
+
 __all__ = ["Policy", "Task", "TaskSet", "exact_ratio_sum", "hyperperiod", "priority_order"]
-
-
-class Policy(enum.Enum):
-    """Scheduling policy of one processor (all preemptive)."""
-
-    RATE_MONOTONIC = "rm"
-    """Fixed priority, shorter period first (Liu & Layland 1973)."""
-    DEADLINE_MONOTONIC = "dm"
-    """Fixed priority, shorter relative deadline first (Leung & Whitehead 1982)."""
-    FIXED_PRIORITY = "fp"
-    """Fixed priority from each task's explicit ``priority`` (larger = higher)."""
-    EDF = "edf"
-    """Earliest absolute deadline first (Liu & Layland 1973)."""
-
-    @property
-    def is_fixed_priority(self) -> bool:
-        """True for the three fixed-priority policies."""
-        return self is not Policy.EDF
 
 
 @dataclass(frozen=True, slots=True)
@@ -192,7 +177,7 @@ class TaskSet:
 
     def with_order(self, order: Sequence[int]) -> TaskSet:
         """Same tasks under an explicit fixed-priority order (highest first)."""
-        return TaskSet(self.tasks, Policy.FIXED_PRIORITY if self.policy is Policy.EDF
+        return TaskSet(self.tasks, Policy.FIXED_PRIORITY if not self.policy.is_fixed_priority
                        else self.policy, tuple(order))
 
     def with_policy(self, policy: Policy) -> TaskSet:

@@ -184,7 +184,7 @@ def infeasibility_reason(p: ProcessorReport) -> str:
     u = pct(u_frac)
     if u_frac > 1:
         return f"the processes need {u} of the processor"
-    if p.policy is Scheduling.EDF:
+    if not p.policy.is_fixed_priority:
         v = e.edf.first_violation if e.edf is not None else None
         if v is None:
             return "the processor-demand test did not complete (treated as infeasible)"
@@ -215,7 +215,7 @@ def describe(f: Finding) -> str:
     if f.kind is Kind.PROCESSOR_INFEASIBLE:
         p = f.processor_report
         misses = [x for x in p.processes if not x.schedulable]
-        if p.utilization.utilization > 1 or p.policy is Scheduling.EDF or not misses:
+        if p.utilization.utilization > 1 or not p.policy.is_fixed_priority or not misses:
             return f"processor {f.processor} is infeasible: {infeasibility_reason(p)}"
         shown = [f"{x.name} can miss its deadline {_t(x.deadline_ns)} (worst response "
                  f"{_t(x.response_time_ns)})" for x in misses[:3]]

@@ -112,7 +112,7 @@ def cross_check(run: ProcessorRun) -> CrossCheck:
     res = run.result
     analysed = {p.name: p.response_time_ns for p in run.analysis.processes}
     covers_h = res.horizon_ns >= run.taskset.hyperperiod_ns
-    fp = run.scheduling is not Scheduling.EDF
+    fp = run.scheduling.is_fixed_priority
     exact_case = run.synchronous and run.implicit_deadlines and covers_h
     expect_equal = fp and exact_case
     problems: list[str] = []

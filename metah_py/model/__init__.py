@@ -7,6 +7,7 @@ Times are integers in nanoseconds. Spans are excluded from equality, so a model 
 was printed and parsed again compares equal to the original.
 """
 
+from metah_py.model.policy import Policy, Scheduling
 from metah_py.model.synth import (
     Attr,
     BinOp,
@@ -40,7 +41,6 @@ from metah_py.model.system import (
     PortKind,
     Process,
     Processor,
-    Scheduling,
     System,
     Timing,
     TypeDef,
@@ -71,6 +71,7 @@ __all__ = [
     "OverrunPolicy",
     "Parameter",
     "PeriodDomain",
+    "Policy",
     "Port",
     "PortDirection",
     "PortKind",

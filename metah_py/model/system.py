@@ -6,14 +6,8 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 
 from metah_py.diagnostics import NO_SPAN, Span
+from metah_py.model.policy import Policy
 from metah_py.model.synth import Choice, Constant, Constraint, Harmonic, Parameter, PeriodDomain
-
-
-class Scheduling(StrEnum):
-    RATE_MONOTONIC = "rate_monotonic"
-    DEADLINE_MONOTONIC = "deadline_monotonic"
-    FIXED_PRIORITY = "fixed_priority"
-    EDF = "edf"
 
 
 class PortDirection(StrEnum):
@@ -85,7 +79,7 @@ class TypeDef:
 @dataclass(frozen=True, slots=True)
 class Processor:
     name: str
-    scheduling: Scheduling = Scheduling.RATE_MONOTONIC
+    scheduling: Policy = Policy.RATE_MONOTONIC
     context_switch_ns: int = 0
     dispatch_overhead_ns: int = 0
     span: Span = field(default=NO_SPAN, compare=False)

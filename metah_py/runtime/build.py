@@ -16,7 +16,7 @@ from math import gcd
 
 from metah_py.analysis.dataflow import BufferReport
 from metah_py.analysis.report import ModeReport
-from metah_py.analysis.system import DEFAULT_MODE, POLICY, AnalysisConfig, analyse_system
+from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
 from metah_py.analysis.taskset import Task, priority_order
 from metah_py.model import Application, PortKind, Process, System, Timing
 from metah_py.runtime.spec import (
@@ -56,7 +56,7 @@ def _ranks(system: System, app: Application) -> dict[str, int]:
             continue
         tasks = [Task(p.name, p.period_ns or 1, p.effective_deadline_ns or 1, 0,
                       priority=p.priority) for p in members]
-        for rank, idx in enumerate(priority_order(tasks, POLICY[cpu.scheduling])):
+        for rank, idx in enumerate(priority_order(tasks, cpu.scheduling)):
             out[members[idx].name] = rank
     return out
 

@@ -16,7 +16,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from fractions import Fraction
 
-from metah_py.analysis.system import DEFAULT_MODE, POLICY
+from metah_py.analysis.system import DEFAULT_MODE
 from metah_py.analysis.taskset import Policy
 from metah_py.model import Application, Mode, Process, Processor, Scheduling, System, Timing
 from metah_py.model.synth import (
@@ -218,7 +218,7 @@ class Problem:
     # --- queries ------------------------------------------------------------------------
 
     def policy(self, cpu: str) -> Policy:
-        return POLICY[self.cpus[cpu].scheduling]
+        return self.cpus[cpu].scheduling
 
     def on_cpu(self, cpu: str, mode: str) -> list[str]:
         """Members that may be active on ``cpu`` in ``mode``, declaration order."""

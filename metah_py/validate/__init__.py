@@ -306,11 +306,6 @@ def _bindings(app: Application, procs: dict[str, Process], processors: Mapping[s
                 seen[p.priority] = p.name
 
 
-_ORDER = {Scheduling.RATE_MONOTONIC: "the shorter period runs first",
-          Scheduling.DEADLINE_MONOTONIC: "the shorter deadline runs first",
-          Scheduling.EDF: "the earliest absolute deadline runs first"}
-
-
 def _ignored_priorities(cpu: str, sched: Scheduling, plist: list[Process],
                         diags: Diagnostics) -> None:
     """A ``priority`` on a processor whose policy derives the order itself is ignored by
@@ -319,7 +314,7 @@ def _ignored_priorities(cpu: str, sched: Scheduling, plist: list[Process],
         if p.priority is not None:
             diags.warning(p.attr_spans.get("priority", p.span), codes.PRIORITY_IGNORED.code,
                           f"priority of process '{p.name}' is ignored: processor '{cpu}' "
-                          f"schedules {sched.value} ({_ORDER[sched]}); use 'scheduling => "
+                          f"schedules {sched.value} ({sched.rule}); use 'scheduling => "
                           f"fixed_priority;' for explicit priorities, or remove it")
 
 
@@ -330,7 +325,7 @@ def _immediate(app: Application, procs: dict[str, Process], processors: Mapping[
     for free from the schedule: same processor, same period and offset, and the producer
     ahead of the consumer in the processor's own order (higher fixed priority, or a
     strictly earlier deadline under EDF)."""
-    from metah_py.analysis.taskset import Policy, Task, priority_order
+    from metah_py.analysis.taskset import Task, priority_order
 
     for c in app.connections:
         if c.timing is not Timing.IMMEDIATE:
@@ -356,7 +351,7 @@ def _immediate(app: Application, procs: dict[str, Process], processors: Mapping[
         sched = getattr(cpu, "scheduling", None)
         if sched is None or src.period_ns is None or src.period_ns <= 0:
             continue
-        if sched is Scheduling.EDF:
+        if not sched.is_fixed_priority:
             ds, dd = src.effective_deadline_ns, dst.effective_deadline_ns
             if ds is not None and dd is not None and ds >= dd:
                 diags.error(c.span, codes.IMMEDIATE_PRECEDENCE.code,
@@ -371,10 +366,7 @@ def _immediate(app: Application, procs: dict[str, Process], processors: Mapping[
         tasks = [Task(p.name, max(1, p.period_ns or 1), max(1, p.effective_deadline_ns or 1),
                       0, priority=p.priority if p.priority is not None else 0)
                  for p in on_cpu]
-        policy = {Scheduling.RATE_MONOTONIC: Policy.RATE_MONOTONIC,
-                  Scheduling.DEADLINE_MONOTONIC: Policy.DEADLINE_MONOTONIC,
-                  Scheduling.FIXED_PRIORITY: Policy.FIXED_PRIORITY}[sched]
-        rank = {i: r for r, i in enumerate(priority_order(tasks, policy))}
+        rank = {i: r for r, i in enumerate(priority_order(tasks, sched))}
         if rank[idx[src.name]] > rank[idx[dst.name]]:
             diags.error(c.span, codes.IMMEDIATE_PRECEDENCE.code,
                         f"immediate connection {c.label}: producer '{src.name}' has a lower "

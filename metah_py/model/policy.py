@@ -1,0 +1,64 @@
+"""The scheduling policy of a processor: one enum for the language, the model and every
+analysis.
+
+The values are the ``.mh`` spellings (``scheduling => rate_monotonic;``) and the JSON
+``"policy"`` strings. What a policy *means* to the analyses (feasibility, response times,
+scaling, sensitivity, explanation, simulation dispatch) lives in one table,
+:data:`metah_py.analysis.schedulers.SCHEDULERS`; this module holds only what the model
+and its validation need to know (names, whether priorities are fixed).
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+
+__all__ = ["Policy", "Scheduling"]
+
+
+class Policy(StrEnum):
+    """Scheduling policy of one processor (all preemptive; ``metah analyze --preemption
+    nodes`` analyses the limited-preemptive variant of each)."""
+
+    RATE_MONOTONIC = "rate_monotonic"
+    """Fixed priority, shorter period first (Liu & Layland 1973)."""
+    DEADLINE_MONOTONIC = "deadline_monotonic"
+    """Fixed priority, shorter relative deadline first (Leung & Whitehead 1982)."""
+    FIXED_PRIORITY = "fixed_priority"
+    """Fixed priority from each task's explicit ``priority`` (larger = higher)."""
+    EDF = "edf"
+    """Earliest absolute deadline first (Liu & Layland 1973)."""
+
+    @property
+    def is_fixed_priority(self) -> bool:
+        """True for the policies that give every task one fixed priority."""
+        return self is not Policy.EDF
+
+    @property
+    def short(self) -> str:
+        """Two- or three-letter abbreviation (``rm``, ``dm``, ``fp``, ``edf``)."""
+        return _SHORT[self]
+
+    @property
+    def label(self) -> str:
+        """Name in prose: ``rate monotonic`` ... ``earliest deadline first``."""
+        return _LABEL[self]
+
+    @property
+    def rule(self) -> str:
+        """Who runs first, in prose (for messages)."""
+        return _RULE[self]
+
+
+_SHORT = {Policy.RATE_MONOTONIC: "rm", Policy.DEADLINE_MONOTONIC: "dm",
+          Policy.FIXED_PRIORITY: "fp", Policy.EDF: "edf"}
+_LABEL = {Policy.RATE_MONOTONIC: "rate monotonic",
+          Policy.DEADLINE_MONOTONIC: "deadline monotonic",
+          Policy.FIXED_PRIORITY: "fixed priority",
+          Policy.EDF: "earliest deadline first"}
+_RULE = {Policy.RATE_MONOTONIC: "the shorter period runs first",
+         Policy.DEADLINE_MONOTONIC: "the shorter deadline runs first",
+         Policy.FIXED_PRIORITY: "the larger priority runs first",
+         Policy.EDF: "the earliest absolute deadline runs first"}
+
+Scheduling = Policy
+"""The model's former name of :class:`Policy` (kept so that existing code keeps working)."""
