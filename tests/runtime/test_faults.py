@@ -62,16 +62,28 @@ def test_overrun_is_detected_and_logged() -> None:
 
 def _skips_follow(records: object, trigger: int) -> None:
     """``skip_next``: the first release handled after a triggering job completed is
-    skipped -- the next job, or the one after if the trigger was still running then (a
-    slow machine). Every skip has a trigger just before it, and triggers do cause skips."""
-    by_job = {r.job: r for r in records}  # type: ignore[attr-defined]
-    skipped = [j for j, r in by_job.items() if r.flags & Flag.SKIPPED]
-    triggers = [j for j, r in by_job.items() if r.flags & trigger]
-    assert triggers and skipped
-    for j in skipped:
-        assert any(by_job.get(j - d) is not None and by_job[j - d].flags & trigger
-                   for d in (1, 2)), (j, sorted(by_job))
-    assert len(skipped) >= len(triggers) - 1
+    skipped, and only such releases are. Replayed on the recorded instants (one clock), so
+    the check holds however late a loaded machine runs the jobs: a trigger's completion
+    (``end_ns``) arms the skip, the next release handled (``seen_ns``) consumes it."""
+    recs = list(records)  # type: ignore[call-overload]
+    events: list[tuple[int, int, int]] = []  # (instant, order at a tie, kind)
+    for r in recs:
+        if r.flags & trigger:
+            assert r.end_ns >= 0, r  # these triggers complete (no abort policy here)
+            events.append((r.end_ns, 0, 0))
+        events.append((r.seen_ns, 1, 1 if r.flags & Flag.SKIPPED else 2))
+    armed = False
+    skips = 0
+    for instant, _, kind in sorted(events):
+        if kind == 0:
+            armed = True
+        elif kind == 1:
+            assert armed, f"release skipped at {instant} ns with no trigger before it"
+            armed = False
+            skips += 1
+        else:
+            assert not armed, f"release at {instant} ns ran although a trigger armed a skip"
+    assert skips > 0 and any(r.flags & trigger for r in recs)
 
 
 def test_skip_next_after_an_overrun(fnodes: object) -> None:
