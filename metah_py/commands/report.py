@@ -19,7 +19,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
+from metah_py.analysis.simulation import all_modes, simulate_system
+from metah_py.analysis.system import AnalysisConfig, analyse_system
 from metah_py.commands.common import (
     EXIT_ERRORS,
     EXIT_MISMATCH,
@@ -31,10 +32,8 @@ from metah_py.commands.common import (
     positive_time,
 )
 from metah_py.generate.dotgraph import DotError, dot_program, run_dot
-from metah_py.generate.report import ModeRuns, render_report
-from metah_py.generate.timeline import estimated_jobs, simulate_mode
+from metah_py.generate.report import render_report
 from metah_py.lang.times import format_time
-from metah_py.model import System
 from metah_py.output import OutputError, write_outputs
 
 MAX_GANTT_JOBS = 200_000
@@ -56,30 +55,6 @@ def _err(message: str) -> None:
     sys.stderr.write(f"metah report: error: {message}\n")
 
 
-def simulate_all(system: System, modes: tuple[str, ...] | None, horizon: int | None,
-                 report: Any) -> list[ModeRuns]:
-    from metah_py.analysis.system import mode_tasksets
-
-    by_app = {a.name: a for a in report.applications}
-    out: list[ModeRuns] = []
-    for app in system.applications:
-        for mode in app.modes or (DEFAULT_MODE,):
-            if modes is not None and mode.name not in modes:
-                continue
-            sets = mode_tasksets(system, app, mode)
-            jobs = max((estimated_jobs(ts, horizon) for ts, _ in sets.values()), default=0)
-            if jobs > MAX_GANTT_JOBS:
-                out.append(ModeRuns(app.name, mode.name, (), (
-                    f"Not simulated: {jobs} jobs in the "
-                    f"{'horizon' if horizon else 'hyperperiod'}; use metah simulate "
-                    "--horizon for a shorter window.")))
-                continue
-            mrep = next(m for m in by_app[app.name].modes if m.name == mode.name)
-            runs = simulate_mode(system, app, mode, mrep, horizon, record=True)
-            out.append(ModeRuns(app.name, mode.name, tuple(runs)))
-    return out
-
-
 def run(args: argparse.Namespace) -> int:
     horizon = positive_time("report", "--horizon", args.horizon)
     distinct_outputs("report", {"-o": args.output}, (args.file,))
@@ -91,7 +66,8 @@ def run(args: argparse.Namespace) -> int:
         return bad
     modes = tuple(args.modes) if args.modes else None
     report = analyse_system(system, AnalysisConfig(modes=modes, sensitivity=True))
-    sims = simulate_all(system, modes, horizon, report)
+    sims = simulate_system(system, all_modes(system, modes), horizon, record=True,
+                           report=report, max_jobs=MAX_GANTT_JOBS)
     program = dot_program()
     if program is None:
         sys.stderr.write("metah report: warning: Graphviz 'dot' not found; the report has no "

@@ -29,7 +29,8 @@ from typing import Any
 
 from metah_py import codes, exit_status
 from metah_py.analysis.render import policy_name, response_cell
-from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
+from metah_py.analysis.simulation import ProcessorRun, mode_jobs, simulate_system
+from metah_py.analysis.system import DEFAULT_MODE
 from metah_py.commands.common import (
     EXIT_ERRORS,
     EXIT_OK,
@@ -39,15 +40,7 @@ from metah_py.commands.common import (
     load_model,
     positive_time,
 )
-from metah_py.generate.timeline import (
-    ProcessorRun,
-    check_summary,
-    chrome_trace,
-    estimated_jobs,
-    gantt_svg,
-    run_json,
-    simulate_mode,
-)
+from metah_py.generate.timeline import check_summary, chrome_trace, gantt_svg, run_json
 from metah_py.lang.times import format_time
 from metah_py.model import Application, Mode, System
 from metah_py.output import OutputError, write_outputs
@@ -107,10 +100,13 @@ def run(args: argparse.Namespace) -> int:
     if isinstance(selected, str):
         _err(selected)
         return EXIT_USAGE
-    runs = simulate_system(system, selected, horizon, record=bool(args.trace or args.gantt))
-    if isinstance(runs, str):
-        _err(runs)
+    too_big = _too_big(system, selected, horizon)
+    if too_big is not None:
+        _err(too_big)
         return EXIT_USAGE
+    runs = [r for m in simulate_system(system, selected, horizon,
+                                       record=bool(args.trace or args.gantt))
+            for r in m.runs]
     files: dict[Path, str | bytes] = {}
     if args.trace:
         files[args.trace] = json.dumps(chrome_trace(runs), indent=1) + "\n"
@@ -138,28 +134,18 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_MISSES if any(r.result.misses for r in runs) else EXIT_OK
 
 
-def simulate_system(system: System, selected: list[tuple[Application, Mode]],
-                    horizon: int | None, record: bool) -> list[ProcessorRun] | str:
-    """Analyse and simulate the selected modes; an error message if the run is too big."""
-    from metah_py.analysis.system import mode_tasksets
-
+def _too_big(system: System, selected: list[tuple[Application, Mode]],
+             horizon: int | None) -> str | None:
+    """The usage error when one processor of the selected modes would release more than
+    :data:`MAX_JOBS` jobs (checked before anything is analysed)."""
     for app, mode in selected:
-        for cpu, (ts, _) in mode_tasksets(system, app, mode).items():
-            n = estimated_jobs(ts, horizon)
+        for cpu, (ts, n) in mode_jobs(system, app, mode, horizon).items():
             if n > MAX_JOBS:
                 return (f"{app.name}, mode {mode.name}, processor {cpu}: the "
                         f"{'horizon' if horizon else 'hyperperiod'} "
                         f"{format_time(horizon or ts.hyperperiod_ns)} holds {n} jobs (more "
                         f"than {MAX_JOBS}); give a shorter --horizon")
-    names = tuple(sorted({m.name for _, m in selected}))
-    report = analyse_system(system, AnalysisConfig(modes=names, sensitivity=False,
-                                                   advice=False))
-    by_app = {a.name: a for a in report.applications}
-    runs: list[ProcessorRun] = []
-    for app, mode in selected:
-        mrep = next(m for m in by_app[app.name].modes if m.name == mode.name)
-        runs += simulate_mode(system, app, mode, mrep, horizon, record)
-    return runs
+    return None
 
 
 def to_json(path: str, runs: list[ProcessorRun]) -> dict[str, Any]:

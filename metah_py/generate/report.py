@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 from markupsafe import Markup
@@ -30,25 +29,24 @@ from metah_py.analysis.render import (
     work_cap_note,
 )
 from metah_py.analysis.report import ModeReport, ProcessorReport, SystemReport
+from metah_py.analysis.simulation import ModeRuns, ProcessorRun
 from metah_py.analysis.verdict import Finding, describe
 from metah_py.generate.dot import architecture_graph
 from metah_py.generate.dotgraph import render_graph
 from metah_py.generate.templates import html_environment
-from metah_py.generate.timeline import ProcessorRun, check_summary, gantt_svg
+from metah_py.generate.timeline import check_summary, gantt_svg
 from metah_py.lang.times import format_time
 from metah_py.model import Mode, System
 
-__all__ = ["ModeRuns", "inline_svg", "render_report"]
+__all__ = ["inline_svg", "render_report"]
 
 
-@dataclass(frozen=True, slots=True)
-class ModeRuns:
-    """Simulation of one mode (``runs`` empty when it was skipped, with the reason)."""
-
-    app: str
-    mode: str
-    runs: tuple[ProcessorRun, ...]
-    skipped: str | None = None
+def _skipped(mr: ModeRuns) -> str | None:
+    if mr.jobs is None:
+        return None
+    return (f"Not simulated: {mr.jobs} jobs in the "
+            f"{'horizon' if mr.horizon_ns else 'hyperperiod'}; use metah simulate "
+            "--horizon for a shorter window.")
 
 
 def _t(ns: int | None) -> str:
@@ -238,5 +236,5 @@ def _section(system: System, app_name: str, mode: Mode, mrep: ModeReport,
         "processors": [_processor(p, runs.get(p.name)) for p in mrep.processors],
         "diagram": diagram,
         "gantt": gantt,
-        "gantt_note": None if mr is None else mr.skipped,
+        "gantt_note": None if mr is None else _skipped(mr),
     }

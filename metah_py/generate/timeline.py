@@ -1,20 +1,6 @@
-"""Simulated schedules of a model: running the simulator per processor, the cross-check
-against the analysis, a Gantt chart (SVG, like the paper's Figure 8) and a Chrome trace
-(JSON, opens in Perfetto).
-
-The task sets are the analysis' own (:func:`metah_py.analysis.system.mode_tasksets`), so
-the simulated jobs cost exactly what the analysis charges (execution time plus context
-switches, dispatch and transfer overheads) and start at the declared offsets.
-
-Cross-check (per processor): every observed worst response is at most the analysed one
-(the analysis is an upper bound; with offsets it ignores the offsets and may be
-pessimistic). For **synchronous release, fixed priority and implicit deadlines** over at
-least one hyperperiod the two must be *equal*: time 0 is a critical instant (Liu &
-Layland 1973) and the level-i busy period from it lies inside the first hyperperiod when
-the utilization is at most 1, so the simulation observes exactly the worst case that the
-response-time analysis (Joseph & Pandya 1986; Lehoczky 1990 for R > T) computes. With
-synchronous release and implicit deadlines, the simulation misses a deadline exactly
-when the analysis says the processor is infeasible, for FP and EDF alike.
+"""Renderings of simulated schedules (:mod:`metah_py.analysis.simulation`): the
+cross-check in one sentence, the JSON form of a run, a Gantt chart (SVG, like the paper's
+Figure 8) and a Chrome trace (JSON, opens in Perfetto). Results in, strings out.
 """
 
 from __future__ import annotations
@@ -23,125 +9,21 @@ import io
 import itertools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
 from metah_py.analysis.render import policy_name
-from metah_py.analysis.report import ModeReport, ProcessorReport
-from metah_py.analysis.simulate import EventKind, SimulationResult, default_horizon, simulate
-from metah_py.analysis.system import mode_tasksets
-from metah_py.analysis.taskset import TaskSet
+from metah_py.analysis.simulate import EventKind
+from metah_py.analysis.simulation import ProcessorRun
 from metah_py.generate.chrome import instant, slice_event, tracks
 from metah_py.lang.times import format_time
-from metah_py.model import Application, Mode, Scheduling, System
 
 __all__ = [
-    "CrossCheck",
-    "ProcessorRun",
     "check_summary",
     "chrome_trace",
-    "cross_check",
-    "estimated_jobs",
     "gantt_svg",
     "run_json",
-    "simulate_mode",
 ]
-
-
-@dataclass(frozen=True, slots=True)
-class CrossCheck:
-    ok: bool
-    expect_equal: bool
-    """Synchronous fixed priority, implicit deadlines, at least one hyperperiod: observed
-    worst responses must equal the analysed ones."""
-    problems: tuple[str, ...]
-    unbounded: tuple[str, ...] = ()
-    """Processes whose analysed response is unbounded or not computed: nothing to
-    compare; :func:`check_summary` says what was observed instead."""
-
-
-@dataclass(frozen=True, slots=True)
-class ProcessorRun:
-    """One processor of one mode: its task set, what the simulator saw and what the
-    analysis computed."""
-
-    app: str
-    mode: str
-    processor: str
-    scheduling: Scheduling
-    taskset: TaskSet
-    result: SimulationResult
-    analysis: ProcessorReport
-    default_horizon: bool
-
-    @property
-    def synchronous(self) -> bool:
-        return all(t.offset_ns == 0 for t in self.taskset.tasks)
-
-    @property
-    def implicit_deadlines(self) -> bool:
-        return all(t.deadline_ns == t.period_ns for t in self.taskset.tasks)
-
-    @property
-    def check(self) -> CrossCheck:
-        return cross_check(self)
-
-
-def estimated_jobs(ts: TaskSet, horizon_ns: int | None) -> int:
-    """Jobs released in the horizon (default: the simulator's default horizon)."""
-    h = default_horizon(ts) if horizon_ns is None else horizon_ns
-    return sum(-(-max(0, h - t.offset_ns) // t.period_ns) for t in ts.tasks)
-
-
-def simulate_mode(system: System, app: Application, mode: Mode, mode_report: ModeReport,
-                  horizon_ns: int | None = None, record: bool = True) -> list[ProcessorRun]:
-    """Simulate every processor of ``mode`` (declaration order)."""
-    reports = {p.name: p for p in mode_report.processors}
-    procs = system.processor_map()
-    runs = []
-    for cpu, (ts, _members) in mode_tasksets(system, app, mode).items():
-        result = simulate(ts, horizon_ns, record=record)
-        runs.append(ProcessorRun(app.name, mode.name, cpu, procs[cpu].scheduling, ts, result,
-                                 reports[cpu], horizon_ns is None))
-    return runs
-
-
-def cross_check(run: ProcessorRun) -> CrossCheck:
-    """Observed versus analysed responses and misses (see the module docstring)."""
-    res = run.result
-    analysed = {p.name: p.response_time_ns for p in run.analysis.processes}
-    covers_h = res.horizon_ns >= run.taskset.hyperperiod_ns
-    fp = run.scheduling.is_fixed_priority
-    exact_case = run.synchronous and run.implicit_deadlines and covers_h
-    expect_equal = fp and exact_case
-    problems: list[str] = []
-    unbounded: list[str] = []
-    for st in res.stats:
-        r = analysed.get(st.task)
-        obs = st.max_response_ns
-        if r is None:
-            unbounded.append(st.task)
-            continue
-        if obs is not None and obs > r:
-            problems.append(f"{st.task}: observed response {format_time(obs)} exceeds the "
-                            f"analysed worst case {format_time(r)}")
-        elif expect_equal and obs is not None and obs != r and st.completed == st.jobs:
-            problems.append(f"{st.task}: observed worst response {format_time(obs)} differs "
-                            f"from the analysed {format_time(r)} (they must be equal for "
-                            "synchronous fixed priority with implicit deadlines)")
-        if st.completed < st.jobs and res.end_ns - res.horizon_ns + 1 > r:
-            problems.append(f"{st.task}: a job is still unfinished "
-                            f"{format_time(res.end_ns - res.horizon_ns + 1)} after its "
-                            f"release, beyond the analysed worst case {format_time(r)}")
-    if exact_case:
-        missed = res.misses > 0
-        if missed == run.analysis.feasible:
-            problems.append(
-                f"the simulation {'misses' if missed else 'meets'} every deadline "
-                f"{'at least once' if missed else ''} but the analysis says the processor is "
-                f"{'feasible' if run.analysis.feasible else 'infeasible'}".replace("  ", " "))
-    return CrossCheck(not problems, expect_equal, tuple(problems), tuple(unbounded))
 
 
 def check_summary(run: ProcessorRun) -> str:

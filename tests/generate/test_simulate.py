@@ -10,8 +10,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from metah_py.analysis.simulation import simulate_mode
 from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
-from metah_py.generate.timeline import chrome_trace, gantt_svg, simulate_mode
+from metah_py.generate.timeline import chrome_trace, gantt_svg
 from metah_py.model import (
     Application,
     Binding,
@@ -221,3 +222,27 @@ def test_huge_hyperperiod_needs_a_horizon(tmp_path: Path,
         "application a is\n  processes fast, slow;\n  on cpu;\nend a;\n")
     assert metah("simulate", model) == 2
     assert "give a shorter --horizon" in capsys.readouterr().err
+
+
+def test_one_entry_for_every_mode_and_the_report_note() -> None:
+    """``simulate_system`` is the one entry (``metah simulate`` and ``metah report``): every
+    selected mode, its processors cross-checked; a mode too long for ``max_jobs`` is
+    skipped with its job count, and the report says so."""
+    from metah_py.analysis.simulation import all_modes, mode_jobs, simulate_system
+    from metah_py.commands.common import load_checked
+    from metah_py.generate.report import render_report
+
+    system = load_checked(str(MODELS / "multimode_robot.mh")).system
+    assert system is not None
+    selected = all_modes(system)
+    assert len(selected) == sum(max(1, len(a.modes)) for a in system.applications) > 1
+    sims = simulate_system(system, selected, record=False)
+    assert [(m.app, m.mode) for m in sims] == [(a.name, m.name) for a, m in selected]
+    assert all(m.runs and m.jobs is None and all(r.check.ok for r in m.runs) for m in sims)
+    app, mode = selected[0]
+    jobs = max(n for _, n in mode_jobs(system, app, mode, None).values())
+    skipped = simulate_system(system, selected[:1], max_jobs=jobs - 1)
+    assert skipped[0].runs == () and skipped[0].jobs == jobs
+    report = analyse_system(system, AnalysisConfig(sensitivity=False))
+    html = render_report(system, "m.mh", report, skipped, None)
+    assert f"Not simulated: {jobs} jobs in the hyperperiod" in html
