@@ -14,6 +14,8 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from enum import StrEnum
 
+from metah_py.codes import Code
+
 
 class Severity(StrEnum):
     ERROR = "error"
@@ -65,14 +67,17 @@ class Diagnostics:
 
     items: list[Diagnostic] = field(default_factory=list)
 
-    def error(self, span: Span, code: str, message: str) -> None:
-        self.items.append(Diagnostic(span, Severity.ERROR, code, message))
+    def error(self, span: Span, code: Code, message: str) -> None:
+        """Add a error ``code`` (from :mod:`metah_py.codes`, the one registry) at ``span``."""
+        self.items.append(Diagnostic(span, Severity.ERROR, code.code, message))
 
-    def warning(self, span: Span, code: str, message: str) -> None:
-        self.items.append(Diagnostic(span, Severity.WARNING, code, message))
+    def warning(self, span: Span, code: Code, message: str) -> None:
+        """Add a warning ``code`` (from :mod:`metah_py.codes`, the one registry) at ``span``."""
+        self.items.append(Diagnostic(span, Severity.WARNING, code.code, message))
 
-    def note(self, span: Span, code: str, message: str) -> None:
-        self.items.append(Diagnostic(span, Severity.NOTE, code, message))
+    def note(self, span: Span, code: Code, message: str) -> None:
+        """Add a note ``code`` (from :mod:`metah_py.codes`, the one registry) at ``span``."""
+        self.items.append(Diagnostic(span, Severity.NOTE, code.code, message))
 
     def extend(self, diags: Iterable[Diagnostic]) -> None:
         self.items.extend(diags)
@@ -108,8 +113,8 @@ class DiagnosticError(Exception):
         super().__init__("\n".join(d.render() for d in self.diagnostics))
 
 
-def decode_source(data: bytes, path: str, diags: Diagnostics, code: str,
-                  binary_code: str | None = None, what: str = "file") -> str | None:
+def decode_source(data: bytes, path: str, diags: Diagnostics, code: Code,
+                  binary_code: Code | None = None, what: str = "file") -> str | None:
     """UTF-8 text of a source file, or ``None`` with one located diagnostic: ``code`` for
     bytes that are not UTF-8, ``binary_code`` (default ``code``) for a NUL character."""
     try:

@@ -27,7 +27,7 @@ from metah_py.analysis.report import (
 )
 from metah_py.analysis.scaling import LimitStatus
 from metah_py.analysis.verdict import Finding, describe, infeasibility_reason, pct
-from metah_py.lang.times import format_time
+from metah_py.lang.times import format_time_or as _t  # the one optional-time formatter
 from metah_py.model import PortKind, Scheduling
 
 __all__ = ["breakdown_cell", "max_exec_cell", "pct", "policy_name", "render_text",
@@ -37,10 +37,6 @@ __all__ = ["breakdown_cell", "max_exec_cell", "pct", "policy_name", "render_text
 def policy_name(s: Scheduling) -> str:
     """The policy in prose (``rate monotonic`` ... ``earliest deadline first``)."""
     return s.label
-
-
-def _t(ns: int | None) -> str:
-    return "unbounded" if ns is None else format_time(ns)
 
 
 def response_cell(x: ProcessReport) -> str:

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import TYPE_CHECKING, Any
 
-from metah_py.lang.times import format_time
+from metah_py.lang.times import format_time_or as _t  # the one optional-time formatter
 from metah_py.model import Overflow, Scheduling
 
 if TYPE_CHECKING:
@@ -113,10 +113,6 @@ def combine(verdicts: list[Verdict]) -> Verdict:
 
 
 # --- wording ------------------------------------------------------------------------------
-
-
-def _t(ns: int | None) -> str:
-    return "unbounded" if ns is None else format_time(ns)
 
 
 def pct(x: Fraction | None) -> str:

@@ -41,7 +41,7 @@ from metah_py.commands.common import (
     positive_time,
 )
 from metah_py.generate.timeline import check_summary, chrome_trace, gantt_svg, run_json
-from metah_py.lang.times import format_time
+from metah_py.lang.times import format_time, format_time_or
 from metah_py.model import Application, Mode, System
 from metah_py.output import OutputError, write_outputs
 
@@ -162,10 +162,6 @@ def to_json(path: str, runs: list[ProcessorRun]) -> dict[str, Any]:
     }
 
 
-def _t(ns: int | None) -> str:
-    return "-" if ns is None else format_time(ns)
-
-
 def render_text(runs: list[ProcessorRun]) -> str:
     lines: list[str] = []
     for r in runs:
@@ -186,7 +182,8 @@ def render_text(runs: list[ProcessorRun]) -> str:
             a = analysed[st.task]
             mean = None if st.mean_response_ns is None else math.floor(
                 st.mean_response_ns + Fraction(1, 2))
-            rows.append([st.task, str(st.jobs), _t(st.max_response_ns), _t(mean),
+            rows.append([st.task, str(st.jobs), format_time_or(st.max_response_ns, "-"),
+                         format_time_or(mean, "-"),
                          response_cell(a),
                          format_time(a.deadline_ns),
                          str(st.misses) if not st.misses else f"{st.misses} MISS"])

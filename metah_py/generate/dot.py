@@ -38,7 +38,7 @@ from metah_py.analysis.system import AnalysisConfig, analyse_system
 from metah_py.diagnostics import Diagnostics
 from metah_py.generate.dotgraph import Cluster, Edge, Graph, Node, render_graph
 from metah_py.generate.templates import HtmlLabel
-from metah_py.lang.times import format_time
+from metah_py.lang.times import format_time_or as _t  # the one optional-time formatter
 from metah_py.model import Application, Mode, PortKind, Process, System, Timing
 from metah_py.translate.emit import Translation
 from metah_py.translate.network import Fsa, FsaState, Network
@@ -74,10 +74,6 @@ SAMPLING_COLOURS: dict[Sampling, str] = {
 # Fill colours of periods, fastest first (ColorBrewer Set3, colour-blind friendlier order).
 PERIOD_COLOURS = ("#fb8072", "#80b1d3", "#fdb462", "#b3de69", "#bebada", "#ffffb3",
                   "#8dd3c7", "#fccde5", "#bc80bd", "#ccebc5", "#ffed6f", "#d9d9d9")
-
-
-def _t(ns: int | None) -> str:
-    return "unbounded" if ns is None else format_time(ns)
 
 
 def file_part(name: str) -> str:

@@ -35,7 +35,7 @@ from metah_py.generate.dot import architecture_graph
 from metah_py.generate.dotgraph import render_graph
 from metah_py.generate.templates import html_environment
 from metah_py.generate.timeline import check_summary, gantt_svg
-from metah_py.lang.times import format_time
+from metah_py.lang.times import format_time_or as _t  # the one optional-time formatter
 from metah_py.model import Mode, System
 
 __all__ = ["inline_svg", "render_report"]
@@ -47,10 +47,6 @@ def _skipped(mr: ModeRuns) -> str | None:
     return (f"Not simulated: {mr.jobs} jobs in the "
             f"{'horizon' if mr.horizon_ns else 'hyperperiod'}; use metah simulate "
             "--horizon for a shorter window.")
-
-
-def _t(ns: int | None) -> str:
-    return "unbounded" if ns is None else format_time(ns)
 
 
 _PROLOGUE = re.compile(r"\A(?:\s|<\?xml[^>]*\?>|<!DOCTYPE[^>]*>|<!--.*?-->)*", re.S)

@@ -32,7 +32,7 @@ def _read(p: Path, diags: Diagnostics) -> bytes | None:
     try:
         return p.read_bytes()
     except OSError as exc:
-        diags.error(Span(str(p)), codes.IO_ERROR.code, f"cannot read file: {exc.strerror}")
+        diags.error(Span(str(p)), codes.IO_ERROR, f"cannot read file: {exc.strerror}")
         return None
 
 
@@ -116,23 +116,23 @@ class _Loader:
     def imported(self, imp: str, span: Span, base: Path) -> None:
         target = (base / imp).resolve()
         if target in self.active:
-            self.diags.error(span, codes.IMPORT_CYCLE.code, f"import cycle through '{imp}'")
+            self.diags.error(span, codes.IMPORT_CYCLE, f"import cycle through '{imp}'")
             return
         if target in self.done:
             return
         if target.is_dir():
-            self.diags.error(span, codes.IO_ERROR.code,
+            self.diags.error(span, codes.IO_ERROR,
                              f"imported '{imp}' is a directory ({target}); import a .mh file")
             return
         try:
             data = target.read_bytes()
         except FileNotFoundError:
             self.diags.error(
-                span, codes.IMPORT_NOT_FOUND.code, f"imported file '{imp}' not found ({target})"
+                span, codes.IMPORT_NOT_FOUND, f"imported file '{imp}' not found ({target})"
             )
             return
         except OSError as exc:
-            self.diags.error(span, codes.IO_ERROR.code,
+            self.diags.error(span, codes.IO_ERROR,
                              f"cannot read imported file '{imp}': {exc.strerror} ({target})")
             return
         self.file(data, _display(target), target.parent)

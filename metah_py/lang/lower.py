@@ -176,7 +176,7 @@ class _Lowerer:
                         unit=unit or "", at=at, text=text, sub=sub)
         bad = _Val("Invalid", span, amount=amount, unit=unit or "", at=at, text=text, sub=sub)
         where = m.start(2) if unit and unit not in UNIT_NS else 0
-        self.diags.error(self.value_span(bad, where), codes.BAD_VALUE.code, problem)
+        self.diags.error(self.value_span(bad, where), codes.BAD_VALUE, problem)
         return bad
 
     def reserved(self, obj: Any, kind: str, skip: int = 1) -> None:
@@ -191,7 +191,7 @@ class _Lowerer:
     def reserved_name(self, name: str, where: Span, kind: str) -> None:
         if name in keywords():
             article = "an" if kind[0] in "aeiou" else "a"
-            self.diags.error(where, codes.RESERVED_NAME.code,
+            self.diags.error(where, codes.RESERVED_NAME,
                              f"'{name}' is a reserved word and cannot name {article} {kind}; "
                              f"choose another name (e.g. '{name}_')")
 
@@ -201,7 +201,7 @@ class _Lowerer:
         if obj.end != obj.name:
             self.diags.error(
                 offset_span(obj, self.path, self.text, obj.end),
-                codes.END_MISMATCH.code,
+                codes.END_MISMATCH,
                 f"'end {obj.end}' closes {kind} '{obj.name}'; write 'end {obj.name}'",
             )
 
@@ -215,21 +215,21 @@ class _Lowerer:
             p = _Prop(raw.name, self.value(raw.value, sp, at), sp,
                       self.value(step, sp, at) if step is not None else None)
             if p.name != "period" and (p.step is not None or p.value.kind == "OneOf"):
-                self.diags.error(sp, codes.NOT_FREE_ATTRIBUTE.code,
+                self.diags.error(sp, codes.NOT_FREE_ATTRIBUTE,
                                  f"'{p.name}' cannot be free: only a process 'period' takes "
                                  f"'one of (...)' or a range with 'step'")
                 continue
             if p.name not in known:
                 self.diags.error(
                     self.span(p),
-                    codes.UNKNOWN_ATTRIBUTE.code,
+                    codes.UNKNOWN_ATTRIBUTE,
                     f"unknown attribute '{p.name}' for {owner}; "
                     f"expected one of: {', '.join(sorted(known))}{did_you_mean(p.name, known)}",
                 )
             elif p.name in out:
                 self.diags.error(
                     self.span(p),
-                    codes.DUPLICATE_ATTRIBUTE.code,
+                    codes.DUPLICATE_ATTRIBUTE,
                     f"attribute '{p.name}' is given twice for {owner}",
                 )
             else:
@@ -241,7 +241,7 @@ class _Lowerer:
             return  # reported where it was read
         self.diags.error(
             self.span(prop.value),
-            codes.BAD_VALUE.code,
+            codes.BAD_VALUE,
             f"'{prop.name}' needs {wanted}, not {_describe(prop.value)}",
         )
 
@@ -256,10 +256,10 @@ class _Lowerer:
                 self.diags.error(self.span(v), exc.code, f"'{prop.name}': {exc}")
                 return None
         if kind == "NumberValue":
-            self.diags.error(self.span(v), codes.BAD_VALUE.code,
+            self.diags.error(self.span(v), codes.BAD_VALUE,
                              f"'{prop.name}' needs a unit: write e.g. '{v.amount} ms'")
         elif kind != "Invalid":
-            self.diags.error(self.span(v), codes.BAD_VALUE.code,
+            self.diags.error(self.span(v), codes.BAD_VALUE,
                              f"'{prop.name}' needs {wanted}, not {_describe(v)}")
         return None
 
@@ -277,7 +277,7 @@ class _Lowerer:
         if best > worst:
             self.diags.error(
                 self.span(v),
-                codes.BAD_RANGE.code,
+                codes.BAD_RANGE,
                 f"'{prop.name}': best case {v.low.amount} {v.low.unit} exceeds "
                 f"worst case {v.high.amount} {v.high.unit}",
             )
@@ -292,14 +292,14 @@ class _Lowerer:
             self.kind_error(prop, "a whole number")
             return None
         if len(v.amount.lstrip("-")) > _MAX_DIGITS:
-            self.diags.error(self.span(v), codes.BAD_VALUE.code,
+            self.diags.error(self.span(v), codes.BAD_VALUE,
                              f"'{prop.name}': {v.amount} has more than {_MAX_DIGITS} digits")
             return None
         value = int(v.amount)
         if positive and value <= 0:
             self.diags.error(
                 self.span(v),
-                codes.BAD_QUEUE_SIZE.code,
+                codes.BAD_QUEUE_SIZE,
                 f"'{prop.name}' must be a positive whole number, not {value}",
             )
             return None
@@ -319,7 +319,7 @@ class _Lowerer:
                     did_you_mean(v.value, allowed) if _cls(v) == "NameValue" else "")
             self.diags.error(
                 self.span(v),
-                codes.UNKNOWN_ENUM.code,
+                codes.UNKNOWN_ENUM,
                 f"{shown} a valid '{prop.name}'; expected one of: {' | '.join(allowed)}{hint}",
             )
             return None
@@ -353,7 +353,7 @@ class _Lowerer:
             first = next(iter(p.values()))
             self.diags.error(
                 self.span(first),
-                codes.QUEUE_ON_DATA_PORT.code,
+                codes.QUEUE_ON_DATA_PORT,
                 f"port '{d.name}' is a data port; queue settings need an 'event data' port",
             )
         return Port(
@@ -428,7 +428,7 @@ class _Lowerer:
         if not _IMPLEMENTATION.match(v.value) or any(
                 keyword.iskeyword(part) for part in re.split(r"[.:]", v.value)):
             self.diags.error(
-                self.span(v), codes.BAD_IMPLEMENTATION.code,
+                self.span(v), codes.BAD_IMPLEMENTATION,
                 f"implementation \"{v.value}\" is not an importable name; write "
                 f"\"package.module:function\" (Python identifiers, not keywords)")
             return None

@@ -73,17 +73,17 @@ def period(lw: _Lowerer, prop: _Prop | None) -> tuple[int | None, PeriodDomain |
             if t is None:
                 ok = False
             elif t in values:
-                lw.diags.error(v.span, codes.BAD_PERIOD_DOMAIN.code,
+                lw.diags.error(v.span, codes.BAD_PERIOD_DOMAIN,
                                f"'period': the value {item.amount} {item.unit} is listed twice")
                 ok = False
             elif t <= 0:
-                lw.diags.error(v.span, codes.NON_POSITIVE_PERIOD.code,
+                lw.diags.error(v.span, codes.NON_POSITIVE_PERIOD,
                                "'period': every value must be positive")
                 ok = False
             else:
                 values.append(t)
         if prop.step is not None:
-            lw.diags.error(prop.span, codes.BAD_PERIOD_DOMAIN.code,
+            lw.diags.error(prop.span, codes.BAD_PERIOD_DOMAIN,
                            "'step' applies to a range 'low .. high', not to 'one of'")
             ok = False
         return None, PeriodDomain(tuple(values), span=prop.span) if ok and values else None
@@ -95,21 +95,21 @@ def period(lw: _Lowerer, prop: _Prop | None) -> tuple[int | None, PeriodDomain |
         if low is None or high is None or (prop.step is not None and step is None):
             return None, None
         if low <= 0:
-            lw.diags.error(v.span, codes.NON_POSITIVE_PERIOD.code,
+            lw.diags.error(v.span, codes.NON_POSITIVE_PERIOD,
                            "'period': the range must start above 0")
             return None, None
         if low > high:
-            lw.diags.error(v.span, codes.BAD_PERIOD_DOMAIN.code,
+            lw.diags.error(v.span, codes.BAD_PERIOD_DOMAIN,
                            f"'period': the range starts at {v.low.amount} {v.low.unit}, "
                            f"after its end {v.high.amount} {v.high.unit}")
             return None, None
         if step is not None and step <= 0:
-            lw.diags.error(prop.span, codes.BAD_PERIOD_DOMAIN.code,
+            lw.diags.error(prop.span, codes.BAD_PERIOD_DOMAIN,
                            "'period': the step must be positive")
             return None, None
         return None, PeriodDomain(low=low, high=high, step=step, span=prop.span)
     if prop.step is not None:
-        lw.diags.error(prop.span, codes.BAD_PERIOD_DOMAIN.code,
+        lw.diags.error(prop.span, codes.BAD_PERIOD_DOMAIN,
                        "'step' applies to a range 'low .. high'")
     return lw.time_value(v, prop), None
 

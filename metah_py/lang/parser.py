@@ -70,7 +70,7 @@ def blank_comments(text: str) -> str:
 def decode(data: bytes, path: str, diags: Diagnostics) -> str | None:
     """UTF-8 text of ``data`` (a leading byte-order mark, as some editors write, is
     dropped), or ``None`` with a located MH102 diagnostic."""
-    text = decode_source(data, path, diags, codes.ENCODING.code)
+    text = decode_source(data, path, diags, codes.ENCODING)
     return None if text is None else text.removeprefix("\ufeff")
 
 
@@ -87,10 +87,10 @@ def parse_blanked(blanked: str, path: str, diags: Diagnostics) -> Any | None:
     except TextXError as exc:
         line = int(getattr(exc, "line", 0) or 0)
         col = int(getattr(exc, "col", 0) or 0)
-        diags.error(Span(path, line, col), codes.SYNTAX.code,
+        diags.error(Span(path, line, col), codes.SYNTAX,
                     _syntax_message(exc, _found(blanked, line, col)))
     except RecursionError:
-        diags.error(Span(path, 1, 1), codes.SYNTAX.code, "input is nested too deeply to parse")
+        diags.error(Span(path, 1, 1), codes.SYNTAX, "input is nested too deeply to parse")
     return None
 
 

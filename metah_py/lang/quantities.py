@@ -50,7 +50,7 @@ _DIM_NAMES = {
 class QuantityError(ValueError):
     """A quantity literal that cannot be read (unknown unit); carries its code."""
 
-    def __init__(self, message: str, code: str) -> None:
+    def __init__(self, message: str, code: codes.Code) -> None:
         super().__init__(message)
         self.code = code
 
@@ -101,12 +101,12 @@ def parse_unit(text: str) -> tuple[Fraction, Dim]:
     while pos < len(text):
         m = _UNIT_PART.match(text, pos)
         if m is None or (first and m.group(1)) or (not first and not m.group(1)):
-            raise QuantityError(f"cannot read the unit '{text}'", codes.UNKNOWN_UNIT.code)
+            raise QuantityError(f"cannot read the unit '{text}'", codes.UNKNOWN_UNIT)
         op, name, exp = m.group(1), m.group(2), int(m.group(3) or 1)
         if name not in UNITS:
             raise QuantityError(
                 f"unknown unit '{name}' (units: {', '.join(UNITS)}; to multiply by a "
-                f"name write '*')", codes.UNKNOWN_UNIT.code)
+                f"name write '*')", codes.UNKNOWN_UNIT)
         usize, udim = UNITS[name]
         usize, udim = usize**exp, dim_pow(udim, exp)
         if op == "/":
@@ -123,7 +123,7 @@ def parse_quantity(text: str) -> tuple[Fraction, Dim]:
     is unknown."""
     m = _NUMBER.match(text)
     if m is None:
-        raise QuantityError(f"'{text}' is not a number", codes.BAD_VALUE.code)
+        raise QuantityError(f"'{text}' is not a number", codes.BAD_VALUE)
     amount = Fraction(m.group(1))
     rest = text[m.end():]
     if not rest.strip():

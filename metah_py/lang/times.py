@@ -35,7 +35,7 @@ _MAX_EXPONENT = 30  # `1e999999` is refused before anything computes 10**999999
 class TimeError(ValueError):
     """A time literal that is malformed, negative or not a whole number of ns."""
 
-    def __init__(self, message: str, code: str) -> None:
+    def __init__(self, message: str, code: codes.Code) -> None:
         super().__init__(message)
         self.code = code
 
@@ -51,11 +51,11 @@ def parse_time(text: str, *, allow_negative: bool = False) -> int:
     if m is None or m.group(2) is None:
         raise TimeError(
             f"'{text.strip()}' is not a time; write a number and a unit ({UNITS_HINT[4:]})",
-            codes.BAD_VALUE.code,
+            codes.BAD_VALUE,
         )
     problem = spelling_problem(m.group(1), m.group(2))
     if problem:
-        raise TimeError(problem, codes.BAD_VALUE.code)
+        raise TimeError(problem, codes.BAD_VALUE)
     return checked_ns(m.group(1), m.group(2), allow_negative=allow_negative)
 
 
@@ -72,11 +72,11 @@ def checked_ns(amount: str, unit: str, *, allow_negative: bool = False) -> int:
         return int(whole) * size + (int(tail) if tail else 0)
     value = to_ns(amount, unit)
     if value < 0 and not allow_negative:
-        raise TimeError(f"time {amount} {unit} is negative", codes.NEGATIVE_TIME.code)
+        raise TimeError(f"time {amount} {unit} is negative", codes.NEGATIVE_TIME)
     if value.denominator != 1:
         raise TimeError(
             f"time {amount} {unit} is not a whole number of nanoseconds ({value} ns)",
-            codes.SUB_NS_TIME.code,
+            codes.SUB_NS_TIME,
         )
     return int(value)
 
@@ -144,6 +144,12 @@ def decimal_text(amount: str) -> str | None:
     whole, frac = (digits[:-k], digits[-k:].rstrip("0")) if k else (digits, "")
     sign = "-" if value < 0 else ""
     return f"{sign}{whole}.{frac}" if frac else f"{sign}{whole}"
+
+
+def format_time_or(ns: int | None, none: str = "unbounded") -> str:
+    """:func:`format_time`, or ``none`` when there is no value (an unbounded response, a
+    bound not computed): the one formatter of optional times in every rendering."""
+    return none if ns is None else format_time(ns)
 
 
 def format_time(ns: int) -> str:

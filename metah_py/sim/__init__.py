@@ -32,7 +32,7 @@ def start_pose(overlay: Overlay, cfg: RobotConfig, diags: Diagnostics
         p = overlay.place(st.place)
         if p is None:
             known = ", ".join(sorted({q.bare_name for q in overlay.places})) or "none"
-            diags.error(Span(cfg.path, 1, 1), codes.ROBOT_NO_PLACE.code,
+            diags.error(Span(cfg.path, 1, 1), codes.ROBOT_NO_PLACE,
                         f"[start] place '{st.place}' is not a place of {overlay.path} "
                         f"(places: {known})")
             return None

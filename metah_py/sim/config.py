@@ -185,8 +185,8 @@ class RobotConfig:
 
 
 class _Reader(ProfileReader):
-    unknown_code = codes.ROBOT_UNKNOWN_KEY.code
-    bad_code = codes.ROBOT_BAD_VALUE.code
+    unknown_code = codes.ROBOT_UNKNOWN_KEY
+    bad_code = codes.ROBOT_BAD_VALUE
 
     def bad(self, key: tuple[str, ...], message: str) -> None:
         self.diags.error(self.span(key), self.bad_code, f"'{'.'.join(key)}': {message}")
@@ -249,7 +249,7 @@ class _Reader(ProfileReader):
 
 def parse_robot(text: str, path: str, diags: Diagnostics) -> RobotConfig | None:
     """Parse a robot TOML; ``None`` with located diagnostics on any error."""
-    doc = read_toml(text, path, diags, codes.ROBOT_SYNTAX.code, "robot file")
+    doc = read_toml(text, path, diags, codes.ROBOT_SYNTAX, "robot file")
     if doc is None:
         return None
     before = len(diags.errors)
@@ -389,11 +389,11 @@ def load_robot(path: Path, diags: Diagnostics) -> RobotConfig | None:
     try:
         text = path.read_bytes().decode("utf-8")
     except OSError as exc:
-        diags.error(Span(str(path), 1, 1), codes.ROBOT_SYNTAX.code,
+        diags.error(Span(str(path), 1, 1), codes.ROBOT_SYNTAX,
                     f"cannot read robot file: {exc.strerror or exc}")
         return None
     except UnicodeDecodeError:
-        diags.error(Span(str(path), 1, 1), codes.ROBOT_SYNTAX.code,
+        diags.error(Span(str(path), 1, 1), codes.ROBOT_SYNTAX,
                     "robot file is not UTF-8 text")
         return None
     return parse_robot(text, str(path), diags)

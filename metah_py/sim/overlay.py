@@ -228,7 +228,7 @@ class _Builder:
 
     # -- helpers
     def bad(self, e: _Entry, message: str, span: Span | None = None) -> None:
-        self.diags.error(span or e.span, codes.OVERLAY_MALFORMED.code,
+        self.diags.error(span or e.span, codes.OVERLAY_MALFORMED,
                          f"{e.keyword}: {message}")
 
     def numbers(self, e: _Entry, words: list[tuple[str, Span]]) -> list[float] | None:
@@ -335,7 +335,7 @@ class _Builder:
             return
         f = _unquote(e.words[0][0])
         self.files.append(FileRef("LOAD-MAP", f, (), e.span))
-        self.diags.warning(e.span, codes.OVERLAY_EXTERNAL.code,
+        self.diags.warning(e.span, codes.OVERLAY_EXTERNAL,
                            f"LOAD-MAP '{f}': raster maps are not part of the overlay; "
                            "the simulator ignores it")
 
@@ -348,7 +348,7 @@ class _Builder:
         if nums is None:
             return
         self.files.append(FileRef("HEIGHTMAP", f, tuple(nums), e.span))
-        self.diags.warning(e.span, codes.OVERLAY_EXTERNAL.code,
+        self.diags.warning(e.span, codes.OVERLAY_EXTERNAL,
                            f"HEIGHTMAP '{f}': terrain height is not simulated (2-D world)")
 
     def _place(self, e: _Entry, counts: tuple[int, ...]) -> None:
@@ -567,14 +567,14 @@ def parse_overlay(text: str, path: str, diags: Diagnostics) -> Overlay:
             if current is not None and _KEYWORDS[current.keyword][2]:
                 current.words.extend(toks)
             else:
-                diags.error(head_span, codes.OVERLAY_MALFORMED.code,
+                diags.error(head_span, codes.OVERLAY_MALFORMED,
                             "numbers outside an entry (a continuation line needs an entry "
                             "that takes coordinates before it)")
             continue
         finish()
         spec = _KEYWORDS.get(head.upper())
         if spec is None:
-            diags.warning(head_span, codes.OVERLAY_UNKNOWN.code,
+            diags.warning(head_span, codes.OVERLAY_UNKNOWN,
                           f"unknown overlay entry '{head}' (left out of the world)")
             continue
         current = _Entry(spec[0], head_span, list(toks[1:]))
@@ -587,10 +587,10 @@ def read_overlay(path: Path, diags: Diagnostics) -> Overlay | None:
     try:
         data = path.read_bytes()
     except OSError as exc:
-        diags.error(Span(str(path), 1, 1), codes.OVERLAY_IO.code,
+        diags.error(Span(str(path), 1, 1), codes.OVERLAY_IO,
                     f"cannot read overlay: {exc.strerror or exc}")
         return None
-    text = decode_source(data, str(path), diags, codes.OVERLAY_IO.code, what="overlay")
+    text = decode_source(data, str(path), diags, codes.OVERLAY_IO, what="overlay")
     if text is None:
         return None
     return parse_overlay(text, str(path), diags)

@@ -36,7 +36,7 @@ NS_PER_S = 10**9
 class DimensionError(ValueError):
     """A located dimension (or name) problem in an expression."""
 
-    def __init__(self, span: Span, code: str, message: str) -> None:
+    def __init__(self, span: Span, code: codes.Code, message: str) -> None:
         super().__init__(message)
         self.span = span
         self.code = code
@@ -54,7 +54,7 @@ def dim_of(e: Expr, dims: Mapping[str, Dim]) -> Dim:
             return dims[e.name]
         if e.name in UNITS:
             return UNITS[e.name][1]
-        raise DimensionError(e.span, codes.UNKNOWN_QUANTITY.code,
+        raise DimensionError(e.span, codes.UNKNOWN_QUANTITY,
                              f"unknown constant or parameter '{e.name}'")
     if isinstance(e, Attr):
         return TIME
@@ -69,7 +69,7 @@ def dim_of(e: Expr, dims: Mapping[str, Dim]) -> Dim:
         return dim_div(left, right)
     if left != right:
         verb = "add" if e.op == "+" else "subtract"
-        raise DimensionError(e.span, codes.DIMENSION.code,
+        raise DimensionError(e.span, codes.DIMENSION,
                              f"cannot {verb} {describe_dim(right)} "
                              f"{'to' if e.op == '+' else 'from'} {describe_dim(left)}")
     return left

@@ -56,8 +56,8 @@ class Alternative:
 
 
 class _AltReader(_Reader):
-    unknown_code = codes.ALTERNATIVES_INVALID.code
-    bad_code = codes.ALTERNATIVES_INVALID.code
+    unknown_code = codes.ALTERNATIVES_INVALID
+    bad_code = codes.ALTERNATIVES_INVALID
 
 
 def load_alternatives(path: Path, diags: Diagnostics) -> list[Alternative] | None:
@@ -65,23 +65,23 @@ def load_alternatives(path: Path, diags: Diagnostics) -> list[Alternative] | Non
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        diags.error(Span(spath, 1, 1), codes.ALTERNATIVES_INVALID.code,
+        diags.error(Span(spath, 1, 1), codes.ALTERNATIVES_INVALID,
                     f"cannot read alternatives file: {exc}")
         return None
-    doc = read_toml(text, spath, diags, codes.ALTERNATIVES_INVALID.code, "alternatives file")
+    doc = read_toml(text, spath, diags, codes.ALTERNATIVES_INVALID, "alternatives file")
     if doc is None:
         return None
     r = _AltReader(spath, _locate(text, spath), diags)
     before = len(diags.errors)
     r.keys(doc, (), {"schema", "alternative"})
     if doc.get("schema", SCHEMA) != SCHEMA:
-        diags.error(r.span(("schema",)), codes.ALTERNATIVES_INVALID.code,
+        diags.error(r.span(("schema",)), codes.ALTERNATIVES_INVALID,
                     f"schema must be \"{SCHEMA}\", not {doc.get('schema')!r}")
     out = []
     for name, spec in (r.table(doc, ("alternative",)) or {}).items():
         key = ("alternative", name)
         if not _IDENT.fullmatch(name) or not isinstance(spec, dict):
-            diags.error(r.span(key), codes.ALTERNATIVES_INVALID.code,
+            diags.error(r.span(key), codes.ALTERNATIVES_INVALID,
                         f"[alternative.{name}] must be a table named with letters, digits "
                         f"and '_'")
             continue
@@ -104,7 +104,7 @@ def load_alternatives(path: Path, diags: Diagnostics) -> list[Alternative] | Non
                         for x in qual)):
             bad.append("'quality' must be two numbers")
         for b in bad:
-            diags.error(r.span(key), codes.ALTERNATIVES_INVALID.code, f"[alternative.{name}]: {b}")
+            diags.error(r.span(key), codes.ALTERNATIVES_INVALID, f"[alternative.{name}]: {b}")
         if bad:
             continue
         out.append(Alternative(name, str(proc), tuple(keep), (opts[0], opts[1]),

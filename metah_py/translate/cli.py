@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn, TextIO
 
-from metah_py import codes
+from metah_py import codes, exit_status
 from metah_py.behaviors import Coverage
 from metah_py.diagnostics import Diagnostics, Span
 from metah_py.model import ExecTime
@@ -47,7 +47,8 @@ from metah_py.translate.profile import (
     parse_time,
 )
 
-EXIT_OK, EXIT_MODEL, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 70
+EXIT_OK, EXIT_MODEL, EXIT_USAGE, EXIT_INTERNAL = (exit_status.OK, exit_status.ERRORS,
+                                              exit_status.USAGE, exit_status.INTERNAL)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -136,23 +137,23 @@ def load_networks(path: Path, library: Path | None, diags: Diagnostics) -> list[
     network (``cnlnet2json/1``, a single network or ``{"networks": [...]}``)."""
     suffix = path.suffix.lower()
     if path.is_dir():
-        diags.error(Span(str(path), 1, 1), codes.CNL_IO.code,
+        diags.error(Span(str(path), 1, 1), codes.CNL_IO,
                     "is a directory: give one .cdl mission, .cnl network or .json network "
                     "(mlab2mh coverage takes folders)")
         return []
     if not path.is_file():
-        diags.error(Span(str(path), 1, 1), codes.CNL_IO.code, "input file not found")
+        diags.error(Span(str(path), 1, 1), codes.CNL_IO, "input file not found")
         return []
     if suffix == ".cdl":
         if library is None:
-            diags.error(Span(str(path), 1, 1), codes.TRANSLATE_BAD_OPTION.code,
+            diags.error(Span(str(path), 1, 1), codes.TRANSLATE_BAD_OPTION,
                         "a .cdl mission needs --library DIR")
             return []
         from metah_py.translate.cdl import expand_mission
 
         nets = expand_mission(path, library, diags)
         if not nets and not diags.has_errors:
-            diags.error(Span(str(path), 1, 1), codes.TRANSLATE_NO_NETWORK.code,
+            diags.error(Span(str(path), 1, 1), codes.TRANSLATE_NO_NETWORK,
                         "the mission has no robot, so there is nothing to translate")
         return nets
     if suffix == ".cnl":
@@ -160,7 +161,7 @@ def load_networks(path: Path, library: Path | None, diags: Diagnostics) -> list[
         return [net] if net is not None else []
     if suffix == ".json":
         return _json_networks(path, diags)
-    diags.error(Span(str(path), 1, 1), codes.TRANSLATE_INPUT_KIND.code,
+    diags.error(Span(str(path), 1, 1), codes.TRANSLATE_INPUT_KIND,
                 f"input must be a .cdl mission, a .cnl network or a .json network, not "
                 f"'{path.name}'")
     return []
@@ -172,21 +173,21 @@ def _json_networks(path: Path, diags: Diagnostics) -> list[Network]:
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
-        diags.error(Span(str(path), 1, 1), codes.CNL_IO.code,
+        diags.error(Span(str(path), 1, 1), codes.CNL_IO,
                     f"cannot read network file: {exc.strerror}")
         return []
     except UnicodeDecodeError as exc:
-        diags.error(Span(str(path), 1, 1), codes.CNL_ENCODING.code,
+        diags.error(Span(str(path), 1, 1), codes.CNL_ENCODING,
                     f"network file is not valid UTF-8 text (byte {exc.start})")
         return []
     except json.JSONDecodeError as exc:
-        diags.error(Span(str(path), exc.lineno, exc.colno), codes.NETWORK_JSON.code,
+        diags.error(Span(str(path), exc.lineno, exc.colno), codes.NETWORK_JSON,
                     f"not a JSON file: {exc.msg}")
         return []
     many = isinstance(data, dict) and "networks" in data
     err = shape_error(data, {"networks": [NETWORK_SHAPE]} if many else NETWORK_SHAPE)
     if err is not None:
-        diags.error(Span(str(path), 1, 1), codes.NETWORK_JSON.code,
+        diags.error(Span(str(path), 1, 1), codes.NETWORK_JSON,
                     f"not a cnlnet2json/1 network: {err}")
         return []
     return [network_from_json(d, Span(str(path))) for d in (data["networks"] if many
@@ -216,7 +217,7 @@ def _write_all(out_dir: Path, files: dict[str, str], diags: Diagnostics) -> bool
     try:
         write_outputs({out_dir / name: text for name, text in files.items()})
     except OutputError as exc:
-        diags.error(Span(str(out_dir), 1, 1), codes.TRANSLATE_OUTPUT.code, str(exc))
+        diags.error(Span(str(out_dir), 1, 1), codes.TRANSLATE_OUTPUT, str(exc))
         return False
     return True
 
@@ -249,7 +250,7 @@ def translate_all(
         first = next(n for net in nets for n in net.nodes
                      if n.proc in missing_by_net.get(net.module, ()))
         where = located(first.span, nets[0].origin)
-        diags.error(where, codes.EXEC_MISSING.code, missing_exec_message(missing_by_net,
+        diags.error(where, codes.EXEC_MISSING, missing_exec_message(missing_by_net,
                                                                          generated))
     if missing_by_net:
         from metah_py.translate.periods import derive_periods
@@ -282,7 +283,7 @@ def render(tr: Translation, diags: Diagnostics) -> str | None:
     bad = check.errors
     if bad:
         for d in bad:
-            diags.error(located(tr.network.origin), codes.TRANSLATE_INVALID.code,
+            diags.error(located(tr.network.origin), codes.TRANSLATE_INVALID,
                         f"generated model of '{tr.network.module}' does not validate: "
                         f"{d.render()}")
         return None
@@ -362,7 +363,7 @@ def _with_deduced(profile: Profile, hw: object, diags: Diagnostics) -> Profile:
             else (nodes, d.node, "nodes")
         assert key is not None
         if key in table:
-            diags.error(profile.span("periods", where, key), codes.HARDWARE_CONFLICT.code,
+            diags.error(profile.span("periods", where, key), codes.HARDWARE_CONFLICT,
                         f"the period of {key} is deduced from the hardware file "
                         f"([deduce.{d.name}] at {d.span}); remove it from [periods.{where}]")
             continue
@@ -383,7 +384,7 @@ def _place_hardware(tr: Translation, hw: object, diags: Diagnostics) -> Translat
         nodes = [n.name for n in tr.network.nodes
                  if (d.procedure is not None and n.proc == d.procedure) or n.name == d.node]
         if not nodes:
-            diags.warning(d.span, codes.HARDWARE_UNUSED.code,
+            diags.warning(d.span, codes.HARDWARE_UNUSED,
                           f"[deduce.{d.name}]: network '{tr.network.module}' has no node "
                           f"{d.procedure or d.node}; its constraint is left out")
             continue
@@ -418,7 +419,7 @@ def report_coverage(nets: Sequence[Network], diags: Diagnostics) -> Coverage:
                    for net in nets for n in net.nodes)
     for proc in cov.missing:
         net, node = next((net, n) for net in nets for n in net.nodes if n.proc == proc)
-        diags.warning(located(node.span, net.origin), codes.BEHAVIOR_MISSING.code,
+        diags.warning(located(node.span, net.origin), codes.BEHAVIOR_MISSING,
                       f"no implementation of MissionLab procedure {proc} in the behaviour "
                       f"library ({cov.used[proc]} node(s), e.g. {node.name}); the model can be "
                       "analysed but not run")
@@ -426,7 +427,7 @@ def report_coverage(nets: Sequence[Network], diags: Diagnostics) -> Coverage:
 
     for net in nets:
         for bad, inp, msg in const_problems(net):
-            diags.warning(located(net.node(bad).span, net.origin), codes.BEHAVIOR_BAD_CONST.code,
+            diags.warning(located(net.node(bad).span, net.origin), codes.BEHAVIOR_BAD_CONST,
                           f"node {bad}, input {inp}: {msg}; the node cannot run")
     return cov
 
@@ -445,7 +446,7 @@ def _coverage(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             found = sorted(q for q in p.rglob("*") if q.suffix.lower() in (".cdl", ".cnl",
                                                                             ".json"))
             if not found:
-                diags.error(Span(str(p), 1, 1), codes.TRANSLATE_INPUT_KIND.code,
+                diags.error(Span(str(p), 1, 1), codes.TRANSLATE_INPUT_KIND,
                             "no .cdl mission, .cnl or .json network in this folder")
             files += found
         else:

@@ -142,7 +142,7 @@ def prescan(text: str, path: str, diags: Diagnostics) -> tuple[str, list[RawProc
     if state != "top":
         diags.error(
             Span(path, start_line, 1),
-            codes.CNL_UNTERMINATED.code,
+            codes.CNL_UNTERMINATED,
             f"procedure starting here is not terminated by 'pend' (end of file at line "
             f"{len(lines)})",
         )
@@ -188,7 +188,7 @@ def _metamodel() -> Any:
 
 
 def _decode(data: bytes, path: str, diags: Diagnostics) -> str | None:
-    return decode_source(data, path, diags, codes.CNL_ENCODING.code)
+    return decode_source(data, path, diags, codes.CNL_ENCODING)
 
 
 @dataclass
@@ -211,7 +211,7 @@ def _parse(path: Path, diags: Diagnostics) -> _Parsed | None:
     try:
         data = path.read_bytes()
     except OSError as exc:
-        diags.error(Span(spath, 1, 1), codes.CNL_IO.code,
+        diags.error(Span(spath, 1, 1), codes.CNL_IO,
                     f"cannot read file: {exc.strerror or exc}")
         return None
     text = _decode(data, spath, diags)
@@ -231,10 +231,10 @@ def _parse_text(text: str, path: str, diags: Diagnostics) -> _Parsed | None:
     except TextXError as exc:
         line = int(getattr(exc, "line", 0) or 0)
         col = int(getattr(exc, "col", 0) or 0)
-        diags.error(Span(path, line, col), codes.CNL_SYNTAX.code, _syntax_message(exc))
+        diags.error(Span(path, line, col), codes.CNL_SYNTAX, _syntax_message(exc))
         return None
     except RecursionError:
-        diags.error(Span(path, 1, 1), codes.CNL_SYNTAX.code, "input is nested too deeply")
+        diags.error(Span(path, 1, 1), codes.CNL_SYNTAX, "input is nested too deeply")
         return None
     if not hasattr(tree, "items"):  # textX gives a bare string for an empty model
         return _Parsed(path, _Empty(), raw, None)
@@ -300,7 +300,7 @@ def _procedures(parsed: _Parsed, diags: Diagnostics) -> list[tuple[Procedure, Sp
         if proc.name in seen:
             diags.error(
                 span,
-                codes.CNL_DUPLICATE_PROC.code,
+                codes.CNL_DUPLICATE_PROC,
                 f"procedure '{proc.name}' is already defined at {seen[proc.name]}",
             )
             continue
@@ -322,7 +322,7 @@ def read_library(paths: list[Path], diags: Diagnostics) -> ProcedureIndex:
             if proc.name in procs:
                 diags.error(
                     span,
-                    codes.CNL_DUPLICATE_PROC.code,
+                    codes.CNL_DUPLICATE_PROC,
                     f"procedure '{proc.name}' is already defined at {spans[proc.name]}",
                 )
                 continue
@@ -377,7 +377,7 @@ def _lower_network(parsed: _Parsed, diags: Diagnostics) -> Network | None:
             if item.name in seen:
                 diags.error(
                     span,
-                    codes.CNL_DUPLICATE_NODE.code,
+                    codes.CNL_DUPLICATE_NODE,
                     f"node '{item.name}' is already defined at {seen[item.name]}",
                 )
                 continue
@@ -386,7 +386,7 @@ def _lower_network(parsed: _Parsed, diags: Diagnostics) -> Network | None:
             nodes.append(NetNode(item.name, item.proc, desc, span))
             node_decls.append(item)
     if module is None:
-        diags.error(Span(parsed.path, 1, 1), codes.CNL_NO_MODULE.code,
+        diags.error(Span(parsed.path, 1, 1), codes.CNL_NO_MODULE,
                     "network file has no 'modulename = NAME;'")
     links: list[Link] = []
     for decl in node_decls:
@@ -402,7 +402,7 @@ def _lower_network(parsed: _Parsed, diags: Diagnostics) -> Network | None:
                 if src.node not in seen:
                     diags.error(
                         parsed.span(src),
-                        codes.CNL_UNKNOWN_SOURCE.code,
+                        codes.CNL_UNKNOWN_SOURCE,
                         f"input '{inp.name}' of node '{decl.name}' comes from '{src.node}', "
                         "which is no node of this network",
                     )
@@ -420,7 +420,7 @@ def _lower_network(parsed: _Parsed, diags: Diagnostics) -> Network | None:
         if fsa is None:
             diags.warning(
                 node.span,
-                codes.CNL_FSA_UNRECOGNISED.code,
+                codes.CNL_FSA_UNRECOGNISED,
                 f"the code of FSA procedure '{node.proc}' is not in the recognised form; "
                 f"node '{node.name}' is treated as a plain node (all its inputs always needed)",
             )

@@ -230,7 +230,7 @@ def translate_network(
         if missing:
             culprit = next(n for n in net.nodes if n.proc in missing)
             diags.error(
-                located(culprit.span, net.origin), codes.EXEC_MISSING.code,
+                located(culprit.span, net.origin), codes.EXEC_MISSING,
                 f"network '{net.module}': " + missing_exec_message(
                     {net.module: missing}, {p.name for p in net.procedures}),
             )

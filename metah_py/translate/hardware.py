@@ -81,8 +81,8 @@ class Hardware:
 
 
 class _HwReader(_Reader):
-    unknown_code = codes.HARDWARE_INVALID.code
-    bad_code = codes.HARDWARE_INVALID.code
+    unknown_code = codes.HARDWARE_INVALID
+    bad_code = codes.HARDWARE_INVALID
 
 
 def load_hardware(path: Path, diags: Diagnostics) -> Hardware | None:
@@ -90,17 +90,17 @@ def load_hardware(path: Path, diags: Diagnostics) -> Hardware | None:
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        diags.error(Span(spath, 1, 1), codes.HARDWARE_INVALID.code,
+        diags.error(Span(spath, 1, 1), codes.HARDWARE_INVALID,
                     f"cannot read hardware file: {exc}")
         return None
-    doc = read_toml(text, spath, diags, codes.HARDWARE_INVALID.code, "hardware file")
+    doc = read_toml(text, spath, diags, codes.HARDWARE_INVALID, "hardware file")
     if doc is None:
         return None
     r = _HwReader(spath, _locate(text, spath), diags)
     before = len(diags.errors)
     r.keys(doc, (), {"schema", "constants", "deduce"})
     if doc.get("schema", SCHEMA) != SCHEMA:
-        diags.error(r.span(("schema",)), codes.HARDWARE_INVALID.code,
+        diags.error(r.span(("schema",)), codes.HARDWARE_INVALID,
                     f"schema must be \"{SCHEMA}\", not {doc.get('schema')!r}")
     consts = r.table(doc, ("constants",)) or {}
     deduce_tab = r.table(doc, ("deduce",)) or {}
@@ -108,37 +108,37 @@ def load_hardware(path: Path, diags: Diagnostics) -> Hardware | None:
     for name, value in consts.items():
         if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", name) or name in UNITS \
                 or name == "period":
-            diags.error(r.span(("constants", name)), codes.HARDWARE_INVALID.code,
+            diags.error(r.span(("constants", name)), codes.HARDWARE_INVALID,
                         f"constant '{name}': use letters, digits and '_' (not a unit, not "
                         f"'period')")
             continue
         if not isinstance(value, str):
-            diags.error(r.span(("constants", name)), codes.HARDWARE_INVALID.code,
+            diags.error(r.span(("constants", name)), codes.HARDWARE_INVALID,
                         f"constant '{name}' must be a string such as \"3 m\"")
             continue
         items.append(("constant", ("constants", name), f"constant {name} => {value};"))
     specs: list[tuple[str, dict[str, object]]] = []
     for name, spec in deduce_tab.items():
         if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", name) or name in UNITS:
-            diags.error(r.span(("deduce", name)), codes.HARDWARE_INVALID.code,
+            diags.error(r.span(("deduce", name)), codes.HARDWARE_INVALID,
                         f"[deduce.{name}]: the name becomes the constraint's name in the "
                         f"model: use letters, digits and '_' (and not a unit)")
             continue
         if not isinstance(spec, dict):
-            diags.error(r.span(("deduce", name)), codes.HARDWARE_INVALID.code,
+            diags.error(r.span(("deduce", name)), codes.HARDWARE_INVALID,
                         f"[deduce.{name}] must be a table")
             continue
         r.keys(spec, ("deduce", name), {"procedure", "node", "periods", "constraint"})
         ok = True
         for key in ("periods", "constraint"):
             if not isinstance(spec.get(key), str):
-                diags.error(r.span(("deduce", name, key)), codes.HARDWARE_INVALID.code,
+                diags.error(r.span(("deduce", name, key)), codes.HARDWARE_INVALID,
                             f"[deduce.{name}] needs '{key}' as a string")
                 ok = False
         if (spec.get("procedure") is None) == (spec.get("node") is None) or not all(
                 isinstance(spec.get(k), str) for k in ("procedure", "node")
                 if spec.get(k) is not None):
-            diags.error(r.span(("deduce", name)), codes.HARDWARE_INVALID.code,
+            diags.error(r.span(("deduce", name)), codes.HARDWARE_INVALID,
                         f"[deduce.{name}] needs exactly one of 'procedure' and 'node'")
             ok = False
         if ok:
@@ -170,7 +170,7 @@ def _parse(items: list[tuple[str, tuple[str, ...], str]],
         line = d.span.line - 1
         key = where[line] if 0 <= line < len(where) else None
         span = r.span(key) if key is not None else Span(path, 1, 1)
-        diags.error(span, codes.HARDWARE_EXPRESSION.code, d.message)
+        diags.error(span, codes.HARDWARE_EXPRESSION, d.message)
         ok = False
     if system is None or not ok:
         return None
@@ -181,13 +181,13 @@ def _parse(items: list[tuple[str, tuple[str, ...], str]],
         try:
             dims[c.name] = dim_of(c.value, dims)
         except DimensionError as exc:
-            diags.error(r.span(("constants", c.name)), codes.HARDWARE_EXPRESSION.code,
+            diags.error(r.span(("constants", c.name)), codes.HARDWARE_EXPRESSION,
                         f"constant '{c.name}': {exc}")
             ok = False
             continue
         v = evaluate(c.value, values, _no_attr)
         if v is None:
-            diags.error(r.span(("constants", c.name)), codes.HARDWARE_EXPRESSION.code,
+            diags.error(r.span(("constants", c.name)), codes.HARDWARE_EXPRESSION,
                         f"constant '{c.name}' divides by zero")
             ok = False
             continue
@@ -200,18 +200,18 @@ def _parse(items: list[tuple[str, tuple[str, ...], str]],
         try:
             left, right = dim_of(con.left, env), dim_of(con.right, env)
         except DimensionError as exc:
-            diags.error(span, codes.HARDWARE_EXPRESSION.code, f"[deduce.{name}]: {exc}")
+            diags.error(span, codes.HARDWARE_EXPRESSION, f"[deduce.{name}]: {exc}")
             ok = False
             continue
         if left != right:
-            diags.error(span, codes.HARDWARE_EXPRESSION.code,
+            diags.error(span, codes.HARDWARE_EXPRESSION,
                         f"[deduce.{name}]: the two sides of the constraint differ in "
                         f"dimension")
             ok = False
             continue
         dom = domains.get(name)
         if dom is None:
-            diags.error(r.span(("deduce", name, "periods")), codes.HARDWARE_EXPRESSION.code,
+            diags.error(r.span(("deduce", name, "periods")), codes.HARDWARE_EXPRESSION,
                         f"[deduce.{name}]: 'periods' must be a choice or a range, e.g. "
                         f"\"10 ms .. 1 s step 10 ms\"")
             ok = False
@@ -234,7 +234,7 @@ def deduce(hw: Hardware, diags: Diagnostics) -> Hardware | None:
         dom = d.domain
         cands = list(dom.enumerate()) if dom.finite else None
         if cands is None:
-            diags.error(d.span, codes.HARDWARE_EXPRESSION.code,
+            diags.error(d.span, codes.HARDWARE_EXPRESSION,
                         f"[deduce.{d.name}]: 'periods' needs finite choices (add 'step')")
             return None
         chosen = None
@@ -247,7 +247,7 @@ def deduce(hw: Hardware, diags: Diagnostics) -> Hardware | None:
                 break
         if chosen is None:
             shortest = min(cands)
-            diags.error(d.span, codes.HARDWARE_NO_PERIOD.code,
+            diags.error(d.span, codes.HARDWARE_NO_PERIOD,
                         f"[deduce.{d.name}]: no period in the choices meets "
                         f"'{expr_text(d.constraint.left)} {d.constraint.op} "
                         f"{expr_text(d.constraint.right)}', not even the shortest "

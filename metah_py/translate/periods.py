@@ -88,7 +88,7 @@ def derive_periods(
                 listing += f" and {len(missing) - shown} more"
             diags.error(
                 located(missing[0].span, net.origin),
-                codes.PERIOD_MISSING.code,
+                codes.PERIOD_MISSING,
                 f"network '{net.module}': {len(missing)} node(s) with no inputs have no period: "
                 f"{listing}; give them one in the profile ([periods.procedures] "
                 f"{', '.join(procs)} or [periods.nodes]) or use --default-period",
@@ -126,7 +126,7 @@ def derive_periods(
         first = net.node(unreached[0])
         diags.error(
             located(first.span, net.origin),
-            codes.PERIOD_UNREACHED.code,
+            codes.PERIOD_UNREACHED,
             f"network '{net.module}': no critical node reaches {len(unreached)} node(s) (a "
             f"cycle with no period source): {', '.join(unreached)}; give one of them a "
             "period in [periods.nodes]",

@@ -114,14 +114,14 @@ def load_profile(path: Path, diags: Diagnostics) -> Profile | None:
     try:
         data = path.read_bytes()
     except OSError as exc:
-        diags.error(Span(spath, 1, 1), codes.CNL_IO.code,
+        diags.error(Span(spath, 1, 1), codes.CNL_IO,
                     f"cannot read profile: {exc.strerror or exc}")
         return None
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         line = data.count(b"\n", 0, exc.start) + 1
-        diags.error(Span(spath, line, 1), codes.PROFILE_SYNTAX.code,
+        diags.error(Span(spath, line, 1), codes.PROFILE_SYNTAX,
                     "profile is not UTF-8 text")
         return None
     return parse_profile(text, spath, diags)
@@ -130,7 +130,7 @@ def load_profile(path: Path, diags: Diagnostics) -> Profile | None:
 _TOML_POS = re.compile(r"\(at line (\d+), column (\d+)\)")
 
 
-def read_toml(text: str, path: str, diags: Diagnostics, code: str, what: str
+def read_toml(text: str, path: str, diags: Diagnostics, code: codes.Code, what: str
               ) -> dict[str, Any] | None:
     """The TOML document, or ``None`` with one located error (``code``) naming ``what``."""
     try:
@@ -144,7 +144,7 @@ def read_toml(text: str, path: str, diags: Diagnostics, code: str, what: str
 
 
 def parse_profile(text: str, path: str, diags: Diagnostics) -> Profile | None:
-    doc = read_toml(text, path, diags, codes.PROFILE_SYNTAX.code, "profile")
+    doc = read_toml(text, path, diags, codes.PROFILE_SYNTAX, "profile")
     if doc is None:
         return None
     spans = _locate(text, path)
@@ -157,7 +157,7 @@ def parse_profile(text: str, path: str, diags: Diagnostics) -> Profile | None:
     r.keys(doc, (), {"schema", "processor", "execution", "periods"})
     schema = doc.get("schema", SCHEMA)
     if schema != SCHEMA:
-        diags.error(span("schema"), codes.PROFILE_BAD_VALUE.code,
+        diags.error(span("schema"), codes.PROFILE_BAD_VALUE,
                     f"schema must be \"{SCHEMA}\", not {schema!r}")
     proc = ProcessorSpec()
     ptab = r.table(doc, ("processor",))
@@ -166,7 +166,7 @@ def parse_profile(text: str, path: str, diags: Diagnostics) -> Profile | None:
                {"name", "scheduling", "context_switch", "dispatch_overhead"})
         name = ptab.get("name", proc.name)
         if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", name):
-            diags.error(span("processor", "name"), codes.PROFILE_BAD_VALUE.code,
+            diags.error(span("processor", "name"), codes.PROFILE_BAD_VALUE,
                         f"processor name must be an identifier, not {name!r}")
             name = proc.name
         sched = ptab.get("scheduling", proc.scheduling.value)
@@ -175,7 +175,7 @@ def parse_profile(text: str, path: str, diags: Diagnostics) -> Profile | None:
             scheduling = Scheduling(sched)
         except ValueError:
             allowed = ", ".join(s.value for s in Scheduling)
-            diags.error(span("processor", "scheduling"), codes.PROFILE_BAD_VALUE.code,
+            diags.error(span("processor", "scheduling"), codes.PROFILE_BAD_VALUE,
                         f"scheduling must be one of {allowed}, not {sched!r}")
         cs = r.time(ptab, ("processor", "context_switch"))
         do = r.time(ptab, ("processor", "dispatch_overhead"))
@@ -206,8 +206,8 @@ def parse_profile(text: str, path: str, diags: Diagnostics) -> Profile | None:
 class _Reader:
     """Typed access to a TOML document with located errors (shared by the robot TOML)."""
 
-    unknown_code = codes.PROFILE_UNKNOWN_KEY.code
-    bad_code = codes.PROFILE_BAD_VALUE.code
+    unknown_code = codes.PROFILE_UNKNOWN_KEY
+    bad_code = codes.PROFILE_BAD_VALUE
 
     def __init__(self, path: str, spans: dict[tuple[str, ...], Span], diags: Diagnostics):
         self.path = path
@@ -244,7 +244,7 @@ class _Reader:
         value = tab.get(key[-1])
         if not isinstance(value, str):
             self.diags.error(
-                self.span(key), codes.PROFILE_BAD_VALUE.code,
+                self.span(key), codes.PROFILE_BAD_VALUE,
                 f"'{'.'.join(key)}' must be a time string with a unit such as \"12 ms\", "
                 f"not {value!r}",
             )
@@ -260,7 +260,7 @@ class _Reader:
         try:
             return parse_time(text)
         except TimeSyntaxError as exc:
-            self.diags.error(self.span(key), codes.PROFILE_BAD_TIME.code, str(exc))
+            self.diags.error(self.span(key), codes.PROFILE_BAD_TIME, str(exc))
             return None
 
     def exec(self, tab: dict[str, Any], key: tuple[str, ...]) -> ExecTime | None:
@@ -270,7 +270,7 @@ class _Reader:
         try:
             return parse_exec(text)
         except TimeSyntaxError as exc:
-            self.diags.error(self.span(key), codes.PROFILE_BAD_TIME.code, str(exc))
+            self.diags.error(self.span(key), codes.PROFILE_BAD_TIME, str(exc))
             return None
 
     def exec_table(self, tab: dict[str, Any], key: tuple[str, ...]) -> dict[str, ExecTime]:
@@ -290,7 +290,7 @@ class _Reader:
             if t is None:
                 continue
             if t <= 0:
-                self.diags.error(self.span((*key, k)), codes.PROFILE_BAD_TIME.code,
+                self.diags.error(self.span((*key, k)), codes.PROFILE_BAD_TIME,
                                  f"period of '{k}' must be positive")
                 continue
             out[k] = t
@@ -354,7 +354,7 @@ def check_names(
                 if name not in procs:
                     diags.error(
                         profile.span(table, "procedures", name),
-                        codes.PROFILE_UNKNOWN_PROC.code,
+                        codes.PROFILE_UNKNOWN_PROC,
                         f"[{table}.procedures] names '{name}', which is no procedure of the "
                         "library or the network",
                     )
@@ -364,7 +364,7 @@ def check_names(
             if name not in nodes:
                 diags.warning(
                     profile.span(table, "nodes", name),
-                    codes.PROFILE_UNKNOWN_NODE.code,
+                    codes.PROFILE_UNKNOWN_NODE,
                     f"[{table}.nodes] names '{name}', which is no node of the translated "
                     "network(s)",
                 )

@@ -52,7 +52,7 @@ def _validate(system: System) -> list[Diagnostic]:
 
 
 def _dup(diags: Diagnostics, span: Span, kind: str, name: str, first: Span) -> None:
-    diags.error(span, codes.DUPLICATE.code,
+    diags.error(span, codes.DUPLICATE,
                 f"duplicate {kind} '{name}' (first declared at {first})")
 
 
@@ -81,14 +81,14 @@ def _process(p: Process, types: set[str], diags: Diagnostics) -> None:
         if (port.direction is PortDirection.OUT and port.kind is PortKind.EVENT_DATA
                 and port.queue_size is not None):
             diags.warning(port.attr_spans.get("queue_size", port.span),
-                          codes.QUEUE_ON_OUT_PORT.code,
+                          codes.QUEUE_ON_OUT_PORT,
                           f"queue_size of out port '{p.name}.{port.name}' is ignored: a queue "
                           f"belongs to the receiving in-port (give queue_size there or on "
                           f"the connection)")
         if port.type not in types:
             diags.error(
                 port.type_span if port.type_span.line else port.span,
-                codes.UNRESOLVED.code,
+                codes.UNRESOLVED,
                 f"unknown type '{port.type}' for port '{p.name}.{port.name}'"
                 + (f"{did_you_mean(port.type, types)} Otherwise declare"
                    if did_you_mean(port.type, types) else "; declare")
@@ -103,40 +103,40 @@ def _process(p: Process, types: set[str], diags: Diagnostics) -> None:
     at = p.attr_spans
     if p.period_ns is None:
         if "period" not in at:
-            diags.error(p.span, codes.MISSING_PERIOD.code, f"process '{p.name}' has no period")
+            diags.error(p.span, codes.MISSING_PERIOD, f"process '{p.name}' has no period")
     elif p.period_ns <= 0:
-        diags.error(at.get("period", p.span), codes.NON_POSITIVE_PERIOD.code,
+        diags.error(at.get("period", p.span), codes.NON_POSITIVE_PERIOD,
                     f"period of process '{p.name}' must be positive")
     if p.deadline_ns is not None and p.deadline_ns <= 0:
-        diags.error(at.get("deadline", p.span), codes.NON_POSITIVE_DEADLINE.code,
+        diags.error(at.get("deadline", p.span), codes.NON_POSITIVE_DEADLINE,
                     f"deadline of process '{p.name}' must be positive")
     if p.period_ns and p.offset_ns >= p.period_ns:
-        diags.warning(at.get("offset", p.span), codes.OFFSET_TOO_LARGE.code,
+        diags.warning(at.get("offset", p.span), codes.OFFSET_TOO_LARGE,
                       f"offset of process '{p.name}' is not smaller than its period")
     # written (even if its value was wrong and reported) or set by a tool building the model
     has_exec = "execution_time" in at or p.execution_time is not None
     has_nodes = "nodes" in at or p.nodes is not None
     if has_exec and has_nodes:
-        diags.error(at.get("nodes", p.span), codes.BOTH_EXEC_AND_NODES.code,
+        diags.error(at.get("nodes", p.span), codes.BOTH_EXEC_AND_NODES,
                     f"process '{p.name}' gives both execution_time and nodes; give one")
     elif not has_exec and not has_nodes:
-        diags.error(p.span, codes.MISSING_EXEC.code,
+        diags.error(p.span, codes.MISSING_EXEC,
                     f"process '{p.name}' has neither execution_time nor nodes")
     if p.implementation is not None and p.nodes is not None:
-        diags.error(at.get("implementation", p.span), codes.IMPLEMENTATION_WITH_NODES.code,
+        diags.error(at.get("implementation", p.span), codes.IMPLEMENTATION_WITH_NODES,
                     f"process '{p.name}' has nodes: give each node its implementation "
                     f"('name => time {{ implementation => \"pkg.mod:fn\"; }}')")
     t = p.declared_time()
     if t is not None and t.worst == 0:
         where = at.get("execution_time") or at.get("nodes") or p.span
-        diags.warning(where, codes.ZERO_EXECUTION_TIME.code,
+        diags.warning(where, codes.ZERO_EXECUTION_TIME,
                       f"process '{p.name}' takes no time (worst-case execution time 0 ns): "
                       f"the analysis then counts only its overheads; measure it or give "
                       f"an upper bound")
     deadline = p.effective_deadline_ns
     if t is not None and deadline is not None and deadline > 0 and t.worst > deadline:
         where = at.get("execution_time") or at.get("nodes") or p.span
-        diags.warning(where, codes.EXEC_ABOVE_DEADLINE.code,
+        diags.warning(where, codes.EXEC_ABOVE_DEADLINE,
                       f"execution time of process '{p.name}' ({format_time(t.worst)}) "
                       f"exceeds its deadline ({format_time(deadline)}): it can never meet it")
 
@@ -151,12 +151,12 @@ def _application(
     for name in app.processes:
         span = app.process_spans.get(name, app.span)
         if name in members:
-            diags.error(span, codes.DUPLICATE.code,
+            diags.error(span, codes.DUPLICATE,
                         f"process '{name}' listed twice in application '{app.name}'")
             continue
         members[name] = span
         if name not in procs:
-            diags.error(span, codes.UNRESOLVED.code,
+            diags.error(span, codes.UNRESOLVED,
                         f"unknown process '{name}'{did_you_mean(name, procs)}")
     for choice in app.choices:  # an option's processes join when it is chosen
         for opt in choice.options:
@@ -167,11 +167,11 @@ def _application(
 
     def member(name: str, span: Span, what: str) -> Process | None:
         if name not in procs:
-            diags.error(span, codes.UNRESOLVED.code,
+            diags.error(span, codes.UNRESOLVED,
                         f"unknown process '{name}' in {what}{did_you_mean(name, procs)}")
             return None
         if name not in members:
-            diags.error(span, codes.NOT_IN_APPLICATION.code,
+            diags.error(span, codes.NOT_IN_APPLICATION,
                         f"process '{name}' is not part of application '{app.name}' "
                         f"(add it to 'processes')")
             return None
@@ -194,7 +194,7 @@ def _connections(app: Application, member, diags: Diagnostics,  # type: ignore[n
         ends = (c.src_process, c.src_port, c.dst_process, c.dst_port)
         if ends in seen:
             # an event would be delivered twice; a data port would have "two writers"
-            diags.error(c.span, codes.DUPLICATE_CONNECTION.code,
+            diags.error(c.span, codes.DUPLICATE_CONNECTION,
                         f"connection {c.label} is given twice (first at {seen[ends].span})")
             continue
         seen[ends] = c
@@ -203,15 +203,15 @@ def _connections(app: Application, member, diags: Diagnostics,  # type: ignore[n
         sp = src.port(c.src_port) if src else None
         dp = dst.port(c.dst_port) if dst else None
         if src and sp is None:
-            diags.error(c.span, codes.UNRESOLVED.code,
+            diags.error(c.span, codes.UNRESOLVED,
                         f"process '{src.name}' has no port '{c.src_port}'"
                         f"{did_you_mean(c.src_port, (x.name for x in src.ports))}")
         if dst and dp is None:
-            diags.error(c.span, codes.UNRESOLVED.code,
+            diags.error(c.span, codes.UNRESOLVED,
                         f"process '{dst.name}' has no port '{c.dst_port}'"
                         f"{did_you_mean(c.dst_port, (x.name for x in dst.ports))}")
         if c.timing is Timing.SAMPLED:
-            diags.warning(c.span, codes.SAMPLED_CONNECTION.code,
+            diags.warning(c.span, codes.SAMPLED_CONNECTION,
                           f"connection {c.label} is sampled: what the consumer reads depends "
                           f"on execution jitter (use delayed for deterministic dataflow)")
         if c.timing is Timing.IMMEDIATE:
@@ -219,27 +219,27 @@ def _connections(app: Application, member, diags: Diagnostics,  # type: ignore[n
         if sp is None or dp is None:
             continue
         if sp.direction is not PortDirection.OUT:
-            diags.error(c.span, codes.PORT_DIRECTION.code,
+            diags.error(c.span, codes.PORT_DIRECTION,
                         f"connection source '{c.src_process}.{c.src_port}' is an in-port")
         if dp.direction is not PortDirection.IN:
-            diags.error(c.span, codes.PORT_DIRECTION.code,
+            diags.error(c.span, codes.PORT_DIRECTION,
                         f"connection destination '{c.dst_process}.{c.dst_port}' is an out-port")
         if sp.kind is not dp.kind:
-            diags.error(c.span, codes.PORT_KIND.code,
+            diags.error(c.span, codes.PORT_KIND,
                         f"connection {c.label} joins a {sp.kind.value} port to a "
                         f"{dp.kind.value} port")
         if sp.type != dp.type:
-            diags.error(c.span, codes.PORT_TYPE.code,
+            diags.error(c.span, codes.PORT_TYPE,
                         f"connection {c.label} joins type '{sp.type}' to type '{dp.type}'")
         if (c.queue_size is not None or c.overflow is not None) and dp.kind is PortKind.DATA:
-            diags.error(c.span, codes.QUEUE_ON_DATA_PORT.code,
+            diags.error(c.span, codes.QUEUE_ON_DATA_PORT,
                         f"connection {c.label} has queue settings but ends at a data port")
         if dp.kind is PortKind.DATA and dp.direction is PortDirection.IN:
             key = (c.dst_process, c.dst_port)
             if key in writers and (writers[key].src_process, c.src_process) in exclusive:
                 pass  # writers in different options of one choice never coexist
             elif key in writers:
-                diags.error(c.span, codes.TWO_WRITERS.code,
+                diags.error(c.span, codes.TWO_WRITERS,
                             f"data in-port '{c.dst_process}.{c.dst_port}' already has a writer "
                             f"({writers[key].label} at {writers[key].span}); a data port takes "
                             f"one writer")
@@ -249,7 +249,7 @@ def _connections(app: Application, member, diags: Diagnostics,  # type: ignore[n
         if len(comp) > 1 or any(graph.has_edge(n, n) for n in comp):
             cycle = sorted(comp)
             edges = [d["span"] for u, v, d in graph.edges(data=True) if u in comp and v in comp]
-            diags.error(min(edges), codes.IMMEDIATE_CYCLE.code,
+            diags.error(min(edges), codes.IMMEDIATE_CYCLE,
                         f"immediate connections form a cycle through {', '.join(cycle)}; "
                         f"make one of them delayed")
 
@@ -259,16 +259,16 @@ def _bindings(app: Application, procs: dict[str, Process], processors: Mapping[s
     explicit: dict[str, str] = {}
     for b in app.bindings:
         if b.processor not in processors:
-            diags.error(b.span, codes.UNRESOLVED.code,
+            diags.error(b.span, codes.UNRESOLVED,
                         f"unknown processor '{b.processor}'{did_you_mean(b.processor, processors)}")
         for name in b.processes or ():
             if name not in members:
                 code = codes.UNRESOLVED if name not in procs else codes.NOT_IN_APPLICATION
-                diags.error(b.span, code.code,
+                diags.error(b.span, code,
                             f"binding names process '{name}', which is not in application "
                             f"'{app.name}'")
             elif name in explicit and explicit[name] != b.processor:
-                diags.error(b.span, codes.PROCESS_TWO_PROCESSORS.code,
+                diags.error(b.span, codes.PROCESS_TWO_PROCESSORS,
                             f"process '{name}' is bound to both '{explicit[name]}' and "
                             f"'{b.processor}'")
             else:
@@ -277,7 +277,7 @@ def _bindings(app: Application, procs: dict[str, Process], processors: Mapping[s
     for name, span in members.items():
         cpu = app.processor_of(name)
         if cpu is None:
-            diags.error(span, codes.UNBOUND_PROCESS.code,
+            diags.error(span, codes.UNBOUND_PROCESS,
                         f"process '{name}' is bound to no processor; add 'on CPU;' to "
                         f"application '{app.name}'")
         elif name in procs:
@@ -294,12 +294,12 @@ def _bindings(app: Application, procs: dict[str, Process], processors: Mapping[s
             if p.priority is None and p.priority_free:
                 continue  # chosen by metah synthesize
             if p.priority is None:
-                diags.error(p.span, codes.MISSING_PRIORITY.code,
+                diags.error(p.span, codes.MISSING_PRIORITY,
                             f"process '{p.name}' runs on fixed_priority processor '{cpu}' "
                             f"but has no priority (give one, or 'priority => free;' for "
                             f"metah synthesize to choose it)")
             elif p.priority in seen:
-                diags.error(p.attr_spans.get("priority", p.span), codes.DUPLICATE_PRIORITY.code,
+                diags.error(p.attr_spans.get("priority", p.span), codes.DUPLICATE_PRIORITY,
                             f"processes '{seen[p.priority]}' and '{p.name}' on '{cpu}' share "
                             f"priority {p.priority}")
             else:
@@ -312,7 +312,7 @@ def _ignored_priorities(cpu: str, sched: Scheduling, plist: list[Process],
     the analysis (and the runtime): say so rather than let it look meaningful."""
     for p in plist:
         if p.priority is not None:
-            diags.warning(p.attr_spans.get("priority", p.span), codes.PRIORITY_IGNORED.code,
+            diags.warning(p.attr_spans.get("priority", p.span), codes.PRIORITY_IGNORED,
                           f"priority of process '{p.name}' is ignored: processor '{cpu}' "
                           f"schedules {sched.value} ({sched.rule}); use 'scheduling => "
                           f"fixed_priority;' for explicit priorities, or remove it")
@@ -335,7 +335,7 @@ def _immediate(app: Application, procs: dict[str, Process], processors: Mapping[
             continue
         cpu_s, cpu_d = app.processor_of(src.name), app.processor_of(dst.name)
         if cpu_s != cpu_d:
-            diags.error(c.span, codes.IMMEDIATE_RATES.code,
+            diags.error(c.span, codes.IMMEDIATE_RATES,
                         f"immediate connection {c.label} joins processes on different "
                         f"processors; make it delayed")
             continue
@@ -343,7 +343,7 @@ def _immediate(app: Application, procs: dict[str, Process], processors: Mapping[
                 or src.priority_free or dst.priority_free:
             continue  # metah synthesize gives both one period and the producer precedence
         if src.period_ns != dst.period_ns or src.offset_ns != dst.offset_ns:
-            diags.error(c.span, codes.IMMEDIATE_RATES.code,
+            diags.error(c.span, codes.IMMEDIATE_RATES,
                         f"immediate connection {c.label} joins processes of different periods "
                         f"or offsets; make it delayed (LET) or give both the same rate")
             continue
@@ -354,7 +354,7 @@ def _immediate(app: Application, procs: dict[str, Process], processors: Mapping[
         if not sched.is_fixed_priority:
             ds, dd = src.effective_deadline_ns, dst.effective_deadline_ns
             if ds is not None and dd is not None and ds >= dd:
-                diags.error(c.span, codes.IMMEDIATE_PRECEDENCE.code,
+                diags.error(c.span, codes.IMMEDIATE_PRECEDENCE,
                             f"immediate connection {c.label} on EDF processor '{cpu_s}': "
                             f"give '{src.name}' a shorter deadline than '{dst.name}' so "
                             f"that it always runs first")
@@ -368,7 +368,7 @@ def _immediate(app: Application, procs: dict[str, Process], processors: Mapping[
                  for p in on_cpu]
         rank = {i: r for r, i in enumerate(priority_order(tasks, sched))}
         if rank[idx[src.name]] > rank[idx[dst.name]]:
-            diags.error(c.span, codes.IMMEDIATE_PRECEDENCE.code,
+            diags.error(c.span, codes.IMMEDIATE_PRECEDENCE,
                         f"immediate connection {c.label}: producer '{src.name}' has a lower "
                         f"priority than consumer '{dst.name}' on '{cpu_s}', so the consumer "
                         f"could run first; swap their priorities or make it delayed")
@@ -382,7 +382,7 @@ def _modes(app: Application, member, diags: Diagnostics) -> None:  # type: ignor
             _dup(diags, m.span, "mode", m.name, seen[m.name])
         seen[m.name] = m.span
         if m.processes is None and not m.nodes:
-            diags.warning(m.span, codes.EMPTY_MODE.code,
+            diags.warning(m.span, codes.EMPTY_MODE,
                           f"mode '{m.name}' lists no processes and no nodes, so every "
                           f"process of application '{app.name}' is active in it; list them "
                           f"('processes a, b;') if that is not meant")
@@ -395,18 +395,18 @@ def _modes(app: Application, member, diags: Diagnostics) -> None:  # type: ignor
             if proc is None:
                 continue
             if proc.node(nname) is None:
-                diags.error(where, codes.UNRESOLVED.code,
+                diags.error(where, codes.UNRESOLVED,
                             f"process '{pname}' has no node '{nname}' (mode '{m.name}')"
                             f"{did_you_mean(nname, (n.name for n in proc.nodes or ()))}")
             elif pname not in active:
-                diags.error(where, codes.NODE_NOT_IN_MODE_PROCESS.code,
+                diags.error(where, codes.NODE_NOT_IN_MODE_PROCESS,
                             f"mode '{m.name}' activates node '{pname}.{nname}' but not "
                             f"process '{pname}'")
     if app.modes and not initial:
-        diags.error(app.modes[0].span, codes.NO_INITIAL_MODE.code,
+        diags.error(app.modes[0].span, codes.NO_INITIAL_MODE,
                     f"application '{app.name}' declares modes but none is 'initial'")
     for m in initial[1:]:
-        diags.error(m.span, codes.TWO_INITIAL_MODES.code,
+        diags.error(m.span, codes.TWO_INITIAL_MODES,
                     f"mode '{m.name}' is initial, but so is '{initial[0].name}'")
 
 
@@ -420,19 +420,19 @@ def _flows(app: Application, diags: Diagnostics) -> None:
         prev = None
         for s in f.steps:
             if (s.src_process, s.src_port, s.dst_process, s.dst_port) not in conns:
-                diags.error(s.span, codes.FLOW_BROKEN.code,
+                diags.error(s.span, codes.FLOW_BROKEN,
                             f"flow '{f.name}': {s.src_process}.{s.src_port} -> "
                             f"{s.dst_process}.{s.dst_port} is not a connection of "
                             f"application '{app.name}'")
             if prev is not None and prev.dst_process != s.src_process:
-                diags.error(s.span, codes.FLOW_BROKEN.code,
+                diags.error(s.span, codes.FLOW_BROKEN,
                             f"flow '{f.name}': step starts at '{s.src_process}' but the "
                             f"previous step ends at '{prev.dst_process}'")
             prev = s
         if f.latency_ns is not None and f.latency_ns <= 0:
-            diags.error(f.span, codes.BAD_VALUE.code, f"flow '{f.name}': latency must be positive")
+            diags.error(f.span, codes.BAD_VALUE, f"flow '{f.name}': latency must be positive")
         if f.age_ns is not None and f.age_ns <= 0:
-            diags.error(f.span, codes.BAD_VALUE.code, f"flow '{f.name}': age must be positive")
+            diags.error(f.span, codes.BAD_VALUE, f"flow '{f.name}': age must be positive")
 
 
 def _unconnected(app: Application, procs: dict[str, Process], members: dict[str, Span],
@@ -442,6 +442,6 @@ def _unconnected(app: Application, procs: dict[str, Process], members: dict[str,
         p = procs.get(name)
         for port in p.ports if p else ():
             if port.direction is PortDirection.IN and (name, port.name) not in fed:
-                diags.warning(port.span, codes.UNCONNECTED_IN_PORT.code,
+                diags.warning(port.span, codes.UNCONNECTED_IN_PORT,
                               f"in-port '{name}.{port.name}' is not connected in application "
                               f"'{app.name}'")

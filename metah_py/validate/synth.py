@@ -91,7 +91,7 @@ def check_application(app: Application, procs: Mapping[str, Process],
     seen: dict[str, Span] = {}
     for c in app.constraints:
         if c.name in seen:
-            diags.error(c.span, codes.DUPLICATE.code,
+            diags.error(c.span, codes.DUPLICATE,
                         f"duplicate constraint '{c.name}' (first declared at {seen[c.name]})")
         seen.setdefault(c.name, c.span)
     _harmonic(app, procs, members, diags)
@@ -102,7 +102,7 @@ def check_application(app: Application, procs: Mapping[str, Process],
         cpu = processors.get(app.processor_of(name) or "")
         sched = getattr(cpu, "scheduling", None)
         if sched is not None and sched is not Scheduling.FIXED_PRIORITY:
-            diags.warning(p.attr_spans.get("priority", p.span), codes.PRIORITY_FREE_IGNORED.code,
+            diags.warning(p.attr_spans.get("priority", p.span), codes.PRIORITY_FREE_IGNORED,
                           f"'priority => free' on process '{name}' has no effect: processor "
                           f"'{app.processor_of(name)}' schedules by {sched.value}")
 
@@ -116,30 +116,30 @@ def _choices(app: Application, procs: Mapping[str, Process], diags: Diagnostics)
     for c in app.choices:
         option_names: dict[str, Span] = {}
         if c.name in choice_names:
-            diags.error(c.span, codes.DUPLICATE.code,
+            diags.error(c.span, codes.DUPLICATE,
                         f"duplicate choice '{c.name}' (first declared at {choice_names[c.name]})")
         choice_names.setdefault(c.name, c.span)
         if len(c.options) < 2:
-            diags.error(c.span, codes.BAD_CHOICE.code,
+            diags.error(c.span, codes.BAD_CHOICE,
                         f"choice '{c.name}' has {len(c.options)} option; a choice needs at "
                         f"least two")
         for o in c.options:
             if o.name in option_names:
-                diags.error(o.span, codes.DUPLICATE.code,
+                diags.error(o.span, codes.DUPLICATE,
                             f"duplicate option '{o.name}' (first declared at "
                             f"{option_names[o.name]})")
             option_names.setdefault(o.name, o.span)
             for p in o.processes:
                 where = o.ref_spans.get(p, o.span)
                 if p not in procs:
-                    diags.error(where, codes.UNRESOLVED.code, f"unknown process '{p}'")
+                    diags.error(where, codes.UNRESOLVED, f"unknown process '{p}'")
                 elif p in app.processes:
-                    diags.error(where, codes.BAD_CHOICE.code,
+                    diags.error(where, codes.BAD_CHOICE,
                                 f"process '{p}' is listed in 'processes' and in option "
                                 f"'{o.name}': an option's processes join the application only "
                                 f"when it is chosen; remove it from 'processes'")
                 elif p in owner:
-                    diags.error(where, codes.BAD_CHOICE.code,
+                    diags.error(where, codes.BAD_CHOICE,
                                 f"process '{p}' belongs to options '{owner[p]}' and '{o.name}'")
                 else:
                     owner[p] = o.name
@@ -150,15 +150,15 @@ def _choices(app: Application, procs: Mapping[str, Process], diags: Diagnostics)
                 where = o.ref_spans.get(f"{pname}.{nname}", o.span)
                 proc = procs.get(pname)
                 if proc is None:
-                    diags.error(where, codes.UNRESOLVED.code, f"unknown process '{pname}'")
+                    diags.error(where, codes.UNRESOLVED, f"unknown process '{pname}'")
                 elif pname not in members:
-                    diags.error(where, codes.NOT_IN_APPLICATION.code,
+                    diags.error(where, codes.NOT_IN_APPLICATION,
                                 f"process '{pname}' is not part of application '{app.name}'")
                 elif proc.node(nname) is None:
-                    diags.error(where, codes.UNRESOLVED.code,
+                    diags.error(where, codes.UNRESOLVED,
                                 f"process '{pname}' has no node '{nname}'")
                 elif (pname, nname) in node_owner:
-                    diags.error(where, codes.BAD_CHOICE.code,
+                    diags.error(where, codes.BAD_CHOICE,
                                 f"node '{pname}.{nname}' belongs to options "
                                 f"'{node_owner[(pname, nname)]}' and '{o.name}'")
                 else:
@@ -181,7 +181,7 @@ def _interchangeable(app: Application, owner: dict[str, str], diags: Diagnostics
         for o in c.options:
             missing = sorted(every - fed[o.name])
             if missing:
-                diags.error(o.span, codes.NOT_INTERCHANGEABLE.code,
+                diags.error(o.span, codes.NOT_INTERCHANGEABLE,
                             f"option '{o.name}' of choice '{c.name}' does not feed "
                             f"{', '.join(missing)}, which another option feeds: options must "
                             f"be interchangeable (connect its processes to the same in-ports)")
@@ -195,12 +195,12 @@ def _quantities(app: Application, diags: Diagnostics) -> dict[str, Dim]:
     items: list[Constant | Parameter] = [*app.constants, *app.parameters]
     for item in items:
         if item.name in declared:
-            diags.error(item.span, codes.DUPLICATE.code,
+            diags.error(item.span, codes.DUPLICATE,
                         f"duplicate quantity '{item.name}' (first declared at "
                         f"{declared[item.name]})")
         declared.setdefault(item.name, item.span)
         if item.name in UNITS:
-            diags.error(item.span, codes.UNIT_NAME_CLASH.code,
+            diags.error(item.span, codes.UNIT_NAME_CLASH,
                         f"'{item.name}' is a unit; give the {type(item).__name__.lower()} "
                         f"another name")
     # constants: evaluated in dependency order, cycles reported
@@ -212,7 +212,7 @@ def _quantities(app: Application, diags: Diagnostics) -> dict[str, Dim]:
         if state.get(name) == "done":
             return name in values
         if state.get(name) == "busy":
-            diags.error(consts[name].span, codes.NOT_CONSTANT.code,
+            diags.error(consts[name].span, codes.NOT_CONSTANT,
                         f"constant '{name}' is defined in terms of itself")
             return False
         state[name] = "busy"
@@ -220,13 +220,13 @@ def _quantities(app: Application, diags: Diagnostics) -> dict[str, Dim]:
         ok = True
         for x in walk(c.value):
             if isinstance(x, Attr):
-                diags.error(x.span, codes.NOT_CONSTANT.code,
+                diags.error(x.span, codes.NOT_CONSTANT,
                             f"constant '{name}' uses '{x.process}.{x.attr}': a constant "
                             f"cannot depend on the schedule")
                 ok = False
             elif isinstance(x, Name):
                 if x.name in params:
-                    diags.error(x.span, codes.NOT_CONSTANT.code,
+                    diags.error(x.span, codes.NOT_CONSTANT,
                                 f"constant '{name}' uses parameter '{x.name}': a constant "
                                 f"cannot depend on a free parameter")
                     ok = False
@@ -242,7 +242,7 @@ def _quantities(app: Application, diags: Diagnostics) -> dict[str, Dim]:
             return False
         v = evaluate(c.value, values, _no_attr)
         if v is None:
-            diags.error(c.span, codes.DIVISION_BY_ZERO.code,
+            diags.error(c.span, codes.DIVISION_BY_ZERO,
                         f"constant '{name}' divides by zero")
             return False
         values[name] = v
@@ -266,7 +266,7 @@ def _parameter(p: Parameter, dims: dict[str, Dim], values: dict[str, Fraction],
         for x in walk(e):
             if isinstance(x, Attr) or (isinstance(x, Name) and x.name in params):
                 shown = f"{x.process}.{x.attr}" if isinstance(x, Attr) else x.name
-                diags.error(x.span, codes.NOT_CONSTANT.code,
+                diags.error(x.span, codes.NOT_CONSTANT,
                             f"parameter '{p.name}': its {label} bound uses '{shown}'; bounds "
                             f"are constant")
                 bad = True
@@ -279,7 +279,7 @@ def _parameter(p: Parameter, dims: dict[str, Dim], values: dict[str, Fraction],
             continue
         v = evaluate(e, values, _no_attr)
         if v is None:
-            diags.error(p.span, codes.DIVISION_BY_ZERO.code,
+            diags.error(p.span, codes.DIVISION_BY_ZERO,
                         f"parameter '{p.name}': its {label} bound divides by zero")
             continue
         got[label] = (v, d)
@@ -287,23 +287,23 @@ def _parameter(p: Parameter, dims: dict[str, Dim], values: dict[str, Fraction],
         return
     (lo, dlo), (hi, dhi) = got["low"], got["high"]
     if dlo != dhi:
-        diags.error(p.span, codes.DIMENSION.code,
+        diags.error(p.span, codes.DIMENSION,
                     f"parameter '{p.name}': its bounds are {describe_dim(dlo)} and "
                     f"{describe_dim(dhi)}")
         return
     if lo > hi:
-        diags.error(p.span, codes.BAD_PARAMETER.code,
+        diags.error(p.span, codes.BAD_PARAMETER,
                     f"parameter '{p.name}': the low bound exceeds the high bound")
         return
     if "step" in got:
         st, dst = got["step"]
         if dst != dlo:
-            diags.error(p.span, codes.DIMENSION.code,
+            diags.error(p.span, codes.DIMENSION,
                         f"parameter '{p.name}': the step is {describe_dim(dst)}, the bounds "
                         f"{describe_dim(dlo)}")
             return
         if st <= 0:
-            diags.error(p.span, codes.BAD_PARAMETER.code,
+            diags.error(p.span, codes.BAD_PARAMETER,
                         f"parameter '{p.name}': the step must be positive")
             return
     dims[p.name] = dlo
@@ -318,16 +318,16 @@ def _constraint_dims(left: Expr, right: Expr, op: str, dims: Mapping[str, Dim],
         for x in walk(side):
             if isinstance(x, Attr):
                 if x.process not in procs:
-                    diags.error(x.span, codes.UNKNOWN_QUANTITY.code,
+                    diags.error(x.span, codes.UNKNOWN_QUANTITY,
                                 f"unknown process '{x.process}'")
                     ok = False
                 elif x.process not in members:
-                    diags.error(x.span, codes.NOT_IN_APPLICATION.code,
+                    diags.error(x.span, codes.NOT_IN_APPLICATION,
                                 f"process '{x.process}' is not part of application "
                                 f"'{app.name}'")
                     ok = False
                 if x.attr not in ATTRIBUTES:
-                    diags.error(x.span, codes.UNKNOWN_PROCESS_ATTRIBUTE.code,
+                    diags.error(x.span, codes.UNKNOWN_PROCESS_ATTRIBUTE,
                                 f"'{x.process}.{x.attr}': an expression can use "
                                 f"{', '.join('.' + a for a in ATTRIBUTES)} of a process")
                     ok = False
@@ -341,7 +341,7 @@ def _constraint_dims(left: Expr, right: Expr, op: str, dims: Mapping[str, Dim],
         diags.error(exc.span, exc.code, str(exc))
         return
     if dl != dr:
-        diags.error(span, codes.DIMENSION.code,
+        diags.error(span, codes.DIMENSION,
                     f"cannot compare {describe_dim(dl)} with {describe_dim(dr)}")
 
 
@@ -352,12 +352,12 @@ def _harmonic(app: Application, procs: Mapping[str, Process], members: set[str],
         for n in names:
             p = procs.get(n)
             if p is None:
-                diags.error(h.span, codes.UNRESOLVED.code, f"unknown process '{n}'")
+                diags.error(h.span, codes.UNRESOLVED, f"unknown process '{n}'")
             elif n not in members:
-                diags.error(h.span, codes.NOT_IN_APPLICATION.code,
+                diags.error(h.span, codes.NOT_IN_APPLICATION,
                             f"process '{n}' is not part of application '{app.name}'")
             elif p.period_domain is not None and not p.period_domain.finite:
-                diags.error(p.period_domain.span, codes.HARMONIC_INFINITE.code,
+                diags.error(p.period_domain.span, codes.HARMONIC_INFINITE,
                             f"process '{n}' has a period range without 'step', but "
                             f"'harmonic' (at {h.span}) needs finite period choices: add "
                             f"'step' or use 'one of (...)'")

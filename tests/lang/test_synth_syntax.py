@@ -124,7 +124,7 @@ def test_quantities_are_exact_and_units_known() -> None:
         try:
             parse_quantity(bad)
         except QuantityError as exc:
-            assert exc.code == "MH601"
+            assert str(exc.code) == "MH601"
         else:
             raise AssertionError(bad)
 

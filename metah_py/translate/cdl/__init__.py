@@ -35,7 +35,7 @@ def expand_mission(path: Path, library: Path, diags: Diagnostics) -> list[Networ
         sys.setrecursionlimit(max(limit, 20000))
         nets = _expand(path, library, mine)
     except RecursionError:
-        mine.error(Span(str(path), 1, 1), codes.CDL_CYCLE.code, "mission nests too deeply")
+        mine.error(Span(str(path), 1, 1), codes.CDL_CYCLE, "mission nests too deeply")
         nets = []
     finally:
         sys.setrecursionlimit(limit)
@@ -57,7 +57,7 @@ def _expand(path: Path, library: Path, diags: Diagnostics) -> list[Network]:
         return []
     roots = world.roots[fid]
     if not roots:
-        diags.error(Span(str(path), 1, 1), codes.CDL_NO_ROOT.code,
+        diags.error(Span(str(path), 1, 1), codes.CDL_NO_ROOT,
                     "mission has no configuration (no free-standing agent)")
         return []
     root = roots[-1]

@@ -68,8 +68,8 @@ class Emitter:
         )
 
     # -- helpers -----------------------------------------------------------------------
-    def error(self, inst: Inst, code: str, msg: str) -> None:
-        key = (inst.uid, code + msg)
+    def error(self, inst: Inst, code: codes.Code, msg: str) -> None:
+        key = (inst.uid, code.code + msg)
         if key in self.reported:
             return
         self.reported.add(key)
@@ -93,7 +93,7 @@ class Emitter:
     def cls(self, inst: Inst) -> ClassDef | None:
         c = self.world.class_of(inst)
         if c is None:
-            self.error(inst, codes.CDL_UNKNOWN_NAME.code, f"unknown agent class '{inst.cls_name}'")
+            self.error(inst, codes.CDL_UNKNOWN_NAME, f"unknown agent class '{inst.cls_name}'")
             return None
         return self.world.arch_class(c, self.arch)
 
@@ -114,7 +114,7 @@ class Emitter:
         if inst.uid in self.emitted:
             return self.emitted[inst.uid]
         if any(p is inst for p in path):
-            self.error(inst, codes.CDL_CYCLE.code, f"agent '{inst.label}' reaches itself")
+            self.error(inst, codes.CDL_CYCLE, f"agent '{inst.label}' reaches itself")
             return None
         if inst.kind == "group":
             return self.group(inst, path)
@@ -125,7 +125,7 @@ class Emitter:
             self.emitted[inst.uid] = None
             return None
         if cls.kind in ("rbp", "robot"):
-            self.error(inst, codes.CDL_NOT_AGENT.code, f"robot '{inst.label}' used as an agent")
+            self.error(inst, codes.CDL_NOT_AGENT, f"robot '{inst.label}' used as an agent")
             return None
         if (cls.style or "").lower() == "fsastyle":
             return self.fsa(inst, cls, path)
@@ -153,7 +153,7 @@ class Emitter:
     def group_source(self, inst: Inst, path: list[Inst]) -> str | None:
         name = self.visit(inst, path)
         if name is None and inst.kind == "group" and inst.uid not in self.broken:
-            self.error(inst, codes.CDL_GROUP_SOURCE.code,
+            self.error(inst, codes.CDL_GROUP_SOURCE,
                        f"group '{inst.label}' used as a source has no single non-void member")
         return name
 
@@ -163,7 +163,7 @@ class Emitter:
         if device is None:
             device = self.robot_device(inst)
         if device is None:
-            self.error(inst, codes.CDL_UNBOUND_BP.code,
+            self.error(inst, codes.CDL_UNBOUND_BP,
                        f"binding point '{inst.label}' ({inst.cls_name}) is not bound to a "
                        "device and the robot class has no device for it")
             self.emitted[inst.uid] = None
@@ -199,7 +199,7 @@ class Emitter:
             if e.name is None or e.name.startswith("%") or e.name == "bound_to":
                 continue
             if e.name not in params:
-                self.diags.warning(e.span, codes.CDL_UNKNOWN_INPUT.code,
+                self.diags.warning(e.span, codes.CDL_UNKNOWN_INPUT,
                                    f"'{e.name}' is no input of {cls.name}; ignored")
                 continue
             p = params[e.name]
@@ -224,7 +224,7 @@ class Emitter:
         elif found is not None:
             self.link(name, p, found[0], holder, path[: found[1] + 1])
         else:
-            self.error(holder, codes.CDL_UNCONNECTED.code,
+            self.error(holder, codes.CDL_UNCONNECTED,
                        f"input '{p.name}' of '{holder.label}' ({holder.cls_name}) is not "
                        "connected")
 
@@ -244,7 +244,7 @@ class Emitter:
             if found is None:
                 if p.default is not None:
                     return Source(const=p.default)
-                self.error(holder, codes.CDL_UNRESOLVED_PARAM.code,
+                self.error(holder, codes.CDL_UNRESOLVED_PARAM,
                            f"pushed-up parameter '%{value.up_name(p.name)}' of input "
                            f"'{p.name}' has no value on the instantiation path")
                 return None
@@ -256,11 +256,11 @@ class Emitter:
             self.diags.error(value.span, value.code, value.message)
             return None
         if isinstance(value, Rule):
-            self.error(holder, codes.CDL_NOT_AGENT.code, f"rule used as input '{p.name}'")
+            self.error(holder, codes.CDL_NOT_AGENT, f"rule used as input '{p.name}'")
             return None
         if p.default is not None:
             return Source(const=p.default)
-        self.error(holder, codes.CDL_UNCONNECTED.code,
+        self.error(holder, codes.CDL_UNCONNECTED,
                    f"input '{p.name}' of '{holder.label}' ({holder.cls_name}) is not connected")
         return None
 
@@ -278,7 +278,7 @@ class Emitter:
             idx = e.index or ""
             state_names[idx] = idx if not idx.startswith("$") else self.world.fresh()
         if not any(i.lower() == "start" for i in state_names):
-            self.error(inst, codes.CDL_FSA_NO_START.code,
+            self.error(inst, codes.CDL_FSA_NO_START,
                        f"FSA '{inst.label}' has no Start state")
         fsa_rules: list[FsaRule] = []
         trig_of: dict[str, list[str]] = {}
@@ -286,13 +286,13 @@ class Emitter:
         for e in rules:
             r = e.value
             if not isinstance(r, Rule):
-                self.diags.error(e.span, codes.CDL_STATEMENT.code,
+                self.diags.error(e.span, codes.CDL_STATEMENT,
                                  "an FSA rule must be 'if [ ... ] goto STATE'")
                 continue
             src_state = e.index or ""
             if src_state not in state_names or r.state not in state_names:
                 bad = r.state if r.state not in state_names else src_state
-                self.diags.error(e.span, codes.CDL_FSA_BAD_STATE.code,
+                self.diags.error(e.span, codes.CDL_FSA_BAD_STATE,
                                  f"FSA rule names unknown state '{bad}'")
                 continue
             trig = self.group_source(r.group, sub)
@@ -311,7 +311,7 @@ class Emitter:
                 self.diags.error(beh.span, beh.code, beh.message)
                 continue
             if not isinstance(beh, Inst):
-                self.diags.error(e.span, codes.CDL_NOT_AGENT.code, "FSA state needs an agent")
+                self.diags.error(e.span, codes.CDL_NOT_AGENT, "FSA state needs an agent")
                 continue
             src = self.group_source(beh, sub)
             if src is None:

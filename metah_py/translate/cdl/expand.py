@@ -77,7 +77,7 @@ def find_robots(world: World, root: Inst, diags: Diagnostics) -> list[Robot]:
 def _robot(world: World, bp: Inst, diags: Diagnostics) -> Robot:
     call = bound_device(bp)
     if call is None:
-        diags.error(bp.span, codes.CDL_UNBOUND_BP.code,
+        diags.error(bp.span, codes.CDL_UNBOUND_BP,
                     f"robot binding point '{bp.label}' is not bound to a robot")
         return Robot(bp.name, bp, bp, ())
     members: list[Inst] = []

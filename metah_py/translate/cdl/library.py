@@ -47,12 +47,12 @@ is read, so a wrong ``--library`` fails at once however big the folder is."""
 def check_library(library: Path, diags: Diagnostics) -> bool:
     """Is ``library`` a CDL library folder (its marker files present)? ``ML104`` if not."""
     if not library.is_dir():
-        diags.error(Span(str(library), 1, 1), codes.CDL_LIBRARY.code,
+        diags.error(Span(str(library), 1, 1), codes.CDL_LIBRARY,
                     f"CDL library folder '{library}' does not exist")
         return False
     missing = [m for m in MARKERS if not (library / m).is_file()]
     for m in missing:
-        diags.error(Span(str(library / m), 1, 1), codes.CDL_LIBRARY.code,
+        diags.error(Span(str(library / m), 1, 1), codes.CDL_LIBRARY,
                     f"CDL library file '{m}' is missing: '{library}' is not a MissionLab "
                     "CDL library folder (it holds default.gen, agents.gen, default.AuRA, ...)")
     return not missing
@@ -77,7 +77,7 @@ def _key(files: list[Path]) -> str:
 def load_library(library: Path, diags: Diagnostics) -> World | None:
     """A fresh world holding the loaded library, or None (with ``ML104``) if missing."""
     if not library.is_dir():
-        diags.error(Span(str(library), 1, 1), codes.CDL_LIBRARY.code,
+        diags.error(Span(str(library), 1, 1), codes.CDL_LIBRARY,
                     f"CDL library folder '{library}' does not exist")
         return None
     if not check_library(library, diags):
@@ -86,7 +86,7 @@ def load_library(library: Path, diags: Diagnostics) -> World | None:
     try:
         key = _key(files)
     except OSError as exc:
-        diags.error(Span(str(library), 1, 1), codes.CDL_IO.code, f"cannot read library: {exc}")
+        diags.error(Span(str(library), 1, 1), codes.CDL_IO, f"cannot read library: {exc}")
         return None
     blob = _memory.get(key)
     if blob is None:

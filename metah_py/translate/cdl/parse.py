@@ -30,11 +30,11 @@ def read_text(path: Path, diags: Diagnostics) -> str | None:
     try:
         data = path.read_bytes()
     except OSError as exc:
-        diags.error(Span(str(path), 1, 1), codes.CDL_IO.code,
+        diags.error(Span(str(path), 1, 1), codes.CDL_IO,
                     f"cannot read CDL file: {exc.strerror}")
         return None
-    return decode_source(data, str(path), diags, codes.CDL_ENCODING.code,
-                         codes.CDL_BINARY.code, what="CDL file")
+    return decode_source(data, str(path), diags, codes.CDL_ENCODING,
+                         codes.CDL_BINARY, what="CDL file")
 
 
 def parse_file(path: Path, diags: Diagnostics) -> ast.CdlFile | None:
@@ -53,11 +53,11 @@ def parse_text(text: str, path: str, diags: Diagnostics) -> ast.CdlFile | None:
         line = int(getattr(exc, "line", 0) or 0)
         col = int(getattr(exc, "col", 0) or 0)
         msg = _friendly(str(getattr(exc, "message", exc)).split(" at position")[0])
-        diags.error(Span(path, max(line, 1), max(col, 1)), codes.CDL_SYNTAX.code,
+        diags.error(Span(path, max(line, 1), max(col, 1)), codes.CDL_SYNTAX,
                     f"CDL syntax error: {msg}")
         return None
     except RecursionError:
-        diags.error(Span(path, 1, 1), codes.CDL_SYNTAX.code, "CDL syntax error: nesting too deep")
+        diags.error(Span(path, 1, 1), codes.CDL_SYNTAX, "CDL syntax error: nesting too deep")
         return None
     if not hasattr(model, "_tx_parser"):
         # textX returns a plain string when the root matched nothing (an empty or

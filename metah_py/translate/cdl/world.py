@@ -110,7 +110,7 @@ class Unresolved:
     """A reference that did not resolve; reported only if the expansion reaches it."""
 
     name: str
-    code: str
+    code: codes.Code
     message: str
     span: Span
 
@@ -214,7 +214,7 @@ class World:
             elif isinstance(s, ast.InstDecl):
                 self._inst_decl(s, Ctx(fid, arch))
             elif s.agent.kind == "ref":
-                self.diags.error(s.span, codes.CDL_STATEMENT.code,
+                self.diags.error(s.span, codes.CDL_STATEMENT,
                                  f"stray name '{s.agent.name}' (expected a statement)")
             else:
                 self.roots[fid].append(self._agent(s.agent, Ctx(fid, arch), None))
@@ -227,11 +227,11 @@ class World:
         descs = [w[1:-1] for w in s.words if w.startswith("|")]
         if kw == "bindarch":
             if len(words) != 1:
-                self.diags.error(s.span, codes.CDL_STATEMENT.code, "bindArch needs one name")
+                self.diags.error(s.span, codes.CDL_STATEMENT, "bindArch needs one name")
                 return arch
             name = words[0]
             if name != FREE and name not in self.classes:
-                self.diags.error(s.span, codes.CDL_UNKNOWN_NAME.code,
+                self.diags.error(s.span, codes.CDL_UNKNOWN_NAME,
                                  f"unknown architecture '{name}'")
                 return arch
             return name
@@ -239,7 +239,7 @@ class World:
             return arch
         kind = CLASS_KW.get(kw)
         if kind is None:
-            self.diags.error(s.span, codes.CDL_STATEMENT.code,
+            self.diags.error(s.span, codes.CDL_STATEMENT,
                              f"unknown CDL statement '{s.kw}'")
             return arch
         binds = None
@@ -255,14 +255,14 @@ class World:
         elif len(words) == 2:
             out, name = words
         else:
-            self.diags.error(s.span, codes.CDL_STATEMENT.code,
+            self.diags.error(s.span, codes.CDL_STATEMENT,
                              f"malformed {s.kw} declaration")
             return arch
         params = tuple(p for p in (s.params or ()) if isinstance(p, ast.ParamDecl))
         slots = tuple(p for p in (s.params or ()) if isinstance(p, ast.SlotDecl))
         scope = s.arch or (arch if arch != FREE else None)
         if scope is not None and scope not in self.classes:
-            self.diags.error(s.span, codes.CDL_UNKNOWN_NAME.code,
+            self.diags.error(s.span, codes.CDL_UNKNOWN_NAME,
                              f"unknown architecture '{scope}'")
             return arch
         cdef = ClassDef(kind, scope, name, binds, out, style,
@@ -279,15 +279,15 @@ class World:
     def _inst_decl(self, s: ast.InstDecl, ctx: Ctx) -> None:
         kind = INST_KW.get(s.kw.lower())
         if kind is None:
-            self.diags.error(s.span, codes.CDL_STATEMENT.code,
+            self.diags.error(s.span, codes.CDL_STATEMENT,
                              f"unknown CDL statement '{s.kw}'")
             return
         v = s.value
         if kind == "group" and v.kind != "group":
-            self.diags.error(s.span, codes.CDL_STATEMENT.code, "instGroup needs a [ ... ] group")
+            self.diags.error(s.span, codes.CDL_STATEMENT, "instGroup needs a [ ... ] group")
             return
         if kind != "group" and v.kind != "call":
-            self.diags.error(s.span, codes.CDL_STATEMENT.code, f"{s.kw} needs CLASS( ... )")
+            self.diags.error(s.span, codes.CDL_STATEMENT, f"{s.kw} needs CLASS( ... )")
             return
         inst = self.new_inst("bp" if kind == "bp" else v.kind, s.name, v.name, ctx,
                              s.desc if kind == "bp" else (s.desc or v.desc), s.span)
@@ -341,7 +341,7 @@ class World:
             found = self.private[ctx.file].get(name)
             if found is not None:
                 return found
-            return Unresolved(name, codes.CDL_UNKNOWN_NAME.code,
+            return Unresolved(name, codes.CDL_UNKNOWN_NAME,
                               f"unknown private name '{name}'", span)
         for scope in ((ctx.arch, FREE) if ctx.arch != FREE else (FREE,)):
             hit = self.insts[scope].get(name)
@@ -353,10 +353,10 @@ class World:
             inst.cls = cls
             return inst
         if any(("$" + name) in table for table in self.private):
-            return Unresolved(name, codes.CDL_PRIVATE_NAME.code,
+            return Unresolved(name, codes.CDL_PRIVATE_NAME,
                               f"unknown name '{name}': the library defines only the private "
                               f"'${name}', which other files cannot use", span)
-        return Unresolved(name, codes.CDL_UNKNOWN_NAME.code,
+        return Unresolved(name, codes.CDL_UNKNOWN_NAME,
                           f"unknown agent, assemblage or class '{name}'", span)
 
     def check_file(self, fid: int) -> None:
@@ -370,7 +370,7 @@ class World:
             if inst.ctx.file != fid:
                 continue
             if inst.kind != "group" and self.class_of(inst) is None:
-                self.diags.error(inst.span, codes.CDL_UNKNOWN_NAME.code,
+                self.diags.error(inst.span, codes.CDL_UNKNOWN_NAME,
                                  f"unknown agent class '{inst.cls_name}'")
             for e in inst.entries:
                 v = e.value
