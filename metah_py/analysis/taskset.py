@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from math import gcd
 
-from metah_py.model.policy import Policy
+from metah_py.model.policy import Policy, priority_key
 
 __all__ = ["Policy", "Task", "TaskSet", "exact_ratio_sum", "hyperperiod", "priority_order"]
 
@@ -114,14 +114,6 @@ def exact_ratio_sum(pairs: list[tuple[int, int]]) -> Fraction:
     return Fraction(num, den)
 
 
-def _rm_key(index: int, task: Task) -> tuple[int, int, int]:
-    return (task.period_ns, task.deadline_ns, index)
-
-
-def _dm_key(index: int, task: Task) -> tuple[int, int, int]:
-    return (task.deadline_ns, task.period_ns, index)
-
-
 def priority_order(tasks: Sequence[Task], policy: Policy) -> tuple[int, ...]:
     """Indices of ``tasks`` from highest to lowest fixed priority under ``policy``.
 
@@ -130,17 +122,12 @@ def priority_order(tasks: Sequence[Task], policy: Policy) -> tuple[int, ...]:
     returned; it is the order the simulator uses to break ties between equal absolute
     deadlines.
     """
-    indexed = list(enumerate(tasks))
-    if policy is Policy.RATE_MONOTONIC:
-        indexed.sort(key=lambda it: _rm_key(*it))
-    elif policy in (Policy.DEADLINE_MONOTONIC, Policy.EDF):
-        indexed.sort(key=lambda it: _dm_key(*it))
-    else:
+    if policy is Policy.FIXED_PRIORITY:
         missing = [t.name for t in tasks if t.priority is None]
         if missing:
             raise ValueError(f"FIXED_PRIORITY needs an explicit priority on {missing}")
-        indexed.sort(key=lambda it: (-(it[1].priority or 0), it[0]))
-    return tuple(i for i, _ in indexed)
+    return tuple(sorted(range(len(tasks)), key=lambda i: priority_key(
+        policy, i, tasks[i].period_ns, tasks[i].deadline_ns, tasks[i].priority)))
 
 
 def hyperperiod(tasks: Sequence[Task]) -> int:

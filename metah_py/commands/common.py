@@ -3,40 +3,14 @@
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 
 from metah_py import codes, exit_status
-from metah_py.diagnostics import Diagnostic, Diagnostics, render_text
-from metah_py.lang import load_file
+from metah_py.diagnostics import Diagnostic, render_text
 from metah_py.lang.times import TimeError, parse_time
 from metah_py.model import System
-from metah_py.validate import validate
-
-
-@dataclass(frozen=True)
-class Loaded:
-    path: str
-    system: System | None
-    diagnostics: list[Diagnostic]
-
-    @property
-    def ok(self) -> bool:
-        return self.system is not None and not any(
-            d.severity.value == "error" for d in self.diagnostics
-        )
-
-
-def load_checked(path: str) -> Loaded:
-    """Parse and validate one model file; all diagnostics, sorted by position."""
-    diags = Diagnostics()
-    system = load_file(path, diags)
-    if system is not None and not diags.has_errors:
-        diags.extend(validate(system))
-    elif system is not None:
-        # Still report reference problems alongside value errors: one pass, every error.
-        diags.extend(validate(system))
-    return Loaded(path, system, diags.sorted())
+from metah_py.validate.load import Loaded as Loaded
+from metah_py.validate.load import load_checked as load_checked
 
 
 def print_diagnostics(diags: list[Diagnostic]) -> None:

@@ -21,10 +21,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 from metah_py import codes
+from metah_py.analysis.system import AnalysisConfig, analyse_system
 from metah_py.commands.common import (
     EXIT_ERRORS,
     EXIT_OK,
@@ -34,9 +36,17 @@ from metah_py.commands.common import (
     positive_time,
 )
 from metah_py.diagnostics import Diagnostics, render_text
-from metah_py.generate.dot import architecture_views, file_part, network_diagrams
-from metah_py.generate.dotgraph import DotError, dot_program, run_dot
+from metah_py.generate.dot import (
+    architecture_views,
+    behaviour_view,
+    dataflow_views,
+    file_part,
+    network_modes,
+)
+from metah_py.generate.dotgraph import DotError, dot_program, render_images
 from metah_py.output import OutputError, write_outputs
+from metah_py.translate.network import Network
+from metah_py.translate.profile import Profile
 
 
 def add_parser(sub: Any) -> None:
@@ -103,7 +113,10 @@ def _model_views(args: argparse.Namespace) -> dict[str, str] | int:
     bad = check_modes("gen dot", system, args.modes, args.file)
     if bad is not None:
         return bad
-    return architecture_views(system, modes=args.modes)
+    report = analyse_system(system, AnalysisConfig(
+        modes=None if args.modes is None else tuple(sorted(set(args.modes))),
+        sensitivity=False, advice=True))
+    return architecture_views(system, report, modes=args.modes)
 
 
 def _network_views(args: argparse.Namespace, default_period: int | None
@@ -150,27 +163,40 @@ def _network_views(args: argparse.Namespace, default_period: int | None
     return out
 
 
+def network_diagrams(net: Network, profile: Profile, default_period_ns: int | None,
+                     diags: Diagnostics, modes: Iterable[str] | None = None,
+                     stem: str | None = None) -> tuple[dict[str, str], list[str]] | None:
+    """Dataflow views (and, without ``modes``, the behaviour view) of one robot network,
+    with periods derived from ``profile`` and the translator's grouping and mode names;
+    also returns every mode name. ``None`` with diagnostics when periods cannot be
+    derived (ML401/ML402)."""
+    from metah_py.model import ExecTime
+    from metah_py.translate.cnl import ProcedureIndex
+    from metah_py.translate.emit import Options, translate_network
+    from metah_py.translate.periods import derive_periods
+
+    # The stages (period derivation, translation) run here; the generators only draw.
+    periods = derive_periods(net, profile, default_period_ns, diags)
+    if periods is None:
+        return None
+    # Execution times do not matter for the drawing: missing ones count as zero.
+    tr = translate_network(net, profile, ProcedureIndex(),
+                           Options(default_period_ns, ExecTime(0)), diags)
+    if tr is None:
+        return None
+    wanted = None if modes is None else list(modes)
+    out = dataflow_views(net, periods.periods, tr, modes=wanted, stem=stem)
+    if wanted is None:
+        out.update(behaviour_view(net, tr, periods.periods, stem=stem))
+    return out, [m.name for m in network_modes(net, tr)]
+
+
 def _listing(names: list[str], limit: int = 12) -> str:
     if not names:
         return "none"
     if len(names) <= limit:
         return ", ".join(names)
     return ", ".join(names[:limit]) + f", ... ({len(names)} modes)"
-
-
-def render_images(views: dict[str, str], png: bool, program: str | None
-                  ) -> dict[str, str | bytes]:
-    """The ``.dot`` texts plus their SVG (and PNG) renderings (``program`` = ``dot``)."""
-    files: dict[str, str | bytes] = {}
-    for name, text in views.items():
-        files[name] = text
-        if program is None:
-            continue
-        stem = name[: -len(".dot")] if name.endswith(".dot") else name
-        files[stem + ".svg"] = run_dot(text, "svg", program).decode("utf-8")
-        if png:
-            files[stem + ".png"] = run_dot(text, "png", program)
-    return files
 
 
 def emit(views: dict[str, str], out_dir: Path, png: bool, who: str) -> int:

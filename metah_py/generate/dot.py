@@ -34,8 +34,6 @@ from metah_py.analysis.report import (
     SystemReport,
 )
 from metah_py.analysis.scaling import LimitStatus
-from metah_py.analysis.system import AnalysisConfig, analyse_system
-from metah_py.diagnostics import Diagnostics
 from metah_py.generate.dotgraph import Cluster, Edge, Graph, Node, render_graph
 from metah_py.generate.templates import HtmlLabel
 from metah_py.lang.times import format_time_or as _t  # the one optional-time formatter
@@ -43,7 +41,6 @@ from metah_py.model import Application, Mode, PortKind, Process, System, Timing
 from metah_py.translate.emit import Translation
 from metah_py.translate.network import Fsa, FsaState, Network
 from metah_py.translate.periods import active_nodes, node_predecessors
-from metah_py.translate.profile import Profile
 
 __all__ = [
     "PERIOD_COLOURS",
@@ -53,7 +50,6 @@ __all__ = [
     "behaviour_view",
     "dataflow_views",
     "file_part",
-    "network_diagrams",
 ]
 
 FONT = "Helvetica"
@@ -87,14 +83,13 @@ def file_part(name: str) -> str:
 # --------------------------------------------------------------------------- architecture
 
 
-def architecture_views(system: System, report: SystemReport | None = None,
+def architecture_views(system: System, report: SystemReport,
                        modes: Iterable[str] | None = None) -> dict[str, str]:
     """``{"<app>.<mode>.architecture.dot": text}`` for every application and mode (all
-    modes, or only ``modes``). ``report`` defaults to :func:`analyse_system`."""
+    modes, or only ``modes``) of ``system``, drawn with its analysis ``report`` (which
+    must cover those modes: :func:`metah_py.analysis.system.analyse_system`)."""
     wanted = None if modes is None else set(modes)
-    rep = report if report is not None else analyse_system(
-        system, AnalysisConfig(modes=None if wanted is None else tuple(sorted(wanted)),
-                               sensitivity=False, advice=True))
+    rep = report
     out: dict[str, str] = {}
     by_app = {a.name: a for a in rep.applications}
     for app in system.applications:
@@ -581,30 +576,3 @@ def _groups(net: Network, translation: Translation | None, periods: dict[str, in
             by.setdefault(periods[n.name], []).append(n.name)
         return [(f"period {_t(p)}", p, tuple(by[p])) for p in sorted(by)]
     return [("all nodes", None, tuple(n.name for n in net.nodes))]
-
-
-def network_diagrams(net: Network, profile: Profile, default_period_ns: int | None,
-                     diags: Diagnostics, modes: Iterable[str] | None = None,
-                     stem: str | None = None) -> tuple[dict[str, str], list[str]] | None:
-    """Dataflow views (and, without ``modes``, the behaviour view) of one robot network,
-    with periods derived from ``profile`` and the translator's grouping and mode names;
-    also returns every mode name. ``None`` with diagnostics when periods cannot be
-    derived (ML401/ML402)."""
-    from metah_py.model import ExecTime
-    from metah_py.translate.cnl import ProcedureIndex
-    from metah_py.translate.emit import Options, translate_network
-    from metah_py.translate.periods import derive_periods
-
-    periods = derive_periods(net, profile, default_period_ns, diags)
-    if periods is None:
-        return None
-    # Execution times do not matter for the drawing: missing ones count as zero.
-    tr = translate_network(net, profile, ProcedureIndex(),
-                           Options(default_period_ns, ExecTime(0)), diags)
-    if tr is None:
-        return None
-    wanted = None if modes is None else list(modes)
-    out = dataflow_views(net, periods.periods, tr, modes=wanted, stem=stem)
-    if wanted is None:
-        out.update(behaviour_view(net, tr, periods.periods, stem=stem))
-    return out, [m.name for m in network_modes(net, tr)]

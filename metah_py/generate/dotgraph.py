@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from metah_py.generate.templates import dot_environment
 
 __all__ = ["Cluster", "DotError", "Edge", "Graph", "Node", "dot_program", "render_graph",
+           "render_images",
            "run_dot"]
 
 Attrs = dict[str, str | int | None]
@@ -92,3 +93,18 @@ def run_dot(text: str, fmt: str, program: str | None = None, timeout_s: float = 
     if proc.returncode != 0:
         raise DotError(f"dot -T{fmt} failed: {proc.stderr.decode('utf-8', 'replace').strip()}")
     return proc.stdout
+
+
+def render_images(views: dict[str, str], png: bool, program: str | None
+                  ) -> dict[str, str | bytes]:
+    """The ``.dot`` texts plus their SVG (and PNG) renderings (``program`` = ``dot``)."""
+    files: dict[str, str | bytes] = {}
+    for name, text in views.items():
+        files[name] = text
+        if program is None:
+            continue
+        stem = name[: -len(".dot")] if name.endswith(".dot") else name
+        files[stem + ".svg"] = run_dot(text, "svg", program).decode("utf-8")
+        if png:
+            files[stem + ".png"] = run_dot(text, "png", program)
+    return files

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-__all__ = ["Policy", "Scheduling"]
+__all__ = ["Policy", "Scheduling", "priority_key"]
 
 
 class Policy(StrEnum):
@@ -59,6 +59,23 @@ _RULE = {Policy.RATE_MONOTONIC: "the shorter period runs first",
          Policy.DEADLINE_MONOTONIC: "the shorter deadline runs first",
          Policy.FIXED_PRIORITY: "the larger priority runs first",
          Policy.EDF: "the earliest absolute deadline runs first"}
+
+def priority_key(policy: Policy, index: int, period_ns: int, deadline_ns: int,
+                 priority: int | None) -> tuple[int, int, int]:
+    """Sort key of the ``index``-th declared task under ``policy``: smaller runs first.
+
+    Rate monotonic (Liu & Layland 1973): shorter period, then shorter deadline; deadline
+    monotonic (Leung & Whitehead 1982) and EDF's tie order: shorter deadline, then shorter
+    period; explicit priorities: larger ``priority`` first. Every key ends in declaration
+    order, so the order is total and stable. The one definition of the order (the
+    analyses' ``priority_order`` and the validation of immediate connections use it).
+    """
+    if policy is Policy.RATE_MONOTONIC:
+        return (period_ns, deadline_ns, index)
+    if policy is Policy.FIXED_PRIORITY:
+        return (-(priority or 0), index, 0)
+    return (deadline_ns, period_ns, index)
+
 
 Scheduling = Policy
 """The model's former name of :class:`Policy` (kept so that existing code keeps working)."""

@@ -19,10 +19,10 @@ __all__ = ["import_wiring", "load_application", "load_spec"]
 def load_spec(path: str, app: str | None = None) -> ApplicationSpec:
     """Validate ``path`` and build the runtime view of its application ``app``.
     Raises :class:`~metah_py.runtime.api.RunError` with the diagnostics."""
-    from metah_py.commands.common import load_checked
     from metah_py.diagnostics import render_text
     from metah_py.runtime.api import RunError
     from metah_py.runtime.build import build_application
+    from metah_py.validate.load import load_checked
 
     loaded = load_checked(path)
     if not loaded.ok or loaded.system is None:

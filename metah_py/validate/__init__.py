@@ -24,6 +24,7 @@ from metah_py.model import (
     System,
     Timing,
 )
+from metah_py.model.policy import priority_key
 from metah_py.perf import gc_paused
 from metah_py.validate.synth import check_application as _synth_application
 from metah_py.validate.synth import exclusive_options
@@ -325,8 +326,6 @@ def _immediate(app: Application, procs: dict[str, Process], processors: Mapping[
     for free from the schedule: same processor, same period and offset, and the producer
     ahead of the consumer in the processor's own order (higher fixed priority, or a
     strictly earlier deadline under EDF)."""
-    from metah_py.analysis.taskset import Task, priority_order
-
     for c in app.connections:
         if c.timing is not Timing.IMMEDIATE:
             continue
@@ -363,10 +362,10 @@ def _immediate(app: Application, procs: dict[str, Process], processors: Mapping[
             continue  # reported as MH310
         on_cpu = [procs[n] for n in members if n in procs and app.processor_of(n) == cpu_s]
         idx = {p.name: i for i, p in enumerate(on_cpu)}
-        tasks = [Task(p.name, max(1, p.period_ns or 1), max(1, p.effective_deadline_ns or 1),
-                      0, priority=p.priority if p.priority is not None else 0)
-                 for p in on_cpu]
-        rank = {i: r for r, i in enumerate(priority_order(tasks, sched))}
+        order = sorted(range(len(on_cpu)), key=lambda i: priority_key(
+            sched, i, max(1, on_cpu[i].period_ns or 1),
+            max(1, on_cpu[i].effective_deadline_ns or 1), on_cpu[i].priority or 0))
+        rank = {i: r for r, i in enumerate(order)}
         if rank[idx[src.name]] > rank[idx[dst.name]]:
             diags.error(c.span, codes.IMMEDIATE_PRECEDENCE,
                         f"immediate connection {c.label}: producer '{src.name}' has a lower "

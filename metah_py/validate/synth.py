@@ -13,7 +13,7 @@ from metah_py.diagnostics import Diagnostics, Span
 from metah_py.lang.quantities import UNITS, describe_dim
 from metah_py.model import Application, Process, Scheduling
 from metah_py.model.synth import ATTRIBUTES, Attr, Constant, Dim, Expr, Name, Parameter, walk
-from metah_py.synth.expr import DimensionError, dim_of, evaluate
+from metah_py.validate.expr import DimensionError, dim_of, evaluate
 
 __all__ = ["check_application", "constant_values", "exclusive_options", "quantity_dims"]
 

@@ -11,8 +11,10 @@ from pathlib import Path
 
 import pytest
 
+from metah_py.analysis.system import AnalysisConfig, analyse_system
+from metah_py.commands.gen import network_diagrams
 from metah_py.diagnostics import Diagnostics
-from metah_py.generate.dot import architecture_views, file_part, network_diagrams
+from metah_py.generate.dot import architecture_views, file_part
 from metah_py.generate.templates import dot_quote
 from metah_py.lang import load_file
 from metah_py.translate.profile import Profile
@@ -28,7 +30,7 @@ def _model_views(name: str) -> dict[str, str]:
     d = Diagnostics()
     system = load_file(MODELS / name, d)
     assert system is not None and not d.has_errors
-    return architecture_views(system)
+    return architecture_views(system, analyse_system(system, AnalysisConfig(sensitivity=False)))
 
 
 def _tiny_views(nasty: bool = False) -> dict[str, str]:

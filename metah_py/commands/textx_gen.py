@@ -29,11 +29,11 @@ class GenerationError(TextXError):  # type: ignore[misc]  # textX is untyped
 def _generate(metamodel: Any, model: Any, output_path: str | None, overwrite: bool,
                   debug: bool, **custom_args: Any) -> None:
     """Graphviz architecture diagrams (one per application and mode) of a .mh model"""
-    from metah_py.commands.common import load_checked
-    from metah_py.commands.gen import render_images
+    from metah_py.analysis.system import AnalysisConfig, analyse_system
     from metah_py.generate.dot import architecture_views
-    from metah_py.generate.dotgraph import dot_program
+    from metah_py.generate.dotgraph import dot_program, render_images
     from metah_py.output import write_outputs
+    from metah_py.validate.load import load_checked
 
     source = getattr(model, "_tx_filename", None)
     if not source:
@@ -45,7 +45,8 @@ def _generate(metamodel: Any, model: Any, output_path: str | None, overwrite: bo
     if not loaded.system.applications:
         raise GenerationError(f"{source}: the model has no application to draw")
     out_dir = Path(output_path) if output_path else Path(str(source)).parent
-    files = render_images(architecture_views(loaded.system), False, dot_program())
+    report = analyse_system(loaded.system, AnalysisConfig(sensitivity=False, advice=True))
+    files = render_images(architecture_views(loaded.system, report), False, dot_program())
     todo = {out_dir / name: data for name, data in sorted(files.items())
             if overwrite or not (out_dir / name).exists()}
     write_outputs(todo)
