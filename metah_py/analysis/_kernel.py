@@ -1,8 +1,10 @@
 """The one hot loop of the fixed-priority analyses: the request-bound function.
 
-``demand(w, k) = sum_{j < k} ceil(w / T_j) C_j`` over the first ``k`` tasks in priority
-order.  It is evaluated with numpy ``int64`` when numpy is importable *and* the result
-provably fits (``k * (w // T_min + 1) * C_max < 2^62``), otherwise with Python integers.
+``demand(w, k) = sum_{j < k} ceil((w + J_j) / T_j) C_j`` over the first ``k`` tasks in
+priority order, ``J_j`` the release jitter (0 unless given; Tindell, Burns & Wellings 1994:
+a task with jitter ``J`` can release ``ceil((w + J) / T)`` jobs in a window of length
+``w``).  It is evaluated with numpy ``int64`` when numpy is importable *and* the result
+provably fits (``k * ((w + J_max) // T_min + 1) * C_max < 2^62``), otherwise with Python integers.
 Both paths are exact integer arithmetic; numpy only makes long priority levels fast.
 """
 
@@ -53,11 +55,18 @@ class Budget:
 class Demand:
     """Request-bound function of a priority-ordered list of ``(period, cost)`` pairs."""
 
-    __slots__ = ("_c_max", "_costs", "_np_c", "_np_t", "_pairs", "_periods", "_t_min",
-                 "_u_hi", "_u_lo")
+    __slots__ = ("_c_max", "_costs", "_j_max", "_jit", "_np_c", "_np_j", "_np_t", "_pairs",
+                 "_periods", "_t_min", "_u_hi", "_u_lo")
 
-    def __init__(self, pairs: Sequence[tuple[int, int]]) -> None:
+    def __init__(self, pairs: Sequence[tuple[int, int]],
+                 jitters: Sequence[int] | None = None) -> None:
+        """``pairs``: ``(period, cost)`` in priority order; ``jitters``: the release jitter
+        of each entry (``None`` or all zero: none)."""
         self._pairs = list(pairs)
+        self._jit: list[int] | None = (list(jitters) if jitters is not None and any(jitters)
+                                       else None)
+        self._j_max = max(self._jit) if self._jit else 0
+        self._np_j: Any = None
         self._periods = [t for t, _ in self._pairs]
         self._costs = [c for _, c in self._pairs]
         self._t_min = min(self._periods, default=1)
@@ -70,6 +79,15 @@ class Demand:
                 self._t_min > 0 and max(self._periods) < _LIMIT and self._c_max < _LIMIT:
             self._np_t = _np.array(self._periods, dtype=_np.int64)
             self._np_c = _np.array(self._costs, dtype=_np.int64)
+            if self._jit is not None:
+                if self._j_max < _LIMIT:
+                    self._np_j = _np.array(self._jit, dtype=_np.int64)
+                else:
+                    self._np_t = self._np_c = None
+
+    @property
+    def has_jitter(self) -> bool:
+        return self._jit is not None
 
     def with_cost(self, k: int, cost: int) -> Demand:
         """A copy in which entry ``k`` has cost ``cost`` (cheap: no re-validation)."""
@@ -82,6 +100,9 @@ class Demand:
         new._t_min = self._t_min
         new._u_lo = new._u_hi = None
         new._c_max = max(self._c_max, cost)
+        new._jit = self._jit
+        new._j_max = self._j_max
+        new._np_j = self._np_j
         new._np_t = self._np_t
         new._np_c = None
         if self._np_t is not None and new._c_max < _LIMIT:
@@ -91,8 +112,13 @@ class Demand:
             new._np_t = None
         return new
 
-    def level_utilization_le_one(self, k: int, cost: int, period: int) -> bool:
-        """Exactly: ``cost/period + sum_{j<k} C_j/T_j <= 1``.
+    def level_jitter(self, k: int) -> bool:
+        """Some of the first ``k`` entries has a release jitter."""
+        return self._jit is not None and any(self._jit[:k])
+
+    def level_utilization_le_one(self, k: int, cost: int, period: int,
+                                 strict: bool = False) -> bool:
+        """Exactly: ``cost/period + sum_{j<k} C_j/T_j <= 1`` (``< 1`` when ``strict``).
 
         Decided with integer fixed-point bounds (``floor`` and ``ceil`` of
         ``C_j 2^S / T_j``, prefix sums cached) and, only when those cannot decide, with
@@ -107,15 +133,17 @@ class Demand:
             self._u_lo, self._u_hi = lo, hi
         q, r = divmod(cost << _SHIFT, period)
         one = 1 << _SHIFT
-        if self._u_hi[k] + q + (1 if r else 0) <= one:
+        up = self._u_hi[k] + q + (1 if r else 0)
+        down = self._u_lo[k] + q
+        if up < one or (up == one and not strict):
             return True
-        if self._u_lo[k] + q > one:
+        if down > one or (down == one and strict):
             return False
         den = period
         for t, _ in self._pairs[:k]:
             den = den * t // gcd(den, t)
         num = cost * (den // period) + sum(c * (den // t) for t, c in self._pairs[:k])
-        return num <= den
+        return num < den if strict else num <= den
 
     def __len__(self) -> int:
         return len(self._pairs)
@@ -129,20 +157,31 @@ class Demand:
         return sum(self._costs[:k])
 
     def _fits(self, w: int, k: int) -> bool:
-        return k * (w // self._t_min + 1) * self._c_max < _LIMIT
+        return k * ((w + self._j_max) // self._t_min + 1) * self._c_max < _LIMIT
 
     def __call__(self, w: int, k: int) -> int:
-        """``sum_{j<k} ceil(w / T_j) C_j`` (exact)."""
-        if self._np_t is not None and k >= _NUMPY_MIN and 0 <= w < _LIMIT and self._fits(w, k):
+        """``sum_{j<k} ceil((w + J_j) / T_j) C_j`` (exact)."""
+        if self._np_t is not None and k >= _NUMPY_MIN and 0 <= w < _LIMIT - self._j_max \
+                and self._fits(w, k):
             t = self._np_t[:k]
-            return int(_np.dot(-((-w) // t), self._np_c[:k]))
+            if self._np_j is None:
+                return int(_np.dot(-((-w) // t), self._np_c[:k]))
+            return int(_np.dot(-((-(w + self._np_j[:k])) // t), self._np_c[:k]))
         d = 0
-        for t, c in self._pairs[:k]:
-            d += -(-w // t) * c
+        if self._jit is None:
+            for t, c in self._pairs[:k]:
+                d += -(-w // t) * c
+            return d
+        for (t, c), j in zip(self._pairs[:k], self._jit, strict=False):
+            d += -(-(w + j) // t) * c
         return d
 
     def jobs(self, w: int, k: int) -> list[int]:
-        """``[ceil(w / T_j) for j < k]``."""
+        """``[ceil((w + J_j) / T_j) for j < k]``: the jobs each entry can release in a
+        window of length ``w`` (``w > 0``)."""
+        if self._jit is not None:
+            return [-(-(w + j) // t) for t, j in zip(self._periods[:k], self._jit,
+                                                     strict=False)]
         if self._np_t is not None and k >= _NUMPY_MIN and 0 <= w < _LIMIT:
             out: list[int] = (-((-w) // self._np_t[:k])).tolist()
             return out

@@ -53,10 +53,11 @@ def audsley(ts: TaskSet) -> PriorityAssignment:
         chosen = -1
         for cand in reversed(remaining):
             others = [j for j in remaining if j != cand]
-            demand = Demand([(tasks[j].period_ns, tasks[j].cost_ns) for j in others])
+            demand = Demand([(tasks[j].period_ns, tasks[j].cost_ns) for j in others],
+                            [tasks[j].jitter_ns for j in others])
             t = tasks[cand]
             ok, _ = level_schedulable(t.cost_ns, t.period_ns, t.deadline_ns, demand,
-                                      len(others))
+                                      len(others), jitter=t.jitter_ns)
             if ok:
                 chosen = cand
                 break

@@ -136,7 +136,13 @@ def edf_breakdown(ts: TaskSet) -> Breakdown:
 
 
 def breakdown(ts: TaskSet) -> Breakdown:
-    """:func:`edf_breakdown` or :func:`fp_breakdown` according to ``ts.policy``."""
+    """:func:`edf_breakdown` or :func:`fp_breakdown` according to ``ts.policy``.
+
+    With release jitter the scaling searches are not implemented: the result is "not
+    computed" (:attr:`LimitStatus.CAP`), never a number that ignores the jitter."""
+    if ts.has_jitter:
+        return Breakdown(ts.policy, LimitStatus.CAP, None, None, ts.utilization, None, None,
+                         None, exact=False)
     if ts.policy is Policy.EDF:
         return edf_breakdown(ts)
     return fp_breakdown(ts)

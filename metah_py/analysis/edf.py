@@ -18,6 +18,16 @@ Theory (see ``docs/analysis-core.md``):
   backwards from the horizon and visits few of them.  When QPA proves infeasibility, a
   forward scan finds the *first* deadline with ``dbf(t) > t`` for the explanation.
 
+* Release jitter (Spuri 1996, "Analysis of deadline scheduled real-time systems", INRIA
+  RR-2772; Zhang & Burns 2009 §6): a job arriving at ``a`` is released in ``[a, a + J]``
+  with its deadline at ``a + D``.  The jobs of task ``j`` released at or after ``t1`` with
+  deadlines at or before ``t2`` arrive in ``[t1 - J_j, t2 - D_j]``, at most
+  ``floor((t2 - t1 - (D_j - J_j)) / T_j) + 1`` of them, and that many are legal: the demand
+  bound is the one above with ``D_j`` replaced by ``D_j - J_j``, and the test stays exact
+  (feasible iff ``U <= 1`` and ``dbf(t) <= t``).  ``D_j <= J_j`` with ``C_j > 0`` is
+  infeasible at once (a job can be released at its deadline).  The synchronous busy period
+  that bounds the horizon is the one with jitter (``w = sum ceil((w + J_j) / T_j) C_j``).
+
 ``C = wcet_ns + overhead_ns``; all arithmetic is on integers.  Offsets are ignored (the
 synchronous pattern is the worst case), so the test is exact for synchronous or sporadic
 release and sufficient with offsets.
@@ -192,9 +202,19 @@ def edf_demand_test(ts: TaskSet, *, max_points: int = DEFAULT_MAX_POINTS) -> Edf
     tasks = ts.tasks
     names = [t.name for t in tasks]
     periods = [t.period_ns for t in tasks]
-    deadlines = [t.deadline_ns for t in tasks]
+    jitters = [t.jitter_ns for t in tasks]
+    # with jitter, a job's deadline is D - J after its latest release (Spuri 1996)
     costs = [t.cost_ns for t in tasks]
+    # (a job without work has no demand: its deadline only needs to be positive here)
+    deadlines = [t.deadline_ns - t.jitter_ns if t.cost_ns else max(1, t.deadline_ns - t.jitter_ns)
+                 for t in tasks]
     u = exact_ratio_sum(list(zip(costs, periods, strict=True)))
+    late = [j for j in range(len(tasks)) if deadlines[j] <= 0]
+    if late:
+        # a job can be released at (or after) its deadline: it misses whatever runs
+        at_once = DemandViolation(0, sum(costs[j] for j in late),
+                                  tuple((names[j], 1) for j in late))
+        return EdfResult(EdfStatus.DEMAND_EXCEEDED, u, 0, None, 1, at_once)
     dbf = DemandBound(periods, deadlines, costs)
     if u > 1:
         # Find the first violating deadline for the explanation: dbf(t) >= U t - sum D_j U_j,
@@ -212,7 +232,7 @@ def edf_demand_test(ts: TaskSet, *, max_points: int = DEFAULT_MAX_POINTS) -> Edf
         num = sum(Fraction((periods[j] - deadlines[j]) * costs[j], periods[j])
                   for j in constrained)
         la = int(num / (1 - u)) + 1
-    demand = Demand(list(zip(periods, costs, strict=True)))
+    demand = Demand(list(zip(periods, costs, strict=True)), jitters)
     lb = _busy_period(demand, len(tasks), la, 100_000)
     if lb is None and la is None:
         return EdfResult(EdfStatus.ITERATION_CAP, u, None, None, 0, None)

@@ -335,7 +335,8 @@ def edf_response_times(ts: TaskSet, *, max_points: int = DEFAULT_MAX_POINTS
     The policy field of ``ts`` is ignored: this answers "what would EDF give?".  Ties
     between equal absolute deadlines go against the task under analysis (safe).  With
     ``U > 1`` every response is ``None`` (:attr:`EdfResponseStatus.UNBOUNDED`); a reached
-    cap gives ``None`` too (:attr:`EdfResponseStatus.ITERATION_CAP`).
+    cap gives ``None`` too (:attr:`EdfResponseStatus.ITERATION_CAP`), and so does a set with
+    release jitter (not computed; :func:`.edf.edf_demand_test` handles jitter).
     """
     tasks = ts.tasks
     periods = [t.period_ns for t in tasks]
@@ -351,6 +352,11 @@ def edf_response_times(ts: TaskSet, *, max_points: int = DEFAULT_MAX_POINTS
 
     if u > 1:
         return unbounded(EdfResponseStatus.UNBOUNDED)
+    if ts.has_jitter:
+        # Spuri's response-time analysis with release jitter is not implemented: "not
+        # computed" (the demand test, which handles jitter, still bounds a feasible
+        # set's responses by the deadlines).
+        return unbounded(EdfResponseStatus.ITERATION_CAP)
     # Synchronous busy period: least fixed point of L = sum_j ceil(L / T_j) C_j.
     busy = sum(costs)
     levels: list[int] = []

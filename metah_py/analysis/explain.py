@@ -35,6 +35,8 @@ class Miss:
     busy_period_ns: int | None
     critical_job: int | None
     interference: tuple[Interference, ...]
+    jitter_ns: int = 0
+    """The task's own release jitter (part of :attr:`response_ns`)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,7 +89,7 @@ class Explanation:
 
 def _miss(r: ResponseTime) -> Miss:
     return Miss(r.task, r.deadline_ns, r.response_ns, r.lateness_ns, r.busy_period_ns,
-                r.critical_job, r.interference)
+                r.critical_job, r.interference, r.jitter_ns)
 
 
 def _cuts(sens: tuple[Sensitivity, ...]) -> tuple[WcetCut, ...]:

@@ -232,6 +232,10 @@ def limited_fp_response_times(ts: TaskSet, chunks: Sequence[Sequence[int]],
                                    f[idx], b, blocker_name, status, None, None, None, None,
                                    first)
 
+        if ts.has_jitter:
+            # release jitter is not analysed with preemption between chunks: not computed
+            out[idx] = unbounded(LimitedStatus.ITERATION_CAP)
+            continue
         if t.cost_ns == 0:
             out[idx] = LimitedResponse(t.name, idx, rank, t.deadline_ns, t.period_ns, 0, 0,
                                        b, blocker_name, LimitedStatus.BOUNDED, 0, 0, 0, 1, 0)
@@ -285,6 +289,8 @@ def limited_edf_test(ts: TaskSet, chunks: Sequence[Sequence[int]], *,
                          default=0) for t in tasks)
     if not pre.feasible:
         return LimitedEdfResult(False, pre, None, False, per_task)
+    if ts.has_jitter:  # not analysed with jitter: not computed (pessimistic)
+        return LimitedEdfResult(False, pre, None, True, per_task)
     d_max = max((t.deadline_ns for t in tasks), default=0)
     later = sorted(((t.deadline_ns, q[j], t.name) for j, t in enumerate(tasks) if q[j] > 0),
                    reverse=True)

@@ -174,7 +174,12 @@ def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
     kinds = {x.name: x.response_kind for x in p.processes}
     for m in e.misses:
         if m.response_ns is None:
-            if kinds.get(m.task) is ResponseKind.NOT_COMPUTED:
+            if kinds.get(m.task) is ResponseKind.NOT_COMPUTED and \
+                    any(x.jitter_ns for x in p.processes):
+                out.append(f"    {m.task}: response not computed (release jitter at 100% "
+                           "level utilization: the busy period has no bound; treated as a "
+                           "miss)")
+            elif kinds.get(m.task) is ResponseKind.NOT_COMPUTED:
                 out.append(f"    {m.task}: response not computed (the busy-period iteration "
                            "reached its cap; treated as a miss)")
             else:
@@ -183,7 +188,9 @@ def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
             continue
         out.append(f"    {m.task} misses its deadline {_t(m.deadline_ns)} by "
                    f"{_t(m.lateness_ns)}: worst response {_t(m.response_ns)} "
-                   f"(job {m.critical_job} of a busy period of {_t(m.busy_period_ns)})")
+                   f"(job {m.critical_job} of a busy period of {_t(m.busy_period_ns)}"
+                   + (f", released up to {_t(m.jitter_ns)} after its arrival"
+                      if m.jitter_ns else "") + ")")
         w = window_ns(e, m.task)
         for i in m.interference:
             out.append(f"      preempted by {i.task}: {i.jobs} x {_t(i.cost_ns)} = "

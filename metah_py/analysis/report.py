@@ -75,6 +75,8 @@ class ProcessReport:
     its work cap) or ``skipped`` (``--no-sensitivity``)."""
     blocking_ns: int = 0
     """Blocking by lower-priority non-preemptive regions (preemption between nodes only)."""
+    jitter_ns: int = 0
+    """Release jitter (included in :attr:`response_time_ns`, measured from the arrival)."""
 
     @property
     def best_effective_ns(self) -> int:
@@ -188,6 +190,7 @@ def _process(p: ProcessReport) -> dict[str, Any]:
         "period_ns": p.period_ns,
         "deadline_ns": p.deadline_ns,
         "offset_ns": p.offset_ns,
+        "jitter_ns": p.jitter_ns,
         "execution_time_ns": p.execution_time_ns,
         "best_execution_time_ns": p.best_execution_time_ns,
         "overhead_ns": p.overhead_ns,

@@ -13,6 +13,19 @@ Theory (see ``docs/analysis-core.md``):
   ``w_q - q T_i`` and the busy period ends with the first job for which
   ``w_q <= (q + 1) T_i``.  The worst-case response is the maximum over those jobs.
 
+* Release jitter (Tindell, Burns & Wellings 1994, "An extendible approach for analysing
+  fixed priority hard real-time tasks", Real-Time Systems 6(2)): a job *arrives* on its
+  period grid and is *released* up to ``J`` later.  A higher-priority task releases at
+  most ``ceil((w + J_j) / T_j)`` jobs in a window of length ``w`` (its first job delayed by
+  ``J_j``, the next ones released at once), so job ``q`` of the busy period completes at the
+  least fixed point of ``w_q = (q + 1) C_i + sum_{j in hp(i)} ceil((w_q + J_j) / T_j) C_j``,
+  its response from its *arrival* is ``w_q - q T_i + J_i`` (the first job arrived ``J_i``
+  before the busy period began) and the busy period ends with the first job for which
+  ``w_q <= (q + 1) T_i - J_i``.  That scenario is legal, so the bound is exact for
+  periodic or sporadic arrivals with free phasing.  With jitter in the level the busy
+  period is bounded only for ``U_i < 1``: at ``U_i = 1`` the result is "not computed"
+  (:attr:`ResponseStatus.ITERATION_CAP`, pessimistic).
+
 Here ``C = wcet_ns + overhead_ns``.  The synchronous release is the critical instant for
 independent periodic or sporadic tasks without release jitter, so the results are exact
 for those; with non-zero offsets they are safe upper bounds.  Jobs of one task run in
@@ -107,18 +120,23 @@ class ResponseTime:
     """Higher-priority task names, highest first."""
     hp_periods: tuple[int, ...]
     hp_costs: tuple[int, ...]
+    jitter_ns: int = 0
+    """The task's own release jitter (included in :attr:`response_ns`)."""
+    hp_jitters: tuple[int, ...] = ()
+    """Release jitters of the higher-priority tasks (empty: none)."""
 
     @property
     def interference(self) -> tuple[Interference, ...]:
         """Per higher-priority task, in priority order, over the critical job's window
-        ``[0, completion)``: ``ceil(completion / T_j)`` jobs of cost ``C_j`` each.
+        ``[0, completion)``: ``ceil((completion + J_j) / T_j)`` jobs of cost ``C_j`` each.
         Empty when the response is unbounded."""
         w = self.completion_ns
         if w is None:
             return ()
-        return tuple(Interference(n, -(-w // t), c)
-                     for n, t, c in zip(self.hp_tasks, self.hp_periods, self.hp_costs,
-                                        strict=True))
+        jit = self.hp_jitters or (0,) * len(self.hp_tasks)
+        return tuple(Interference(n, -(-(w + j) // t), c)
+                     for n, t, c, j in zip(self.hp_tasks, self.hp_periods, self.hp_costs,
+                                           jit, strict=True))
 
     @property
     def schedulable(self) -> bool:
@@ -161,7 +179,7 @@ class RtaResult:
 def level_schedulable(cost: int, period: int, deadline: int, demand: Demand, k: int,
                       start: int = 0, *, max_iterations: int = DEFAULT_MAX_ITERATIONS,
                       max_jobs: int = DEFAULT_MAX_JOBS,
-                      budget: Budget | None = None) -> tuple[bool, int]:
+                      budget: Budget | None = None, jitter: int = 0) -> tuple[bool, int]:
     """Verdict-only exact test of one task whose higher-priority tasks are the first ``k``
     entries of ``demand``.
 
@@ -171,19 +189,23 @@ def level_schedulable(cost: int, period: int, deadline: int, demand: Demand, k: 
     (a valid start for the next priority level), else 0.  ``start`` must be a lower bound
     of ``w0``.  Caps yield ``False`` (pessimistic); every demand evaluation is charged
     to ``budget`` (which raises :class:`~._kernel.BudgetExhausted` when used up).
+    ``jitter`` is the task's own release jitter (the higher-priority jitters are in
+    ``demand``); the deadline is measured from the arrival.
     """
     if cost == 0:
-        return True, 0  # a job without work completes at its release
+        return jitter <= deadline, 0  # a job without work completes at its release
+    strict = jitter > 0 or demand.level_jitter(k)
     w = max(start, cost + demand.cost_sum(k))
     q = 0
     w0 = 0
     checked = False
     while True:
-        limit = q * period + deadline
-        if not checked and limit > (q + 1) * period:
-            r = demand.fixed_point(w, (q + 1) * cost, k, (q + 1) * period, max_iterations, budget)
+        limit = q * period + deadline - jitter
+        end = (q + 1) * period - jitter
+        if not checked and limit > end:
+            r = demand.fixed_point(w, (q + 1) * cost, k, end, max_iterations, budget)
             if r is None:
-                if not demand.level_utilization_le_one(k, cost, period):
+                if not demand.level_utilization_le_one(k, cost, period, strict):
                     return False, 0
                 checked = True
                 r = demand.fixed_point(w, (q + 1) * cost, k, limit, max_iterations, budget)
@@ -193,11 +215,11 @@ def level_schedulable(cost: int, period: int, deadline: int, demand: Demand, k: 
             return False, 0
         if q == 0:
             w0 = r
-        if r <= (q + 1) * period:
+        if r <= end:
             return True, w0
         q += 1
         if not checked:
-            if not demand.level_utilization_le_one(k, cost, period):
+            if not demand.level_utilization_le_one(k, cost, period, strict):
                 return False, 0
             checked = True
         if q >= max_jobs:
@@ -208,37 +230,52 @@ def level_schedulable(cost: int, period: int, deadline: int, demand: Demand, k: 
 def fp_schedulable(ts: TaskSet, order: Sequence[int] | None = None) -> bool:
     """Exact fixed-priority verdict for ``ts`` (under ``order`` if given), early exit."""
     order = ts.order if order is None else tuple(order)
-    demand = Demand([(ts.tasks[i].period_ns, ts.tasks[i].cost_ns) for i in order])
+    demand = Demand([(ts.tasks[i].period_ns, ts.tasks[i].cost_ns) for i in order],
+                    [ts.tasks[i].jitter_ns for i in order])
     prev_w0 = 0
     for k, idx in enumerate(order):
         t = ts.tasks[idx]
         ok, w0 = level_schedulable(t.cost_ns, t.period_ns, t.deadline_ns, demand, k,
-                                   prev_w0 + t.cost_ns)
+                                   prev_w0 + t.cost_ns, jitter=t.jitter_ns)
         if not ok:
             return False
         prev_w0 = w0
     return True
 
 
+def _level_bounded(demand: Demand, k: int, cost: int, period: int, jitter: int
+                   ) -> ResponseStatus | None:
+    """``None`` if the level-i busy period is bounded, else why not: ``U_i > 1`` is
+    unbounded; ``U_i = 1`` with jitter in the level is not computed (pessimistic)."""
+    if not demand.level_utilization_le_one(k, cost, period):
+        return ResponseStatus.UNBOUNDED
+    if (jitter > 0 or demand.level_jitter(k)) and \
+            not demand.level_utilization_le_one(k, cost, period, strict=True):
+        return ResponseStatus.ITERATION_CAP
+    return None
+
+
 def _response_of_level(cost: int, period: int, demand: Demand, k: int, start: int,
-                       max_iterations: int, max_jobs: int
+                       max_iterations: int, max_jobs: int, jitter: int = 0
                        ) -> tuple[ResponseStatus, int, int, int, int, int, int]:
     """(status, worst response, critical job, its completion, busy period, jobs, w0)."""
     if cost == 0:
-        return ResponseStatus.BOUNDED, 0, 0, 0, 0, 1, 0  # no work: done at release
+        return ResponseStatus.BOUNDED, jitter, 0, 0, 0, 1, 0  # no work: done at release
     w = max(start, cost + demand.cost_sum(k))
     q = 0
     worst, worst_q, worst_w, w0 = -1, 0, 0, 0
     checked = False
     while True:
+        end = (q + 1) * period - jitter
         if not checked:
             # Climb only up to the end of this job's period first: past it the busy period
             # continues, and the level utilization must be checked before iterating on
             # (with U > 1 the iteration would diverge).
-            r = demand.fixed_point(w, (q + 1) * cost, k, (q + 1) * period, max_iterations)
+            r = demand.fixed_point(w, (q + 1) * cost, k, end, max_iterations)
             if r is None:
-                if not demand.level_utilization_le_one(k, cost, period):
-                    return ResponseStatus.UNBOUNDED, 0, 0, 0, 0, 0, 0
+                why = _level_bounded(demand, k, cost, period, jitter)
+                if why is not None:
+                    return why, 0, 0, 0, 0, 0, 0
                 checked = True
                 r = demand.fixed_point(w, (q + 1) * cost, k, None, max_iterations)
         else:
@@ -247,15 +284,16 @@ def _response_of_level(cost: int, period: int, demand: Demand, k: int, start: in
             return ResponseStatus.ITERATION_CAP, 0, 0, 0, 0, 0, 0
         if q == 0:
             w0 = r
-        resp = r - q * period
+        resp = r - q * period + jitter
         if resp > worst:
             worst, worst_q, worst_w = resp, q, r
-        if r <= (q + 1) * period:
+        if r <= end:
             return ResponseStatus.BOUNDED, worst, worst_q, worst_w, r, q + 1, w0
         q += 1
         if not checked:
-            if not demand.level_utilization_le_one(k, cost, period):
-                return ResponseStatus.UNBOUNDED, 0, 0, 0, 0, 0, 0
+            why = _level_bounded(demand, k, cost, period, jitter)
+            if why is not None:
+                return why, 0, 0, 0, 0, 0, 0
             checked = True
         if q >= max_jobs:
             return ResponseStatus.ITERATION_CAP, 0, 0, 0, 0, 0, 0
@@ -286,22 +324,26 @@ def response_times(ts: TaskSet, order: Sequence[int] | None = None, *,
     names = tuple(t.name for t in tasks)
     periods = tuple(t.period_ns for t in tasks)
     costs = tuple(t.cost_ns for t in tasks)
-    demand = Demand(list(zip(periods, costs, strict=True)))
+    jitters = tuple(t.jitter_ns for t in tasks)
+    demand = Demand(list(zip(periods, costs, strict=True)), jitters)
+    has_jitter = any(jitters)
     out: list[ResponseTime | None] = [None] * len(ts.tasks)
     prev_w0 = 0
     prev_ok = True
     for rank, (idx, t) in enumerate(zip(order, tasks, strict=True)):
         start = prev_w0 + t.cost_ns if prev_ok else 0
         status, worst, q, w, busy, jobs, w0 = _response_of_level(
-            t.cost_ns, t.period_ns, demand, rank, start, max_iterations, max_jobs)
+            t.cost_ns, t.period_ns, demand, rank, start, max_iterations, max_jobs,
+            t.jitter_ns)
         hp = (names[:rank], periods[:rank], costs[:rank])
+        jit = (t.jitter_ns, jitters[:rank] if has_jitter else ())
         if status is ResponseStatus.BOUNDED:
             out[idx] = ResponseTime(t.name, idx, rank, t.deadline_ns, t.period_ns, t.cost_ns,
-                                    status, worst, q, w, busy, jobs, *hp)
+                                    status, worst, q, w, busy, jobs, *hp, *jit)
             prev_w0, prev_ok = w0, True
         else:
             out[idx] = ResponseTime(t.name, idx, rank, t.deadline_ns, t.period_ns, t.cost_ns,
-                                    status, None, None, None, None, None, *hp)
+                                    status, None, None, None, None, None, *hp, *jit)
             prev_ok = False
     responses = tuple(r for r in out if r is not None)
     return RtaResult(ts.policy, order, responses)

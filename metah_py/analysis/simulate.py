@@ -6,8 +6,10 @@ completions -- with integer nanoseconds; there is no time stepping.
 
 Semantics
 ---------
-* Task ``j`` releases job ``k = 0, 1, ...`` at ``offset_j + k T_j`` with absolute deadline
-  ``release + D_j``; the job needs ``wcet + overhead`` (or ``bcet + overhead`` with
+* Task ``j``'s job ``k = 0, 1, ...`` arrives at ``offset_j + k T_j`` and is released at
+  the arrival (or, with ``release_delay``, that much later, never before the task's
+  previous job: release jitter) with absolute deadline ``arrival + D_j``; responses are
+  measured from the arrival; the job needs ``wcet + overhead`` (or ``bcet + overhead`` with
   ``execution="bcet"``; ``bcet`` defaults to ``wcet``) of processor time.
 * Fixed priority: the ready job of the highest-priority task runs (order =
   ``TaskSet.order``); jobs of one task run in release order.  EDF: the ready job with the
@@ -91,11 +93,14 @@ class JobRecord(NamedTuple):
     """Absolute deadline."""
     completion_ns: int | None
     """``None`` if still unfinished when the simulation stopped."""
+    arrival_ns: int | None = None
+    """Arrival on the period grid when the release was delayed (``None``: the release)."""
 
     @property
     def response_ns(self) -> int | None:
-        """``completion - release``."""
-        return None if self.completion_ns is None else self.completion_ns - self.release_ns
+        """``completion - arrival`` (the arrival is the release without jitter)."""
+        start = self.release_ns if self.arrival_ns is None else self.arrival_ns
+        return None if self.completion_ns is None else self.completion_ns - start
 
     @property
     def missed(self) -> bool:
@@ -168,13 +173,16 @@ def default_horizon(ts: TaskSet) -> int:
 
 def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None = None,
              record: bool = True, execution: Literal["wcet", "bcet"] = "wcet",
-             job_cost: Callable[[int, int], int] | None = None) -> SimulationResult:
+             job_cost: Callable[[int, int], int] | None = None,
+             release_delay: Callable[[int, int], int] | None = None) -> SimulationResult:
     """Simulate ``ts`` under its policy (see the module docstring for the exact rules).
 
     ``record=False`` skips slices, events and job records (statistics only; fastest).
     ``job_cost(task_index, job)``, when given, is the processor time job ``job`` of task
     ``ts.tasks[task_index]`` needs (overhead included), overriding ``execution``: property
-    tests draw execution times per job with it.
+    tests draw execution times per job with it.  ``release_delay(task_index, job)`` is how
+    long after its arrival job ``job`` is released (clipped to ``[0, jitter_ns]``, and never
+    before the previous job of the task): release jitter.
     """
     tasks = ts.tasks
     n = len(tasks)
@@ -209,15 +217,28 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
     heapq.heapify(rel)
     job_idx = [0] * n
     # ready heap entries: [key0, key1, key2, task, release, deadline, remaining, measured,
-    # job]; FP key (rank, job, 0), EDF key (deadline, rank, job) -- unique per job.
+    # job, arrival]; FP key (rank, job, 0), EDF key (deadline, rank, job) -- unique per job.
     ready: list[list[int]] = []
     cur_task, cur_job, cur_start = -1, -1, 0
     now = 0
     inf = stop + 1
 
+    jit = [t.jitter_ns for t in tasks]
+
+    def delayed(i: int, k: int, arrival: int, prev: int) -> int:
+        if release_delay is None:
+            return max(arrival, prev)
+        return max(arrival + min(max(release_delay(i, k), 0), jit[i]), prev)
+
+    # arrival of each task's next job (the release heap holds release times)
+    arrival = [t.offset_ns for t in tasks]
+    if release_delay is not None:
+        rel = [(delayed(i, 0, t.offset_ns, 0), rank[i], i) for i, t in enumerate(tasks)]
+        heapq.heapify(rel)
+
     def done(entry: list[int], at: int) -> None:
         i = entry[3]
-        resp = at - entry[4]
+        resp = at - entry[9]
         n_done[i] += 1
         sum_resp[i] += resp
         if resp > max_resp[i]:
@@ -226,7 +247,8 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
         if late:
             n_miss[i] += 1
         if record:
-            records.append(JobRecord(names[i], entry[8], entry[4], entry[5], at))
+            records.append(JobRecord(names[i], entry[8], entry[4], entry[5], at,
+                                     None if entry[9] == entry[4] else entry[9]))
             if late:
                 missed.append(SimEvent(EventKind.MISS, names[i], entry[8], entry[5]))
 
@@ -236,14 +258,15 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
             rt, _, i = heapq.heappop(rel)
             k = job_idx[i]
             job_idx[i] = k + 1
-            d = rt + rel_dl[i]
+            at = arrival[i]
+            d = at + rel_dl[i]
             released += 1
-            measured = rt < horizon
+            measured = at < horizon
             if record:
                 events.append(SimEvent(EventKind.RELEASE, names[i], k, rt))
             entry = [d, rank[i], k] if edf else [rank[i], k, 0]
             cost = costs[i] if job_cost is None else job_cost(i, k)
-            entry += (i, rt, d, cost, 1 if measured else 0, k)
+            entry += (i, rt, d, cost, 1 if measured else 0, k, at)
             if measured:
                 n_jobs[i] += 1
                 if cost == 0:
@@ -252,7 +275,8 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
                     pending += 1
             if cost != 0:
                 heapq.heappush(ready, entry)
-            nxt = rt + periods[i]
+            arrival[i] = nxt_at = at + periods[i]
+            nxt = delayed(i, k + 1, nxt_at, rt)
             if nxt < stop:
                 heapq.heappush(rel, (nxt, rank[i], i))
         if pending == 0 and now >= horizon:
@@ -292,7 +316,8 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
         if e[7]:
             n_miss[e[3]] += 1
             if record:
-                records.append(JobRecord(names[e[3]], e[8], e[4], e[5], None))
+                records.append(JobRecord(names[e[3]], e[8], e[4], e[5], None,
+                                         None if e[9] == e[4] else e[9]))
                 if e[5] < now:
                     missed.append(SimEvent(EventKind.MISS, names[e[3]], e[8], e[5]))
     stats = tuple(

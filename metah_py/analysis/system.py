@@ -139,7 +139,7 @@ def mode_tasksets(system: System, app: Application, mode: Mode
             assert deadline is not None
             tasks.append(Task(p.name, p.period_ns, deadline, m.declared_worst,
                               per_job + m.transfer, min(m.declared_best, m.declared_worst),
-                              p.offset_ns, p.priority))
+                              p.offset_ns, p.priority, p.jitter_ns))
         out[cpu.name] = (TaskSet(tuple(tasks), POLICY[proc.scheduling]), on_cpu)
     return out
 
@@ -281,6 +281,7 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
             period_ns=task.period_ns,
             deadline_ns=task.deadline_ns,
             offset_ns=task.offset_ns,
+            jitter_ns=task.jitter_ns,
             execution_time_ns=task.wcet_ns,
             best_execution_time_ns=task.bcet_ns if task.bcet_ns is not None else task.wcet_ns,
             overhead_ns=task.overhead_ns,

@@ -59,8 +59,12 @@ class Task:
     worst-case execution time of the task's own code, ``overhead_ns`` the fixed per-job
     overhead charged by the caller (so a job needs ``cost_ns = wcet_ns + overhead_ns``),
     ``bcet_ns`` an optional best-case execution time (used by the simulator on request),
-    ``offset_ns`` the release time of the first job and ``priority`` the explicit priority
-    for :attr:`Policy.FIXED_PRIORITY` (larger = higher).
+    ``offset_ns`` the arrival time of the first job, ``priority`` the explicit priority
+    for :attr:`Policy.FIXED_PRIORITY` (larger = higher) and ``jitter_ns`` the release
+    jitter: job ``k`` *arrives* at ``offset + k T`` and is *released* (becomes ready)
+    anywhere in ``[arrival, arrival + jitter]``, jobs of one task in arrival order.  The
+    deadline and the response time are measured from the arrival, so a response includes
+    the job's own release delay (Tindell, Burns & Wellings 1994).
     """
 
     name: str
@@ -71,6 +75,7 @@ class Task:
     bcet_ns: int | None = None
     offset_ns: int = 0
     priority: int | None = None
+    jitter_ns: int = 0
 
     def __post_init__(self) -> None:
         for label, value in (
@@ -79,6 +84,7 @@ class Task:
             ("wcet_ns", self.wcet_ns),
             ("overhead_ns", self.overhead_ns),
             ("offset_ns", self.offset_ns),
+            ("jitter_ns", self.jitter_ns),
         ):
             if not isinstance(value, int) or isinstance(value, bool):
                 raise TypeError(f"{self.name}: {label} must be an int (ns), got {value!r}")
@@ -86,8 +92,9 @@ class Task:
             raise ValueError(f"{self.name}: period_ns must be > 0")
         if self.deadline_ns <= 0:
             raise ValueError(f"{self.name}: deadline_ns must be > 0")
-        if self.wcet_ns < 0 or self.overhead_ns < 0 or self.offset_ns < 0:
-            raise ValueError(f"{self.name}: wcet_ns, overhead_ns, offset_ns must be >= 0")
+        if self.wcet_ns < 0 or self.overhead_ns < 0 or self.offset_ns < 0 or self.jitter_ns < 0:
+            raise ValueError(f"{self.name}: wcet_ns, overhead_ns, offset_ns, jitter_ns "
+                             f"must be >= 0")
         if self.bcet_ns is not None and not 0 <= self.bcet_ns <= self.wcet_ns:
             raise ValueError(f"{self.name}: bcet_ns must be in [0, wcet_ns]")
 
@@ -113,6 +120,7 @@ class Task:
             bcet,
             self.offset_ns,
             self.priority,
+            self.jitter_ns,
         )
 
 
@@ -219,6 +227,11 @@ class TaskSet:
     def utilization(self) -> Fraction:
         """Total utilization ``sum cost/period`` (exact)."""
         return exact_ratio_sum([(t.cost_ns, t.period_ns) for t in self.tasks])
+
+    @property
+    def has_jitter(self) -> bool:
+        """Some task has a non-zero release jitter."""
+        return any(t.jitter_ns for t in self.tasks)
 
     @property
     def hyperperiod_ns(self) -> int:

@@ -22,7 +22,7 @@ from __future__ import annotations
 import io
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
@@ -77,7 +77,7 @@ class ProcessorRun:
 
     @property
     def synchronous(self) -> bool:
-        return all(t.offset_ns == 0 for t in self.taskset.tasks)
+        return all(t.offset_ns == 0 and t.jitter_ns == 0 for t in self.taskset.tasks)
 
     @property
     def implicit_deadlines(self) -> bool:
@@ -94,6 +94,11 @@ def estimated_jobs(ts: TaskSet, horizon_ns: int | None) -> int:
     return sum(-(-max(0, h - t.offset_ns) // t.period_ns) for t in ts.tasks)
 
 
+def _first_job_late(ts: TaskSet) -> Callable[[int, int], int]:
+    jitters = [t.jitter_ns for t in ts.tasks]
+    return lambda i, k: jitters[i] if k == 0 else 0
+
+
 def simulate_mode(system: System, app: Application, mode: Mode, mode_report: ModeReport,
                   horizon_ns: int | None = None, record: bool = True) -> list[ProcessorRun]:
     """Simulate every processor of ``mode`` (declaration order)."""
@@ -101,7 +106,10 @@ def simulate_mode(system: System, app: Application, mode: Mode, mode_report: Mod
     procs = system.processor_map()
     runs = []
     for cpu, (ts, _members) in mode_tasksets(system, app, mode).items():
-        result = simulate(ts, horizon_ns, record=record)
+        # with release jitter: every first job released as late as its jitter allows,
+        # the later ones at their arrival (one legal pattern; the analysis bounds all)
+        result = simulate(ts, horizon_ns, record=record,
+                          release_delay=_first_job_late(ts) if ts.has_jitter else None)
         runs.append(ProcessorRun(app.name, mode.name, cpu, procs[cpu].scheduling, ts, result,
                                  reports[cpu], horizon_ns is None))
     return runs

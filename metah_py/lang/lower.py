@@ -370,7 +370,7 @@ class _Lowerer:
 
     def process(self, d: Any) -> Process:
         self.check_end(d, "process")
-        known = {"period", "deadline", "offset", "execution_time", "nodes", "priority",
+        known = {"period", "deadline", "offset", "jitter", "execution_time", "nodes", "priority",
                  "criticality", "implementation", "on_overrun", "on_miss"}
         p = self.props(d.props or [], known, "a process")
         exec_time = None
@@ -389,6 +389,7 @@ class _Lowerer:
             priority_free=free_priority,
             deadline_ns=self.time(p.get("deadline")),
             offset_ns=self.time(p.get("offset")) or 0,
+            jitter_ns=self.time(p.get("jitter")) or 0,
             execution_time=exec_time,
             nodes=nodes,
             priority=None if free_priority else self.integer(p.get("priority")),

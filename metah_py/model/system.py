@@ -125,6 +125,9 @@ class Process:
     period_ns: int | None = None
     deadline_ns: int | None = None  # as declared; see effective_deadline_ns
     offset_ns: int = 0
+    jitter_ns: int = 0
+    """Release jitter (``jitter => T;``): a job arriving on the period grid may be released
+    up to this much later; deadline and response are measured from the arrival."""
     execution_time: ExecTime | None = None
     nodes: tuple[Node, ...] | None = None
     priority: int | None = None

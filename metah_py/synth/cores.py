@@ -105,7 +105,7 @@ def _subset(ts: TaskSet, members: list[Task], periods: dict[str, int], implicit:
         p = periods[t.name]
         d = p if t.name in implicit else t.deadline_ns
         out.append(Task(t.name, p, d, t.wcet_ns, t.overhead_ns, t.bcet_ns, t.offset_ns,
-                        t.priority if t.priority is not None else 0))
+                        t.priority if t.priority is not None else 0, t.jitter_ns))
     return TaskSet(tuple(out), policy)
 
 
