@@ -26,6 +26,7 @@ from fractions import Fraction
 
 from metah_py.diagnostics import Diagnostics
 from metah_py.lang import load_text
+from metah_py.synth.budget import Budget
 from metah_py.synth.direct import direct_max_rate
 from metah_py.synth.encode import Encoding
 from metah_py.synth.heuristic import descend
@@ -98,7 +99,9 @@ def main() -> None:
             prob = Problem.build(system, "app")  # type: ignore[arg-type]
             oracle = Oracle(prob, Encoding(prob))
             t0 = time.monotonic()
-            h = descend(prob, oracle, {}, time.monotonic() + args.timeout)
+            hb = Budget(None, args.timeout)
+            oracle.use(hb)
+            h = descend(prob, oracle, {}, hb)
             t_h = time.monotonic() - t0
             gap = "-"
             if h is not None and opt:

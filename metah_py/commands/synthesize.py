@@ -45,9 +45,33 @@ def add_parser(sub: Any) -> None:
                    help="write the fully determined model")
     p.add_argument("--format", choices=("text", "json"), default="text")
     p.add_argument("--timeout", metavar="TIME", default=DEFAULT_TIMEOUT,
-                   help=f"give up after this long (default {DEFAULT_TIMEOUT})")
+                   help=f"wall-clock limit: give up after this long (default "
+                        f"{DEFAULT_TIMEOUT}; 'none' for no limit)")
+    p.add_argument("--work", metavar="N", type=_work, default=None,
+                   help="counted work limit (Z3 resource units and analysis judgements): "
+                        "a reproducible limit, the same on any machine and load "
+                        "(default none)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(run=run)
+
+
+def _work(text: str) -> int:
+    try:
+        n = int(text.replace("_", ""))
+    except ValueError:
+        n = 0
+    if n <= 0:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a positive whole number")
+    return n
+
+
+def _timeout(text: str) -> float | None:
+    """Seconds, or ``None`` for ``--timeout none``."""
+    if text.strip().lower() == "none":
+        return None
+    ns = positive_time("synthesize", "--timeout", text)
+    assert ns is not None
+    return ns / 1e9
 
 
 def _weights(items: list[str]) -> dict[str, Fraction]:
@@ -95,8 +119,7 @@ class _Ticker:
 
 
 def run(args: argparse.Namespace) -> int:
-    timeout_ns = positive_time("synthesize", "--timeout", args.timeout)
-    assert timeout_ns is not None
+    timeout_s = _timeout(args.timeout)
     weights = _weights(args.weight)
     # writing the determined model over its source would lose the free choices
     distinct_outputs("synthesize", {"-o": Path(args.output) if args.output else None},
@@ -107,12 +130,13 @@ def run(args: argparse.Namespace) -> int:
     ticker = _Ticker(args.quiet)
     try:
         result = synthesize(system, args.app, objectives=args.objective,
-                            timeout_s=timeout_ns / 1e9, weights=weights, progress=ticker)
+                            timeout_s=timeout_s, weights=weights, progress=ticker,
+                            work=args.work)
     except SynthesisError as exc:
         ticker.done()
         raise UsageError("synthesize", f"{exc} [{codes.USAGE}]") from None
     ticker.done()
-    reasons = why_not(result, timeout_ns / 1e9) if result.system is not None else []
+    reasons = why_not(result, timeout_s, args.work) if result.system is not None else []
     written = None
     if args.output and result.system is not None:
         text = _header(args, result) + format_system(result.system)

@@ -17,7 +17,6 @@ change is "the minimal relaxation".
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, replace
 from fractions import Fraction
 from typing import Any
@@ -29,15 +28,24 @@ from metah_py.lang.printer_synth import period_domain as domain_text
 from metah_py.lang.times import format_time
 from metah_py.model import Flow, System
 from metah_py.model.synth import BinOp, Constant, Num, Parameter, PeriodDomain
+from metah_py.synth.budget import Budget
 from metah_py.synth.determine import quantity_expr
 from metah_py.synth.problem import Problem
 from metah_py.synth.render import format_value
 
 __all__ = ["Conflict", "Explanation", "Relaxation", "explain_infeasible"]
 
+EXPLAIN_WORK = 12_000_000
+"""Most work (Z3 resource units, :mod:`metah_py.synth.budget`) the conflict and the
+relaxations take; they are reported as far as done. Counted, so an explanation is the
+same on a quiet and on a loaded machine."""
 EXPLAIN_BUDGET_S = 12.0
-"""Most time the conflict and the relaxations take (they are reported as far as done)."""
+"""And most wall-clock time, only when the synthesis has a ``--timeout`` (without one,
+nothing here depends on the clock)."""
+PER_CANDIDATE_WORK = 2_000_000
 PER_CANDIDATE_S = 2.0
+"""Each relaxation candidate gets at least this (or a quarter of what is left): one slow
+bound must not hide the rest."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,10 +80,13 @@ class Explanation:
     the current value) repairs the model, or the time ran out."""
 
 
-def explain_infeasible(search: Any, budget_s: float) -> Explanation:
-    deadline = time.monotonic() + min(budget_s, EXPLAIN_BUDGET_S)
-    conflicts = _core(search, deadline)
-    relax, untried = _relaxations(search, conflicts, deadline)
+def explain_infeasible(search: Any, budget: Budget) -> Explanation:
+    """The conflict and the relaxations of the infeasible ``search``, within ``budget``
+    (capped by :data:`EXPLAIN_WORK` and :data:`EXPLAIN_BUDGET_S`)."""
+    timed = budget.remaining_s() is not None
+    part = budget.share(1.0, work=EXPLAIN_WORK, seconds=EXPLAIN_BUDGET_S if timed else None)
+    conflicts = _core(search, part)
+    relax, untried = _relaxations(search, conflicts, part)
     relax.sort(key=lambda r: (r.relative, r.target))
     return Explanation(tuple(conflicts), tuple(relax), tuple(untried))
 
@@ -83,7 +94,7 @@ def explain_infeasible(search: Any, budget_s: float) -> Explanation:
 # --- the core -----------------------------------------------------------------------------
 
 
-def _core(search: Any, deadline: float) -> list[Conflict]:
+def _core(search: Any, budget: Budget) -> list[Conflict]:
     prob: Problem = search.prob
     groups: dict[str, list[Any]] = {}
     untracked: list[Any] = []
@@ -103,19 +114,17 @@ def _core(search: Any, deadline: float) -> list[Conflict]:
     ind = {tag: z3.Bool(f"track|{tag}") for tag in groups}
     for tag, exprs in groups.items():
         s.add(z3.Implies(ind[tag], z3.And(exprs)))
-    s.set("timeout", max(1, int((deadline - time.monotonic()) * 1000)))
-    if s.check(list(ind.values())) != z3.unsat:
+    if budget.check(s, list(ind.values())) != z3.unsat:
         return []
     core = [str(x).removeprefix("track|") for x in s.unsat_core()]
     # deletion: keep only what the conflict needs (cuts last, so that model items stay)
     order = sorted(core, key=lambda t: (t.startswith("cut:"), t))
     keep = list(order)
     for tag in order:
-        if time.monotonic() > deadline:
+        if budget.expired():
             break
         trial = [ind[t] for t in keep if t != tag]
-        s.set("timeout", max(1, int((deadline - time.monotonic()) * 1000)))
-        if s.check(trial) == z3.unsat:
+        if budget.check(s, trial) == z3.unsat:
             keep = [t for t in keep if t != tag]
     return [_conflict(prob, tag, cut_of) for tag in sorted(keep, key=_tag_order)]
 
@@ -176,7 +185,7 @@ def _conflict(prob: Problem, tag: str, cut_of: dict[str, Any]) -> Conflict:
 # --- relaxations --------------------------------------------------------------------------
 
 
-def _feasible(system: System, search: Any, deadline: float) -> bool | None:
+def _feasible(system: System, search: Any, budget: Budget) -> bool | None:
     """Whether ``system`` has a feasible assignment (``None``: out of time).
 
     The processor refutations and response lemmas learnt so far (by the search and by
@@ -185,11 +194,10 @@ def _feasible(system: System, search: Any, deadline: float) -> bool | None:
     requirements, and is not carried over."""
     from metah_py.synth.search import Objective, SearchOptions, _Search
 
-    remaining = deadline - time.monotonic()
-    if remaining <= 0.05:
+    if budget.expired():
         return None
     prob = Problem.build(system, search.prob.app.name)
-    s = _Search(prob, SearchOptions([Objective("feasibility")], remaining))
+    s = _Search(prob, SearchOptions([Objective("feasibility")], budget=budget))
     _seed(s, search)
     out = s.run()
     _harvest(s, search)
@@ -200,7 +208,7 @@ def _feasible(system: System, search: Any, deadline: float) -> bool | None:
     return True
 
 
-def _relaxations(search: Any, conflicts: list[Conflict], deadline: float
+def _relaxations(search: Any, conflicts: list[Conflict], budget: Budget
                  ) -> tuple[list[Relaxation], list[str]]:
     prob: Problem = search.prob
     system = prob.system
@@ -238,12 +246,13 @@ def _relaxations(search: Any, conflicts: list[Conflict], deadline: float
         if key in seen:
             continue
         seen.add(key)
-        now = time.monotonic()
-        if now > deadline:
+        if budget.expired():
             untried.append(key)
             continue
-        # each candidate gets a share of the time: one slow bound must not hide the rest
-        share = min(deadline, now + max(PER_CANDIDATE_S, (deadline - now) / 4))
+        # each candidate gets a share: one slow bound must not hide the rest
+        w, t = budget.remaining_work(), budget.remaining_s()
+        share = budget.share(1.0, work=None if w is None else max(PER_CANDIDATE_WORK, w // 4),
+                             seconds=None if t is None else max(PER_CANDIDATE_S, t / 4))
         r = _relax_one(system, search, how, target, share)
         if r is None:
             untried.append(key)
@@ -259,16 +268,16 @@ def _core_names(search: Any, tag: str) -> set[str]:
     return set(cut.core.tasks) | ({cut.core.victim} if cut.core.victim else set())
 
 
-def _relax_one(system: System, search: Any, how: str, target: str, deadline: float
+def _relax_one(system: System, search: Any, how: str, target: str, budget: Budget
                ) -> Relaxation | None:
     if how in ("up", "down"):
-        return _relax_period(system, search, target, how == "up", deadline)
+        return _relax_period(system, search, target, how == "up", budget)
     if how == "latency":
-        return _relax_latency(system, search, target, deadline)
-    return _relax_quantity(system, search, how, target, deadline)
+        return _relax_latency(system, search, target, budget)
+    return _relax_quantity(system, search, how, target, budget)
 
 
-def _relax_latency(system: System, search: Any, flow: str, deadline: float
+def _relax_latency(system: System, search: Any, flow: str, budget: Budget
                    ) -> Relaxation | None:
     """The smallest latency requirement the flow can meet: the least latency over the
     assignments that meet everything else, by search (each assignment found excludes
@@ -281,11 +290,10 @@ def _relax_latency(system: System, search: Any, flow: str, deadline: float
     assert f.latency_ns is not None
     free = _with_flow(system, prob.app.name, flow, None)
     rprob = Problem.build(free, prob.app.name)
-    s = _Search(rprob, SearchOptions([Objective("feasibility")],
-                                     max(0.1, deadline - time.monotonic())))
+    s = _Search(rprob, SearchOptions([Objective("feasibility")], budget=budget))
     _seed(s, search)
     best: int | None = None
-    while time.monotonic() < deadline:
+    while not budget.expired():
         st = Stage(Objective("feasibility"))
         s.best = None
         if s.stage(st, z3.RealVal(0), first=True) != "optimal" or s.best is None:
@@ -317,7 +325,7 @@ def _relax_latency(system: System, search: Any, flow: str, deadline: float
                       Fraction(best - f.latency_ns, f.latency_ns), f.span)
 
 
-def _relax_period(system: System, search: Any, target: str, up: bool, deadline: float
+def _relax_period(system: System, search: Any, target: str, up: bool, budget: Budget
                   ) -> Relaxation | None:
     """The smallest extension of one period domain that makes the model feasible, as
     one exact search: the domain gets the values beyond its end up to a new variable
@@ -334,15 +342,14 @@ def _relax_period(system: System, search: Any, target: str, up: bool, deadline: 
     cur = hi_now if up else lo_now
     step = dom.step if dom is not None and dom.values == () else None
     limit = 16 * cur if up else max(1, cur // 16)
-    if (not up and cur <= 1) or time.monotonic() > deadline:
+    if (not up and cur <= 1) or budget.expired():
         return None
     # the relaxed model: the domain widened to the search range (cores generalise there)
     wide = PeriodDomain(low=min(lo_now, limit), high=max(hi_now, limit), step=step,
                         span=dom.span if dom is not None else p.span)
     relaxed = _with_process(system, target, wide)
     rprob = Problem.build(relaxed, prob.app.name)
-    s = _Search(rprob, SearchOptions([Objective("feasibility")],
-                                     max(0.1, deadline - time.monotonic())))
+    s = _Search(rprob, SearchOptions([Objective("feasibility")], budget=budget))
     _seed(s, search)
     t = s.enc.T[target]
     bound = z3.Int(f"relax|{target}|{'up' if up else 'down'}")
@@ -442,7 +449,7 @@ def _int_search(ok: Any, cur: int, up: bool, step: int | None) -> int | None:
     return hi
 
 
-def _relax_quantity(system: System, search: Any, how: str, name: str, deadline: float
+def _relax_quantity(system: System, search: Any, how: str, name: str, budget: Budget
                     ) -> Relaxation | None:
     prob: Problem = search.prob
     app = prob.app
@@ -453,7 +460,7 @@ def _relax_quantity(system: System, search: Any, how: str, name: str, deadline: 
         best = None
         for up in (True, False):
             v = _frac_search(lambda x: _feasible(_with_constant(system, app.name, name, x, dim),
-                                                 search, deadline), cur, up)
+                                                 search, budget), cur, up)
             if v is not None and (best is None or abs(v - cur) < abs(best - cur)):
                 best = v
         if best is None:
@@ -469,7 +476,7 @@ def _relax_quantity(system: System, search: Any, how: str, name: str, deadline: 
         up = how == "parameter-high"
         cur = hi if up else lo
         v = _frac_search(lambda x: _feasible(_with_bound(system, app.name, par, up, x, dim),
-                                             search, deadline), cur, up)
+                                             search, budget), cur, up)
         if v is None:
             return None
         word = "at most" if up else "at least"
@@ -483,7 +490,7 @@ def _relax_quantity(system: System, search: Any, how: str, name: str, deadline: 
 
         dim = dim_of(c.left, prob.dims)
         v = _frac_search(lambda x: _feasible(_with_slack(system, app.name, name, x, dim),
-                                             search, deadline), Fraction(0), True)
+                                             search, budget), Fraction(0), True)
         if v is None:
             return None
         from metah_py.synth.expr import evaluate

@@ -16,9 +16,9 @@ answer when Z3 does not finish in time (status ``feasible``).
 from __future__ import annotations
 
 import itertools
-import time
 from fractions import Fraction
 
+from metah_py.synth.budget import ORACLE_UNITS, Budget
 from metah_py.synth.determine import Assignment
 from metah_py.synth.oracle import Check, Oracle
 from metah_py.synth.problem import Problem
@@ -31,12 +31,12 @@ def _ok(oracle: Oracle, a: Assignment) -> Check | None:
     return chk if chk.ok else None
 
 
-def descend(prob: Problem, oracle: Oracle, weights: dict[str, Fraction], deadline: float
+def descend(prob: Problem, oracle: Oracle, weights: dict[str, Fraction], budget: Budget
             ) -> Check | None:
-    """The best verified assignment the heuristic reaches before ``deadline``: the
+    """The best verified assignment the heuristic reaches within ``budget``: the
     constructive start (from the shortest periods up) when it works, else the longest
     periods, then the descent."""
-    start = _construct(prob, oracle, weights, deadline) or _start(prob, oracle, deadline)
+    start = _construct(prob, oracle, weights, budget) or _start(prob, oracle, budget)
     if start is None:
         return None
     best = start
@@ -44,18 +44,18 @@ def descend(prob: Problem, oracle: Oracle, weights: dict[str, Fraction], deadlin
     options = dict(best.assignment.options)
     free = [p for p in prob.free_period if p in periods]
     improved = True
-    while improved and time.monotonic() < deadline:
+    while improved and not budget.expired():
         improved = False
         # largest possible weighted gain first
         order = sorted(free, key=lambda p: -(weights.get(p, Fraction(1))
                                              * (periods[p] - prob.free_period[p].minimum)))
         for p in order:
-            if time.monotonic() >= deadline:
+            if budget.expired():
                 break
             dom = prob.free_period[p]
             cur = periods[p]
             cands = [v for v in dom.enumerate() if v < cur] if dom.finite else None
-            found = _lowest(oracle, prob, periods, options, p, cur, cands, deadline)
+            found = _lowest(oracle, prob, periods, options, p, cur, cands, budget)
             if found is not None:
                 periods[p] = found[0]
                 best = found[1]
@@ -64,7 +64,7 @@ def descend(prob: Problem, oracle: Oracle, weights: dict[str, Fraction], deadlin
 
 
 def _construct(prob: Problem, oracle: Oracle, weights: dict[str, Fraction],
-               deadline: float) -> Check | None:
+               budget: Budget) -> Check | None:
     """From every free period at its shortest, lengthen periods until the exact analysis
     accepts: at each step the lowest-priority process that misses is relieved by
     lengthening the period, its own or one above it, that cuts its lateness most per
@@ -83,6 +83,7 @@ def _construct(prob: Problem, oracle: Oracle, weights: dict[str, Fraction],
 
     def lateness(per: dict[str, int]) -> tuple[int, list[tuple[str, str, int]]]:
         """Total lateness and the misses (mode, process, lateness) under ``per``."""
+        budget.charge(ORACLE_UNITS * max(1, len(prob.members)))
         sysd = determine(prob.system, prob.app.name, _assignment(prob, per, options))
         app = next(a for a in sysd.applications if a.name == prob.app.name)
         total, misses = 0, []
@@ -99,7 +100,7 @@ def _construct(prob: Problem, oracle: Oracle, weights: dict[str, Fraction],
         return total, misses
 
     steps = 0
-    while time.monotonic() < deadline and steps < 50 * max(1, len(doms)):
+    while not budget.expired() and steps < 50 * max(1, len(doms)):
         steps += 1
         total, misses = lateness(periods)
         if total < 0:
@@ -133,11 +134,11 @@ def _assignment(prob: Problem, periods: dict[str, int], options: dict[str, str]
                       {}, {}, options)
 
 
-def _start(prob: Problem, oracle: Oracle, deadline: float) -> Check | None:
+def _start(prob: Problem, oracle: Oracle, budget: Budget) -> Check | None:
     choices = prob.app.choices
     ranked = [sorted(c.options, key=lambda o: -o.quality) for c in choices]
     for combo in itertools.islice(itertools.product(*ranked), 64):
-        if time.monotonic() >= deadline:
+        if budget.expired():
             return None
         options = {c.name: o.name for c, o in zip(choices, combo, strict=True)}
         periods = {p: d.maximum for p, d in prob.free_period.items()}
@@ -150,7 +151,7 @@ def _start(prob: Problem, oracle: Oracle, deadline: float) -> Check | None:
 
 
 def _lowest(oracle: Oracle, prob: Problem, periods: dict[str, int], options: dict[str, str],
-            p: str, cur: int, cands: list[int] | None, deadline: float
+            p: str, cur: int, cands: list[int] | None, budget: Budget
             ) -> tuple[int, Check] | None:
     """The shortest period of ``p`` below ``cur`` that is still feasible (binary search:
     the feasible values are assumed to be the longer ones; each answer is verified)."""
@@ -161,7 +162,7 @@ def _lowest(oracle: Oracle, prob: Problem, periods: dict[str, int], options: dic
 
     if cands is not None:
         lo, hi = 0, len(cands)  # find the first index whose value is feasible
-        while lo < hi and time.monotonic() < deadline:
+        while lo < hi and not budget.expired():
             mid = (lo + hi) // 2
             chk = test(cands[mid])
             if chk is not None:
@@ -171,7 +172,7 @@ def _lowest(oracle: Oracle, prob: Problem, periods: dict[str, int], options: dic
         return best
     dom = prob.free_period[p]
     lo_v, hi_v = dom.minimum, cur - 1
-    while lo_v <= hi_v and time.monotonic() < deadline:
+    while lo_v <= hi_v and not budget.expired():
         mid = (lo_v + hi_v) // 2
         chk = test(mid)
         if chk is not None:

@@ -25,6 +25,7 @@ import z3
 
 from metah_py.lang.quantities import UNITS
 from metah_py.model.synth import Attr, BinOp, Constraint, Expr, Name, Neg, Num, Pow
+from metah_py.synth.budget import Budget
 from metah_py.synth.encode import q
 from metah_py.synth.expr import NS_PER_S, attrs_used
 from metah_py.synth.problem import Problem, cond_holds
@@ -52,6 +53,8 @@ class Inner:
             if prob.parameter_bounds[p.name][2] is not None:
                 self.steps[p.name] = z3.Int(f"parstep|{p.name}")
         self.uses = {p for c in prob.inner for p, _ in attrs_used(c.left) | attrs_used(c.right)}
+        self.budget = Budget()
+        """What Z3 may spend here (the search's budget, set by the search)."""
 
     @property
     def active(self) -> bool:
@@ -162,16 +165,14 @@ class Inner:
             return z3.Solver()
         return z3.SolverFor("QF_NRA")
 
-    def check(self, query: Query, extra: list[Any] | None = None,
-              timeout_ms: int = 60_000) -> tuple[Any, Any]:
+    def check(self, query: Query, extra: list[Any] | None = None) -> tuple[Any, Any]:
         """``(sat | unsat | unknown, model)``."""
         f, _ = self.formula(query)
         s = self.solver()
-        s.set("timeout", timeout_ms)
         s.add(f)
         for e in extra or ():
             s.add(e)
-        r = s.check()
+        r = self.budget.check(s)
         return r, (s.model() if r == z3.sat else None)
 
     def group(self, param: str) -> set[str]:
@@ -206,8 +207,7 @@ class Inner:
                     out.append(a - b)
         return out
 
-    def sup(self, query: Query, param: str, maximise: bool, timeout_ms: int
-            ) -> tuple[Any, Any]:
+    def sup(self, query: Query, param: str, maximise: bool) -> tuple[Any, Any]:
         """The exact supremum (infimum) of ``param`` when no other parameter shares its
         constraints: the feasible set is a finite union of intervals whose ends are the
         bounds or real roots of the constraints' sides, so the optimum is the best such
@@ -216,19 +216,21 @@ class Inner:
         v = self.params[param]
         f, _ = self.formula(query)
         feas = self.solver()
-        feas.set("timeout", timeout_ms)
         feas.add(f)
-        if feas.check() != z3.sat:
-            return (None, None) if feas.check() == z3.unsat else ("unknown", None)
+        r0 = self.budget.check(feas)
+        if r0 != z3.sat:
+            return (None, None) if r0 == z3.unsat else ("unknown", None)
         lo, hi, _ = self.prob.parameter_bounds[param]
         cands: list[Any] = [q(lo), q(hi)]
         roots = z3.SolverFor("QF_NRA")
-        roots.set("timeout", timeout_ms)
         sides = [d for d in self._boundaries(query, param)]
         roots.add(v >= q(lo), v <= q(hi), z3.Or([d == 0 for d in sides]) if sides
                   else z3.BoolVal(False))
         for _ in range(256):
-            if roots.check() != z3.sat:
+            rr = self.budget.check(roots)
+            if rr == z3.unknown:
+                return "unknown", None
+            if rr != z3.sat:
                 break
             r = roots.model().eval(v, model_completion=True)
             cands.append(r)
@@ -240,13 +242,15 @@ class Inner:
         def feasible_at(x: Any) -> Any:
             feas.push()
             feas.add(v == x)
-            r = feas.check()
+            r = self.budget.check(feas)
             m = feas.model() if r == z3.sat else None
             feas.pop()
             return m
 
         order = ordered if not maximise else list(reversed(ordered))
         for i, c in enumerate(order):
+            if self.budget.expired():
+                return "unknown", None
             m = feasible_at(c)
             if m is not None:
                 return c, m
@@ -257,42 +261,41 @@ class Inner:
                     return c, m  # the optimum is this end, not attained
         return None, None
 
-    def maximise(self, query: Query, param: str, maximise: bool, timeout_ms: int
-                 ) -> tuple[Any, Any]:
+    def maximise(self, query: Query, param: str, maximise: bool) -> tuple[Any, Any]:
         if self.group(param) == {param}:
-            return self.sup(query, param, maximise, timeout_ms)
-        return self._climb(query, param, maximise, timeout_ms)
+            return self.sup(query, param, maximise)
+        return self._climb(query, param, maximise)
 
-    def _climb(self, query: Query, param: str, maximise: bool, timeout_ms: int
-               ) -> tuple[Any, Any]:
+    def _climb(self, query: Query, param: str, maximise: bool) -> tuple[Any, Any]:
         """The exact optimum of ``param`` for ``query`` (``(value, model)``; ``value`` a Z3
         numeral, possibly algebraic), proved by "nothing beyond it"; ``(None, None)`` if
         infeasible, ``("unknown", None)`` if Z3 cannot decide."""
         f, _ = self.formula(query)
         v = self.params[param]
         opt = z3.Optimize()
-        opt.set("timeout", timeout_ms)
         opt.add(f)
         if maximise:
             opt.maximize(v)
         else:
             opt.minimize(v)
-        r = opt.check()
+        r = self.budget.check(opt)
         model = opt.model() if r == z3.sat else None
         if r == z3.unsat:
             return None, None
         s = self.solver()
-        s.set("timeout", timeout_ms)
         s.add(f)
         if model is None:  # Optimize gave up: take any feasible point
-            if s.check() != z3.sat:
-                return (None, None) if s.check() == z3.unsat else ("unknown", None)
+            if self.budget.expired():
+                return "unknown", None
+            r1 = self.budget.check(s)
+            if r1 != z3.sat:
+                return (None, None) if r1 == z3.unsat else ("unknown", None)
             model = s.model()
         best = model.eval(v, model_completion=True)
         for _ in range(64):  # climb until nothing is better (usually at once)
             s.push()
             s.add(v > best if maximise else v < best)
-            r = s.check()
+            r = self.budget.check(s)
             better = s.model() if r == z3.sat else None
             s.pop()
             if r == z3.unsat:

@@ -35,6 +35,7 @@ from metah_py.analysis.taskset import Policy, TaskSet
 from metah_py.diagnostics import Span
 from metah_py.lang.times import format_time
 from metah_py.model import PortKind, System, Timing
+from metah_py.synth.budget import ORACLE_UNITS, Budget
 from metah_py.synth.cores import Core, edf_core, fp_core, opa_core
 from metah_py.synth.determine import Assignment, determine
 from metah_py.synth.encode import Encoding
@@ -91,7 +92,9 @@ class Oracle:
         self.inner = Inner(prob)
         self.inner_extra: list[Any] = []
         """Conditions every later proposal's parameters must meet (a pinned optimum)."""
-        self.timeout_ms = 60_000
+        self.budget = Budget()
+        """What the judgements may spend (the search's budget; shared with the
+        sub-problem)."""
         self.used_responses: set[str] | None = None
         """Processes whose response time matters (``None``: all, for max-slack)."""
         self.seen_lemmas: set[str] = set()
@@ -100,6 +103,13 @@ class Oracle:
         self.max_cuts_per_cpu = 16
         """Cores per refuted processor and proposal (more cuts per round measured faster:
         20 processes, 9.6 s with 16 against 24 s with 1)."""
+
+    def use(self, budget: Budget) -> Budget:
+        """Judge (and solve sub-problems) within ``budget`` from now on; the previous
+        budget is returned."""
+        old = self.budget
+        self.budget = self.inner.budget = budget
+        return old
 
     # --- proposal -> assignment -------------------------------------------------------
 
@@ -117,6 +127,7 @@ class Oracle:
         """Judge the proposal ``model`` (or the explicit assignment ``a``)."""
         self.checks += 1
         prob, enc = self.prob, self.enc
+        self.budget.charge(ORACLE_UNITS * max(1, len(prob.members)))
         if a is None:
             a = self.assignment(model)
         sysd = determine(prob.system, prob.app.name, a)
@@ -143,8 +154,7 @@ class Oracle:
         return Query(periods, res.assignment.options, res.responses, intervals)
 
     def _inner(self, res: Check, periods: dict[str, int]) -> None:
-        r, model = self.inner.check(self.query(res, periods), self.inner_extra,
-                                    self.timeout_ms)
+        r, model = self.inner.check(self.query(res, periods), self.inner_extra)
         if r == z3.sat:
             res.inner_model = model
             return
@@ -166,7 +176,7 @@ class Oracle:
         box: dict[str, tuple[int, int]] = {}
 
         def hopeless(b: dict[str, tuple[int, int]]) -> bool:
-            r, _ = inner.check(self.query(res, periods, b), extra, self.timeout_ms)
+            r, _ = inner.check(self.query(res, periods, b), extra)
             return bool(r == z3.unsat)
 
         for p in used:

@@ -10,9 +10,10 @@ infeasible, the relaxation always contains every feasible assignment, so:
 * a verified proposal that is optimal for the relaxation is optimal (status
   ``optimal``), and Z3's answer "unsatisfiable" proves there is no feasible assignment
   (status ``infeasible``);
-* when time runs out the best verified assignment is returned as ``feasible`` (or
-  ``unknown`` without one); a heuristic (:mod:`metah_py.synth.heuristic`) provides an
-  early incumbent and the bound Z3 must beat.
+* when the budget (:mod:`metah_py.synth.budget`: counted work, and the wall clock as
+  the outer limit) runs out, the best verified assignment is returned as ``feasible``
+  (or ``unknown`` without one); a heuristic (:mod:`metah_py.synth.heuristic`) provides
+  an early incumbent and the bound Z3 must beat.
 
 The stage's optimum is pinned (``objective == value``) before the next stage starts. A
 parameter objective (``max:speed``) may have an irrational optimum: Z3 returns it as an
@@ -30,6 +31,7 @@ from typing import Any
 
 import z3
 
+from metah_py.synth.budget import Budget
 from metah_py.synth.determine import Assignment
 from metah_py.synth.encode import Encoding, Tagged, q
 from metah_py.synth.oracle import Check, Cut, Disagreement, Oracle
@@ -112,11 +114,16 @@ class Progress:
 @dataclass
 class SearchOptions:
     objectives: list[Objective]
-    timeout_s: float = 60.0
+    timeout_s: float | None = 60.0
+    """Wall-clock limit (``None``: none); the outcome then depends on the machine."""
     weights: dict[str, Fraction] = field(default_factory=dict)
     progress: Callable[[Progress], None] | None = None
     incumbent: Assignment | None = None
     """A verified assignment found by the heuristic (the bound Z3 must beat)."""
+    work: int | None = None
+    """Counted work limit (Z3 resource units, :mod:`metah_py.synth.budget`)."""
+    budget: Budget | None = None
+    """The budget to spend (a share of an enclosing one); overrides the two limits."""
 
 
 @dataclass
@@ -142,6 +149,10 @@ class SearchOutcome:
     message: str = ""
     heuristic: bool = False
     """The sensitivity-guided descent gave the first verified assignment."""
+    work: int = 0
+    """Work spent (Z3 resource units plus the exact analysis' charge)."""
+    stopped_by: str | None = None
+    """``work`` or ``time`` when a limit ended the search before its proof."""
 
 
 class _Search:
@@ -158,7 +169,9 @@ class _Search:
         self.lemmas: list[Any] = []
         self.pins: list[Any] = []
         self.start = time.monotonic()
-        self.deadline = self.start + opts.timeout_s
+        self.budget = opts.budget if opts.budget is not None else Budget(opts.work,
+                                                                          opts.timeout_s)
+        self.oracle.use(self.budget)
         self.iterations = 0
         self.best: Check | None = None
         self.best_model: Any = None
@@ -213,11 +226,8 @@ class _Search:
             return None
         return dom.enumerate()
 
-    def remaining_ms(self) -> int:
-        return max(1, int((self.deadline - time.monotonic()) * 1000))
-
     def expired(self) -> bool:
-        return time.monotonic() >= self.deadline
+        return self.budget.expired()
 
     def progress(self, stage: str) -> None:
         if self.opts.progress is None:
@@ -330,7 +340,9 @@ class _Search:
     def outcome(self, status: str, stages: list[Stage]) -> SearchOutcome:
         return SearchOutcome(status, self.best, self.best_model, stages, self.cuts, self.base,
                              self.iterations, time.monotonic() - self.start,
-                             heuristic=self.heuristic_used)
+                             heuristic=self.heuristic_used, work=self.budget.used,
+                             stopped_by=self.budget.stopped_by
+                             if status in ("feasible", "unknown") else None)
 
     # --- the heuristic incumbent ------------------------------------------------------
 
@@ -340,7 +352,7 @@ class _Search:
     def incumbent(self) -> Check | None:
         """For ``max-rate`` on larger problems: a verified assignment from the
         sensitivity-guided descent (:mod:`metah_py.synth.heuristic`), within a quarter of
-        the time."""
+        the budget."""
         objs = self.opts.objectives
         if not objs or objs[0].kind != "max-rate" \
                 or len(self.prob.free_period) < self.HEURISTIC_FROM \
@@ -348,8 +360,12 @@ class _Search:
             return None
         from metah_py.synth.heuristic import descend
 
-        budget = self.start + (self.deadline - self.start) / 4
-        chk = descend(self.prob, self.oracle, self.opts.weights, budget)
+        part = self.budget.share(0.25)
+        old = self.oracle.use(part)
+        try:
+            chk = descend(self.prob, self.oracle, self.opts.weights, part)
+        finally:
+            self.oracle.use(old)
         self.heuristic_used = chk is not None
         if chk is not None:
             self.lemmas.extend(chk.lemmas)
@@ -386,19 +402,16 @@ class _Search:
             if self.expired():
                 return self._give_up(st, term, best_value)
             if best_value is None:
-                opt.set("timeout", self.remaining_ms())
-                r = opt.check()
-                if r == z3.unknown and opt.reason_unknown() not in ("timeout", "canceled"):
-                    proof.set("timeout", self.remaining_ms())
-                    r = proof.check()  # Optimize gave up (non-linear): any proposal
+                r = self.budget.check(opt)
+                if r == z3.unknown and not self.expired():
+                    r = self.budget.check(proof)  # Optimize gave up (non-linear): any
                     model = proof.model() if r == z3.sat else None
                 else:
                     model = opt.model() if r == z3.sat else None
             else:
                 proof.push()
                 proof.add(term > best_value if maximise else term < best_value)
-                proof.set("timeout", self.remaining_ms())
-                r = proof.check()
+                r = self.budget.check(proof)
                 model = proof.model() if r == z3.sat else None
                 proof.pop()
             self.iterations += 1
@@ -451,8 +464,7 @@ class _Search:
             if self.expired():
                 return self._give_up_param(st, best, var)
             solver = guided if guided is not None else s
-            solver.set("timeout", self.remaining_ms())
-            r = solver.check()
+            r = self.budget.check(solver)
             self.iterations += 1
             self.progress(st.objective.text)
             if r == z3.unsat:
@@ -476,7 +488,7 @@ class _Search:
             periods = {p: model.eval(self.enc.T[p], model_completion=True).as_long()
                        for p in self.prob.members}
             query = self.oracle.query(chk, periods)
-            value, imodel = inner.maximise(query, param, maximise, self.remaining_ms())
+            value, imodel = inner.maximise(query, param, maximise)
             if isinstance(value, str) or value is None:
                 return self._give_up_param(st, best, var)
             if best is None or _better(value, best, maximise):

@@ -23,6 +23,7 @@ from metah_py.diagnostics import Diagnostics
 from metah_py.lang import load_text
 from metah_py.lang.printer import format_system
 from metah_py.model import System
+from metah_py.synth.budget import Budget
 from metah_py.synth.determine import Assignment, determine, free_items
 from metah_py.synth.oracle import Cut, Disagreement
 from metah_py.synth.problem import Problem, SynthesisError
@@ -104,13 +105,24 @@ class Result:
     problem: Problem
     explanation: Any = None
     notes: list[str] = field(default_factory=list)
+    work: int = 0
+    """Work spent (Z3 resource units and the exact analysis' charge; the search and the
+    explanation): deterministic for a given model and options."""
+    stopped_by: str | None = None
+    """``work`` (the counted budget) or ``time`` (the wall clock) when a limit stopped
+    the search before its proof (status ``feasible`` or ``unknown``)."""
 
 
 def synthesize(system: System, app_name: str | None = None, *, objectives: str | None = None,
-               timeout_s: float = 60.0, weights: dict[str, Fraction] | None = None,
+               timeout_s: float | None = 60.0, weights: dict[str, Fraction] | None = None,
                progress: Callable[[Progress], None] | None = None,
-               explain: bool = True) -> Result:
-    """Choose the free values of one application (see the module docstring)."""
+               explain: bool = True, work: int | None = None) -> Result:
+    """Choose the free values of one application (see the module docstring).
+
+    ``work`` bounds the counted work (Z3 resource units, :mod:`metah_py.synth.budget`):
+    deterministic, the same on any machine and load. ``timeout_s`` is a wall-clock
+    limit on top (``None``: none); only when it, not the work, stops the search does the
+    outcome depend on the machine (``Result.stopped_by == "time"``)."""
     app = _app(system, app_name)
     prob = Problem.build(system, app.name)
     for name in weights or {}:
@@ -118,18 +130,23 @@ def synthesize(system: System, app_name: str | None = None, *, objectives: str |
             raise SynthesisError(f"--weight {name}: '{name}' is not a process with a free "
                                  f"period in application '{app.name}'")
     objs = parse_objectives(objectives, prob)
-    opts = SearchOptions(objs, timeout_s, dict(weights or {}), progress)
+    top = Budget(work, timeout_s)
+    opts = SearchOptions(objs, timeout_s, dict(weights or {}), progress, budget=top)
     outcome, search = run_search(prob, opts)
     notes: list[str] = []
     if outcome.status == "infeasible" or outcome.check is None:
         expl = None
+        spent = top.used
         if outcome.status == "infeasible" and explain:
             from metah_py.synth.explain import explain_infeasible
 
-            expl = explain_infeasible(search, max(1.0, timeout_s - outcome.elapsed_s))
+            part = _explanation_budget(top)
+            search.oracle.use(part)
+            expl = explain_infeasible(search, part)
+            spent += part.used
         return Result(outcome.status, app.name, None, None, None, [], _values(outcome, None),
                       outcome.iterations, len(outcome.cuts), outcome.elapsed_s, outcome,
-                      prob, expl, notes)
+                      prob, expl, notes, spent, outcome.stopped_by)
     params, _, extra = _parameters(search, outcome)
     notes += extra
     a = outcome.check.assignment
@@ -138,7 +155,19 @@ def synthesize(system: System, app_name: str | None = None, *, objectives: str |
     values = _values(outcome, params)
     _check_objectives(prob, sysd, report, values, a, opts)
     return Result(outcome.status, app.name, a, sysd, report, reqs, values, outcome.iterations,
-                  len(outcome.cuts), outcome.elapsed_s, outcome, prob, None, notes)
+                  len(outcome.cuts), outcome.elapsed_s, outcome, prob, None, notes,
+                  top.used, outcome.stopped_by)
+
+
+EXPLAIN_FLOOR_WORK = 2_000_000
+"""An infeasible verdict is explained with at least this much work (and one second of
+wall clock when there is a ``--timeout``), even when the search used up the budget."""
+
+
+def _explanation_budget(top: Budget) -> Budget:
+    w, t = top.remaining_work(), top.remaining_s()
+    return Budget(None if w is None else max(w, EXPLAIN_FLOOR_WORK),
+                  None if t is None else max(1.0, t))
 
 
 def _app(system: System, name: str | None) -> Any:

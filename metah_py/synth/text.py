@@ -32,9 +32,11 @@ class WhyNot:
     status: str
 
 
-def why_not(result: Result, budget_s: float) -> list[WhyNot]:
+def why_not(result: Result, timeout_s: float | None, work: int | None = None
+            ) -> list[WhyNot]:
     """For ``max-quality``: each option of higher quality than the chosen one, and the
-    reason it could not be taken (a synthesis of the model with that option forced)."""
+    reason it could not be taken (a synthesis of the model with that option forced,
+    with half the limits of the first)."""
     from metah_py.synth.synthesize import synthesize
 
     if result.assignment is None or not any(o.objective.kind == "max-quality"
@@ -54,7 +56,8 @@ def why_not(result: Result, budget_s: float) -> list[WhyNot]:
                 forced_app if a.name == prob.app.name else a
                 for a in prob.system.applications))
             r = synthesize(forced, prob.app.name, objectives="max-rate",
-                           timeout_s=max(2.0, budget_s / 2))
+                           timeout_s=None if timeout_s is None else max(2.0, timeout_s / 2),
+                           work=None if work is None else max(1, work // 2))
             out.append(WhyNot(c.name, better.name, better.quality, chosen or "",
                               r.explanation, r.status))
     return out
@@ -137,7 +140,10 @@ def result_text(result: Result, reasons: list[WhyNot], written: str | None) -> s
         lines += _explanation(result.explanation)
     elif result.status == "unknown":
         lines.append(f"  the search gave up after {result.elapsed_s:.1f} s without a verified "
-                     f"assignment (raise --timeout)")
+                     f"assignment ({_raise(result)})")
+    if result.status == "feasible":
+        lines.append(f"Not proved optimal: the {_limit(result)} ran out first ({_raise(result)} "
+                     f"to let the proof finish)")
     for w in reasons:
         lines.append(f"Why not option {w.option} of choice {w.choice} (quality {w.quality}):")
         if w.explanation is not None:
@@ -150,7 +156,8 @@ def result_text(result: Result, reasons: list[WhyNot], written: str | None) -> s
     start = ", started from the heuristic's verified assignment" \
         if result.search.heuristic else ""
     lines.append(f"Search: {_n(result.iterations, 'proposal')}, {_n(result.cuts, 'cut')} "
-                 f"learnt from the exact analysis{start}, {result.elapsed_s:.2f} s")
+                 f"learnt from the exact analysis{start}, work {result.work}, "
+                 f"{result.elapsed_s:.2f} s")
     if written:
         lines.append(f"Wrote {written}")
     return "\n".join(lines) + "\n"
@@ -215,7 +222,8 @@ def result_json(result: Result, model: str, reasons: list[WhyNot],
         "notes": result.notes,
         "search": {"proposals": result.iterations, "cuts": result.cuts,
                    "elapsed_s": round(result.elapsed_s, 3),
-                   "heuristic_start": result.search.heuristic},
+                   "heuristic_start": result.search.heuristic, "work": result.work,
+                   "stopped_by": result.stopped_by},
         "output": written,
     }
     if a is not None:
@@ -232,6 +240,14 @@ def result_json(result: Result, model: str, reasons: list[WhyNot],
             "requirements": requirements_json(result.requirements),
         }
     return doc
+
+
+def _limit(result: Result) -> str:
+    return "work budget (--work)" if result.stopped_by == "work" else "time (--timeout)"
+
+
+def _raise(result: Result) -> str:
+    return "raise --work" if result.stopped_by == "work" else "raise --timeout"
 
 
 def _n(k: int, word: str) -> str:

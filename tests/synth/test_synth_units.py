@@ -18,6 +18,9 @@ from metah_py.synth.oracle import Disagreement
 from metah_py.synth.synthesize import synthesize
 from tests.synth.brute import feasible
 
+WORK = 200_000_000
+"""No clock decides here: a counted limit (Z3 resource units) far above the need."""
+
 BASE = """
 processor cpu is
   scheduling => rate_monotonic;
@@ -47,19 +50,21 @@ def load(pa: str = "5 ms", pb: str = "7 ms .. 9 ms step 0.25 ms", extra: str = "
 
 
 def test_period_relaxation_is_the_smallest() -> None:
-    r = synthesize(load())
+    r = synthesize(load(), timeout_s=None, work=WORK)
     assert r.status == "infeasible" and r.explanation is not None
     best = r.explanation.relaxations[0]
     # b needs 3.25 + 2 * 3 = 9.25 ms with a (5 ms) above it: one step beyond the range
     assert best.change == "allow b.period up to 9.25 ms (now at most 9 ms)"
-    assert synthesize(load(pb="7 ms .. 9.25 ms step 0.25 ms")).status == "optimal"
+    assert synthesize(load(pb="7 ms .. 9.25 ms step 0.25 ms"), timeout_s=None,
+                      work=WORK).status == "optimal"
     kinds = {c.kind for c in r.explanation.conflicts}
     assert {"period", "processor"} <= kinds
 
 
 def test_constant_relaxation_is_rounded_towards_feasible() -> None:
     extra = "  constant lim => 6 ms;\n  constraint fast: a.period <= lim;\n"
-    r = synthesize(load(pa="one of (5 ms, 10 ms)", pb="7 ms", extra=extra))
+    r = synthesize(load(pa="one of (5 ms, 10 ms)", pb="7 ms", extra=extra), timeout_s=None,
+                   work=WORK)
     assert r.status == "infeasible" and r.explanation is not None
     changes = [x.change for x in r.explanation.relaxations]
     assert "raise constant lim to 10 ms (now 6 ms)" in changes
@@ -75,10 +80,10 @@ def test_encoding_and_analysis_disagreeing_fails_loudly(monkeypatch: pytest.Monk
 
     monkeypatch.setattr(encode.Encoding, "_cost", wrong)
     with pytest.raises(Disagreement, match="cost of"):
-        synthesize(load(pb="one of (10 ms, 20 ms)"))
+        synthesize(load(pb="one of (10 ms, 20 ms)"), timeout_s=None, work=WORK)
 
 
-def test_heuristic_start_is_verified_and_z3_proves_or_improves_it() -> None:
+def test_heuristic_answer_is_verified_when_the_work_limit_stops_the_proof() -> None:
     text = ["processor cpu is", "  scheduling => rate_monotonic;", "end cpu;"]
     for i in range(12):
         text += [f"process p{i} is", "attributes",
@@ -89,10 +94,15 @@ def test_heuristic_start_is_verified_and_z3_proves_or_improves_it() -> None:
     diags = Diagnostics()
     system = load_text("\n".join(text) + "\n", "<big>", diags)
     assert system is not None
-    r = synthesize(system, timeout_s=4)
-    assert r.status in ("optimal", "feasible") and r.assignment is not None
-    assert r.search.heuristic
+    # The proof of optimality takes ~60 million units of work here; a counted limit of 2
+    # million stops it deterministically (no clock), after the heuristic (a quarter of
+    # the budget; it needs ~0.3 million) gave its verified assignment.
+    r = synthesize(system, timeout_s=None, work=2_000_000)
+    assert r.status == "feasible" and r.stopped_by == "work" and r.assignment is not None
+    assert r.search.heuristic and not r.objectives[0].optimal
+    assert r.work >= 2_000_000
     assert feasible(system, "app", r.assignment)
+    assert r.objectives[0].value == sum(r.assignment.periods.values())
 
 
 def test_cores_are_proved_at_their_corner() -> None:

@@ -24,6 +24,8 @@ from metah_py.validate import validate
 from tests.synth.brute import assignments, count, feasible, max_rate, quality
 
 EXAMPLES = int(os.environ.get("METAH_HYPOTHESIS_EXAMPLES", "12"))
+WORK = 500_000_000
+"""Counted limit (Z3 resource units): far above what these small models need."""
 POOL = [4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40]
 POLICIES = ["rate_monotonic", "deadline_monotonic", "fixed_priority", "edf"]
 
@@ -141,8 +143,10 @@ def test_synthesis_equals_enumeration(case: tuple[str, int]) -> None:
     assume(count(system, "app") <= 400)
     good = [a for a in assignments(system, "app") if feasible(system, "app", a)]
     has_choice = bool(system.applications[0].choices)
+    # no wall clock: the outcome must not depend on the machine's load
     result = synthesize(system, objectives="max-quality,max-rate" if has_choice else None,
-                        timeout_s=120, explain=False)
+                        timeout_s=None, work=WORK, explain=False)
+    assert result.stopped_by is None, (result.work, text)
     event(f"status {result.status}, {'with' if result.cuts else 'no'} cuts")
     if not good:
         assert result.status == "infeasible", text

@@ -1,5 +1,9 @@
 """``metah synthesize`` end to end: the paper's two examples, the JSON contract, ``-o``
-round trips, exit statuses."""
+round trips, exit statuses.
+
+No outcome here may depend on the clock: every synthesis runs with ``--timeout none`` and
+a counted ``--work`` limit (Z3 resource units) many times what it needs, and the tests
+check the margin on the work it reports."""
 
 from __future__ import annotations
 
@@ -16,8 +20,15 @@ from tests.conftest import ROOT
 MODELS = ROOT / "models"
 
 
+WORK = "200000000"
+"""A counted limit far above what any synthesis here spends (asserted below)."""
+
+
 def run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
-    rc = main(list(args))
+    argv = list(args)
+    if argv[0] == "synthesize" and "--timeout" not in argv:
+        argv += ["--timeout", "none", "--work", WORK]
+    rc = main(argv)
     out, err = capsys.readouterr()
     return rc, out, err
 
@@ -42,6 +53,7 @@ def test_explorer_takes_detect_goto_only_because_near_moveto_cannot_work(
     assert all(c["line"] > 0 for c in why["explanation"]["conflicts"])
     relax = why["explanation"]["minimal_relaxation"]
     assert relax.startswith("require flow hide_near within ") and relax.endswith("(now 500 ms)")
+    assert doc["search"]["stopped_by"] is None and doc["search"]["work"] < int(WORK) // 50
 
 
 def test_explorer_keeps_near_moveto_when_it_can_be_made_feasible(
@@ -69,6 +81,8 @@ def test_fastest_safe_speed_is_exact_and_the_closed_form_holds(
     assert rc == 0
     doc = json.loads(out)
     assert doc["status"] == "optimal"
+    # decided by the proof, far from any limit: the same on a loaded machine
+    assert doc["search"]["stopped_by"] is None and doc["search"]["work"] < int(WORK) // 50
     p_ns = doc["assignment"]["periods_ns"]["steer"]
     p = Fraction(p_ns, 10**9)
     v = Fraction(doc["assignment"]["parameters"]["speed"])
@@ -181,3 +195,13 @@ def test_usage_errors_and_unknown(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert rc == 2
     rc, out, _ = run(capsys, "synthesize", path, "--timeout", "1 ns", "--format", "json")
     assert rc == 6 and json.loads(out)["status"] == "unknown"
+    assert json.loads(out)["search"]["stopped_by"] == "time"
+    rc, _, err = run(capsys, "synthesize", path, "--work", "0")
+    assert rc == 2 and "--work" in err
+    # the counted limit stops a search reproducibly (the first Z3 call already)
+    rc, out, _ = run(capsys, "synthesize", path, "--timeout", "none", "--work", "1",
+                     "--format", "json")
+    doc = json.loads(out)
+    assert rc == 6 and doc["status"] == "unknown" and doc["search"]["stopped_by"] == "work"
+    rc, out, _ = run(capsys, "synthesize", path, "--timeout", "none", "--work", "1")
+    assert rc == 6 and "raise --work" in out

@@ -108,7 +108,8 @@ def test_alternatives_become_choices_that_synthesis_decides(
     model = out.strip()
     text = Path(model).read_text(encoding="utf-8")
     assert text.count("  choice near_") == 4  # the mission's four Near(Object) triggers
-    rc = metah(["synthesize", model, "--format", "json", "--quiet"])
+    rc = metah(["synthesize", model, "--format", "json", "--quiet", "--timeout", "none",
+                "--work", "200000000"])
     doc = json.loads(capsys.readouterr().out)
     assert rc == 0 and doc["status"] == "optimal"
     chosen = doc["assignment"]["alternatives"]
