@@ -35,6 +35,8 @@ class Miss:
     busy_period_ns: int | None
     critical_job: int | None
     interference: tuple[Interference, ...]
+    jitter_ns: int = 0
+    """The task's own release jitter (part of :attr:`response_ns`)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,7 +90,7 @@ class Explanation:
 def miss_of(r: ResponseTime) -> Miss:
     """The :class:`Miss` that a fixed-priority response explains."""
     return Miss(r.task, r.deadline_ns, r.response_ns, r.lateness_ns, r.busy_period_ns,
-                r.critical_job, r.interference)
+                r.critical_job, r.interference, r.jitter_ns)
 
 
 def cuts_of(sens: tuple[Sensitivity, ...]) -> tuple[WcetCut, ...]:

@@ -259,7 +259,13 @@ def sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None, *,
                 max_evaluations: int | None = MAX_EVALUATIONS) -> tuple[Sensitivity, ...]:
     """The wcet sensitivity of ``ts`` under its policy (the policy's
     :class:`~metah_py.analysis.schedulers.Scheduler`: :func:`fp_sensitivity` or
-    :func:`edf_sensitivity`)."""
+    :func:`edf_sensitivity`).
+
+    With release jitter the searches are not implemented: every task's result is "not
+    computed" (:attr:`LimitStatus.CAP`)."""
+    if ts.has_jitter:
+        return tuple(Sensitivity(t.name, t.wcet_ns, LimitStatus.CAP, None, None, None)
+                     for t in ts.tasks if tasks is None or t.name in tasks)
     from metah_py.analysis.schedulers import SCHEDULERS  # the table imports this module
 
     return SCHEDULERS[ts.policy].sensitivity(ts, tasks, max_evaluations=max_evaluations)

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from metah_py.analysis.breakdown import Breakdown
+from metah_py.analysis.breakdown import Breakdown, breakdown
 from metah_py.analysis.dataflow import (
     BufferReport,
     FlowReport,
@@ -39,7 +39,7 @@ from metah_py.analysis.report import (
 )
 from metah_py.analysis.scaling import LimitStatus
 from metah_py.analysis.schedulers import SCHEDULERS
-from metah_py.analysis.sensitivity import MAX_EVALUATIONS
+from metah_py.analysis.sensitivity import MAX_EVALUATIONS, sensitivity
 from metah_py.analysis.taskset import Task, TaskSet
 from metah_py.model import Application, Connection, Mode, Process, System
 
@@ -121,7 +121,7 @@ def mode_tasksets(system: System, app: Application, mode: Mode
             assert deadline is not None
             tasks.append(Task(p.name, p.period_ns, deadline, m.declared_worst,
                               per_job + m.transfer, min(m.declared_best, m.declared_worst),
-                              p.offset_ns, p.priority))
+                              p.offset_ns, p.priority, p.jitter_ns))
         out[cpu.name] = (TaskSet(tuple(tasks), proc.scheduling), on_cpu)
     return out
 
@@ -212,10 +212,11 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
         bd = Breakdown(ts.policy, LimitStatus.CAP, None, None, ts.utilization, None, None,
                        None, exact=False)
     else:
-        bd = sched.breakdown(ts) if chunks is None else sched.limited_breakdown(ts, chunks)
+        # the policy-level entry points: the scheduler's, "not computed" with jitter
+        bd = breakdown(ts) if chunks is None else sched.limited_breakdown(ts, chunks)
     # Sensitivity is a fully preemptive search: not computed with preemption between
     # nodes only (it would be optimistic there).
-    sens_all = (sched.sensitivity(ts, max_evaluations=cfg.sensitivity_evaluations)
+    sens_all = (sensitivity(ts, max_evaluations=cfg.sensitivity_evaluations)
                 if cfg.sensitivity and chunks is None else None)
     sens = {s.task: s for s in sens_all} if sens_all is not None else {}
     why = sched.explain(ts, advice=cfg.advice, cuts=cfg.sensitivity and chunks is None,
@@ -251,6 +252,7 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
             period_ns=task.period_ns,
             deadline_ns=task.deadline_ns,
             offset_ns=task.offset_ns,
+            jitter_ns=task.jitter_ns,
             execution_time_ns=task.wcet_ns,
             best_execution_time_ns=task.bcet_ns if task.bcet_ns is not None else task.wcet_ns,
             overhead_ns=task.overhead_ns,
