@@ -138,7 +138,13 @@ def edf_breakdown(ts: TaskSet) -> Breakdown:
 def breakdown(ts: TaskSet) -> Breakdown:
     """The exact critical scaling factor of ``ts`` under its policy (the policy's
     :class:`~metah_py.analysis.schedulers.Scheduler`: :func:`fp_breakdown` or
-    :func:`edf_breakdown`)."""
+    :func:`edf_breakdown`).
+
+    With release jitter the scaling searches are not implemented: the result is "not
+    computed" (:attr:`LimitStatus.CAP`), never a number that ignores the jitter."""
+    if ts.has_jitter:
+        return Breakdown(ts.policy, LimitStatus.CAP, None, None, ts.utilization, None, None,
+                         None, exact=False)
     from metah_py.analysis.schedulers import SCHEDULERS  # the table imports this module
 
     return SCHEDULERS[ts.policy].breakdown(ts)
