@@ -18,7 +18,7 @@ from metah_py.commands.common import UsageError, usage_error
 
 # Subcommand modules, in the order ``metah --help`` lists them.
 COMMANDS = ("check", "fmt", "analyze", "synthesize", "gen", "simulate", "run", "report",
-            "lsp")
+            "lsp", "examples")
 
 EXIT_OK = exit_status.OK
 EXIT_ERRORS = exit_status.ERRORS

@@ -1,7 +1,8 @@
-"""The one place that finds bundled data: ``metamodel/`` (grammars) and ``generators/``
-(templates).
+"""The one place that finds bundled data: ``metamodel/`` (grammars), ``generators/``
+(templates) and ``models/`` (the example models and their profiles, ``metah examples``).
 
-In a wheel they live in ``metah_py/_bundled/``; in a checkout they are the top-level
+In a wheel they live in ``metah_py/_bundled/`` (hatchling ``sources`` mapping); in a
+checkout, and in an editable install (which copies nothing), they are the top-level
 folders next to the package. ``importlib.resources`` is tried first so an installed
 wheel never reads from a stray checkout.
 """
@@ -36,11 +37,17 @@ def generators_dir() -> Path:
     return _root("generators")
 
 
+def models_dir() -> Path:
+    """Folder holding the bundled example models (``*.mh``, ``lib/``, ``profiles/``)."""
+    return _root("models")
+
+
 def grammar(name: str) -> Path:
     """Path of grammar ``name`` (e.g. ``"metah.tx"``)."""
     return metamodel_dir() / name
 
 
 def template_dir(kind: str) -> Path:
-    """Folder of one template family (``"graphviz"``, ``"report"``, ``"runtime"``)."""
+    """Folder of one template family (``"graphviz"``, ``"report"``, ``"runtime"``: the
+    generated asyncio runtime's package templates)."""
     return generators_dir() / kind

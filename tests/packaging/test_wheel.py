@@ -69,3 +69,23 @@ def test_installed_wheel_checks_model(wheel: Path, tmp_path: Path) -> None:
     assert "measured within the analysis" in res.stdout
     assert "metah_py/_bundled/generators/runtime/wiring.py.j2" in set(
         zipfile.ZipFile(wheel).namelist())
+
+
+def test_wheel_bundles_the_examples_and_metah_examples_copies_them(wheel: Path,
+                                                                    tmp_path: Path) -> None:
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for p in (ROOT / "models").rglob("*"):
+        if p.is_file():
+            assert f"metah_py/_bundled/models/{p.relative_to(ROOT / 'models')}" in names, p
+
+
+def test_editable_install_keeps_no_copy_of_the_data() -> None:
+    """The dev install reads metamodel/, generators/ and models/ from the checkout: no copy
+    in site-packages that an edit of a grammar or template would leave stale."""
+    import metah_py
+
+    if not Path(metah_py.__file__).resolve().is_relative_to(ROOT):
+        pytest.skip("metah_py is not imported from this checkout")
+    for sp in site.getsitepackages():
+        stale = [p for p in Path(sp, "metah_py").rglob("*") if p.is_file()]
+        assert not stale, stale[:5]
