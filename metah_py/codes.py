@@ -2,9 +2,12 @@
 
 Codes are stable: tests and users key on them, never on message wording.
 Ranges: MH1xx syntax and input, MH2xx names and references, MH3xx times and values,
-MH4xx structure (ports, connections, modes, flows), MH5xx analysis and usage,
-ML1xx-ML4xx MissionLab translation (``mlab2mh``).
-Each code has a one-line title that ``docs/`` lists.
+MH4xx structure (ports, connections, modes, flows), MH5xx analysis, usage and running,
+MH6xx synthesis, ML1xx-ML4xx MissionLab translation (``mlab2mh``), ML5xx worlds and the
+robot simulator, ML6xx the behaviour library. Each code has a one-line title, and
+``docs/codes.md`` documents every code (``tests/docs/test_docs.py`` checks it).
+:meth:`metah_py.diagnostics.Diagnostics.error` takes a :class:`Code`, so a diagnostic
+cannot carry a code that is not registered here.
 """
 
 from __future__ import annotations

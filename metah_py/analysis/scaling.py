@@ -1,4 +1,6 @@
-"""Exact largest parameter for affine execution costs (the engine of breakdown and sensitivity).
+"""Exact largest parameter for affine execution costs: the engine of the fixed-priority
+and EDF breakdowns (:mod:`.breakdown`) and of the EDF sensitivity; the fixed-priority
+sensitivity (:mod:`.sensitivity`) instead searches integer wcets against the exact test.
 
 Both breakdown scaling and per-task sensitivity ask for the largest ``lam`` such that the
 task set stays schedulable when every job cost becomes ``C_j(lam) = a_j lam + b_j`` with

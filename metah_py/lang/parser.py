@@ -1,6 +1,11 @@
 """textX front end for ``.mh`` files: bytes in, textX tree or located diagnostics out.
 
-This module and :mod:`metah_py.lang.lower` are the only places that touch textX.
+For ``.mh`` this module (parsing, syntax errors as located diagnostics) and
+:mod:`metah_py.lang.lower` (the tree to the model) are the only places that touch textX
+(plus :mod:`metah_py.lang.textx_registration`, which registers the grammar with textX's
+CLI); no textX object leaves ``lang/``. The MissionLab readers
+(:mod:`metah_py.translate.cnl`, :mod:`metah_py.translate.cdl.parse`) have their own grammars
+and boundaries.
 """
 
 from __future__ import annotations
