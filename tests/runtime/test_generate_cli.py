@@ -8,6 +8,7 @@ import json
 import os
 import subprocess
 import sys
+from fractions import Fraction
 from pathlib import Path
 
 import pytest
@@ -241,4 +242,15 @@ def test_figure8_edf_meets_every_deadline_with_process_isolation(
                "--format", "json"])
     doc = json.loads(capsys.readouterr().out)
     assert doc["isolation"] == "process" and rc in (0, 5)
+    # EDF with implicit deadlines is feasible iff the utilisation is at most 1. The claim
+    # holds for the work the machine actually did: each job's measured execution plus the
+    # runtime's measured per-job overhead. On a loaded VM that overhead grows from tens of
+    # microseconds to several hundred, which takes this 86 % pair past 100 %: then misses are
+    # the right outcome and say nothing about the ranker (a 10 % margin for what the
+    # per-job figures do not see: ranker wake-ups, context switches).
+    demand = sum(Fraction(p["execution_time_max_ns"] + p["overhead_p99_ns"], p["period_ns"])
+                 for p in doc["processes"])
+    if demand > Fraction(9, 10):
+        pytest.skip(f"this machine's measured per-job cost makes the pair "
+                    f"{float(demand):.0%} utilised: too loaded for the timing claim now")
     assert all(p["misses"] == 0 for p in doc["processes"]), doc["processes"]

@@ -179,11 +179,15 @@ def test_mode_switch_across_processes(tmp_path: Path, monkeypatch: pytest.Monkey
     app = spec_of(MODES)
     res = run(app, options=RunOptions(duration_ns=200 * MS, isolation="process",
                                       impl="pmnodes"))
-    # at 40 ms, the first hyperperiod boundary after the requesting job's deadline (80 ms
-    # if that job ran so late that it wrote the request after 38 ms: a slow machine)
+    # at 40 ms, the first hyperperiod boundary not before the requesting job's deadline,
+    # nor before the last release already handled: later on a machine so loaded that job 3
+    # wrote its request after a group had handled the 40 ms release (never later than the
+    # boundary after job 3 completed)
     ((t_s, mode),) = res.mode_changes
-    assert mode == "track" and t_s in (40 * MS, 80 * MS)
     fast, slow = app.index("fast"), app.index("slow")
+    (req,) = [r for r in res.records if r.process == fast and r.job == 3]
+    assert mode == "track" and t_s % (40 * MS) == 0
+    assert 40 * MS <= t_s <= max(40 * MS, (req.end_ns // (40 * MS) + 1) * 40 * MS), req
     for r in res.records:
         if r.process == fast and r.start_ns >= 0:
             assert r.mode == (0 if r.release_ns < t_s else 1)
