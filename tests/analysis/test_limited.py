@@ -97,12 +97,13 @@ def test_fp_bound_is_attained_by_the_lowest_priority_task(
 @settings(max_examples=max(10, EXAMPLES // 10), deadline=None,
           suppress_health_check=[HealthCheck.too_slow])
 @given(lp_sets(deadlines="constrained", max_n=3))
-def test_fp_bound_is_within_one_ns_of_the_worst_phasing(
+def test_fp_bound_is_never_below_the_worst_phasing(
         case: tuple[TaskSet, list[list[int]], list[int]]) -> None:
     """Every phasing of periodic releases (all offsets, exhaustively): the analysis is
-    never below the worst observed response and at most 1 ns above it (the analysis
-    charges a whole blocking chunk, i.e. a chunk that began an instant before the
-    critical instant; in integer time it began 1 ns before)."""
+    never below the worst observed response. (Not claimed: a bound within 1 ns of it. The
+    analysis charges a whole blocking region after the critical instant, which in
+    integer time began at least 1 ns before; that 1 ns can admit one more higher-priority
+    job, so the gap can be larger -- see the test below.)"""
     ts, chunks, _ = case
     res = limited_fp_response_times(ts, chunks)
     if not res.schedulable:
@@ -113,7 +114,20 @@ def test_fp_bound_is_within_one_ns_of_the_worst_phasing(
         worst = [max(w, o or 0) for w, o in zip(worst, obs, strict=True)]
     for r, w in zip(res.responses, worst, strict=True):
         assert r.response_ns is not None
-        assert w <= r.response_ns <= w + 1, (r.task, w, r.response_ns)
+        assert w <= r.response_ns, (r.task, w, r.response_ns)
+
+
+def test_continuous_blocking_can_exceed_the_integer_worst_by_more_than_one_ns() -> None:
+    """The draw that refuted the old "within 1 ns" claim: t1's 3 ns region blocks t2; the
+    analysis lets it start at the critical instant, so t0's second job (at 4) interferes
+    too (6); in integer time the region began 1 ns earlier and t2 completes by 4."""
+    ts = TaskSet((Task("t0", 4, 4, 1), Task("t1", 10, 5, 3), Task("t2", 6, 6, 1)),
+                 Policy.RATE_MONOTONIC)
+    chunks = [[1], [3], [1]]
+    worst = 0
+    for offs in itertools.product(*(range(t.period_ns) for t in ts.tasks)):
+        worst = max(worst, _sim(ts, chunks, list(offs))[2] or 0)
+    assert (worst, limited_fp_response_times(ts, chunks).of("t2").response_ns) == (4, 6)
 
 
 @FAST
