@@ -19,6 +19,8 @@ Anything else is a finding; ``metah run`` exits 5 when there is one.
 
 from __future__ import annotations
 
+import bisect
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -288,6 +290,19 @@ def _connections(app: ApplicationSpec, by_proc: list[list[JobRecord]],
     out = []
     data_idx: dict[str, int] = {}
     event_idx: dict[str, int] = {}
+    # Mode changes (instants whose jobs run in another mode than the jobs before them). A
+    # value read across a mode change may be older than the one-mode bound: its producer
+    # (or the producing node) need not run in every mode, and the last value is held.
+    by_release = sorted((r.release_ns, r.mode) for rs in by_proc for r in rs)
+    changes: list[int] = []
+    for (_, m0), (t1, m1) in itertools.pairwise(by_release):
+        if m1 != m0 and (not changes or changes[-1] != t1):
+            changes.append(t1)
+
+    def across_change(a: int, b: int) -> bool:
+        i = bisect.bisect_right(changes, a)
+        return i < len(changes) and changes[i] <= b
+
     for c in app.connections:
         ci = app.index(c.dst_process)
         key = c.dst_process
@@ -330,6 +345,8 @@ def _connections(app: ApplicationSpec, by_proc: list[list[JobRecord]],
                 bad = age < c.min_age_ns or (c.max_age_ns is not None and age > c.max_age_ns)
                 if not bad and c.age_step_ns:
                     bad = (age - c.min_age_ns) % c.age_step_ns != 0
+                if bad and c.max_age_ns is not None and age > c.max_age_ns and changes:
+                    bad = not across_change(r.release_ns - age, r.release_ns)
             violations += bad
         if violations:
             findings.append(Finding("semantics", c.label, f"{c.label}: {violations} reads "

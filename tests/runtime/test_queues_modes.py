@@ -218,3 +218,49 @@ application a is processes p; on cpu; end a;
     run(spec_of(text), options=RunOptions(duration_ns=20 * MS, isolation="none",
                                           clock="virtual", impl="unodes"))
     assert mod.seen[0] == ({"d": None, "e": ()}, {"d": False}, {"d": False})  # type: ignore[attr-defined]
+
+
+HELD = """type T;
+processor cpu is end cpu;
+process src is
+  o : out data T;
+attributes
+  period => 10 ms; execution_time => 1 ms;
+end src;
+process dst is
+  i : in data T;
+attributes
+  period => 10 ms; execution_time => 1 ms;
+end dst;
+application a is
+  processes src, dst;
+  connections src.o -> dst.i;
+  on cpu;
+  modes
+    initial mode both is processes src, dst; end both;
+    mode alone is processes dst; end alone;
+end a;
+"""
+
+
+def test_value_held_while_its_producer_does_not_run_is_no_violation() -> None:
+    """In a mode without its producer, a consumer keeps reading the last value: older
+    than the one-mode LET bound, and correct (the producer's mode is not active)."""
+    app = spec_of(HELD)
+    switched: list[int] = []
+
+    def until() -> bool:
+        from metah_py.runtime import current_run
+
+        h = current_run()
+        if h is not None and not switched and h.now_ns() >= 30 * MS:
+            switched.append(h.request_mode("alone"))
+        return False
+
+    res = virtual(app, 200 * MS, until=until)
+    assert res.mode_changes and res.mode_changes[0][1] == "alone"
+    (conn,) = res.stats.connections
+    assert conn.max_age_ns is not None and conn.analysed_max_age_ns is not None
+    assert conn.max_age_ns > conn.analysed_max_age_ns  # the value was held across the mode
+    assert conn.violations == 0
+    assert res.stats.ok
