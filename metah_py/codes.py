@@ -182,7 +182,10 @@ ROBOT_SYNTAX = _c("ML520", "robot TOML is not valid TOML")
 ROBOT_UNKNOWN_KEY = _c("ML521", "unknown key or table in the robot TOML")
 ROBOT_BAD_VALUE = _c("ML522", "value of the wrong kind or out of range in the robot TOML")
 ROBOT_NO_PLACE = _c("ML523", "robot TOML names a place the overlay does not have")
+WORLD_MAP = _c("ML530", "the model's .map.json (node configuration) cannot be read")
 
 # --- ML6xx: behaviour library (node implementations) --------------------------------------
 BEHAVIOR_MISSING = _c("ML601", "no implementation of this MissionLab procedure")
 BEHAVIOR_BAD_CONST = _c("ML603", "link constant the behaviour library cannot read")
+CALIBRATE_INPUT = _c("ML701", "metah calibrate cannot use this input")
+CALIBRATE_NODE = _c("ML702", "a node failed while being calibrated")

@@ -38,7 +38,7 @@ def _drive(a: Args, run: Run) -> object:
         vx = vy = 0.0
     else:
         vx, vy = v.x / n * speed, v.y / n * speed
-    run.robot().drive(vx, vy, v.stamp)
+    run.robot().drive(vx, vy, v.stamp, v.sonar)
     return None
 
 
@@ -96,7 +96,7 @@ def mark_object(a: Args, run: Run) -> object:
     if r.obj is not None:
         dev = run.robot()
         cls = as_str(a["new_class"])
-        colours = dev.classes.get(cls) or DEFAULT_CLASSES.get(cls) or (cls.lower(),)
+        colours = dev.object_classes().get(cls) or DEFAULT_CLASSES.get(cls) or (cls.lower(),)
         dev.mark(r.obj.ident, colours[0])
     return None
 

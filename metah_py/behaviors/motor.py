@@ -43,8 +43,8 @@ FREE_SPACE_CONE = math.radians(22.5)
 def _toward(v: Vec) -> Vec:
     n = v.norm()
     if n < 1e-9:
-        return Vec(0.0, 0.0, v.stamp)
-    return Vec(v.x / n, v.y / n, v.stamp)
+        return Vec(0.0, 0.0, v.stamp, v.sonar)
+    return Vec(v.x / n, v.y / n, v.stamp, v.sonar)
 
 
 @primitive("MOVE_TO", ("have_a_goal", "goal_rel_loc"), "Vector",
@@ -81,7 +81,7 @@ def avoid_obstacles(a: Args, run: Run) -> object:
     obs = as_obstacles(a["readings"])
     sphere, margin = as_float(a["sphere"], 3.0), as_float(a["safety_margin"], 0.5)
     vx, vy = repulsion(list(obs.points), sphere, min(margin, sphere - 1e-9), obs.robot_radius)
-    return Vec(vx, vy, obs.stamp)
+    return Vec(vx, vy, obs.stamp, obs.stamp)
 
 
 @primitive("AVOID_OBJECTS", ("sphere", "safety_margin", "objlist"), "Vector",
@@ -90,7 +90,7 @@ def avoid_objects(a: Args, run: Run) -> object:
     objs = as_objects(a["objlist"])
     sphere, margin = as_float(a["sphere"], 3.0), as_float(a["safety_margin"], 0.5)
     dev = run.robot_or_none()
-    radius = float(dev.radius) if dev is not None else 0.0
+    radius = float(dev.robot_radius()) if dev is not None else 0.0
     vx, vy = repulsion([(o.x, o.y, o.radius) for o in objs.items if not o.carried], sphere,
                        min(margin, sphere - 1e-9), radius)
     return Vec(vx, vy, objs.stamp)
@@ -138,7 +138,7 @@ def move_to_free_space(a: Args, run: Run) -> object:
     n = math.hypot(vx, vy)
     if n > 1.0:
         vx, vy = vx / n, vy / n
-    return Vec(vx, vy, obs.stamp)
+    return Vec(vx, vy, obs.stamp, obs.stamp)
 
 
 @primitive("COOP", ("members", "weight"), "Vector", lists=("members", "weight"),
@@ -148,6 +148,7 @@ def coop(a: Args, run: Run) -> object:
     members, weights = a.all("members"), a.all("weight")
     vx = vy = 0.0
     stamps: list[int | None] = []
+    sonars: list[int | None] = []
     for i, m in enumerate(members):
         w = as_float(weights[i], 1.0) if i < len(weights) else 1.0
         if w == 0.0:
@@ -156,7 +157,8 @@ def coop(a: Args, run: Run) -> object:
         vx += w * v.x
         vy += w * v.y
         stamps.append(v.stamp)
-    return Vec(vx, vy, newest(*stamps))
+        sonars.append(v.sonar)
+    return Vec(vx, vy, newest(*stamps), newest(*sonars))
 
 
 @primitive("NORMALIZE", ("v", "max_magnitude"), "Vector",
@@ -168,14 +170,14 @@ def normalize(a: Args, run: Run) -> object:
     n = v.norm()
     if n <= limit or n == 0.0:
         return v
-    return Vec(v.x * limit / n, v.y * limit / n, v.stamp)
+    return Vec(v.x * limit / n, v.y * limit / n, v.stamp, v.sonar)
 
 
 @primitive("SCALE_VECTOR", ("v", "multiplier"), "Vector",
            doc="v multiplied by a scale factor.")
 def scale_vector(a: Args, run: Run) -> object:
     v, k = as_vec(a["v"]), as_float(a["multiplier"])
-    return Vec(v.x * k, v.y * k, v.stamp)
+    return Vec(v.x * k, v.y * k, v.stamp, v.sonar)
 
 
 @primitive("TELOP", ("telop_mode", "robot_heading", "joystick_x", "joystick_y", "joystick2_x",

@@ -65,7 +65,7 @@ def global_to_egocentric(a: Args, run: Run) -> object:
 def detect_obstacles(a: Args, run: Run) -> object:
     dev = run.robot()
     limit = as_float(a["max_sensor_range"], 10.0)
-    r = float(dev.radius)
+    r = float(dev.robot_radius())
     nearest: dict[object, tuple[float, float]] = {}
     for ret in dev.sonar():
         if ret.range is not None and ret.range <= limit:
@@ -121,7 +121,7 @@ def filter_objects_by_class(a: Args, run: Run) -> object:
     table = None
     dev = run.robot_or_none()
     if dev is not None:
-        table = dev.classes
+        table = dev.object_classes()
     colours = class_colours(a["classes"], table)
     remove = as_bool(a["remove_these"])
     if colours is None:

@@ -26,6 +26,9 @@ class Vec(NamedTuple):
     x: float
     y: float
     stamp: int | None = None
+    sonar: int | None = None
+    """Time of the sonar sweep behind the vector's obstacle-avoidance term, if any: the
+    reaction-time check (paper Fig. 11) follows it from AVOID_OBSTACLES to the wheels."""
 
     def norm(self) -> float:
         return math.hypot(self.x, self.y)

@@ -7,6 +7,13 @@ compare what was measured with what the analysis predicted.
               [--synthetic [--draw worst|random] [--seed N]] [--isolation process|none]
               [--trace FILE] [--format text|json] [--spin T] [--wait sleep|select|epoll]
               [--clock real|virtual] [--share-cores] [--no-realtime]
+    metah run MODEL.mh --world FILE.ovl [--robot ROBOT.toml] [--until final]
+              [--duration T] [--trajectory FILE.json] [--plot FILE.svg] [...]
+
+With ``--world`` the model drives the simulated robot through a MissionLab overlay
+(``docs/robot.md``): the JSON adds ``world`` and ``robots`` (per robot
+``final_state_reached``, ``collisions``, ``states_visited``, ``distance_m``, ...)
+beside the timing results; ``--duration`` defaults to 120 s.
 
 Exit status: 0 every measured figure within the analysis; 5 the run missed deadlines,
 overran, or measured more than the model declares (the findings say which figure and by
@@ -39,12 +46,15 @@ __all__ = ["add_parser", "main_for", "run"]
 
 PROGRESS_MIN_NS = 3_000_000_000
 """Runs at least this long show live progress on a terminal."""
+WORLD_DURATION = "120 s"
+"""``--duration`` of a ``--world`` run when none is given."""
 
 
 def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mode", metavar="MODE", help="initial mode (default: the initial mode)")
-    p.add_argument("--duration", metavar="TIME", required=True,
-                   help="how long to release jobs, e.g. '5 s' or 5s")
+    p.add_argument("--duration", metavar="TIME",
+                   help="how long to release jobs, e.g. '5 s' or 5s (required without "
+                   f"--world; with it, default {WORLD_DURATION})")
     p.add_argument("--impl", metavar="MODULE",
                    help="module with the node functions the model does not name "
                    "(IMPLEMENTATIONS table, or functions <process>_<node>)")
@@ -80,6 +90,19 @@ def add_parser(sub: Any) -> None:
     p.add_argument("file", metavar="MODEL")
     p.add_argument("--app", metavar="APP", help="application to run (default: the first)")
     _options(p)
+    w = p.add_argument_group("robot simulator (docs/robot.md)")
+    w.add_argument("--world", metavar="FILE.ovl", type=Path,
+                   help="drive the simulated robot through this MissionLab overlay")
+    w.add_argument("--robot", metavar="ROBOT.toml", type=Path,
+                   help="robot and world parameters (default: a Pioneer-like robot at the "
+                   "overlay's StartPlace)")
+    w.add_argument("--until", choices=("final",),
+                   help="final: stop releasing jobs once the mission reaches its final FSA "
+                   "state (or halts)")
+    w.add_argument("--trajectory", metavar="FILE.json", type=Path,
+                   help="write the trajectory, events and commands (JSON)")
+    w.add_argument("--plot", metavar="FILE.svg", type=Path,
+                   help="write an SVG picture of the run")
     p.set_defaults(run=run)
 
 
@@ -87,7 +110,11 @@ def _err(message: str) -> None:
     sys.stderr.write(f"metah run: error: {message}\n")
 
 
-def _duration(text: str) -> int:
+def _duration(text: str | None) -> int:
+    if text is None:
+        from metah_py.commands.common import UsageError
+
+        raise UsageError("run", f"--duration is required (without --world) [{codes.USAGE}]")
     value = positive_time("run", "--duration", _with_space(text))
     assert value is not None
     return value
@@ -131,8 +158,9 @@ class _Progress:
             sys.stderr.flush()
 
 
-def execute(app: Any, args: argparse.Namespace) -> int:
-    """Run an application spec with the parsed options; print; exit status."""
+def execute(app: Any, args: argparse.Namespace, world: Any = None) -> int:
+    """Run an application spec with the parsed options; print; exit status. ``world``: a
+    prepared :class:`metah_py.sim.drive.WorldRun` (``--world``)."""
     from metah_py.runtime import RunError, RunOptions
     from metah_py.runtime import run as run_app
 
@@ -145,10 +173,20 @@ def execute(app: Any, args: argparse.Namespace) -> int:
                       clock=args.clock, spin_ns=_spin(args.spin), wait=args.wait,
                       realtime=not args.no_realtime, share_cores=args.share_cores,
                       progress=progress, trace=args.trace is not None)
+    devices: dict[str, object] = {}
+    node_config: dict[str, dict[str, object]] = {}
+    if world is not None:
+        from dataclasses import replace
+
+        devices = {"robot": world.device}
+        node_config = world.config
+        opts = replace(opts, on_start=lambda h: world.use_clock(h.now_ns),
+                       until=world.device.finished if getattr(args, "until", None) == "final"
+                       else None)
     if args.impl is not None and "" not in sys.path:
         sys.path.insert(0, "")  # --impl nodes: the current folder, as python -m does
     try:
-        result = run_app(app, options=opts)
+        result = run_app(app, devices=devices, node_config=node_config, options=opts)
     except RunError as exc:
         if progress is not None:
             progress.done()
@@ -158,9 +196,27 @@ def execute(app: Any, args: argparse.Namespace) -> int:
         progress.done()
     for note in result.notices:
         sys.stderr.write(f"metah run: {note.rstrip()}\n")
+    files: dict[Path, str | bytes] = {}
+    trace: dict[str, Any] | None = None
     if args.trace is not None:
+        trace = result.chrome_trace()
+    if world is not None:
+        from metah_py.sim.drive import robot_trace_events, trajectory_json, with_world
+
+        result = with_world(result, world)
+        if trace is not None:
+            trace["traceEvents"] += robot_trace_events(world, len(result.app.processors) + 1)
+        if getattr(args, "trajectory", None) is not None:
+            files[args.trajectory] = json.dumps(trajectory_json(world), indent=1) + "\n"
+        if getattr(args, "plot", None) is not None:
+            from metah_py.sim.plot import render_svg
+
+            files[args.plot] = render_svg(world.sim, f"{result.app.name} in {world.world}")
+    if trace is not None and args.trace is not None:
+        files[args.trace] = json.dumps(trace, indent=1) + "\n"
+    if files:
         try:
-            write_outputs({args.trace: json.dumps(result.chrome_trace(), indent=1) + "\n"})
+            write_outputs(files)
         except OutputError as exc:
             _err(str(exc))
             return EXIT_ERRORS
@@ -168,6 +224,10 @@ def execute(app: Any, args: argparse.Namespace) -> int:
         sys.stdout.write(json.dumps(result.to_json(), indent=2) + "\n")
     else:
         sys.stdout.write(result.render_text())
+        if world is not None:
+            from metah_py.sim.drive import render_robots
+
+            sys.stdout.write(render_robots(world))
     return result.exit_status
 
 
@@ -175,10 +235,30 @@ def run(args: argparse.Namespace) -> int:
     from metah_py.runtime import RunError
     from metah_py.runtime.generated import import_wiring
 
+    if args.world is None:
+        for opt in ("robot", "until", "trajectory", "plot"):
+            if getattr(args, opt) is not None:
+                return usage_error("run", f"--{opt} needs --world [{codes.USAGE}]")
+    elif args.duration is None:
+        args.duration = WORLD_DURATION
     _duration(args.duration)  # usage errors before anything else
+    if args.world is not None and args.synthetic:
+        return usage_error("run", f"--world runs the model's node implementations; "
+                           f"--synthetic has none [{codes.USAGE}]")
     system = load_model(args.file, "run")
     if isinstance(system, int):
         return system
+    world = None
+    if args.world is not None:
+        from metah_py.commands.common import print_diagnostics
+        from metah_py.diagnostics import Diagnostics
+        from metah_py.sim.drive import WorldRun
+
+        diags = Diagnostics()
+        world = WorldRun.prepare(system, Path(args.file), args.world, args.robot, diags)
+        print_diagnostics(list(diags))
+        if world is None or diags.has_errors:
+            return EXIT_ERRORS
     from metah_py.generate.runtime import package_name, runtime_package
     from metah_py.runtime.build import build_application
 
@@ -192,7 +272,7 @@ def run(args: argparse.Namespace) -> int:
     except RunError as exc:  # pragma: no cover - generated code always imports
         _err(str(exc))
         return EXIT_ERRORS
-    return execute(app, args)
+    return execute(app, args, world)
 
 
 def main_for(app: Any, argv: Sequence[str]) -> int:

@@ -47,6 +47,16 @@ class RobotDevice:
         self.calls += 1
         return t
 
+    # ------------------------------------------------------------------ constants
+    # Methods, not attributes: node code reaches the device through a proxy that
+    # forwards method calls (to the host process under process isolation).
+    def robot_radius(self) -> float:
+        return self.radius
+
+    def object_classes(self) -> dict[str, tuple[str, ...]]:
+        """MissionLab object classes -> overlay colours (robot TOML ``[classes]``)."""
+        return dict(self.classes)
+
     # ------------------------------------------------------------------ sensors
     def sonar(self) -> tuple[SonarReturn, ...]:
         with self.lock:
@@ -63,9 +73,12 @@ class RobotDevice:
             return self.sim.vision(self._now(), max_range)
 
     # ------------------------------------------------------------------ actuators
-    def drive(self, vx: float, vy: float, stamp: int | None = None) -> None:
+    def drive(self, vx: float, vy: float, stamp: int | None = None,
+              sonar: int | None = None) -> None:
+        """Command the base; ``stamp``: the newest sensor read behind the command;
+        ``sonar``: the sonar sweep behind its obstacle-avoidance term."""
         with self.lock:
-            self.sim.command(self._now(), vx, vy, stamp)
+            self.sim.command(self._now(), vx, vy, stamp, sonar)
 
     def turret(self, deg: float) -> None:
         with self.lock:

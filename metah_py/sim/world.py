@@ -156,7 +156,7 @@ class Simulator:
         self.events: list[Event] = []
         self.trajectory: list[tuple[int, float, float, float]] = [(0, x, y, self.theta)]
         self._next_sample = TRAJECTORY_EVERY_NS
-        self.commands: list[tuple[int, float, float, int | None]] = []
+        self.commands: list[tuple[int, float, float, int | None, int | None]] = []
         self.sonar_reads: list[tuple[int, frozenset[int]]] = []
         self.hits: list[tuple[int, float, float]] = []
         self._hit_stride = 1
@@ -298,15 +298,17 @@ class Simulator:
                        x=self.x, y=self.y)
 
     # ------------------------------------------------------------------ actuators
-    def command(self, t_ns: int, vx: float, vy: float, stamp: int | None = None) -> None:
+    def command(self, t_ns: int, vx: float, vy: float, stamp: int | None = None,
+                sonar: int | None = None) -> None:
         """Velocity ``(vx, vy)`` m/s in the robot frame, from time ``t_ns`` on; ``stamp``
-        is the newest sensor time the command reflects (for reaction-time checks)."""
+        is the newest sensor time the command reflects, ``sonar`` the time of the sonar
+        sweep its obstacle avoidance was computed from (for reaction-time checks)."""
         self.advance_to(t_ns)
         speed = min(math.hypot(vx, vy), self.cfg.base.max_speed)
         self.target_speed = speed
         if speed > 0.0:
             self.target_dir = wrap_angle(self.theta + math.atan2(vy, vx))
-        self.commands.append((t_ns, vx, vy, stamp))
+        self.commands.append((t_ns, vx, vy, stamp, sonar))
 
     # ------------------------------------------------------------------ sensors
     def _cast(self, ox: float, oy: float, ang: float, max_range: float,

@@ -23,7 +23,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
-from metah_py import codes
+from metah_py import behaviors, codes
 from metah_py.diagnostics import Diagnostics
 from metah_py.lang.parser import keywords
 from metah_py.lang.times import UNIT_NS
@@ -272,6 +272,7 @@ def translate_network(
     types = sorted({t for d in (*out_ports.values(), *in_ports.values()) for t in d.values()})
     fixed_prio = profile.processor.scheduling is Scheduling.FIXED_PRIORITY
     processes: list[Process] = []
+    generated = {p.name for p in net.procedures}
     for rank, per in enumerate(ordered):
         pname = _rate_name(per)
         ports = tuple(
@@ -280,7 +281,10 @@ def translate_network(
             + [Port(n, PortDirection.OUT, PortKind.DATA, t)
                for n, t in sorted(out_ports[pname].items())]
         )
-        nodes = tuple(Node(node_id[n], node_times[n]) for n in members[pname])
+        nodes = tuple(Node(node_id[n], node_times[n],
+                           implementation=behaviors.implementation(net.node(n).proc,
+                                                                   net.node(n).proc in generated))
+                      for n in members[pname])
         processes.append(Process(
             pname, ports=ports, period_ns=per, nodes=nodes,
             priority=len(ordered) - rank if fixed_prio else None,

@@ -37,6 +37,13 @@ class FakeRobot:
     db: dict[str, object] = field(default_factory=dict)
     drives: list[tuple[float, float, int | None]] = field(default_factory=list)
     picked: list[int] = field(default_factory=list)
+    sonar_stamps: list[int | None] = field(default_factory=list)
+
+    def robot_radius(self) -> float:
+        return self.radius
+
+    def object_classes(self) -> dict[str, tuple[str, ...]]:
+        return self.classes
 
     def position(self) -> tuple[float, float, float]:
         return self.pose
@@ -47,8 +54,10 @@ class FakeRobot:
     def vision(self, max_range: float) -> tuple[Any, ...]:
         return tuple(o for o in self.seen if math.hypot(o.x, o.y) - o.radius <= max_range)
 
-    def drive(self, vx: float, vy: float, stamp: int | None = None) -> None:
+    def drive(self, vx: float, vy: float, stamp: int | None = None,
+              sonar: int | None = None) -> None:
         self.drives.append((vx, vy, stamp))
+        self.sonar_stamps.append(sonar)
 
     def db_get(self, key: str, default: object) -> object:
         return self.db.get(key, default)

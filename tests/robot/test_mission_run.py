@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -82,5 +83,16 @@ def test_a_node_without_implementation_is_refused(
     cfg = {k: dict(v) for k, v in tr.node_config.items()}
     victim = next(k for k, v in cfg.items() if v["procedure"] == "MOVE_TO")
     cfg[victim]["implementation"] = None
+    system = replace(tr.system, processes=tuple(
+        replace(p, nodes=tuple(replace(n, implementation=None) if n.name == victim else n
+                               for n in p.nodes or ())) for p in tr.system.processes))
     with pytest.raises(ExecutorError, match=rf"{victim} \(MOVE_TO\)"):
-        VirtualExecutor(tr.system, cfg, {})
+        VirtualExecutor(system, cfg, {})
+
+
+def test_translate_names_every_implementation_in_the_model(
+        translated: Callable[[str], list[Translation]]) -> None:
+    (tr,) = translated(TASK2)
+    for p in tr.system.processes:
+        for n in p.nodes or ():
+            assert n.implementation == tr.node_config[n.name]["implementation"], n.name
