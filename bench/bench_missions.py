@@ -39,6 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--limit-s", type=float, default=600.0, help="virtual seconds per mission")
     ap.add_argument("--markdown", action="store_true")
     ap.add_argument("--only", help="substring of the missions to run")
+    ap.add_argument("--progress", action="store_true", help="one line per mission on stderr")
     args = ap.parse_args(argv)
     d = Diagnostics()
     prof = load_profile(ROOT / "models" / "profiles" / "pioneer.toml", d)
@@ -88,6 +89,9 @@ def main(argv: list[str] | None = None) -> int:
                      " > ".join(r["states_visited"]), status,
                      str(res.misses if res is not None else "-"), r["collisions"],
                      sim.t_ns / S, steps, wall))
+        if args.progress:
+            print(f"# {rel}: {status} at {sim.t_ns / S:.1f} s ({wall:.1f} s wall)",
+                  file=sys.stderr, flush=True)
     ok = sum(1 for r in rows if r[3] in ("final", "halted"))
     if args.markdown:
         print("| mission | world | states visited | end | misses | collisions | time (s) |")

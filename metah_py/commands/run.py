@@ -180,9 +180,19 @@ def execute(app: Any, args: argparse.Namespace, world: Any = None) -> int:
 
         devices = {"robot": world.device}
         node_config = world.config
-        opts = replace(opts, on_start=lambda h: world.use_clock(h.now_ns),
-                       until=world.device.finished if getattr(args, "until", None) == "final"
-                       else None)
+        handles: list[Any] = []
+        final = getattr(args, "until", None) == "final"
+
+        def start(h: Any) -> None:
+            handles.append(h)
+            world.use_clock(h.now_ns)
+
+        def until() -> bool:  # polled between jobs: advance the world off the jobs' time
+            if handles:
+                world.tick(handles[0].now_ns())
+            return final and bool(world.device.finished())
+
+        opts = replace(opts, on_start=start, until=until)
     if args.impl is not None and "" not in sys.path:
         sys.path.insert(0, "")  # --impl nodes: the current folder, as python -m does
     try:

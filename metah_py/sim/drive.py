@@ -183,6 +183,12 @@ class WorldRun:
 
         self.device.clock = clock
 
+    def tick(self, now: int) -> None:
+        """Bring the world to ``now`` between jobs (the runtime's ``until`` hook), so the
+        simulator's physics is not charged to the next node that calls the device."""
+        with self.device.lock:
+            self.sim.advance_to(now)
+
     def results(self) -> dict[str, Any]:
         """The per-robot JSON members (the ``metah run --world`` contract)."""
         r = self.device.results()

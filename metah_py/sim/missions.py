@@ -3,11 +3,12 @@
 
 A mission's world is an overlay of its own overlay folder (the corpus keeps each file's
 path from the MissionLab repository root, so ``cdl/demos/X/m.cdl`` goes with
-``overlays/demos/X/*.ovl``): the first, by name, other than ``Empty.ovl`` that has a
-``StartPlace``, else the first other than ``Empty.ovl``, else ``Empty.ovl``. Missions
-without an overlay folder run in the 1997 usability study's ``Task0/World_A.ovl`` (a
-generic outdoor world with obstacles). ``WORLDS`` overrides the choice where a mission
-was written for a particular world.
+``overlays/demos/X/*.ovl``): the one whose name shares a word with the mission's
+(``sample_hospital.cdl`` -> ``hospital.ovl``), else the first, by name, other than
+``Empty.ovl`` that has a ``StartPlace``, else the first other than ``Empty.ovl``,
+else ``Empty.ovl``. Missions without an overlay folder run in the 1997 usability
+study's ``Task0/World_A.ovl`` (a generic outdoor world with obstacles). ``WORLDS``
+overrides the choice where a mission was written for a particular world.
 """
 
 from __future__ import annotations
@@ -27,6 +28,15 @@ WORLDS: dict[str, str] = {
     "demos/honda_demos/sound_demo2.cdl": "demos/honda_demos/marc3f.ovl",
     "demos/honda_demos/sound_demo_motivated.cdl": "demos/honda_demos/marc3f.ovl",
 }
+
+
+_GENERIC = {"sample", "demo", "mission", "test", "example", "robot", "off", "on", "oa"}
+
+
+def _words(stem: str) -> set[str]:
+    import re
+
+    return {w for w in re.split(r"[^a-z0-9]+", stem.lower()) if len(w) > 2} - _GENERIC
 
 
 def corpus_missions(mlab: Path) -> list[str]:
@@ -49,6 +59,10 @@ def pick_world(mlab: Path, mission: str) -> Path:
     folder = overlays / Path(mission).parent
     files = sorted(folder.glob("*.ovl")) if folder.is_dir() else []
     worlds = [f for f in files if f.name.lower() != "empty.ovl"]
+    words = _words(Path(mission).stem)
+    named = [f for f in worlds if words & _words(f.stem)]
+    if named:
+        return named[0]
     for f in worlds:
         ov = read_overlay(f, Diagnostics())
         if ov is not None and ov.start_place is not None:

@@ -36,6 +36,7 @@ from metah_py.sim.geometry import (
     Shape,
     point_segment_distance,
     ray_hit,
+    surface_distance,
     wrap_angle,
 )
 from metah_py.sim.overlay import Overlay
@@ -347,7 +348,13 @@ class Simulator:
         return out
 
     def _visible_now(self) -> frozenset[int]:
-        return frozenset(ident for *_, ident in self._ring() if ident is not None)
+        """Shapes within the ring's reach: surface within ``range`` + ``radius`` of the
+        robot's centre. A superset of what the beams can echo from (every sensor sits
+        on the rim), so an entry is never recorded later than a beam could see it and a
+        measured reaction time is never too short; and cheap enough for every step."""
+        reach = self.cfg.sonar.range + self.radius
+        return frozenset(s.ident for s in self._sonar_near()
+                         if surface_distance(self.x, self.y, s) <= reach)
 
     def sonar(self, t_ns: int) -> tuple[SonarReturn, ...]:
         """Fire the ring at ``t_ns``: one return per sonar, ranges from the sensor."""
