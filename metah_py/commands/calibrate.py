@@ -336,12 +336,13 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(f"{inp.path} in {inp.world} ({reached / 1e9:.0f} s driven, "
                          f"calibration wall time {wall / 1e9:.2f} s):\n")
         rows = [["node", "procedure", "process", "samples", "max", "p99", "mean", "budget",
-                 "pWCET"]]
+                 "pWCET", "(95% up)"]]
         for nt in sorted(nodes.values(), key=lambda n: (n.process, n.node)):
             rows.append([nt.original, nt.procedure, nt.process, str(len(nt.samples)),
                          fmt_ns(nt.max_ns), fmt_ns(nt.p99_ns), fmt_ns(nt.mean_ns),
                          fmt_ns(nt.budget(margin, args.speed_factor)),
-                         fmt_ns(nt.pwcet(args.speed_factor))])
+                         fmt_ns(nt.pwcet(args.speed_factor)),
+                         fmt_ns(nt.pwcet_upper(args.speed_factor))])
         widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
         for k, row in enumerate(rows):
             cells = [c.ljust(w) if i < 3 else c.rjust(w)
@@ -374,5 +375,6 @@ def _json(inp: _Input, nodes: dict[str, Any], reached: int, wall: int, margin: f
                        "process": nt.process, "samples": len(nt.samples),
                        "max_ns": nt.max_ns, "p99_ns": nt.p99_ns, "mean_ns": nt.mean_ns,
                        "budget_ns": nt.budget(margin, speed),
-                       "pwcet_ns": nt.pwcet(speed)}
+                       "pwcet_ns": nt.pwcet(speed),
+                       "pwcet_upper95_ns": nt.pwcet_upper(speed)}
                       for nt in sorted(nodes.values(), key=lambda n: (n.process, n.node))]}

@@ -260,6 +260,11 @@ def run(args: argparse.Namespace) -> int:
         return system
     world = None
     if args.world is not None:
+        if args.isolation is None and len(system.processors) <= 1:
+            # The simulator stands in for the robot's drivers, which a node calls
+            # directly: in one interpreter a call costs what calibration measured; across
+            # OS processes each one would be a round trip to the host (docs/robot.md).
+            args.isolation = "none"
         from metah_py.commands.common import print_diagnostics
         from metah_py.diagnostics import Diagnostics
         from metah_py.sim.drive import WorldRun

@@ -19,8 +19,9 @@ the mission proceeds), and every call is timed:
 Per node: ``samples``, ``max``, ``p99``, ``mean``, and the **budget** = max x ``margin``
 (default 1.5: the measurement only saw the inputs of one drive, and a shared machine
 adds cache noise), times the ``speed_factor`` of a slower target processor, rounded up to
-the microsecond. Optionally an extreme-value estimate (Gumbel fit to block maxima,
-method of moments) of the time exceeded with probability ``1e-9`` per call.
+the microsecond. For information, an extreme-value estimate (Gumbel fit to block maxima,
+method of moments) of the time a block maximum exceeds with probability ``1e-9``, with a
+95 % bootstrap upper confidence bound.
 
 Per procedure (what ``mlab2mh translate --profile`` reads): the largest budget of its
 nodes; all generated FSA procedures share the ``fsa`` key. Nodes a drive never ran (a
@@ -45,7 +46,7 @@ from metah_py.sim.lockstep import NodeFn, VirtualContext, VirtualExecutor
 from metah_py.sim.world import Simulator
 
 __all__ = ["DEFAULT_MARGIN", "NodeTiming", "budget_ns", "calibrate_model", "gumbel_pwcet",
-           "pinned"]
+           "gumbel_pwcet_upper", "pinned"]
 
 DEFAULT_MARGIN = 1.5
 """Budget = measured maximum x this margin (x the speed factor)."""
@@ -93,6 +94,11 @@ class NodeTiming:
         est = gumbel_pwcet(self.samples)
         return None if est is None else math.ceil(est * speed_factor)
 
+    def pwcet_upper(self, speed_factor: float = 1.0) -> int | None:
+        """95 % upper confidence bound of :meth:`pwcet` (bootstrap)."""
+        est = gumbel_pwcet_upper(self.samples)
+        return None if est is None else math.ceil(est * speed_factor)
+
 
 def budget_ns(max_ns: int, margin: float, speed_factor: float) -> int:
     """max x margin x speed factor, rounded up to the microsecond (never 0)."""
@@ -117,6 +123,29 @@ def gumbel_pwcet(samples: Sequence[int], exceedance: float = PWCET_EXCEEDANCE,
     if beta == 0.0:
         return float(max(maxima))
     return mu - beta * math.log(-math.log1p(-exceedance))
+
+
+def gumbel_pwcet_upper(samples: Sequence[int], confidence: float = 0.95,
+                       exceedance: float = PWCET_EXCEEDANCE, block: int = BLOCK,
+                       resamples: int = 200, seed: int = 0) -> float | None:
+    """A ``confidence`` upper bound of :func:`gumbel_pwcet` by a (seeded, deterministic)
+    bootstrap of the block maxima: the estimate's sampling uncertainty, not a guarantee."""
+    import random
+
+    n = len(samples) // block
+    if n < 10:
+        return None
+    maxima = [max(samples[i * block:(i + 1) * block]) for i in range(n)]
+    rng = random.Random(seed)
+    ests = []
+    for _ in range(resamples):
+        pick = [maxima[rng.randrange(n)] for _ in range(n)]
+        flat = [v for m in pick for v in [m] * block]  # one maximum per block again
+        e = gumbel_pwcet(flat, exceedance, block)
+        if e is not None:
+            ests.append(e)
+    ests.sort()
+    return ests[min(len(ests) - 1, math.ceil(confidence * len(ests)) - 1)] if ests else None
 
 
 class pinned:

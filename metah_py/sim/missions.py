@@ -13,12 +13,15 @@ overrides the choice where a mission was written for a particular world.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from metah_py.diagnostics import Diagnostics
 from metah_py.sim.overlay import read_overlay
 
-__all__ = ["DEFAULT_WORLD", "WORLDS", "corpus_missions", "pick_world"]
+__all__ = ["DEFAULT_WORLD", "WORLDS", "MissionRun", "candidate_worlds", "corpus_missions",
+           "final_states", "pick_world", "run_mission"]
 
 DEFAULT_WORLD = "demos/usability_demos-1997/Task0/World_A.ovl"
 
@@ -72,3 +75,113 @@ def pick_world(mlab: Path, mission: str) -> Path:
     if files:
         return files[0]
     return overlays / DEFAULT_WORLD
+
+
+def candidate_worlds(mlab: Path, mission: str) -> list[Path]:
+    """The worlds a mission may run in: :func:`pick_world` first, then the other overlays
+    of its folder (``Empty.ovl`` last)."""
+    first = pick_world(mlab, mission)
+    folder = mlab / "overlays" / Path(mission).parent
+    files = sorted(folder.glob("*.ovl")) if folder.is_dir() else []
+    rest = [f for f in files if f != first and f.name.lower() != "empty.ovl"]
+    rest += [f for f in files if f != first and f.name.lower() == "empty.ovl"]
+    return [first, *rest]
+
+
+def final_states(node_config: dict[str, dict[str, Any]]) -> list[str] | None:
+    """Labels of the final states (no rules) of the FSA that drives the modes; ``None``
+    when the mission has no such FSA."""
+    for cfg in node_config.values():
+        fsa = cfg.get("fsa")
+        if isinstance(fsa, dict) and fsa.get("drives_modes"):
+            return [str(st.get("label")) for st in fsa.get("states", ()) if not st.get("rules")]
+    return None
+
+
+@dataclass(frozen=True)
+class MissionRun:
+    """One mission driven in one world by the virtual-time executor."""
+
+    mission: str
+    world: str
+    end: str
+    """``final`` (final FSA state), ``halted``, ``time limit``, ``no final state`` (a
+    cyclic FSA: run for the limit), ``not run: ...`` (a procedure the library lacks)."""
+    states: tuple[str, ...]
+    misses: int | None
+    collisions: int
+    time_ns: int
+    distance_m: float
+    reaction_max_ns: int | None
+    reaction_bound_ns: int | None
+    steps: int
+    wall_s: float
+
+
+def run_mission(mlab: Path, mission: str, profile: Any, index: Any, limit_ns: int,
+                world: Path | None = None, other_limit_ns: int | None = None
+                ) -> list[MissionRun]:
+    """Translate a corpus mission (``profile``: a parsed timing profile; ``index``: the
+    library's procedure index) and drive it in its worlds until its final state: each
+    candidate world in turn (:func:`candidate_worlds`) until one reaches it; a mission
+    without a final state runs once, in its first world. One :class:`MissionRun` per
+    world tried."""
+    import time
+
+    from metah_py.sim import build_simulator, load_world
+    from metah_py.sim.device import RobotDevice
+    from metah_py.sim.drive import detection_period, reactions
+    from metah_py.sim.lockstep import ExecutorError, VirtualExecutor
+    from metah_py.translate.cli import load_networks, translate_all
+    from metah_py.translate.emit import Options
+
+    d = Diagnostics()
+    nets = load_networks(mlab / "cdl" / mission, mlab / "library", d)
+    trs = translate_all(nets, profile, index, Options(), d) if nets else []
+    if not trs:
+        return [MissionRun(mission, "-", "translation failed", (), None, 0, 0, 0.0, None,
+                           None, 0, 0.0)]
+    tr = trs[0]
+    finals = final_states(tr.node_config)
+    worlds = [world] if world is not None else candidate_worlds(mlab, mission)
+    if not finals:
+        worlds = worlds[:1]
+    out: list[MissionRun] = []
+    rel_root = mlab / "overlays"
+    for k, w in enumerate(worlds):
+        limit = limit_ns if (k == 0 and finals) or other_limit_ns is None else other_limit_ns
+        wd = Diagnostics()
+        got = load_world(w, None, wd)
+        sim = build_simulator(*got, wd, track_visibility=True) if got is not None else None
+        assert sim is not None, [x.render() for x in wd.errors]
+        clock = [0]
+        dev = RobotDevice(sim, lambda c=clock: c[0])  # type: ignore[misc]
+        name = str(w.relative_to(rel_root)) if w.is_relative_to(rel_root) else str(w)
+        try:
+            ex = VirtualExecutor(tr.system, tr.node_config, {"robot": dev}, clock=clock)
+        except ExecutorError as exc:
+            missing = sorted({str(c.get("procedure")) for c in tr.node_config.values()
+                              if not c.get("implementation")})
+            out.append(MissionRun(mission, name, "not run: no " + ", ".join(missing)
+                                  if missing else f"not run: {exc}", (), None, 0, 0, 0.0,
+                                  None, None, 0, 0.0))
+            return out
+        t0 = time.perf_counter()
+        misses: int | None
+        try:
+            res = ex.run(limit, stop=dev.finished)
+            misses = res.misses
+            end = ("final" if dev.final_state is not None else
+                   "halted" if dev.halted is not None else
+                   "no final state" if not finals else "time limit")
+        except ExecutorError as exc:
+            end, misses = f"failed: {exc}"[:120], None
+        wall = time.perf_counter() - t0
+        r = dev.results()
+        rx = reactions(sim, detection_period(tr.system, tr.node_config))
+        out.append(MissionRun(mission, name, end, tuple(r["states_visited"]), misses,
+                              r["collisions"], sim.t_ns, r["distance_m"], rx.max_ns,
+                              rx.bound_ns, sim.steps, wall))
+        if end in ("final", "halted"):
+            break
+    return out

@@ -18,7 +18,7 @@ import pytest
 
 from metah_py.cli import main
 from metah_py.diagnostics import Diagnostics
-from metah_py.sim.calibrate import budget_ns, gumbel_pwcet
+from metah_py.sim.calibrate import budget_ns, gumbel_pwcet, gumbel_pwcet_upper
 from metah_py.translate.cli import main as mlab2mh
 from metah_py.translate.profile import dump_profile, load_profile, parse_profile
 from tests.robot.conftest import PIONEER
@@ -42,6 +42,9 @@ def test_gumbel_estimate_is_above_the_block_maxima() -> None:
     est = gumbel_pwcet(samples)
     assert est is not None and est > max(samples)
     assert gumbel_pwcet(samples[:100]) is None  # fewer than 10 blocks
+    up = gumbel_pwcet_upper(samples)
+    assert up is not None and up >= est * 0.999
+    assert gumbel_pwcet_upper(samples) == up  # seeded bootstrap: deterministic
 
 
 @pytest.fixture(scope="module")

@@ -118,3 +118,12 @@ def test_model_without_implementations_is_refused(tmp_path: Path,
     model = Path(__file__).resolve().parents[2] / "models" / "goto_xy.mh"
     assert main(["run", str(model), "--world", str(world), *VIRTUAL]) == 1
     assert "no implementation" in capsys.readouterr().err
+
+
+def test_world_run_defaults_to_one_interpreter(task2: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    """Device calls are direct (as calibrated), not round trips to a host process."""
+    world = require_mlab() / "overlays" / TASK2 / "World_A.ovl"
+    assert main(["run", str(task2), "--world", str(world), "--duration", "2s",
+                 "--clock", "virtual", "--format", "json"]) == 0
+    assert json.loads(capsys.readouterr().out)["isolation"] == "none"
