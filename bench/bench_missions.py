@@ -18,7 +18,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from metah_py.diagnostics import Diagnostics
-from metah_py.sim.missions import corpus_missions, run_mission
+from metah_py.sim.missions import MissionRun, corpus_missions, run_mission
 from metah_py.translate import cnl
 from metah_py.translate.profile import load_profile
 
@@ -30,6 +30,15 @@ def _ms(ns: int | None) -> str:
     return "-" if ns is None else f"{ns / 1e6:.0f} ms"
 
 
+def _row(r: MissionRun) -> str:
+    """The markdown table row of a mission's last run."""
+    states = " > ".join(r.states) if len(r.states) <= 12 else (
+        " > ".join(r.states[:11]) + f" > ... ({len(r.states)} states)")
+    return (f"| `{r.mission}` | `{r.world}` | {r.end} | {states} | "
+            f"{'-' if r.misses is None else r.misses} | {r.collisions} | "
+            f"{r.time_ns / S:.1f} | {_ms(r.reaction_max_ns)} / {_ms(r.reaction_bound_ns)} |")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--mlab", type=Path, default=ROOT.parent / "shared" / "mlab")
@@ -39,35 +48,30 @@ def main(argv: list[str] | None = None) -> int:
                     help="virtual seconds in each further world of the mission's folder")
     ap.add_argument("--markdown", action="store_true")
     ap.add_argument("--only", help="substring of the missions to run")
+    ap.add_argument("--reverse", action="store_true",
+                    help="last mission first (two runs from both ends share the work)")
     args = ap.parse_args(argv)
     d = Diagnostics()
     prof = load_profile(ROOT / "models" / "profiles" / "pioneer.toml", d)
     assert prof is not None
     index = cnl.library_index(args.mlab / "library", d)
     runs = []
-    for rel in corpus_missions(args.mlab):
+    missions = corpus_missions(args.mlab)
+    for rel in reversed(missions) if args.reverse else missions:
         if args.only and args.only not in rel:
             continue
         got = run_mission(args.mlab, rel, prof, index, int(args.limit_s * S),
                           other_limit_ns=int(args.other_limit_s * S))
         runs.append(got)
-        last = got[-1]
-        print(f"# {rel}: {last.end} in {last.world} at {last.time_ns / S:.1f} s "
-              f"({sum(r.wall_s for r in got):.1f} s wall, {len(got)} world(s))",
-              file=sys.stderr, flush=True)
+        print(f"# {_row(got[-1])} ({sum(r.wall_s for r in got):.1f} s wall, {len(got)} "
+              "world(s))", file=sys.stderr, flush=True)
     done = sum(1 for g in runs if g[-1].end in ("final", "halted"))
     if args.markdown:
         print("| mission | world | end | states visited | misses | collisions | time (s) "
               "| reaction max / bound |")
         print("|---|---|---|---|---:|---:|---:|---|")
         for g in runs:
-            r = g[-1]
-            states = " > ".join(r.states) if len(r.states) <= 12 else (
-                " > ".join(r.states[:11]) + f" > ... ({len(r.states)} states)")
-            print(f"| `{r.mission}` | `{r.world}` | {r.end} | {states} | "
-                  f"{'-' if r.misses is None else r.misses} | {r.collisions} | "
-                  f"{r.time_ns / S:.1f} | {_ms(r.reaction_max_ns)} / "
-                  f"{_ms(r.reaction_bound_ns)} |")
+            print(_row(g[-1]))
     else:
         for g in runs:
             for r in g:

@@ -26,7 +26,8 @@ from metah_py.sim.device import RobotDevice
 from metah_py.sim.world import Simulator
 
 __all__ = ["DETECTION_PROCEDURES", "Reactions", "WorldRun", "detection_period",
-           "load_node_config", "reactions", "runtime_config", "trajectory_json"]
+           "load_node_config", "missing_implementations", "reactions", "runtime_config",
+           "trajectory_json"]
 
 DETECTION_PROCEDURES = ("DETECT_OBSTACLES",)
 """The sensor nodes of the obstacle-detection chain (paper Fig. 11, ``detect_obstacle``)."""
@@ -53,6 +54,29 @@ def load_node_config(model: Path, diags: Diagnostics) -> dict[str, dict[str, Any
                     "'node_config' must map node names to tables")
         return {}
     return cfg
+
+
+def missing_implementations(system: System, node_config: Mapping[str, Mapping[str, Any]],
+                            model: Path, diags: Diagnostics) -> None:
+    """A located error (ML601) for every node that has no implementation, naming its
+    MissionLab procedure: a world run never runs a node as a silent no-op."""
+    for p in system.processes:
+        if p.nodes is None and not p.implementation:
+            where = p.span if p.span.line else Span(str(model), 1, 1)
+            diags.error(where, codes.BEHAVIOR_MISSING.code,
+                        f"process {p.name} cannot run: it has no nodes and names no "
+                        "implementation =>")
+        for n in p.nodes or ():
+            cfg = node_config.get(n.name) or {}
+            if n.implementation or cfg.get("implementation"):
+                continue
+            proc = cfg.get("procedure")
+            what = (f"MissionLab procedure {proc} is not in the behaviour library "
+                    "(docs/robot.md, coverage)" if proc else
+                    "the model names no implementation => for it")
+            where = n.span if n.span.line else Span(str(model), 1, 1)
+            diags.error(where, codes.BEHAVIOR_MISSING.code,
+                        f"node {p.name}.{n.name} cannot run: {what}")
 
 
 def runtime_config(system: System, node_config: Mapping[str, Mapping[str, Any]],
@@ -162,6 +186,7 @@ class WorldRun:
     def prepare(cls, system: System, model: Path, world: Path, robot: Path | None,
                 diags: Diagnostics) -> WorldRun | None:
         node_config = load_node_config(model, diags)
+        missing_implementations(system, node_config, model, diags)
         got = load_world(world, robot, diags)
         if got is None or diags.has_errors:
             return None

@@ -21,11 +21,17 @@ from metah_py.diagnostics import Diagnostics
 from metah_py.sim.overlay import read_overlay
 
 __all__ = ["DEFAULT_WORLD", "WORLDS", "MissionRun", "candidate_worlds", "corpus_missions",
-           "final_states", "pick_world", "run_mission"]
+           "final_states", "pick_world", "run_mission", "start_place"]
 
 DEFAULT_WORLD = "demos/usability_demos-1997/Task0/World_A.ovl"
 
 WORLDS: dict[str, str] = {
+    # "world" or "world@start place" (the place the robot starts at)
+    # the MRL floor plan's own start place for the sentry (marc.ovl: SentryStartPlace)
+    "demos/usability_demos-2000/Sentry.cdl":
+        "demos/usability_demos-2000/marc.ovl@SentryStartPlace",
+    # Georgia Tech's campus (centre of campus)
+    "demos/usability_demos-2000/sample_coc.cdl": "demos/usability_demos-2000/gt_campus.ovl",
     # the Honda missions were written for the marc3f floor plan
     "demos/honda_demos/sound_demo.cdl": "demos/honda_demos/marc3f.ovl",
     "demos/honda_demos/sound_demo2.cdl": "demos/honda_demos/marc3f.ovl",
@@ -58,7 +64,7 @@ def pick_world(mlab: Path, mission: str) -> Path:
     """The overlay a corpus mission (path relative to ``cdl/``) runs in."""
     overlays = mlab / "overlays"
     if mission in WORLDS:
-        return overlays / WORLDS[mission]
+        return overlays / WORLDS[mission].partition("@")[0]
     folder = overlays / Path(mission).parent
     files = sorted(folder.glob("*.ovl")) if folder.is_dir() else []
     worlds = [f for f in files if f.name.lower() != "empty.ovl"]
@@ -75,6 +81,12 @@ def pick_world(mlab: Path, mission: str) -> Path:
     if files:
         return files[0]
     return overlays / DEFAULT_WORLD
+
+
+def start_place(mission: str) -> str | None:
+    """The start place ``WORLDS`` names for a mission (``None``: the world's
+    ``StartPlace``)."""
+    return WORLDS.get(mission, "").partition("@")[2] or None
 
 
 def candidate_worlds(mlab: Path, mission: str) -> list[Path]:
@@ -152,6 +164,12 @@ def run_mission(mlab: Path, mission: str, profile: Any, index: Any, limit_ns: in
         limit = limit_ns if (k == 0 and finals) or other_limit_ns is None else other_limit_ns
         wd = Diagnostics()
         got = load_world(w, None, wd)
+        place = start_place(mission) if k == 0 and world is None else None
+        if got is not None and place is not None:
+            from dataclasses import replace
+
+            cfg = got[1]
+            got = (got[0], replace(cfg, start=replace(cfg.start, place=place)))
         sim = build_simulator(*got, wd, track_visibility=True) if got is not None else None
         assert sim is not None, [x.render() for x in wd.errors]
         clock = [0]

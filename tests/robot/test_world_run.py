@@ -117,7 +117,21 @@ def test_model_without_implementations_is_refused(tmp_path: Path,
     world = require_mlab() / "overlays" / TASK2 / "World_A.ovl"
     model = Path(__file__).resolve().parents[2] / "models" / "goto_xy.mh"
     assert main(["run", str(model), "--world", str(world), *VIRTUAL]) == 1
-    assert "no implementation" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    # every node, located at its declaration, in one pass
+    assert err.count("[ML601]") == 8 and f"{model}:29:" in err
+    assert "node localize.get_location cannot run" in err
+
+
+def test_a_missing_primitive_is_a_located_error_naming_it(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    model = translate(tmp_path, "demos/mars_demos/sample_dstar.cdl")
+    world = require_mlab() / "overlays" / "demos/mars_demos/indoor_bio.ovl"
+    capsys.readouterr()
+    assert main(["run", str(model), "--world", str(world), *VIRTUAL]) == 1
+    err = capsys.readouterr().err
+    (line,) = [x for x in err.splitlines() if "MOVE_TO_GOAL_DSTAR" in x]
+    assert line.startswith(f"{model}:") and "error:" in line and line.endswith("[ML601]")
 
 
 def test_world_run_defaults_to_one_interpreter(task2: Path,
