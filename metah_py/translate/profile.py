@@ -21,7 +21,7 @@ Schema (``docs/mlab2mh.md`` has the full description)::
 
 Times are strings with a unit, parsed exactly to integer nanoseconds. The file is
 machine-writable: :func:`dump_profile` writes a profile that :func:`parse_profile` reads
-back equal: the format ``metah calibrate`` (planned, issue 11) is to write.
+back equal: the format ``metah calibrate`` writes (``metah_py/commands/calibrate.py``).
 """
 
 from __future__ import annotations
