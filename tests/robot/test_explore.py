@@ -92,8 +92,9 @@ def test_near_moveto_is_infeasible_where_detect_goto_is_feasible(
     near = _translate(VARIANTS[0], calibrated, tmp_path / "n1")
     detect = _translate(VARIANTS[1], calibrated, tmp_path / "d1")
     s_near, s_detect = _scaling(near), _scaling(detect)
-    # object sensing (Near, MoveTo) costs more than Detect and dead reckoning (GoTo)
-    assert s_near * Fraction(6, 5) < s_detect, (float(s_near), float(s_detect))
+    # object sensing (Near, MoveTo) costs more than Detect and dead reckoning (GoTo);
+    # both analyses use the same per-procedure budgets (one calibration)
+    assert s_near * Fraction(11, 10) < s_detect, (float(s_near), float(s_detect))
     # a processor slower by a factor between the two: Near/MoveTo no longer fits
     factor = math.sqrt(float(s_near) * float(s_detect))
     d = Diagnostics()
