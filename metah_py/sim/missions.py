@@ -20,7 +20,7 @@ from typing import Any
 from metah_py.diagnostics import Diagnostics
 from metah_py.sim.overlay import read_overlay
 
-__all__ = ["DEFAULT_WORLD", "WORLDS", "MissionRun", "candidate_worlds", "corpus_missions",
+__all__ = ["DEFAULT_WORLD", "MESSAGES", "WORLDS", "MissionRun", "candidate_worlds", "corpus_missions",
            "final_states", "pick_world", "run_mission", "start_place"]
 
 DEFAULT_WORLD = "demos/usability_demos-1997/Task0/World_A.ovl"
@@ -81,6 +81,12 @@ def pick_world(mlab: Path, mission: str) -> Path:
     if files:
         return files[0]
     return overlays / DEFAULT_WORLD
+
+
+MESSAGES: dict[str, tuple[tuple[float, str], ...]] = {
+    # operator input a mission waits for (seconds, message): the robot TOML's [[messages]]
+    "demos/mars2020_demos/benning-archives/robot-AB.cdl": ((5.0, "PROCEED MISSION"),),
+}
 
 
 def start_place(mission: str) -> str | None:
@@ -165,11 +171,18 @@ def run_mission(mlab: Path, mission: str, profile: Any, index: Any, limit_ns: in
         wd = Diagnostics()
         got = load_world(w, None, wd)
         place = start_place(mission) if k == 0 and world is None else None
-        if got is not None and place is not None:
+        if got is not None and (place is not None or mission in MESSAGES):
             from dataclasses import replace
 
+            from metah_py.sim.config import Message
+
             cfg = got[1]
-            got = (got[0], replace(cfg, start=replace(cfg.start, place=place)))
+            if place is not None:
+                cfg = replace(cfg, start=replace(cfg.start, place=place))
+            if mission in MESSAGES:
+                cfg = replace(cfg, messages=tuple(Message(int(at * 1e9), text)
+                                                  for at, text in MESSAGES[mission]))
+            got = (got[0], cfg)
         sim = build_simulator(*got, wd, track_visibility=True) if got is not None else None
         assert sim is not None, [x.render() for x in wd.errors]
         clock = [0]
