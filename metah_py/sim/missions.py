@@ -20,8 +20,8 @@ from typing import Any
 from metah_py.diagnostics import Diagnostics
 from metah_py.sim.overlay import read_overlay
 
-__all__ = ["DEFAULT_WORLD", "MESSAGES", "WORLDS", "MissionRun", "candidate_worlds", "corpus_missions",
-           "final_states", "pick_world", "run_mission", "start_place"]
+__all__ = ["DEFAULT_WORLD", "MESSAGES", "WORLDS", "MissionRun", "candidate_worlds",
+           "corpus_missions", "final_states", "pick_world", "run_mission", "start_place"]
 
 DEFAULT_WORLD = "demos/usability_demos-1997/Task0/World_A.ovl"
 
