@@ -7,6 +7,8 @@ inter-arrival time) tasks that share one processor in one mode, plus the schedul
 
 Conventions (see ``docs/analysis-core.md``):
 
+* :class:`Policy` is the model's own enum (:mod:`metah_py.model.policy`): one concept,
+  one type, from the ``.mh`` text to the reports.
 * All times are ``int`` nanoseconds.  Derived quantities are ``int`` or
   :class:`fractions.Fraction`; floats never appear inside an analysis.
 * The processor time a job needs is its **cost** ``wcet_ns + overhead_ns``.  The overhead
@@ -23,31 +25,14 @@ Conventions (see ``docs/analysis-core.md``):
 
 from __future__ import annotations
 
-import enum
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 from math import gcd
 
+from metah_py.model.policy import Policy, priority_key
+
 __all__ = ["Policy", "Task", "TaskSet", "exact_ratio_sum", "hyperperiod", "priority_order"]
-
-
-class Policy(enum.Enum):
-    """Scheduling policy of one processor (all preemptive)."""
-
-    RATE_MONOTONIC = "rm"
-    """Fixed priority, shorter period first (Liu & Layland 1973)."""
-    DEADLINE_MONOTONIC = "dm"
-    """Fixed priority, shorter relative deadline first (Leung & Whitehead 1982)."""
-    FIXED_PRIORITY = "fp"
-    """Fixed priority from each task's explicit ``priority`` (larger = higher)."""
-    EDF = "edf"
-    """Earliest absolute deadline first (Liu & Layland 1973)."""
-
-    @property
-    def is_fixed_priority(self) -> bool:
-        """True for the three fixed-priority policies."""
-        return self is not Policy.EDF
 
 
 @dataclass(frozen=True, slots=True)
@@ -137,14 +122,6 @@ def exact_ratio_sum(pairs: list[tuple[int, int]]) -> Fraction:
     return Fraction(num, den)
 
 
-def _rm_key(index: int, task: Task) -> tuple[int, int, int]:
-    return (task.period_ns, task.deadline_ns, index)
-
-
-def _dm_key(index: int, task: Task) -> tuple[int, int, int]:
-    return (task.deadline_ns, task.period_ns, index)
-
-
 def priority_order(tasks: Sequence[Task], policy: Policy) -> tuple[int, ...]:
     """Indices of ``tasks`` from highest to lowest fixed priority under ``policy``.
 
@@ -153,17 +130,12 @@ def priority_order(tasks: Sequence[Task], policy: Policy) -> tuple[int, ...]:
     returned; it is the order the simulator uses to break ties between equal absolute
     deadlines.
     """
-    indexed = list(enumerate(tasks))
-    if policy is Policy.RATE_MONOTONIC:
-        indexed.sort(key=lambda it: _rm_key(*it))
-    elif policy in (Policy.DEADLINE_MONOTONIC, Policy.EDF):
-        indexed.sort(key=lambda it: _dm_key(*it))
-    else:
+    if policy is Policy.FIXED_PRIORITY:
         missing = [t.name for t in tasks if t.priority is None]
         if missing:
             raise ValueError(f"FIXED_PRIORITY needs an explicit priority on {missing}")
-        indexed.sort(key=lambda it: (-(it[1].priority or 0), it[0]))
-    return tuple(i for i, _ in indexed)
+    return tuple(sorted(range(len(tasks)), key=lambda i: priority_key(
+        policy, i, tasks[i].period_ns, tasks[i].deadline_ns, tasks[i].priority)))
 
 
 def hyperperiod(tasks: Sequence[Task]) -> int:
@@ -200,7 +172,7 @@ class TaskSet:
 
     def with_order(self, order: Sequence[int]) -> TaskSet:
         """Same tasks under an explicit fixed-priority order (highest first)."""
-        return TaskSet(self.tasks, Policy.FIXED_PRIORITY if self.policy is Policy.EDF
+        return TaskSet(self.tasks, Policy.FIXED_PRIORITY if not self.policy.is_fixed_priority
                        else self.policy, tuple(order))
 
     def with_policy(self, policy: Policy) -> TaskSet:
