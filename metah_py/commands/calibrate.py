@@ -127,7 +127,7 @@ def _from_mh(path: Path, args: argparse.Namespace, diags: Diagnostics) -> _Input
     if world is None:
         world = _corpus_world(path)
     if world is None:
-        diags.error(Span(str(path), 1, 1), codes.CALIBRATE_INPUT.code,
+        diags.error(Span(str(path), 1, 1), codes.CALIBRATE_INPUT,
                     "no world to drive this model in: give --world FILE.ovl")
         return None
     return _Input(path, system, cfg, names, world)
@@ -140,7 +140,7 @@ def _from_cdl(path: Path, args: argparse.Namespace, diags: Diagnostics) -> list[
     from metah_py.translate.profile import load_profile
 
     if args.profile is None:
-        diags.error(Span(str(path), 1, 1), codes.CALIBRATE_INPUT.code,
+        diags.error(Span(str(path), 1, 1), codes.CALIBRATE_INPUT,
                     "a .cdl mission is translated with a base profile: give --profile "
                     "BASE.toml (its periods and processor)")
         return []
@@ -152,7 +152,7 @@ def _from_cdl(path: Path, args: argparse.Namespace, diags: Diagnostics) -> list[
             cand = Path(*parts[:i]) / "library"
             lib = cand if cand.is_dir() else None
     if lib is None:
-        diags.error(Span(str(path), 1, 1), codes.CALIBRATE_INPUT.code,
+        diags.error(Span(str(path), 1, 1), codes.CALIBRATE_INPUT,
                     "a .cdl mission needs --library DIR")
         return []
     prof = load_profile(args.profile, diags)
@@ -162,7 +162,7 @@ def _from_cdl(path: Path, args: argparse.Namespace, diags: Diagnostics) -> list[
     trs = translate_all(nets, prof, cnl.library_index(lib, diags), Options(), diags)
     world = args.world or _corpus_world(path)
     if world is None:
-        diags.error(Span(str(path), 1, 1), codes.CALIBRATE_INPUT.code,
+        diags.error(Span(str(path), 1, 1), codes.CALIBRATE_INPUT,
                     "no world to drive this mission in: give --world FILE.ovl")
         return []
     return [_Input(path, tr.system, tr.node_config,
@@ -234,7 +234,7 @@ def run(args: argparse.Namespace) -> int:
             elif not diags.has_errors:
                 return EXIT_ERRORS  # load_model printed the model's errors
         else:
-            diags.error(Span(text, 1, 1), codes.CALIBRATE_INPUT.code,
+            diags.error(Span(text, 1, 1), codes.CALIBRATE_INPUT,
                         "expected a model (.mh) or a MissionLab mission (.cdl)")
     if diags.has_errors or not inputs:
         print_diagnostics(list(diags))
@@ -257,7 +257,7 @@ def run(args: argparse.Namespace) -> int:
                                              progress=bar)
         except ExecutorError as exc:
             bar.done()
-            diags.error(Span(str(inp.path), 1, 1), codes.CALIBRATE_NODE.code, str(exc))
+            diags.error(Span(str(inp.path), 1, 1), codes.CALIBRATE_NODE, str(exc))
             continue
         bar.done()
         timings.append((inp, nodes, reached, time.monotonic_ns() - t0))

@@ -45,12 +45,12 @@ def load_node_config(model: Path, diags: Diagnostics) -> dict[str, dict[str, Any
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        diags.error(Span(str(path), 1, 1), codes.WORLD_MAP.code,
+        diags.error(Span(str(path), 1, 1), codes.WORLD_MAP,
                     f"cannot read the node configuration: {exc}")
         return {}
     cfg = doc.get("node_config", {}) if isinstance(doc, dict) else None
     if not isinstance(cfg, dict) or not all(isinstance(v, dict) for v in cfg.values()):
-        diags.error(Span(str(path), 1, 1), codes.WORLD_MAP.code,
+        diags.error(Span(str(path), 1, 1), codes.WORLD_MAP,
                     "'node_config' must map node names to tables")
         return {}
     return cfg
@@ -63,7 +63,7 @@ def missing_implementations(system: System, node_config: Mapping[str, Mapping[st
     for p in system.processes:
         if p.nodes is None and not p.implementation:
             where = p.span if p.span.line else Span(str(model), 1, 1)
-            diags.error(where, codes.BEHAVIOR_MISSING.code,
+            diags.error(where, codes.BEHAVIOR_MISSING,
                         f"process {p.name} cannot run: it has no nodes and names no "
                         "implementation =>")
         for n in p.nodes or ():
@@ -75,7 +75,7 @@ def missing_implementations(system: System, node_config: Mapping[str, Mapping[st
                     "(docs/robot.md, coverage)" if proc else
                     "the model names no implementation => for it")
             where = n.span if n.span.line else Span(str(model), 1, 1)
-            diags.error(where, codes.BEHAVIOR_MISSING.code,
+            diags.error(where, codes.BEHAVIOR_MISSING,
                         f"node {p.name}.{n.name} cannot run: {what}")
 
 
