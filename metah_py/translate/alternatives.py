@@ -36,7 +36,7 @@ from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span
 from metah_py.model import Application, System
 from metah_py.model.synth import Choice, Option
-from metah_py.translate.periods import node_predecessors
+from metah_py.translate.periods import node_predecessors, upstream_closure
 from metah_py.translate.profile import _locate, _Reader, read_toml
 
 __all__ = ["Alternative", "apply_alternatives", "load_alternatives"]
@@ -142,7 +142,7 @@ def apply_alternatives(system: System, net: object, node_ids: dict[str, str],
                     and lk.source.node is not None]
             if len(kept) < len(alt.keep):
                 continue  # a constant where the substitute's input should be: not this one
-            keep_closure = _upstream(preds, [k for k in kept if k is not None])
+            keep_closure = upstream_closure(preds, [k for k in kept if k is not None])
             others = [lk.source.node for lk in links if lk.input not in alt.keep
                       and lk.source.node is not None]
             owned = _exclusive(n.name, [o for o in others if o is not None], preds,
@@ -164,24 +164,12 @@ def apply_alternatives(system: System, net: object, node_ids: dict[str, str],
     return replace(system, applications=(new_app, *system.applications[1:])), len(choices)
 
 
-def _upstream(preds: dict[str, list[str]], start: list[str]) -> set[str]:
-    seen: set[str] = set()
-    stack = list(start)
-    while stack:
-        x = stack.pop()
-        if x in seen:
-            continue
-        seen.add(x)
-        stack.extend(preds.get(x, ()))
-    return seen
-
-
 def _exclusive(root: str, inputs: list[str], preds: dict[str, list[str]],
                consumers: dict[str, set[str]], excluded: set[str]) -> set[str]:
     """``root`` and the nodes upstream of ``inputs`` whose every consumer is already in
     the set (they feed nothing but the behaviour): what leaves with it."""
     owned = {root}
-    cands = _upstream(preds, inputs) - excluded - {root}
+    cands = upstream_closure(preds, inputs) - excluded - {root}
     changed = True
     while changed:
         changed = False

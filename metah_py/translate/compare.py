@@ -14,6 +14,7 @@ from collections import Counter
 from collections.abc import Iterable
 
 from metah_py.translate.network import Fsa, Network
+from metah_py.translate.periods import upstream_closure
 
 _FSA = "FSA"
 
@@ -75,15 +76,7 @@ def upstream(net: Network, starts: Iterable[str]) -> set[str]:
     for lk in net.links:
         if lk.source.node is not None:
             ins.setdefault(lk.node, []).append(lk.source.node)
-    seen: set[str] = set()
-    todo = list(starts)
-    while todo:
-        n = todo.pop()
-        if n in seen:
-            continue
-        seen.add(n)
-        todo.extend(ins.get(n, ()))
-    return seen
+    return upstream_closure(ins, starts)
 
 
 def state_upstream(net: Network, f: Fsa) -> list[int]:

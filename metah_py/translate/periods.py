@@ -27,6 +27,7 @@ the load.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import networkx as nx
@@ -148,7 +149,7 @@ def fsa_nodes_inside(net: Network) -> dict[str, set[str]]:
     names = {f.node for f in net.fsas}
     out: dict[str, set[str]] = {}
     for f in net.fsas:
-        seen = _closure(preds, [*f.society, *f.triggers])
+        seen = upstream_closure(preds, [*f.society, *f.triggers])
         out[f.node] = (seen & names) - {f.node}
     return out
 
@@ -160,15 +161,22 @@ def top_level_fsas(net: Network) -> list[Fsa]:
     return [f for f in net.fsas if f.node not in nested]
 
 
-def _closure(preds: dict[str, list[str]], start: list[str]) -> set[str]:
+def upstream_closure(preds: Mapping[str, Sequence[str]], starts: Iterable[str]) -> set[str]:
+    """``starts`` and every node upstream of them, ``preds`` mapping a node to its sources
+    (:func:`node_predecessors`, or a per-state copy with gated inputs removed).
+
+    The one closure of the translator (activation, sub-FSAs, alternatives, the network
+    comparison). A depth-first walk over the mapping rather than ``networkx.ancestors``:
+    the activation asks it once per FSA state on a differently gated graph, and a dict
+    walk needs no graph to be rebuilt for each."""
     seen: set[str] = set()
-    stack = [s for s in start if s in preds]
+    stack = list(starts)
     while stack:
         n = stack.pop()
         if n in seen:
             continue
         seen.add(n)
-        stack.extend(p for p in preds[n] if p not in seen)
+        stack.extend(p for p in preds.get(n, ()) if p not in seen)
     return seen
 
 
@@ -203,7 +211,7 @@ class Activation:
             inputs = preds[fsa.node]
             preds = dict(preds)
             preds[fsa.node] = [p for p in inputs if p in keep or p not in gated]
-        return _closure(preds, self.roots)
+        return upstream_closure(preds, self.roots)
 
 
 def active_nodes(net: Network, fsa: Fsa | None = None, state: FsaState | None = None) -> set[str]:
