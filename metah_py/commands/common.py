@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 
 from metah_py import codes, exit_status
 from metah_py.diagnostics import Diagnostic, render_text
 from metah_py.lang.times import TimeError, parse_time
 from metah_py.model import System
+from metah_py.output import OutputError, write_outputs
 from metah_py.validate.load import Loaded as Loaded
 from metah_py.validate.load import load_checked as load_checked
 
@@ -111,3 +113,19 @@ def positive_time(command: str, option: str, text: str | None) -> int | None:
     if value <= 0:
         raise UsageError(command, f"{option} must be positive [{codes.USAGE}]")
     return value
+
+
+def write_files(who: str, files: Mapping[Path, str | bytes], *, list_paths: bool = False
+                ) -> int:
+    """Write every file or none (:func:`metah_py.output.write_outputs`), the one output
+    step of every command: on failure print ``WHO: error: ...`` and return the model-error
+    status (1); with ``list_paths`` print each written path (sorted) on stdout."""
+    try:
+        write_outputs(dict(files))
+    except OutputError as exc:
+        sys.stderr.write(f"{who}: error: {exc}\n")
+        return EXIT_ERRORS
+    if list_paths:
+        for path in sorted(files):
+            sys.stdout.write(f"{path}\n")
+    return EXIT_OK

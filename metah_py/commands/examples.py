@@ -21,8 +21,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from metah_py.commands.common import EXIT_ERRORS, EXIT_OK, usage_error
-from metah_py.output import OutputError, write_outputs
+from metah_py.commands.common import EXIT_OK, usage_error, write_files
 from metah_py.resources import models_dir
 
 __all__ = ["add_parser", "bundled_examples", "run"]
@@ -75,11 +74,4 @@ def run(args: argparse.Namespace) -> int:
     files: dict[Path, str | bytes] = {
         args.output / p.relative_to(root): p.read_bytes()
         for p in [*chosen.values(), *_support_files()]}
-    try:
-        write_outputs(files)
-    except OutputError as exc:
-        sys.stderr.write(f"metah examples: error: {exc}\n")
-        return EXIT_ERRORS
-    for path in sorted(files):
-        sys.stdout.write(f"{path}\n")
-    return EXIT_OK
+    return write_files("metah examples", files, list_paths=True)

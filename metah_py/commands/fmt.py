@@ -7,11 +7,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from metah_py.commands.common import print_diagnostics
+from metah_py.commands.common import print_diagnostics, write_files
 from metah_py.diagnostics import Diagnostics
 from metah_py.lang import load_with_layout
 from metah_py.lang.printer import format_system
-from metah_py.output import OutputError, write_outputs
 
 
 def add_parser(sub: Any) -> None:
@@ -42,11 +41,6 @@ def run(args: argparse.Namespace) -> int:
             sys.stdout.write(f"{p}: would be reformatted\n")
         return 1 if changed else 0
     if args.in_place:
-        try:
-            write_outputs(dict(out))
-        except OutputError as exc:
-            sys.stderr.write(f"metah fmt: error: {exc}\n")
-            return 1
-        return 0
+        return write_files("metah fmt", out)
     sys.stdout.write("\n".join(out.values()))
     return 0

@@ -29,11 +29,11 @@ from metah_py import codes
 from metah_py.analysis.system import AnalysisConfig, analyse_system
 from metah_py.commands.common import (
     EXIT_ERRORS,
-    EXIT_OK,
     EXIT_USAGE,
     check_modes,
     load_model,
     positive_time,
+    write_files,
 )
 from metah_py.diagnostics import Diagnostics, render_text
 from metah_py.generate.dot import (
@@ -44,7 +44,6 @@ from metah_py.generate.dot import (
     network_modes,
 )
 from metah_py.generate.dotgraph import DotError, dot_program, render_images
-from metah_py.output import OutputError, write_outputs
 from metah_py.translate.network import Network
 from metah_py.translate.profile import Profile
 
@@ -209,11 +208,5 @@ def emit(views: dict[str, str], out_dir: Path, png: bool, who: str) -> int:
     except DotError as exc:
         sys.stderr.write(f"{who}: error: {exc}\n")
         return EXIT_ERRORS
-    try:
-        write_outputs({out_dir / name: data for name, data in sorted(files.items())})
-    except OutputError as exc:
-        sys.stderr.write(f"{who}: error: {exc}\n")
-        return EXIT_ERRORS
-    for name in sorted(files):
-        sys.stdout.write(f"{out_dir / name}\n")
-    return EXIT_OK
+    return write_files(who, {out_dir / name: data for name, data in sorted(files.items())},
+                       list_paths=True)

@@ -17,8 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from metah_py import codes
-from metah_py.commands.common import EXIT_ERRORS, EXIT_OK, load_model, usage_error
-from metah_py.output import OutputError, write_outputs
+from metah_py.commands.common import EXIT_ERRORS, EXIT_OK, load_model, usage_error, write_files
 
 
 def add_target(targets: Any) -> None:
@@ -56,13 +55,8 @@ def run(args: argparse.Namespace) -> int:
             kept = True
         else:
             files[stubs] = node_stubs(spec)
-    try:
-        write_outputs(files)
-    except OutputError as exc:
-        sys.stderr.write(f"metah gen runtime: error: {exc}\n")
+    if write_files("metah gen runtime", files, list_paths=True) != EXIT_OK:
         return EXIT_ERRORS
-    for path in sorted(files):
-        sys.stdout.write(f"{path}\n")
     if kept:
         sys.stderr.write(f"metah gen runtime: {stubs} exists and is yours: not overwritten "
                          f"[{codes.STUBS_EXIST}]\n")

@@ -30,11 +30,11 @@ from metah_py.commands.common import (
     distinct_outputs,
     load_model,
     positive_time,
+    write_files,
 )
 from metah_py.generate.dotgraph import DotError, dot_program, run_dot
 from metah_py.generate.report import render_report
 from metah_py.lang.times import format_time
-from metah_py.output import OutputError, write_outputs
 
 MAX_GANTT_JOBS = 200_000
 """Modes whose simulation would release more jobs are reported without a Gantt chart."""
@@ -81,12 +81,8 @@ def run(args: argparse.Namespace) -> int:
     except DotError as exc:
         _err(str(exc))
         return EXIT_ERRORS
-    try:
-        write_outputs({args.output: html})
-    except OutputError as exc:
-        _err(str(exc))
+    if write_files("metah report", {args.output: html}, list_paths=True) != EXIT_OK:
         return EXIT_ERRORS
-    sys.stdout.write(f"{args.output}\n")
     failed = [r for m in sims for r in m.runs if not r.check.ok]
     for r in failed:
         sys.stderr.write(f"metah report: CROSS-CHECK FAILED on {r.app}, mode {r.mode}, "

@@ -39,11 +39,11 @@ from metah_py.commands.common import (
     known_modes,
     load_model,
     positive_time,
+    write_files,
 )
 from metah_py.generate.timeline import check_summary, chrome_trace, gantt_svg, run_json
 from metah_py.lang.times import format_time, format_time_or
 from metah_py.model import Application, Mode, System
-from metah_py.output import OutputError, write_outputs
 
 EXIT_MISSES, EXIT_MISMATCH = exit_status.VERDICT_FALSE, exit_status.MISMATCH
 MAX_JOBS = 5_000_000
@@ -112,12 +112,8 @@ def run(args: argparse.Namespace) -> int:
         files[args.trace] = json.dumps(chrome_trace(runs), indent=1) + "\n"
     if args.gantt:
         files[args.gantt] = gantt_svg(runs, f"metah simulate {Path(args.file).name}")
-    if files:
-        try:
-            write_outputs(files)
-        except OutputError as exc:
-            _err(str(exc))
-            return EXIT_ERRORS
+    if files and write_files("metah simulate", files) != EXIT_OK:
+        return EXIT_ERRORS
     if args.format == "json":
         sys.stdout.write(json.dumps(to_json(args.file, runs), indent=2) + "\n")
     else:
