@@ -14,7 +14,23 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["OutputError", "write_outputs"]
+__all__ = ["OutputError", "file_part", "robot_stem", "write_outputs"]
+
+
+def file_part(name: str) -> str:
+    """A name made safe for a file name: every character outside ``[A-Za-z0-9_.-]``
+    becomes ``_`` (``$AN_7`` -> ``_AN_7``); never empty, never starting with a dot."""
+    out = "".join(ch if ch.isascii() and (ch.isalnum() or ch in "_-.") else "_" for ch in name)
+    out = out.lstrip(".") or "_"
+    return out
+
+
+def robot_stem(module: str) -> str:
+    """File stem of a robot, the one naming of ``mlab2mh`` and ``metah gen dot --network``:
+    its MissionLab module name without ``$`` (``$AN_7`` -> ``AN_7``, as MissionLab names
+    ``AN_7.cnl``) made safe by :func:`file_part`; ``robot`` when nothing is left."""
+    stem = module.replace("$", "")
+    return file_part(stem) if stem.strip("._ ") else "robot"
 
 
 class OutputError(RuntimeError):

@@ -40,10 +40,10 @@ from metah_py.generate.dot import (
     architecture_views,
     behaviour_view,
     dataflow_views,
-    file_part,
     network_modes,
 )
 from metah_py.generate.dotgraph import DotError, dot_program, render_images
+from metah_py.output import robot_stem
 from metah_py.translate.network import Network
 from metah_py.translate.profile import Profile
 
@@ -139,7 +139,7 @@ def _network_views(args: argparse.Namespace, default_period: int | None
     stems: dict[str, int] = {}
     known_modes: set[str] = set()
     for net in nets:
-        stem = file_part(net.module.replace("$", ""))
+        stem = robot_stem(net.module)
         stems[stem] = stems.get(stem, 0) + 1
         if stems[stem] > 1:
             stem = f"{stem}_{stems[stem]}"

@@ -38,6 +38,7 @@ from metah_py.generate.dotgraph import Cluster, Edge, Graph, Node, render_graph
 from metah_py.generate.templates import HtmlLabel
 from metah_py.lang.times import format_time_or as _t  # the one optional-time formatter
 from metah_py.model import Application, Mode, PortKind, Process, System, Timing
+from metah_py.output import file_part
 from metah_py.translate.emit import Translation
 from metah_py.translate.network import Fsa, FsaState, Network
 from metah_py.translate.periods import active_nodes, node_predecessors
@@ -70,14 +71,6 @@ SAMPLING_COLOURS: dict[Sampling, str] = {
 # Fill colours of periods, fastest first (ColorBrewer Set3, colour-blind friendlier order).
 PERIOD_COLOURS = ("#fb8072", "#80b1d3", "#fdb462", "#b3de69", "#bebada", "#ffffb3",
                   "#8dd3c7", "#fccde5", "#bc80bd", "#ccebc5", "#ffed6f", "#d9d9d9")
-
-
-def file_part(name: str) -> str:
-    """A name made safe for a file name: every character outside ``[A-Za-z0-9_.-]``
-    becomes ``_`` (``$AN_7`` -> ``_AN_7``); never empty, never starting with a dot."""
-    out = "".join(ch if ch.isascii() and (ch.isalnum() or ch in "_-.") else "_" for ch in name)
-    out = out.lstrip(".") or "_"
-    return out
 
 
 # --------------------------------------------------------------------------- architecture

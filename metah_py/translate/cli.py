@@ -26,7 +26,7 @@ from metah_py import codes, exit_status
 from metah_py.behaviors import Coverage
 from metah_py.diagnostics import Diagnostics, Span
 from metah_py.model import ExecTime
-from metah_py.output import OutputError, write_outputs
+from metah_py.output import OutputError, robot_stem, write_outputs
 from metah_py.translate import cnl
 from metah_py.translate.cnl import ProcedureIndex
 from metah_py.translate.emit import (
@@ -194,18 +194,11 @@ def _json_networks(path: Path, diags: Diagnostics) -> list[Network]:
                                                              else [data])]
 
 
-def file_stem(module: str) -> str:
-    """File name of a robot: its module name without ``$`` (MissionLab's ``AN_7.cnl``),
-    with path separators replaced."""
-    stem = module.replace("$", "").replace("/", "_").replace("\\", "_").strip(". ")
-    return stem or "robot"
-
-
 def _unique_stems(nets: Sequence[Network]) -> list[str]:
     seen: dict[str, int] = {}
     out = []
     for n in nets:
-        s = file_stem(n.module)
+        s = robot_stem(n.module)
         k = seen.get(s, 0) + 1
         seen[s] = k
         out.append(s if k == 1 else f"{s}_{k}")
@@ -500,7 +493,7 @@ def _network(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         if args.output is None:
             out.write(doc)
             return EXIT_OK
-        name = file_stem(args.input.stem) + ".json"
+        name = robot_stem(args.input.stem) + ".json"
         return EXIT_OK if _write_all(args.output, {name: doc}, diags) else _fail(diags, err)
     try:
         write_cnl = importlib.import_module("metah_py.translate.cnl_writer").write_cnl

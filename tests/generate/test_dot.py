@@ -97,6 +97,15 @@ def test_dot_quote_escapes() -> None:
     assert file_part("..x") == "x"
 
 
+def test_mlab2mh_and_gen_dot_name_a_robot_alike() -> None:
+    """One sanitiser (metah_py.output.robot_stem) names a robot's files in both."""
+    from metah_py.output import robot_stem
+
+    assert robot_stem("$AN_7") == "AN_7"
+    assert robot_stem("$a b/c\\d") == "a_b_c_d"
+    assert robot_stem("$") == robot_stem(" . ") == "robot"
+
+
 def _as_read(name: str) -> str:
     return name.replace("\\", "\\\\").replace("\n", "\\n")
 
