@@ -19,6 +19,7 @@ from textx import TextXError, get_model, metamodel_from_str
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span, decode_source
 from metah_py.lang.source import COMMENT_OR_STRING
+from metah_py.lang.textx_boundary import error_position, parse_located, textx_message
 from metah_py.resources import grammar
 
 _COMMENT_RULE = re.compile(r"^Comment:.*$", re.MULTILINE)
@@ -86,17 +87,10 @@ def parse_text(text: str, path: str, diags: Diagnostics) -> Any | None:
 
 def parse_blanked(blanked: str, path: str, diags: Diagnostics) -> Any | None:
     """:func:`parse_text` of a text whose comments :func:`blank_comments` blanked out."""
-    try:
-        # textX reads the file itself when given an empty string: never let it.
-        return metamodel(comments=False).model_from_str(blanked or "\n", file_name=path)
-    except TextXError as exc:
-        line = int(getattr(exc, "line", 0) or 0)
-        col = int(getattr(exc, "col", 0) or 0)
-        diags.error(Span(path, line, col), codes.SYNTAX,
-                    _syntax_message(exc, _found(blanked, line, col)))
-    except RecursionError:
-        diags.error(Span(path, 1, 1), codes.SYNTAX, "input is nested too deeply to parse")
-    return None
+    return parse_located(
+        metamodel(comments=False), blanked, path, diags, codes.SYNTAX,
+        lambda exc: _syntax_message(exc, _found(blanked, *error_position(exc))),
+        "input is nested too deeply to parse")
 
 
 _TOKEN = re.compile(r'[A-Za-z_][A-Za-z0-9_]*|[0-9][0-9.]*|"[^"\n]*"?|=>|->|\.\.|\S')
@@ -126,8 +120,7 @@ def _syntax_message(exc: TextXError, found: str) -> str:
         if len(names) > 1:
             shown = "one of " + shown
         return f"syntax error: expected {shown}, found {found}"
-    msg = str(exc.message if hasattr(exc, "message") else exc)
-    return "syntax error: " + msg.split(" at position")[0].strip()
+    return "syntax error: " + textx_message(exc)
 
 
 _TOP_LEVEL = {"'import'", "'type'", "'processor'", "'process'", "'application'",

@@ -29,6 +29,7 @@ from textx import TextXError, metamodel_from_file
 
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span, decode_source
+from metah_py.lang.textx_boundary import parse_located, textx_message
 from metah_py.resources import grammar
 from metah_py.translate.network import (
     Fsa,
@@ -225,16 +226,9 @@ def _parse_text(text: str, path: str, diags: Diagnostics) -> _Parsed | None:
     masked, raw = prescan(text, path, diags)
     if len(diags.errors) > before:
         return None
-    try:
-        # textX reads ``file_name`` from disk when the string is empty: never pass one.
-        tree = _metamodel().model_from_str(masked or "\n", file_name=path)
-    except TextXError as exc:
-        line = int(getattr(exc, "line", 0) or 0)
-        col = int(getattr(exc, "col", 0) or 0)
-        diags.error(Span(path, line, col), codes.CNL_SYNTAX, _syntax_message(exc))
-        return None
-    except RecursionError:
-        diags.error(Span(path, 1, 1), codes.CNL_SYNTAX, "input is nested too deeply")
+    tree = parse_located(_metamodel(), masked, path, diags, codes.CNL_SYNTAX,
+                         _syntax_message, "input is nested too deeply")
+    if tree is None:
         return None
     if not hasattr(tree, "items"):  # textX gives a bare string for an empty model
         return _Parsed(path, _Empty(), raw, None)
@@ -259,8 +253,7 @@ def _syntax_message(exc: TextXError) -> str:
                 names.add(_RULE_NAMES.get(str(getattr(rule, "rule_name", "")), "a token"))
         shown = ", ".join(sorted(names)[:8]) + (", ..." if len(names) > 8 else "")
         return f"syntax error: expected {shown}"
-    msg = str(getattr(exc, "message", exc))
-    return "syntax error: " + msg.split(" at position")[0].strip()
+    return "syntax error: " + textx_message(exc)
 
 
 _RULE_NAMES = {

@@ -11,10 +11,11 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-from textx import TextXError, metamodel_from_file
+from textx import metamodel_from_file
 
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span, decode_source
+from metah_py.lang.textx_boundary import parse_located, textx_message
 from metah_py.resources import grammar
 
 from . import ast
@@ -47,17 +48,10 @@ def parse_file(path: Path, diags: Diagnostics) -> ast.CdlFile | None:
 
 def parse_text(text: str, path: str, diags: Diagnostics) -> ast.CdlFile | None:
     """Parse CDL source ``text`` (reported as coming from ``path``)."""
-    try:
-        model = _metamodel().model_from_str(text, file_name=path)
-    except TextXError as exc:
-        line = int(getattr(exc, "line", 0) or 0)
-        col = int(getattr(exc, "col", 0) or 0)
-        msg = _friendly(str(getattr(exc, "message", exc)).split(" at position")[0])
-        diags.error(Span(path, max(line, 1), max(col, 1)), codes.CDL_SYNTAX,
-                    f"CDL syntax error: {msg}")
-        return None
-    except RecursionError:
-        diags.error(Span(path, 1, 1), codes.CDL_SYNTAX, "CDL syntax error: nesting too deep")
+    model = parse_located(_metamodel(), text, path, diags, codes.CDL_SYNTAX,
+                          lambda exc: f"CDL syntax error: {_friendly(textx_message(exc))}",
+                          "CDL syntax error: nesting too deep", clamp=True)
+    if model is None:
         return None
     if not hasattr(model, "_tx_parser"):
         # textX returns a plain string when the root matched nothing (an empty or
