@@ -79,11 +79,13 @@ class Inner:
                 out += [k >= 0, v == q(lo) + q(st) * z3.ToReal(k)]
         return out
 
-    def formula(self, query: Query) -> tuple[Any, dict[str, Any]]:
-        """The sub-problem of ``query`` and the real variables of its interval periods."""
+    def formula(self, query: Query, *, bounds: bool = True) -> tuple[Any, dict[str, Any]]:
+        """The sub-problem of ``query`` and the real variables of its interval periods
+        (``bounds=False``: the constraints only, without the parameters' bounds and
+        steps)."""
         prob = self.prob
         tvars: dict[str, Any] = {}
-        parts = list(self.bounds())
+        parts = list(self.bounds()) if bounds else []
         for name, (lo, hi) in (query.intervals or {}).items():
             t = z3.Real(f"Treal|{name}")
             tvars[name] = t
@@ -192,8 +194,10 @@ class Inner:
         return out
 
     def _boundaries(self, query: Query, param: str) -> list[Any]:
-        """``left - right`` of every constraint instance, as Z3 terms in the parameter."""
-        f, _ = self.formula(query)
+        """``left - right`` of every constraint instance, as Z3 terms in the parameter
+        (not of the bounds: they are candidates anyway, and a step's equation
+        ``v == lo + k * step`` has a root at every real ``v``)."""
+        f, _ = self.formula(query, bounds=False)
         out = []
         stack = [f]
         while stack:
@@ -237,6 +241,9 @@ class Inner:
             roots.add(v != r)
         else:
             return "unknown", None
+        step = self.prob.parameter_bounds[param][2]
+        if step is not None:
+            return self._best_step(cands, lo, hi, step, maximise, feas, v)
         ordered = _sort(cands)
 
         def feasible_at(x: Any) -> Any:
@@ -259,6 +266,36 @@ class Inner:
                 m = feasible_at(mid)
                 if m is not None:
                     return c, m  # the optimum is this end, not attained
+        return None, None
+
+    def _best_step(self, ends: list[Any], lo: Fraction, hi: Fraction, step: Fraction,
+                   maximise: bool, feas: Any, v: Any) -> tuple[Any, Any]:
+        """The best feasible value ``lo + k * step`` of a stepped parameter. The feasible
+        set is a union of intervals whose ends are among ``ends``; the best step value
+        of an interval is the last one before its upper end (first after its lower
+        end), or the one next to it when the end itself is excluded: so the best step
+        values next to every end, tried from the best down, contain the optimum."""
+        count = int((hi - lo) // step)
+        ks: set[int] = set()
+        for c in ends:
+            approx = c.approx(30) if hasattr(c, "approx") else c
+            x = Fraction(approx.numerator_as_long(), approx.denominator_as_long()) \
+                if z3.is_rational_value(approx) else Fraction(approx.as_long())
+            k = int((x - lo) // step)
+            ks.update(kk for kk in (k - 1, k, k + 1, k + 2) if 0 <= kk <= count)
+        for k in sorted(ks, reverse=maximise):
+            if self.budget.expired():
+                return "unknown", None
+            val = q(lo + k * step)
+            feas.push()
+            feas.add(v == val)
+            r = self.budget.check(feas)
+            m = feas.model() if r == z3.sat else None
+            feas.pop()
+            if r == z3.unknown:
+                return "unknown", None
+            if m is not None:
+                return val, m
         return None, None
 
     def maximise(self, query: Query, param: str, maximise: bool) -> tuple[Any, Any]:

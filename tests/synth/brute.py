@@ -106,8 +106,54 @@ def feasible(system: System, app_name: str, a: Assignment) -> bool:
     return all(r.holds for r in check_requirements(sysd, report) if r.application == app_name)
 
 
-def max_rate(system: System, app_name: str, a: Assignment) -> Fraction:
-    return Fraction(sum(a.periods.values()))
+def max_rate(system: System, app_name: str, a: Assignment,
+             weights: dict[str, Fraction] | None = None) -> Fraction:
+    w = weights or {}
+    return sum((w.get(p, Fraction(1)) * v for p, v in a.periods.items()), Fraction(0))
+
+
+def objective_value(system: System, app_name: str, a: Assignment, objective: str,
+                    weights: dict[str, Fraction] | None = None) -> Fraction:
+    """The value of one objective for a feasible assignment, computed from the exact
+    analysis of the determined model (independently of the search's encoding)."""
+    if objective == "max-rate":
+        return max_rate(system, app_name, a, weights)
+    if objective == "max-quality":
+        return quality(system, app_name, a)
+    if objective.startswith(("max:", "min:")):
+        return a.parameters[objective[4:]]
+    sysd = determine(system, app_name, a)
+    report = analyse_system(sysd, AnalysisConfig(sensitivity=False, advice=False))
+    app = next(x for x in report.applications if x.name == app_name)
+    if objective == "min-utilization":
+        return max((cpu.utilization.utilization for m in app.modes for cpu in m.processors),
+                   default=Fraction(0))
+    assert objective == "max-slack", objective
+    slack = Fraction(1)
+    for m in app.modes:
+        for cpu in m.processors:
+            for pr in cpu.processes:
+                assert pr.response_time_ns is not None
+                slack = min(slack, Fraction(pr.deadline_ns - pr.response_time_ns,
+                                            pr.deadline_ns))
+    return slack
+
+
+MAXIMISED = ("max-quality", "max-slack", "max:")
+
+
+def lexicographic_best(system: System, app_name: str, good: list[Assignment],
+                       objectives: list[str], weights: dict[str, Fraction] | None = None
+                       ) -> tuple[list[Fraction], list[Assignment]]:
+    """The optimum of each objective in turn over the feasible ``good`` assignments,
+    and the assignments that reach all of them."""
+    best: list[Fraction] = []
+    for o in objectives:
+        vals = [objective_value(system, app_name, a, o, weights) for a in good]
+        top = max(vals) if o.startswith(MAXIMISED) else min(vals)
+        best.append(top)
+        good = [a for a, v in zip(good, vals, strict=True) if v == top]
+    return best, good
 
 
 def quality(system: System, app_name: str, a: Assignment) -> Fraction:

@@ -5,7 +5,10 @@ optimum found by enumerating every assignment with the exact analysis, and
 Models: 3-6 processes, choice sets of 3-5 periods (some fixed), 1-2 processors under
 RM, DM, fixed priorities (some priorities free) or EDF, with and without explicit
 deadlines, constraints (on periods and on response times), ``harmonic`` and a choice
-between alternatives. ``METAH_HYPOTHESIS_EXAMPLES=400`` for a deep run.
+between alternatives. Objectives: every kind (``max-rate`` with and without weights,
+``min-utilization``, ``max-slack``, ``max-quality``, ``max:PARAM``, ``min:PARAM``) and
+lexicographic pairs; each optimum is the enumeration's, objective by objective.
+``METAH_HYPOTHESIS_EXAMPLES=400`` for a deep run.
 """
 
 from __future__ import annotations
@@ -21,17 +24,20 @@ from metah_py.lang import load_text
 from metah_py.model import System
 from metah_py.synth.synthesize import synthesize
 from metah_py.validate import validate
-from tests.synth.brute import assignments, count, feasible, max_rate, quality
+from tests.synth.brute import assignments, count, feasible, lexicographic_best
 
-EXAMPLES = int(os.environ.get("METAH_HYPOTHESIS_EXAMPLES", "12"))
+EXAMPLES = int(os.environ.get("METAH_HYPOTHESIS_EXAMPLES", "20"))
 WORK = 500_000_000
 """Counted limit (Z3 resource units): far above what these small models need."""
 POOL = [4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40]
 POLICIES = ["rate_monotonic", "deadline_monotonic", "fixed_priority", "edf"]
 
 
+Case = tuple[str, int, str | None, dict[str, Fraction]]
+
+
 @st.composite
-def models(draw: st.DrawFn) -> tuple[str, int]:
+def models(draw: st.DrawFn) -> Case:
     n = draw(st.integers(3, 6))
     n_cpu = draw(st.integers(1, 2))
     cpus = [draw(st.sampled_from(POLICIES)) for _ in range(n_cpu)]
@@ -122,7 +128,18 @@ def models(draw: st.DrawFn) -> tuple[str, int]:
         app += ["  modes", f"    initial mode full is processes {', '.join(names)}; end full;",
                 "    mode short is processes p0, p1; end short;"]
     app.append("end app;")
-    return "\n".join(lines + app) + "\n", size
+    # the objective: the default, or one (or two, lexicographically) of every kind
+    objectives: list[str | None] = [None, "max-rate", "min-utilization", "max-slack",
+                                    "min-utilization,max-rate", "max-slack,max-rate"]
+    if extra == 5:
+        objectives += ["max:g", "min:g", "max:g,max-rate", "min:g,max-slack"]
+    if alt or node_choice:
+        objectives += ["max-quality,min-utilization", "max-slack,max-quality"]
+    objective = draw(st.sampled_from(objectives))
+    weights: dict[str, Fraction] = {}
+    if objective is not None and "max-rate" in objective and draw(st.booleans()):
+        weights = {draw(st.sampled_from(names)): Fraction(draw(st.integers(2, 5)))}
+    return "\n".join(lines + app) + "\n", size, objective, weights
 
 
 def _load(text: str) -> System:
@@ -137,27 +154,31 @@ def _load(text: str) -> System:
 @settings(max_examples=EXAMPLES, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(models())
-def test_synthesis_equals_enumeration(case: tuple[str, int]) -> None:
-    text, _ = case
+def test_synthesis_equals_enumeration(case: Case) -> None:
+    text, _, objective, weights = case
     system = _load(text)
     assume(count(system, "app") <= 400)
     good = [a for a in assignments(system, "app") if feasible(system, "app", a)]
     has_choice = bool(system.applications[0].choices)
+    if objective is None:
+        objective = "max-quality,max-rate" if has_choice else "max-rate"
+    free_weights = {p: w for p, w in weights.items()
+                    if system.process_map()[p].period_domain is not None}
     # no wall clock: the outcome must not depend on the machine's load
-    result = synthesize(system, objectives="max-quality,max-rate" if has_choice else None,
+    result = synthesize(system, objectives=objective, weights=free_weights,
                         timeout_s=None, work=WORK, explain=False)
     assert result.stopped_by is None, (result.work, text)
+    event(f"objective {objective}")
     event(f"status {result.status}, {'with' if result.cuts else 'no'} cuts")
     if not good:
         assert result.status == "infeasible", text
         return
-    assert result.status == "optimal", (result.status, text)
+    assert result.status == "optimal", (result.status, objective, text)
     assert result.assignment is not None
     assert feasible(system, "app", result.assignment), text
-    if has_choice:
-        best_q = max(quality(system, "app", a) for a in good)
-        assert quality(system, "app", result.assignment) == best_q, text
-        good = [a for a in good if quality(system, "app", a) == best_q]
-    best = min(max_rate(system, "app", a) for a in good)
-    assert max_rate(system, "app", result.assignment) == best, text
-    assert result.objectives[-1].value == Fraction(best)
+    order = objective.split(",")
+    best, _ = lexicographic_best(system, "app", good, order, free_weights)
+    got, _ = lexicographic_best(system, "app", [result.assignment], order, free_weights)
+    assert got == best, (objective, got, best, text)
+    for ov, b in zip(result.objectives, best, strict=True):
+        assert ov.optimal and ov.value == b, (ov, b, objective, text)
