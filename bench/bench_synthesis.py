@@ -14,7 +14,9 @@ optimum (``~`` before it: over the best the engine found without proving it). Us
 
     .venv/bin/python bench/bench_synthesis.py [--sizes 10,30,100] [--seeds 3] [--timeout 120]
 
-Figures vary with the machine's load; run it on a quiet machine to compare.
+Seconds vary with the machine's load; run it on a quiet machine to compare. The work
+columns (millions of units: Z3's resource counter plus the analysis' charge,
+``metah_py.synth.budget``) do not: they compare engines on a loaded machine too.
 """
 
 from __future__ import annotations
@@ -67,6 +69,14 @@ def load(text: str) -> object:
     return system
 
 
+def _rlimit() -> int:
+    import z3
+
+    from metah_py.synth.budget import _count
+
+    return _count(z3.Solver())
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="10,30,100")
@@ -74,9 +84,10 @@ def main() -> None:
     ap.add_argument("--timeout", type=float, default=120.0)
     ap.add_argument("--no-direct", action="store_true")
     args = ap.parse_args()
-    print(f"{'n':>4} {'seed':>4} | {'cegar':>22} | {'direct':>26} | {'descent':>18}")
-    print(f"{'':>4} {'':>4} | {'status':>8} {'s':>6} {'cuts':>6} | {'status':>8} {'s':>6} "
-          f"{'points':>9} | {'s':>6} {'gap':>10}")
+    print(f"{'n':>4} {'seed':>4} | {'cegar':>30} | {'direct':>35} | {'descent':>26}")
+    print(f"{'':>4} {'':>4} | {'status':>8} {'s':>6} {'Mwork':>7} {'cuts':>6} | "
+          f"{'status':>8} {'s':>6} {'Mwork':>7} {'points':>9} | {'s':>6} {'Mwork':>7} "
+          f"{'gap':>10}")
     for n in (int(x) for x in args.sizes.split(",")):
         cpus = 1 if n <= 30 else 2
         for seed in range(args.seeds):
@@ -88,14 +99,16 @@ def main() -> None:
             d_txt = "-"
             if not args.no_direct:
                 prob = Problem.build(system, "app")  # type: ignore[arg-type]
+                w0 = _rlimit()
                 d = direct_max_rate(prob, args.timeout)
+                d_work = (_rlimit() - w0) / 1e6
                 if d.status == "optimal" and d.assignment is not None:
                     enc = Encoding(prob)
                     chk = Oracle(prob, enc).check(None, d.assignment)
                     assert chk.ok, "the direct encoding proposed an infeasible assignment"
                     if r.status == "optimal":
                         assert Fraction(d.value or 0) == opt, (d.value, opt)
-                d_txt = f"{d.status:>8} {d.seconds:6.2f} {d.points:9d}"
+                d_txt = f"{d.status:>8} {d.seconds:6.2f} {d_work:7.1f} {d.points:9d}"
             prob = Problem.build(system, "app")  # type: ignore[arg-type]
             oracle = Oracle(prob, Encoding(prob))
             t0 = time.monotonic()
@@ -110,8 +123,9 @@ def main() -> None:
                 gap = f"{mark}{float(Fraction(hv) / opt - 1):+.2%}"
             elif h is None:
                 gap = "none"
-            print(f"{n:>4} {seed:>4} | {r.status:>8} {t_c:6.2f} {r.cuts:6d} | {d_txt:>26} | "
-                  f"{t_h:6.2f} {gap:>10}", flush=True)
+            print(f"{n:>4} {seed:>4} | {r.status:>8} {t_c:6.2f} {r.work / 1e6:7.1f} "
+                  f"{r.cuts:6d} | {d_txt:>35} | {t_h:6.2f} {hb.used / 1e6:7.1f} {gap:>10}",
+                  flush=True)
 
 
 if __name__ == "__main__":
