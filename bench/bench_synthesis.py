@@ -13,6 +13,10 @@ checked by the same exact oracle; "gap" is the heuristic's sum of periods over t
 optimum (``~`` before it: over the best the engine found without proving it). Usage::
 
     .venv/bin/python bench/bench_synthesis.py [--sizes 10,30,100] [--seeds 3] [--timeout 120]
+                                              [--work N]
+
+``--work N`` bounds each engine by counted work instead of (as well as) the clock: the
+statuses are then the same on any machine and load.
 
 Seconds vary with the machine's load; run it on a quiet machine to compare. The work
 columns (millions of units: Z3's resource counter plus the analysis' charge,
@@ -82,6 +86,8 @@ def main() -> None:
     ap.add_argument("--sizes", default="10,30,100")
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--timeout", type=float, default=120.0)
+    ap.add_argument("--work", type=int, default=None,
+                    help="counted work limit per engine (Z3 resource units)")
     ap.add_argument("--no-direct", action="store_true")
     args = ap.parse_args()
     print(f"{'n':>4} {'seed':>4} | {'cegar':>30} | {'direct':>35} | {'descent':>26}")
@@ -93,14 +99,15 @@ def main() -> None:
         for seed in range(args.seeds):
             system = load(model(n, seed, cpus))
             t0 = time.monotonic()
-            r = synthesize(system, timeout_s=args.timeout, explain=False)  # type: ignore[arg-type]
+            r = synthesize(system, timeout_s=args.timeout, explain=False,  # type: ignore[arg-type]
+                           work=args.work)
             t_c = time.monotonic() - t0
             opt = r.objectives[0].value if r.objectives else None
             d_txt = "-"
             if not args.no_direct:
                 prob = Problem.build(system, "app")  # type: ignore[arg-type]
                 w0 = _rlimit()
-                d = direct_max_rate(prob, args.timeout)
+                d = direct_max_rate(prob, args.timeout, args.work)
                 d_work = (_rlimit() - w0) / 1e6
                 if d.status == "optimal" and d.assignment is not None:
                     enc = Encoding(prob)
@@ -112,7 +119,7 @@ def main() -> None:
             prob = Problem.build(system, "app")  # type: ignore[arg-type]
             oracle = Oracle(prob, Encoding(prob))
             t0 = time.monotonic()
-            hb = Budget(None, args.timeout)
+            hb = Budget(args.work, args.timeout)
             oracle.use(hb)
             h = descend(prob, oracle, {}, hb)
             t_h = time.monotonic() - t0

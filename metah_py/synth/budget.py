@@ -49,6 +49,8 @@ class Budget:
         self.parent = parent
         self.stopped_by: str | None = None
         """``work`` or ``time`` once a limit stopped something."""
+        self.gave_up = False
+        """A search within this budget gave up undecided (a limit, or Z3 "unknown")."""
 
     # --- what is left ---------------------------------------------------------------
 

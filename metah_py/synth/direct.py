@@ -50,8 +50,10 @@ def _values(prob: Problem, p: str) -> tuple[int, ...]:
     return dom.enumerate()
 
 
-def direct_max_rate(prob: Problem, timeout_s: float) -> DirectResult:
-    """Minimise the sum of the free periods with the direct exact encoding."""
+def direct_max_rate(prob: Problem, timeout_s: float | None, work: int | None = None
+                    ) -> DirectResult:
+    """Minimise the sum of the free periods with the direct exact encoding, within
+    ``work`` Z3 resource units and ``timeout_s`` seconds (either ``None``: no limit)."""
     if len(prob.modes) != 1 or prob.app.choices or prob.inner or prob.constraints \
             or prob.response_constraints or prob.latency_flows:
         raise SynthesisError("direct encoding: one mode, no choices, flows or constraints")
@@ -59,7 +61,10 @@ def direct_max_rate(prob: Problem, timeout_s: float) -> DirectResult:
     enc = Encoding(prob)
     mode = prob.modes[0].name
     opt = z3.Optimize()
-    opt.set("timeout", max(1, int(timeout_s * 1000)))
+    if timeout_s is not None:
+        opt.set("timeout", max(1, int(timeout_s * 1000)))
+    if work is not None:
+        opt.set("rlimit", work)
     for tagged in enc.base():
         opt.add(tagged.expr)
     points = 0

@@ -77,7 +77,11 @@ class Explanation:
     """Smallest relative change first; the first one is the minimal relaxation."""
     untried: tuple[str, ...] = ()
     """Relaxations tried without success: no change of that one bound (within 16 times
-    the current value) repairs the model, or the time ran out."""
+    the current value) repairs the model, or the budget ran out (then also in
+    ``undecided``)."""
+    undecided: tuple[str, ...] = ()
+    """The part of ``untried`` that the work budget (or the clock) cut short: not proved
+    hopeless. The others are proved: no change of that bound alone repairs the model."""
 
 
 def explain_infeasible(search: Any, budget: Budget) -> Explanation:
@@ -86,9 +90,9 @@ def explain_infeasible(search: Any, budget: Budget) -> Explanation:
     timed = budget.remaining_s() is not None
     part = budget.share(1.0, work=EXPLAIN_WORK, seconds=EXPLAIN_BUDGET_S if timed else None)
     conflicts = _core(search, part)
-    relax, untried = _relaxations(search, conflicts, part)
+    relax, untried, undecided = _relaxations(search, conflicts, part)
     relax.sort(key=lambda r: (r.relative, r.target))
-    return Explanation(tuple(conflicts), tuple(relax), tuple(untried))
+    return Explanation(tuple(conflicts), tuple(relax), tuple(untried), tuple(undecided))
 
 
 # --- the core -----------------------------------------------------------------------------
@@ -209,11 +213,12 @@ def _feasible(system: System, search: Any, budget: Budget) -> bool | None:
 
 
 def _relaxations(search: Any, conflicts: list[Conflict], budget: Budget
-                 ) -> tuple[list[Relaxation], list[str]]:
+                 ) -> tuple[list[Relaxation], list[str], list[str]]:
     prob: Problem = search.prob
     system = prob.system
     out: list[Relaxation] = []
     untried: list[str] = []
+    undecided: list[str] = []
     flows: dict[str, Flow] = {f.name: f for f in prob.app.flows}
     seen: set[str] = set()
     victims = {name for c in conflicts if c.tag.startswith("cut:")
@@ -248,6 +253,7 @@ def _relaxations(search: Any, conflicts: list[Conflict], budget: Budget
         seen.add(key)
         if budget.expired():
             untried.append(key)
+            undecided.append(key)
             continue
         # each candidate gets a share: one slow bound must not hide the rest
         w, t = budget.remaining_work(), budget.remaining_s()
@@ -256,9 +262,11 @@ def _relaxations(search: Any, conflicts: list[Conflict], budget: Budget
         r = _relax_one(system, search, how, target, share)
         if r is None:
             untried.append(key)
+            if share.expired() or share.stopped_by is not None or share.gave_up:
+                undecided.append(key)
         else:
             out.append(r)
-    return out, untried
+    return out, untried, undecided
 
 
 def _core_names(search: Any, tag: str) -> set[str]:
@@ -296,7 +304,11 @@ def _relax_latency(system: System, search: Any, flow: str, budget: Budget
     while not budget.expired():
         st = Stage(Objective("feasibility"))
         s.best = None
-        if s.stage(st, z3.RealVal(0), first=True) != "optimal" or s.best is None:
+        found = s.stage(st, z3.RealVal(0), first=True)
+        if found != "optimal" or s.best is None:
+            if found != "infeasible":  # not every assignment seen: the least is unproved
+                budget.gave_up = True
+                return None
             break
         chk = s.best
         report = analyse_system(chk.system, AnalysisConfig(sensitivity=False, advice=False))

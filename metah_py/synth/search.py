@@ -517,12 +517,14 @@ class _Search:
                                         for p, d in prefer.items()]))
 
     def _give_up_param(self, st: Stage, best: Any, var: Any) -> str:
+        self.budget.gave_up = True
         if best is not None:
             st.value = best
             self.oracle.inner_extra.append(var == best)
         return "feasible" if self.best is not None else "unknown"
 
     def _give_up(self, st: Stage, term: Any, best_value: Any) -> str:
+        self.budget.gave_up = True
         if best_value is not None:
             st.value = best_value
             self.pins.append(term == best_value)

@@ -8,7 +8,7 @@ from typing import Any
 
 from metah_py.analysis.verdict import verdict_json
 from metah_py.lang.times import format_time
-from metah_py.synth.explain import Explanation
+from metah_py.synth.explain import EXPLAIN_WORK, Explanation
 from metah_py.synth.render import format_value, render_requirements
 from metah_py.synth.report import frac, requirement_dims, requirements_json
 from metah_py.synth.synthesize import ObjectiveValue, Result
@@ -174,8 +174,23 @@ def _explanation(e: Explanation) -> list[str]:
             lines.append("Other single relaxations (verified):")
             lines += [f"  {r.change}   [{r.span}]" for r in others]
     else:
-        lines.append("No single relaxation of a bound in the conflict restores feasibility.")
+        lines.append("No single relaxation of a bound in the conflict restores feasibility"
+                     + (" (as far as decided)." if e.undecided else "."))
+    if e.undecided:
+        lines.append(f"Not decided within the explanation's budget ({EXPLAIN_WORK // 10**6} "
+                     f"million units of work): "
+                     + ", ".join(_relaxation_name(k) for k in e.undecided))
     return lines
+
+
+def _relaxation_name(key: str) -> str:
+    """``up:motion`` -> ``longer motion.period``."""
+    how, _, target = key.partition(":")
+    return {"up": f"longer {target}.period", "down": f"shorter {target}.period",
+            "latency": f"flow {target}'s latency", "constant": f"constant {target}",
+            "parameter-high": f"{target}'s upper bound",
+            "parameter-low": f"{target}'s lower bound",
+            "constraint": f"constraint {target}"}.get(how, key)
 
 
 # --- JSON ---------------------------------------------------------------------------------
@@ -192,6 +207,7 @@ def _explanation_json(e: Explanation | None) -> dict[str, Any] | None:
                         for r in e.relaxations],
         "minimal_relaxation": e.relaxations[0].change if e.relaxations else None,
         "not_repairing": list(e.untried),
+        "undecided": list(e.undecided),
     }
 
 

@@ -51,6 +51,10 @@ def test_explorer_takes_detect_goto_only_because_near_moveto_cannot_work(
     texts = " | ".join(c["text"] for c in why["explanation"]["conflicts"])
     assert "home_moveto misses its deadline" in texts and "flow hide_near" in texts
     assert all(c["line"] > 0 for c in why["explanation"]["conflicts"])
+    expl = why["explanation"]
+    # what the explanation's budget cut short is told apart from what is proved hopeless
+    assert set(expl["undecided"]) <= set(expl["not_repairing"])
+    assert "latency:hide_near" not in expl["not_repairing"]
     relax = why["explanation"]["minimal_relaxation"]
     assert relax.startswith("require flow hide_near within ") and relax.endswith("(now 500 ms)")
     assert doc["search"]["stopped_by"] is None and doc["search"]["work"] < int(WORK) // 50
