@@ -10,7 +10,8 @@ model. Any difference with what the search believed raises
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from typing import Any
@@ -122,7 +123,33 @@ def synthesize(system: System, app_name: str | None = None, *, objectives: str |
     ``work`` bounds the counted work (Z3 resource units, :mod:`metah_py.synth.budget`):
     deterministic, the same on any machine and load. ``timeout_s`` is a wall-clock
     limit on top (``None``: none); only when it, not the work, stops the search does the
-    outcome depend on the machine (``Result.stopped_by == "time"``)."""
+    outcome depend on the machine (``Result.stopped_by == "time"``).
+
+    The synthesis runs in a fresh Z3 context: Z3's heuristics depend on the numbering
+    of the terms it has seen, so a context shared with earlier work (other syntheses in
+    the same process) could steer a search that a limit cuts short to another answer.
+    The Z3 objects the result holds belong to that context."""
+    with fresh_z3_context():
+        return _synthesize(system, app_name, objectives=objectives, timeout_s=timeout_s,
+                           weights=weights, progress=progress, explain=explain, work=work)
+
+
+@contextmanager
+def fresh_z3_context() -> Iterator[None]:
+    """Make Z3's default context a new one for the duration (the caller's is restored:
+    its terms stay valid and usable afterwards)."""
+    saved = z3.z3._main_ctx
+    z3.z3._main_ctx = None  # z3.main_ctx() creates a new context on first use
+    try:
+        yield
+    finally:
+        z3.z3._main_ctx = saved
+
+
+def _synthesize(system: System, app_name: str | None, *, objectives: str | None,
+                timeout_s: float | None, weights: dict[str, Fraction] | None,
+                progress: Callable[[Progress], None] | None, explain: bool,
+                work: int | None) -> Result:
     app = _app(system, app_name)
     prob = Problem.build(system, app.name)
     for name in weights or {}:

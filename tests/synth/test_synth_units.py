@@ -7,6 +7,7 @@ from fractions import Fraction
 from typing import Any
 
 import pytest
+import z3
 
 from metah_py.analysis import Policy, Task, TaskSet, fp_schedulable
 from metah_py.diagnostics import Diagnostics
@@ -94,15 +95,21 @@ def test_heuristic_answer_is_verified_when_the_work_limit_stops_the_proof() -> N
     diags = Diagnostics()
     system = load_text("\n".join(text) + "\n", "<big>", diags)
     assert system is not None
-    # The proof of optimality takes ~60 million units of work here; a counted limit of 2
-    # million stops it deterministically (no clock), after the heuristic (a quarter of
-    # the budget; it needs ~0.3 million) gave its verified assignment.
-    r = synthesize(system, timeout_s=None, work=2_000_000)
+    # The proof of optimality takes ~60 million units of work here; a counted limit of
+    # 1.2 million stops it deterministically (no clock), after the heuristic (a quarter
+    # of the budget; it needs ~0.3 million) gave its verified assignment.
+    r = synthesize(system, timeout_s=None, work=1_200_000)
     assert r.status == "feasible" and r.stopped_by == "work" and r.assignment is not None
     assert r.search.heuristic and not r.objectives[0].optimal
-    assert r.work >= 2_000_000
+    assert r.work >= 1_200_000
     assert feasible(system, "app", r.assignment)
     assert r.objectives[0].value == sum(r.assignment.periods.values())
+    # Reproducible, even where the limit cuts the search short and even after other Z3
+    # work in this process (each synthesis has a fresh Z3 context)
+    junk = [z3.Int(f"junk{i}") + i for i in range(2000)]
+    again = synthesize(system, timeout_s=None, work=1_200_000)
+    del junk
+    assert again.assignment == r.assignment and again.iterations == r.iterations
 
 
 def test_cores_are_proved_at_their_corner() -> None:
