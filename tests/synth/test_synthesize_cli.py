@@ -15,6 +15,7 @@ import pytest
 import z3
 
 from metah_py.cli import main
+from metah_py.synth import explain
 from tests.conftest import ROOT
 
 MODELS = ROOT / "models"
@@ -34,7 +35,12 @@ def run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
 
 
 def test_explorer_takes_detect_goto_only_because_near_moveto_cannot_work(
-        capsys: pytest.CaptureFixture[str]) -> None:
+        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    # A smaller explanation budget (counted, so deterministic): the relaxations found
+    # need under 0.1 million units each; the bounds no change repairs would otherwise
+    # spend their full share proving nothing
+    monkeypatch.setattr(explain, "EXPLAIN_WORK", 2_000_000)
+    monkeypatch.setattr(explain, "PER_CANDIDATE_WORK", 500_000)
     rc, out, _ = run(capsys, "synthesize", str(MODELS / "explore.mh"),
                      "--objective", "max-quality", "--format", "json")
     assert rc == 0
