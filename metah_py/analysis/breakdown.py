@@ -136,13 +136,15 @@ def edf_breakdown(ts: TaskSet) -> Breakdown:
 
 
 def breakdown(ts: TaskSet) -> Breakdown:
-    """:func:`edf_breakdown` or :func:`fp_breakdown` according to ``ts.policy``.
+    """The exact critical scaling factor of ``ts`` under its policy (the policy's
+    :class:`~metah_py.analysis.schedulers.Scheduler`: :func:`fp_breakdown` or
+    :func:`edf_breakdown`).
 
     With release jitter the scaling searches are not implemented: the result is "not
     computed" (:attr:`LimitStatus.CAP`), never a number that ignores the jitter."""
     if ts.has_jitter:
         return Breakdown(ts.policy, LimitStatus.CAP, None, None, ts.utilization, None, None,
                          None, exact=False)
-    if ts.policy is Policy.EDF:
-        return edf_breakdown(ts)
-    return fp_breakdown(ts)
+    from metah_py.analysis.schedulers import SCHEDULERS  # the table imports this module
+
+    return SCHEDULERS[ts.policy].breakdown(ts)

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import TYPE_CHECKING, Any
 
-from metah_py.lang.times import format_time
+from metah_py.lang.times import format_time_or as _t  # the one optional-time formatter
 from metah_py.model import Overflow, Scheduling
 
 if TYPE_CHECKING:
@@ -115,10 +115,6 @@ def combine(verdicts: list[Verdict]) -> Verdict:
 # --- wording ------------------------------------------------------------------------------
 
 
-def _t(ns: int | None) -> str:
-    return "unbounded" if ns is None else format_time(ns)
-
-
 def pct(x: Fraction | None) -> str:
     """``0.8354`` -> ``"83.5%"`` (exact, half-up to one decimal). A value other than 1
     that would round to ``100.0%`` gets more decimals (``99.99997%``, ``100.0004%``): at
@@ -184,7 +180,7 @@ def infeasibility_reason(p: ProcessorReport) -> str:
     u = pct(u_frac)
     if u_frac > 1:
         return f"the processes need {u} of the processor"
-    if p.policy is Scheduling.EDF:
+    if not p.policy.is_fixed_priority:
         v = e.edf.first_violation if e.edf is not None else None
         if v is None:
             return "the processor-demand test did not complete (treated as infeasible)"
@@ -215,7 +211,7 @@ def describe(f: Finding) -> str:
     if f.kind is Kind.PROCESSOR_INFEASIBLE:
         p = f.processor_report
         misses = [x for x in p.processes if not x.schedulable]
-        if p.utilization.utilization > 1 or p.policy is Scheduling.EDF or not misses:
+        if p.utilization.utilization > 1 or not p.policy.is_fixed_priority or not misses:
             return f"processor {f.processor} is infeasible: {infeasibility_reason(p)}"
         shown = [f"{x.name} can miss its deadline {_t(x.deadline_ns)} (worst response "
                  f"{_t(x.response_time_ns)})" for x in misses[:3]]
