@@ -1,7 +1,8 @@
 """The house rules' static checks run inside the suite, so the README's test command (and
 with it ``.ci/run``) keeps ``ruff`` and ``mypy --strict`` clean by construction:
-``ruff check metah_py tests bench generators`` and ``mypy --strict metah_py``. Both are development dependencies (``pyproject.toml``, installed
-by ``bootstrap.sh``); their absence is a failure, not a skip."""
+``ruff check metah_py tests bench generators`` and ``mypy --strict metah_py``. Both are
+development dependencies (``pyproject.toml``, installed by ``bootstrap.sh``); their
+absence is a failure, not a skip."""
 
 from __future__ import annotations
 
