@@ -207,11 +207,16 @@ application a is processes fast, slow; on cpu; end a;
     res = run(spec_of(text), devices={"log": log},
               options=RunOptions(duration_ns=300 * MS, isolation="process", impl="rnodes"))
     slow = {r.job: r for r in res.records if r.process == 1}
-    assert slow[1].flags & Flag.RESTARTED
-    assert res.stats.processes[1].restarts == 1
+    restarted = sorted(j for j, r in slow.items() if r.flags & Flag.RESTARTED)
+    # job 1 runs 3x its budget; on a loaded machine job 0 can overrun first (its device
+    # call is a round trip to the host, charged to the job), and then job 1 is one of the
+    # releases the restart swallows
+    assert restarted and restarted[0] <= 1, sorted(slow.items())
+    assert res.stats.processes[1].restarts == len(restarted)
+    first = restarted[0]
     notes = dict(log.notes)
-    assert notes[0] == 1 and notes[1] == 2
-    later = [n for j, n in log.notes if j > 1]
+    assert [notes[j] for j in range(first + 1)] == list(range(1, first + 2))
+    later = [n for j, n in log.notes if j > first]
     assert later and later[0] == 1  # a fresh process: state starts again
     # the releases the restart swallowed are recorded as skipped, none lost
     assert sorted(slow) == list(range(len(slow)))
