@@ -10,15 +10,16 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+import traceback
 from collections.abc import Sequence
 
 from metah_py import __version__, exit_status
-from metah_py.commands.common import UsageError, usage_error
 
 # Subcommand modules, in the order ``metah --help`` lists them.
 COMMANDS = ("check", "fmt", "analyze", "synthesize", "gen", "simulate", "run", "report",
-            "lsp")
+            "watch", "lsp", "completion")
 
 EXIT_OK = exit_status.OK
 EXIT_ERRORS = exit_status.ERRORS
@@ -34,23 +35,45 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_USAGE)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every command, or (``only``) of that one command: a command's
+    module imports what it needs, so building one parser keeps start-up short."""
     parser = _Parser(
         prog="metah",
         description="metah-py: architecture models of robot software that are provably on time.",
     )
     parser.add_argument("--version", action="version", version=f"metah-py {__version__}")
+    parser.add_argument("--traceback", action="store_true",
+                        help="on an internal error, also print the Python traceback (to "
+                        "report the bug); also METAH_TRACEBACK=1")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
-        module = importlib.import_module(f"metah_py.commands.{name}")
-        module.add_parser(sub)
+        if only is None or name == only:
+            module = importlib.import_module(f"metah_py.commands.{name}")
+            module.add_parser(sub)
     return parser
 
 
+def _split_traceback(argv: list[str]) -> tuple[list[str], bool]:
+    """``--traceback`` is accepted anywhere before ``--``: (the other arguments, given)."""
+    end = argv.index("--") if "--" in argv else len(argv)
+    given = "--traceback" in argv[:end]
+    return [a for i, a in enumerate(argv) if i >= end or a != "--traceback"], given
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    raw = list(argv) if argv is not None else sys.argv[1:]
+    if raw == ["--version"]:  # answered before any import
+        sys.stdout.write(f"metah-py {__version__}\n")
+        return EXIT_OK
+    from metah_py.commands.common import UsageError, usage_error
+
+    raw, show_traceback = _split_traceback(raw)
+    show_traceback = show_traceback or os.environ.get("METAH_TRACEBACK", "") not in ("", "0")
+    first = next((a for a in raw if not a.startswith("-")), None)
+    parser = build_parser(first if first in COMMANDS else None)
     try:
-        args = parser.parse_args(list(argv) if argv is not None else None)
+        args = parser.parse_args(raw)
     except SystemExit as exc:
         return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
     if not getattr(args, "command", None):
@@ -64,10 +87,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return exit_status.INTERRUPTED
     except BrokenPipeError:
         return EXIT_OK
-    except Exception as exc:  # last resort: never a traceback for the user
+    except Exception as exc:  # last resort: a traceback only when asked for
+        if show_traceback:
+            traceback.print_exc(file=sys.stderr)
         sys.stderr.write(
             f"metah: internal error: {type(exc).__name__}: {exc}\n"
-            "metah: this is a bug in metah-py; please report it with the input that caused it\n"
+            "metah: this is a bug in metah-py; please report it with the input that caused it"
+            + ("\n" if show_traceback else " (and the traceback: rerun with --traceback)\n")
         )
         return EXIT_INTERNAL
 

@@ -18,10 +18,10 @@ import sys
 from typing import Any
 
 from metah_py import codes
-from metah_py.analysis.render import render_text
 from metah_py.analysis.report import to_json
-from metah_py.analysis.system import AnalysisConfig, analyse_system
+from metah_py.analysis.system import AnalysisConfig
 from metah_py.commands.common import EXIT_OK, EXIT_VERDICT_FALSE, check_modes, load_model
+from metah_py.commands.summary import analyse_with_progress, render
 from metah_py.synth.determine import free_items, worst_case
 from metah_py.synth.render import render_free, render_requirements
 from metah_py.synth.report import requirement_dims, requirements_json
@@ -33,6 +33,14 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--format", choices=("text", "json"), default="text")
     p.add_argument("--mode", action="append", dest="modes", metavar="MODE",
                    help="analyse only this mode (repeatable)")
+    view = p.add_mutually_exclusive_group()
+    view.add_argument("-q", "--quiet", dest="view", action="store_const", const="quiet",
+                      help="text: the verdict and its reasons only")
+    view.add_argument("--summary", dest="view", action="store_const", const="summary",
+                      help="text: the verdict, then one line per mode and processor")
+    view.add_argument("-v", "--verbose", dest="view", action="store_const",
+                      const="verbose", help="text: every mode in full (the default "
+                      "for models with few modes; with many: the summary and what fails)")
     p.add_argument("--no-sensitivity", action="store_true",
                    help="skip the per-process sensitivity analysis")
     p.add_argument("--isolation", choices=("process", "none"), default="process",
@@ -62,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         system = worst
     from metah_py.synth.requirements import check_requirements
 
-    report = analyse_system(system, AnalysisConfig(
+    report = analyse_with_progress(system, AnalysisConfig(
         modes=tuple(args.modes) if args.modes else None,
         sensitivity=not args.no_sensitivity,
         preemption="nodes" if args.isolation == "none" else "full",
@@ -81,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
             sys.stdout.write(render_free(free))
             sys.stdout.write("Analysed at the worst case: every free period at its shortest "
                              "(feasible there means feasible for every choice).\n\n")
-        sys.stdout.write(render_text(report))
-        sys.stdout.write(render_requirements(reqs, requirement_dims(system)))
+        sys.stdout.write(render(report, args.view or "default"))
+        if args.view != "quiet" or not all(r.holds for r in reqs):
+            sys.stdout.write(render_requirements(reqs, requirement_dims(system)))
     return EXIT_OK if ok else EXIT_VERDICT_FALSE

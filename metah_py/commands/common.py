@@ -27,10 +27,30 @@ class Loaded:
         )
 
 
+STDIN = "-"
+"""The file name that reads the model from standard input (shown as ``<stdin>``)."""
+STDIN_PATH = "<stdin>"
+
+
+def read_stdin(diags: Diagnostics) -> str | None:
+    """The model text on standard input (UTF-8), or ``None`` with its diagnostic."""
+    from metah_py.lang.parser import decode
+
+    return decode(sys.stdin.buffer.read(), STDIN_PATH, diags)
+
+
 def load_checked(path: str) -> Loaded:
-    """Parse and validate one model file; all diagnostics, sorted by position."""
+    """Parse and validate one model file (``-``: standard input, imports relative to the
+    working directory); all diagnostics, sorted by position."""
     diags = Diagnostics()
-    system = load_file(path, diags)
+    if path == STDIN:
+        from metah_py.lang import load_text
+
+        text = read_stdin(diags)
+        system = None if text is None else load_text(text, STDIN_PATH, diags)
+        path = STDIN_PATH
+    else:
+        system = load_file(path, diags)
     if system is not None and not diags.has_errors:
         diags.extend(validate(system))
     elif system is not None:

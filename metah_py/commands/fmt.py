@@ -7,7 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from metah_py.commands.common import print_diagnostics
+from metah_py import codes
+from metah_py.commands.common import STDIN, STDIN_PATH, UsageError, print_diagnostics, read_stdin
 from metah_py.diagnostics import Diagnostics
 from metah_py.lang import load_with_layout
 from metah_py.lang.printer import format_system
@@ -27,7 +28,19 @@ def add_parser(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     diags = Diagnostics()
     out: dict[Path, str] = {}
+    if STDIN in args.files and args.in_place:
+        raise UsageError("fmt", f"-i cannot rewrite standard input ('-') [{codes.USAGE}]")
+    stdin_text: str | None = None
     for f in args.files:
+        if f == STDIN:
+            stdin_text = read_stdin(diags)
+            if stdin_text is None:
+                continue
+            loaded = load_with_layout(STDIN_PATH, diags, stdin_text)
+            if loaded is not None:
+                out[Path(STDIN)] = format_system(loaded[0], only_path=STDIN_PATH,
+                                                 layout=loaded[1])
+            continue
         loaded = load_with_layout(f, diags)
         if loaded is not None:
             system, layout = loaded
@@ -37,7 +50,8 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write("metah fmt: nothing written: fix the errors above first\n")
         return 1
     if args.check:
-        changed = [p for p, text in out.items() if p.read_text(encoding="utf-8") != text]
+        changed = [p for p, text in out.items()
+                   if (stdin_text if str(p) == STDIN else p.read_text(encoding="utf-8")) != text]
         for p in changed:
             sys.stdout.write(f"{p}: would be reformatted\n")
         return 1 if changed else 0

@@ -51,6 +51,7 @@ from metah_py.generate.timeline import (
 from metah_py.lang.times import format_time
 from metah_py.model import Application, Mode, System
 from metah_py.output import OutputError, write_outputs
+from metah_py.progress import progress
 
 EXIT_MISSES, EXIT_MISMATCH = exit_status.VERDICT_FALSE, exit_status.MISMATCH
 MAX_JOBS = 5_000_000
@@ -65,6 +66,11 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--horizon", metavar="TIME",
                    help="simulated time, e.g. '2 s' (default: the hyperperiod)")
     p.add_argument("--format", choices=("text", "json"), default="text")
+    view = p.add_mutually_exclusive_group()
+    view.add_argument("-q", "--quiet", dest="view", action="store_const", const="quiet",
+                      help="text: one line for the whole simulation")
+    view.add_argument("--summary", dest="view", action="store_const", const="summary",
+                      help="text: one line per mode and processor")
     p.add_argument("--trace", metavar="F.json", type=Path,
                    help="write a Chrome trace (opens in Perfetto / chrome://tracing)")
     p.add_argument("--gantt", metavar="F.svg", type=Path, help="write a Gantt chart (SVG)")
@@ -124,6 +130,10 @@ def run(args: argparse.Namespace) -> int:
             return EXIT_ERRORS
     if args.format == "json":
         sys.stdout.write(json.dumps(to_json(args.file, runs), indent=2) + "\n")
+    elif args.view:
+        from metah_py.commands.summary import simulate_lines
+
+        sys.stdout.write(simulate_lines(runs, args.view))
     else:
         sys.stdout.write(render_text(runs))
     bad = [r for r in runs if not r.check.ok]
@@ -156,9 +166,12 @@ def simulate_system(system: System, selected: list[tuple[Application, Mode]],
                                                    advice=False))
     by_app = {a.name: a for a in report.applications}
     runs: list[ProcessorRun] = []
-    for app, mode in selected:
-        mrep = next(m for m in by_app[app.name].modes if m.name == mode.name)
-        runs += simulate_mode(system, app, mode, mrep, horizon, record)
+    with progress("simulating", len(selected)) as bar:
+        for app, mode in selected:
+            bar.advance(0, f"{app.name}/{mode.name}")
+            mrep = next(m for m in by_app[app.name].modes if m.name == mode.name)
+            runs += simulate_mode(system, app, mode, mrep, horizon, record)
+            bar.advance(1)
     return runs
 
 

@@ -81,6 +81,11 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--library", type=Path, help="library folder (CDL library, CNL procedures)")
     t.add_argument("--profile", type=Path, required=True, help="timing profile (TOML)")
     t.add_argument("-o", "--output", type=Path, required=True, help="output folder")
+    tv = t.add_mutually_exclusive_group()
+    tv.add_argument("-q", "--quiet", dest="view", action="store_const", const="quiet",
+                    help="errors only (warnings counted), then the files written")
+    tv.add_argument("--summary", dest="view", action="store_const", const="summary",
+                    help="errors, warnings counted by code, one line per robot")
     t.add_argument("--default-period", type=_time_arg, metavar="TIME",
                    help="period of nodes with no inputs and no profile period, e.g. '1 s'")
     t.add_argument("--default-exec-time", type=_exec_arg, metavar="TIME",
@@ -121,9 +126,25 @@ def main(argv: list[str] | None = None) -> int:
 # --------------------------------------------------------------------------- helpers
 
 
-def _report(diags: Diagnostics, err: TextIO) -> None:
-    for d in diags:
+def _report(diags: Diagnostics, err: TextIO, view: str | None = None) -> None:
+    """Every diagnostic; with ``--quiet`` or ``--summary`` the errors, and the warnings
+    counted (by code for ``--summary``)."""
+    if view is None:
+        for d in diags:
+            print(d.render(), file=err)
+        return
+    for d in diags.errors:
         print(d.render(), file=err)
+    warnings = diags.warnings
+    if not warnings:
+        return
+    by_code: dict[str, int] = {}
+    for d in warnings:
+        by_code[d.code] = by_code.get(d.code, 0) + 1
+    detail = ("" if view == "quiet" else " (" + ", ".join(
+        f"{c} x{n}" for c, n in sorted(by_code.items())) + ")")
+    print(f"mlab2mh: {len(warnings)} warning{'s' if len(warnings) != 1 else ''}{detail}; "
+          "run without --quiet/--summary to see them", file=err)
 
 
 def _usage(err: TextIO, message: str) -> int:
@@ -333,8 +354,19 @@ def _translate(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if not _write_all(args.output, files, diags):
         _report(diags, err)
         return EXIT_MODEL
-    _report(diags, err)
-    print(f"mlab2mh: {cov.line()}", file=err)
+    view = getattr(args, "view", None)
+    _report(diags, err, view)
+    if view != "quiet":
+        print(f"mlab2mh: {cov.line()}", file=err)
+    if view == "summary":
+        for tr, stem in zip(trs, _unique_stems([t.network for t in trs]), strict=True):
+            if f"{stem}.mh" not in files:
+                continue
+            modes = sum(len(a.modes) for a in tr.system.applications)
+            print(f"{args.output / (stem + '.mh')}: robot {tr.app_name}: {modes} mode"
+                  f"{'s' if modes != 1 else ''}, {len(tr.system.processes)} process"
+                  f"{'es' if len(tr.system.processes) != 1 else ''}", file=out)
+        return EXIT_OK
     for name in files:
         if name.endswith(".mh"):
             print(str(args.output / name), file=out)

@@ -9,8 +9,6 @@ from __future__ import annotations
 from collections import defaultdict
 from collections.abc import Iterable, Mapping
 
-import networkx as nx
-
 from metah_py import codes
 from metah_py.diagnostics import Diagnostic, Diagnostics, Span, did_you_mean
 from metah_py.lang.times import format_time
@@ -189,7 +187,7 @@ def _connections(app: Application, member, diags: Diagnostics,  # type: ignore[n
                  exclusive: frozenset[tuple[str, str]] = frozenset()) -> None:
     writers: dict[tuple[str, str], Connection] = {}
     seen: dict[tuple[str, str, str, str], Connection] = {}
-    graph: nx.DiGraph = nx.DiGraph()
+    immediate: list[Connection] = []
     for c in app.connections:
         ends = (c.src_process, c.src_port, c.dst_process, c.dst_port)
         if ends in seen:
@@ -215,7 +213,7 @@ def _connections(app: Application, member, diags: Diagnostics,  # type: ignore[n
                           f"connection {c.label} is sampled: what the consumer reads depends "
                           f"on execution jitter (use delayed for deterministic dataflow)")
         if c.timing is Timing.IMMEDIATE:
-            graph.add_edge(c.src_process, c.dst_process, span=c.span)
+            immediate.append(c)
         if sp is None or dp is None:
             continue
         if sp.direction is not PortDirection.OUT:
@@ -245,6 +243,13 @@ def _connections(app: Application, member, diags: Diagnostics,  # type: ignore[n
                             f"one writer")
             else:
                 writers[key] = c
+    if not immediate:
+        return
+    import networkx as nx  # only here: importing it costs more than checking a small model
+
+    graph: nx.DiGraph = nx.DiGraph()
+    for c in immediate:
+        graph.add_edge(c.src_process, c.dst_process, span=c.span)
     for comp in nx.strongly_connected_components(graph):
         if len(comp) > 1 or any(graph.has_edge(n, n) for n in comp):
             cycle = sorted(comp)

@@ -76,12 +76,21 @@ def project(tmp_path: Path) -> Path:
     return tmp_path
 
 
-@pytest.fixture
-def client(project: Path) -> Iterator[LspClient]:
-    c = LspClient(cwd=project)
-    c.initialize(project)
+@pytest.fixture(scope="module")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LspClient]:
+    """One server for the module (each test opens its own files, in its own folder)."""
+    root = tmp_path_factory.mktemp("lsp")
+    c = LspClient(cwd=root)
+    c.initialize(root)
     yield c
     assert c.close() == 0
+
+
+@pytest.fixture
+def client(server: LspClient) -> Iterator[LspClient]:
+    yield server
+    while not server.notifications.empty():  # what this test left unread
+        server.notifications.get_nowait()
 
 
 def test_capabilities(project: Path) -> None:
@@ -299,8 +308,3 @@ def test_formatting_is_metah_fmt(client: LspClient, project: Path,
         "textDocument": {"uri": uri}, "options": {"tabSize": 2, "insertSpaces": True}}
     ) is None
 
-
-def test_shutdown_exit_status(project: Path) -> None:
-    c = LspClient(cwd=project)
-    c.initialize(project)
-    assert c.close() == 0
