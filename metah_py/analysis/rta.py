@@ -32,6 +32,7 @@ from __future__ import annotations
 import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
+from math import gcd
 
 from metah_py.analysis._kernel import Budget, Demand
 from metah_py.analysis.taskset import Policy, TaskSet
@@ -259,7 +260,30 @@ def _response_of_level(cost: int, period: int, demand: Demand, k: int, start: in
             checked = True
         if q >= max_jobs:
             return ResponseStatus.ITERATION_CAP, 0, 0, 0, 0, 0, 0
+        if q == _SATURATION_PROBE and _saturated_jobs(demand, k, cost, period) > max_jobs:
+            # The walk would reach the job cap: answer now what it would answer then.
+            return ResponseStatus.ITERATION_CAP, 0, 0, 0, 0, 0, 0
         w = r + cost
+
+
+_SATURATION_PROBE = 1024
+"""Jobs walked in one level-i busy period before :func:`_saturated_jobs` is asked."""
+
+
+def _saturated_jobs(demand: Demand, k: int, cost: int, period: int) -> int:
+    """The jobs of level ``k``'s synchronous busy period when its utilization is exactly
+    1, else 0. At ``U = 1`` the request bound ``W(t) = sum ceil(t/T_j) C_j`` exceeds
+    ``t`` at every ``t`` that is not a common multiple of the periods of the tasks with
+    work, and equals it at their least common multiple ``H``: the busy period is ``H``
+    and holds ``H / T_k`` jobs of level ``k``. Knowing that count up front spares a walk
+    of up to a million jobs that could only end at the job cap."""
+    pairs = [(t, c) for t, c in demand._pairs[:k] if c > 0] + [(period, cost)]
+    h = 1
+    for t, _ in pairs:
+        h = h * t // gcd(h, t)
+    if sum(c * (h // t) for t, c in pairs) != h:
+        return 0
+    return h // period
 
 
 def response_times(ts: TaskSet, order: Sequence[int] | None = None, *,

@@ -43,7 +43,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 
-from metah_py.analysis._kernel import Demand
+from metah_py.analysis._kernel import _LIMIT, _NUMPY_MIN, Demand, _np
 from metah_py.analysis.taskset import exact_ratio_sum
 
 __all__ = ["LimitStatus", "ParamLimit", "edf_limit", "fp_level_limit", "fp_level_limit_pruned"]
@@ -54,10 +54,14 @@ CAP ("not computed"), never a guess. Deadlines beyond the periods near full util
 (busy periods of many thousand jobs) are what reaches it."""
 DEFAULT_MAX_JOBS = 20_000
 """Jobs of one level-i busy period the fixed-priority walk may visit."""
-PRUNE_ABOVE_POINTS = 50_000
+PRUNE_ABOVE_POINTS = 1_000_000
 """Use the reduced scheduling-point set (Bini & Buttazzo 2004) when the plain sweep of a
 constrained-deadline level would visit more points than this (very disharmonic periods,
-e.g. 1 us next to 10 s)."""
+e.g. 1 us next to 10 s). Below it the sweep is the faster exact answer: it visits each
+point once with a heap, while the reduced set costs one pass over every interferer per
+point (measured, 1,000 processes with periods 1 ms - 1 s: sweep 1.5 s, reduced set in
+pure Python 134 s; bench/bench_commands.py). The reduced set's sums are vectorised
+(:func:`level_sums`) for the levels that still need it."""
 PRUNED_MAX_POINTS = 200_000
 
 
@@ -254,17 +258,7 @@ def fp_level_limit_pruned(a: Sequence[int], b: Sequence[int], periods: Sequence[
     points = _reduced_points(periods, hp, deadline, max_points)
     if points is None:
         return None
-    best: tuple[int, int] | None = None  # (num, den) with den > 0
-    best_t: int | None = None
-    for t in sorted(p for p in points if p > 0):
-        big_a, big_b = a[r], b[r]
-        for j in hp:
-            n = -(-t // periods[j])
-            big_a += n * a[j]
-            big_b += n * b[j]
-        gn, gd = t - big_b, big_a
-        if best is None or gn * best[1] > best[0] * gd:
-            best, best_t = (gn, gd), t
+    best, best_t = _best_point(sorted(p for p in points if p > 0), a, b, periods, r, hp)
     if best is None or best[0] < 0:
         return ParamLimit(LimitStatus.INFEASIBLE, None, best_t, 0)
     value = Fraction(best[0], best[1])
@@ -279,6 +273,14 @@ def _reduced_points(periods: Sequence[int], hp: Sequence[int], t: int,
                     max_points: int) -> set[int] | None:
     """``P_{i-1}(t)`` of Bini & Buttazzo (2004) over the interferers ``hp`` (priority
     order), or ``None`` past ``max_points``."""
+    if _np is not None and len(hp) >= _NUMPY_MIN and 0 < t < _LIMIT:
+        arr = _np.array([t], dtype=_np.int64)
+        for j in reversed(hp):
+            tj = periods[j]
+            arr = _np.union1d(arr, arr // tj * tj)
+            if arr.size > max_points:
+                return None
+        return {int(x) for x in arr}
     points = {t}
     for j in reversed(hp):  # lowest-priority interferer first, as in the recursion
         tj = periods[j]
@@ -286,6 +288,63 @@ def _reduced_points(periods: Sequence[int], hp: Sequence[int], t: int,
         if len(points) > max_points:
             return None
     return points
+
+
+_CHUNK = 4096  # points per block of the vectorised sums (block x interferers int64)
+
+
+def level_sums(points: Sequence[int], a: Sequence[int], b: Sequence[int],
+               periods: Sequence[int], r: int, hp: Sequence[int],
+               use_numpy: bool | None = None) -> tuple[list[int], list[int]]:
+    """``A(t) = a_r + sum_j ceil(t/T_j) a_j`` and ``B(t)`` likewise, for every ``t`` of
+    ``points`` (over the interferers ``hp``): exact integers. With numpy (many
+    interferers, and every sum provably below ``2^62``) in ``int64`` blocks, else with
+    Python integers; the two paths agree exactly (``tests/analysis``)."""
+    if not points:
+        return [], []
+    if use_numpy is None:
+        use_numpy = _np is not None and len(hp) >= _NUMPY_MIN
+    if use_numpy and _np is not None:
+        t_max = max(points)
+        bound_a = a[r] + sum((t_max // periods[j] + 1) * a[j] for j in hp)
+        bound_b = b[r] + sum((t_max // periods[j] + 1) * b[j] for j in hp)
+        if max(bound_a, bound_b, t_max) < _LIMIT:
+            tp = _np.array([periods[j] for j in hp], dtype=_np.int64)
+            ta = _np.array([a[j] for j in hp], dtype=_np.int64)
+            tb = _np.array([b[j] for j in hp], dtype=_np.int64)
+            out_a: list[int] = []
+            out_b: list[int] = []
+            for k in range(0, len(points), _CHUNK):
+                pts = _np.array(points[k:k + _CHUNK], dtype=_np.int64)[:, None]
+                n = -(-pts // tp)  # ceil, exact in int64
+                out_a += (n @ ta + a[r]).tolist()
+                out_b += (n @ tb + b[r]).tolist()
+            return out_a, out_b
+    big_as, big_bs = [], []
+    for t in points:
+        big_a, big_b = a[r], b[r]
+        for j in hp:
+            n = -(-t // periods[j])
+            big_a += n * a[j]
+            big_b += n * b[j]
+        big_as.append(big_a)
+        big_bs.append(big_b)
+    return big_as, big_bs
+
+
+def _best_point(points: Sequence[int], a: Sequence[int], b: Sequence[int],
+                periods: Sequence[int], r: int, hp: Sequence[int]
+                ) -> tuple[tuple[int, int] | None, int | None]:
+    """The largest ``(t - B(t)) / A(t)`` over ``points`` (sorted), as ``(num, den)``,
+    and the first point that attains it (``A(t) > 0`` when ``a_r > 0``)."""
+    big_as, big_bs = level_sums(points, a, b, periods, r, hp)
+    best: tuple[int, int] | None = None  # (num, den) with den > 0
+    best_t: int | None = None
+    for t, big_a, big_b in zip(points, big_as, big_bs, strict=True):
+        gn, gd = t - big_b, big_a
+        if best is None or gn * best[1] > best[0] * gd:
+            best, best_t = (gn, gd), t
+    return best, best_t
 
 
 def _pruned_is_exact(res: ParamLimit, a: Sequence[int], b: Sequence[int],
@@ -322,12 +381,9 @@ def _pruned_is_exact(res: ParamLimit, a: Sequence[int], b: Sequence[int],
             return False
         budget -= len(points)
         witness = False
-        for t in points:
-            big_a, big_b = a[j], b[j]
-            for i in above:
-                n = -(-t // periods[i])
-                big_a += n * a[i]
-                big_b += n * b[i]
+        pts = sorted(points)
+        big_as, big_bs = level_sums(pts, a, b, periods, j, above)
+        for t, big_a, big_b in zip(pts, big_as, big_bs, strict=True):
             demand, supply = big_a * num + big_b * den, t * den
             if demand < supply or (not strict and demand == supply):
                 witness = True

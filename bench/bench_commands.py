@@ -1,0 +1,122 @@
+"""End-to-end command timings on big models (issue 15: "make the path a user takes as
+fast as the core").
+
+Generates single-processor models of N processes without connections (periods
+log-uniform in 1 ms .. 1 s, UUniFast utilizations for U = 0.7, rate monotonic) and
+the 79-mode translated MissionLab robot when the corpus is there, then times in fresh
+interpreters: ``metah check`` (the baseline: parse + validate), ``metah analyze
+--no-sensitivity``, ``metah analyze`` (with sensitivity) and, in process, the analysis
+core alone (``analyse_system``). Prints best wall and CPU seconds of ``--repeat`` runs
+and the analyze/check ratio (target <= 2).
+
+    .venv/bin/python bench/bench_commands.py [--sizes 1000,5000] [--repeat N] [--skip-sensitivity]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import random
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+ENTRY = "import sys; from metah_py.cli import main; sys.exit(main(sys.argv[1:]))"
+
+
+def uunifast(n: int, u: float, rng: random.Random) -> list[float]:
+    """Bini & Buttazzo (2005)."""
+    out, s = [], u
+    for i in range(1, n):
+        nxt = s * rng.random() ** (1.0 / (n - i))
+        out.append(s - nxt)
+        s = nxt
+    out.append(s)
+    return out
+
+
+def generate(n: int, u: float = 0.7, seed: int = 1) -> str:
+    rng = random.Random(seed)
+    lines = ["processor cpu is", "  scheduling => rate_monotonic;", "end cpu;"]
+    for i, ui in enumerate(uunifast(n, u, rng)):
+        period_us = int(math.exp(rng.uniform(math.log(1_000), math.log(1_000_000))))
+        c_ns = max(1, int(ui * period_us * 1000))
+        lines += [f"process p{i} is", "attributes", f"  period => {period_us} us;",
+                  f"  execution_time => {c_ns} ns;", f"end p{i};"]
+    lines += ["application big is",
+              "  processes " + ", ".join(f"p{i}" for i in range(n)) + ";",
+              "  on cpu;", "end big;"]
+    return "\n".join(lines) + "\n"
+
+
+def timed(argv: list[str], repeat: int) -> tuple[float, float, int]:
+    best_wall = best_cpu = float("inf")
+    rc = 0
+    for _ in range(repeat):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        rc = subprocess.run([sys.executable, "-c", ENTRY, *argv], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, env=dict(os.environ,
+                                                                PYTHONPATH=str(REPO)),
+                            check=False).returncode
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+        best_wall, best_cpu = min(best_wall, wall), min(best_cpu, cpu)
+    return best_wall, best_cpu, rc
+
+
+def core(path: Path, sensitivity: bool) -> float:
+    from metah_py.analysis.system import AnalysisConfig, analyse_system
+    from metah_py.diagnostics import Diagnostics
+    from metah_py.lang import load_file
+
+    system = load_file(path, Diagnostics())
+    assert system is not None
+    t0 = time.perf_counter()
+    analyse_system(system, AnalysisConfig(sensitivity=sensitivity))
+    return time.perf_counter() - t0
+
+
+def bench(label: str, path: Path, repeat: int, sensitivity: bool) -> None:
+    check = timed(["check", str(path)], repeat)
+    rows = [("check", check)]
+    rows.append(("analyze --no-sensitivity",
+                 timed(["analyze", "--no-sensitivity", str(path)], repeat)))
+    if sensitivity:
+        rows.append(("analyze", timed(["analyze", str(path)], repeat)))
+    print(f"\n{label}")
+    print(f"  {'command':28} {'wall s':>8} {'cpu s':>8} {'cpu/check':>10} {'exit':>5}")
+    for name, (wall, cpu, rc) in rows:
+        print(f"  {name:28} {wall:8.2f} {cpu:8.2f} {cpu / check[1]:10.2f} {rc:5}")
+    print(f"  {'core analyse_system, no sens.':28} {core(path, False):8.2f}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default="1000,5000")
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--skip-sensitivity", action="store_true")
+    ap.add_argument("--robot", type=Path, help="a translated robot .mh (e.g. the 79-mode one)")
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in (int(x) for x in args.sizes.split(",") if x):
+            path = Path(tmp) / f"p{n}.mh"
+            path.write_text(generate(n), encoding="utf-8")
+            bench(f"{n} processes, one processor, no connections (U = 0.7)", path,
+                  args.repeat, not args.skip_sensitivity)
+    if args.robot is not None:
+        bench(f"translated robot {args.robot.name}", args.robot, args.repeat,
+              not args.skip_sensitivity)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
