@@ -104,6 +104,12 @@ class ProcessorReport:
     limited: LimitedFpResult | LimitedEdfResult | None = None
     """The limited-preemptive analysis when ``preemption == "nodes"``."""
 
+    def _repr_html_(self) -> str:
+        """Jupyter: the processor's table (as in ``metah report``)."""
+        from metah_py.generate.notebook import processor_html
+
+        return processor_html(self)
+
 
 @dataclass(frozen=True, slots=True)
 class ModeReport:
@@ -148,6 +154,12 @@ class SystemReport:
     def schedulable(self) -> bool:
         """Every processor schedule of every analysed mode is feasible."""
         return all(m.schedulable for a in self.applications for m in a.modes)
+
+    def _repr_html_(self) -> str:
+        """Jupyter: the verdict and every processor's table."""
+        from metah_py.generate.notebook import report_html
+
+        return report_html(self)
 
     @property
     def verdict(self) -> Verdict:

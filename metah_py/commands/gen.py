@@ -161,15 +161,20 @@ def _listing(names: list[str], limit: int = 12) -> str:
 def render_images(views: dict[str, str], png: bool, program: str | None
                   ) -> dict[str, str | bytes]:
     """The ``.dot`` texts plus their SVG (and PNG) renderings (``program`` = ``dot``)."""
+    from metah_py.progress import progress
+
     files: dict[str, str | bytes] = {}
-    for name, text in views.items():
-        files[name] = text
-        if program is None:
-            continue
-        stem = name[: -len(".dot")] if name.endswith(".dot") else name
-        files[stem + ".svg"] = run_dot(text, "svg", program).decode("utf-8")
-        if png:
-            files[stem + ".png"] = run_dot(text, "png", program)
+    with progress("drawing", len(views) if program is not None else 0) as bar:
+        for name, text in views.items():
+            files[name] = text
+            if program is None:
+                continue
+            stem = name[: -len(".dot")] if name.endswith(".dot") else name
+            bar.advance(0, stem)
+            files[stem + ".svg"] = run_dot(text, "svg", program).decode("utf-8")
+            if png:
+                files[stem + ".png"] = run_dot(text, "png", program)
+            bar.advance(1)
     return files
 
 

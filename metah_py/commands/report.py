@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
+from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig
 from metah_py.commands.common import (
     EXIT_ERRORS,
     EXIT_MISMATCH,
@@ -59,13 +59,15 @@ def _err(message: str) -> None:
 def simulate_all(system: System, modes: tuple[str, ...] | None, horizon: int | None,
                  report: Any) -> list[ModeRuns]:
     from metah_py.analysis.system import mode_tasksets
+    from metah_py.progress import progress
 
     by_app = {a.name: a for a in report.applications}
     out: list[ModeRuns] = []
-    for app in system.applications:
-        for mode in app.modes or (DEFAULT_MODE,):
-            if modes is not None and mode.name not in modes:
-                continue
+    todo = [(app, mode) for app in system.applications for mode in app.modes or (DEFAULT_MODE,)
+            if modes is None or mode.name in modes]
+    with progress("simulating", len(todo)) as bar:
+        for app, mode in todo:
+            bar.advance(1, f"{app.name}/{mode.name}")
             sets = mode_tasksets(system, app, mode)
             jobs = max((estimated_jobs(ts, horizon) for ts, _ in sets.values()), default=0)
             if jobs > MAX_GANTT_JOBS:
@@ -90,7 +92,9 @@ def run(args: argparse.Namespace) -> int:
     if bad is not None:
         return bad
     modes = tuple(args.modes) if args.modes else None
-    report = analyse_system(system, AnalysisConfig(modes=modes, sensitivity=True))
+    from metah_py.commands.summary import analyse_with_progress
+
+    report = analyse_with_progress(system, AnalysisConfig(modes=modes, sensitivity=True))
     sims = simulate_all(system, modes, horizon, report)
     program = dot_program()
     if program is None:

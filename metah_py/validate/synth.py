@@ -9,7 +9,7 @@ from collections.abc import Mapping
 from fractions import Fraction
 
 from metah_py import codes
-from metah_py.diagnostics import Diagnostics, Span
+from metah_py.diagnostics import Diagnostics, Span, did_you_mean
 from metah_py.lang.quantities import UNITS, describe_dim
 from metah_py.model import Application, Process, Scheduling
 from metah_py.model.synth import ATTRIBUTES, Attr, Constant, Dim, Expr, Name, Parameter, walk
@@ -132,7 +132,8 @@ def _choices(app: Application, procs: Mapping[str, Process], diags: Diagnostics)
             for p in o.processes:
                 where = o.ref_spans.get(p, o.span)
                 if p not in procs:
-                    diags.error(where, codes.UNRESOLVED.code, f"unknown process '{p}'")
+                    diags.error(where, codes.UNRESOLVED.code,
+                                f"unknown process '{p}'{did_you_mean(p, procs)}")
                 elif p in app.processes:
                     diags.error(where, codes.BAD_CHOICE.code,
                                 f"process '{p}' is listed in 'processes' and in option "
@@ -150,7 +151,8 @@ def _choices(app: Application, procs: Mapping[str, Process], diags: Diagnostics)
                 where = o.ref_spans.get(f"{pname}.{nname}", o.span)
                 proc = procs.get(pname)
                 if proc is None:
-                    diags.error(where, codes.UNRESOLVED.code, f"unknown process '{pname}'")
+                    diags.error(where, codes.UNRESOLVED.code,
+                                f"unknown process '{pname}'{did_you_mean(pname, procs)}")
                 elif pname not in members:
                     diags.error(where, codes.NOT_IN_APPLICATION.code,
                                 f"process '{pname}' is not part of application '{app.name}'")
@@ -319,7 +321,8 @@ def _constraint_dims(left: Expr, right: Expr, op: str, dims: Mapping[str, Dim],
             if isinstance(x, Attr):
                 if x.process not in procs:
                     diags.error(x.span, codes.UNKNOWN_QUANTITY.code,
-                                f"unknown process '{x.process}'")
+                                f"unknown process '{x.process}'"
+                                f"{did_you_mean(x.process, procs)}")
                     ok = False
                 elif x.process not in members:
                     diags.error(x.span, codes.NOT_IN_APPLICATION.code,
@@ -352,7 +355,8 @@ def _harmonic(app: Application, procs: Mapping[str, Process], members: set[str],
         for n in names:
             p = procs.get(n)
             if p is None:
-                diags.error(h.span, codes.UNRESOLVED.code, f"unknown process '{n}'")
+                diags.error(h.span, codes.UNRESOLVED.code,
+                            f"unknown process '{n}'{did_you_mean(n, procs)}")
             elif n not in members:
                 diags.error(h.span, codes.NOT_IN_APPLICATION.code,
                             f"process '{n}' is not part of application '{app.name}'")
