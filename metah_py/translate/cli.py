@@ -104,7 +104,38 @@ def build_parser() -> argparse.ArgumentParser:
     n.add_argument("--library", type=Path, help="library folder")
     n.add_argument("--format", choices=("json", "cnl"), default="json")
     n.add_argument("-o", "--output", type=Path, help="folder: one file per robot")
+    k = sub.add_parser("profile-skeleton",
+                       help="a complete timing profile (placeholders) for a mission")
+    k.add_argument("input", type=Path, help="mission .cdl, robot .cnl or network .json")
+    k.add_argument("--library", type=Path, help="library folder (CDL library, CNL procedures)")
+    k.add_argument("-o", "--output", type=Path, metavar="PROFILE.toml",
+                   help="write the profile here (default: standard output)")
     return p
+
+
+def _skeleton(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    from metah_py.output import OutputError, write_outputs
+    from metah_py.translate.skeleton import render_skeleton
+
+    diags = Diagnostics()
+    if args.library is not None and not args.library.is_dir():
+        return _usage(err, f"--library {args.library}: not a folder")
+    nets = load_networks(args.input, args.library, diags)
+    if not nets or diags.has_errors:
+        _report(diags, err)
+        return EXIT_MODEL
+    text = render_skeleton(nets, str(args.input))
+    _report(diags, err)
+    if args.output is None:
+        out.write(text)
+        return EXIT_OK
+    try:
+        write_outputs({args.output: text})
+    except OutputError as exc:
+        print(f"mlab2mh: error: {exc}", file=err)
+        return EXIT_MODEL
+    print(str(args.output), file=out)
+    return EXIT_OK
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -115,6 +146,8 @@ def main(argv: list[str] | None = None) -> int:
             return _translate(args, sys.stdout, sys.stderr)
         if args.command == "coverage":
             return _coverage(args, sys.stdout, sys.stderr)
+        if args.command == "profile-skeleton":
+            return _skeleton(args, sys.stdout, sys.stderr)
         return _network(args, sys.stdout, sys.stderr)
     except KeyboardInterrupt:
         return 130
