@@ -10,7 +10,7 @@ the command writes the result.
 from __future__ import annotations
 
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from typing import Any
 
@@ -184,6 +184,7 @@ def render_report(system: System, model_path: str, report: SystemReport,
     sim_of = {(m.app, m.mode): m for m in sims}
     apps = {a.name: a for a in system.applications}
     sections = []
+    drawn: dict[Hashable, dict[str, str]] = {}  # what a picture shows -> where it is drawn
     for a in report.applications:
         app = apps[a.name]
         decl = {m.name: m for m in app.modes}
@@ -191,7 +192,7 @@ def render_report(system: System, model_path: str, report: SystemReport,
             mode = decl.get(mrep.name, Mode(mrep.name, initial=True))
             mr = sim_of.get((a.name, mrep.name))
             runs = {r.processor: r for r in mr.runs} if mr is not None else {}
-            sections.append(_section(system, app.name, mode, mrep, mr, runs, svg))
+            sections.append(_section(system, app.name, mode, mrep, mr, runs, svg, drawn))
     verdict = report.verdict
     multi = len(sections) > 1 or any(m.name != "default" for a in report.applications
                                      for m in a.modes)
@@ -218,18 +219,42 @@ def render_report(system: System, model_path: str, report: SystemReport,
 
 def _section(system: System, app_name: str, mode: Mode, mrep: ModeReport,
              mr: ModeRuns | None, runs: dict[str, ProcessorRun],
-             svg: Callable[[str], str] | None) -> dict[str, Any]:
+             svg: Callable[[str], str] | None,
+             drawn: dict[Hashable, dict[str, str]]) -> dict[str, Any]:
+    """One mode's section. A picture equal to one already drawn (``drawn``) is referenced
+    instead of drawn again: the same active processes and nodes give the same analysed
+    architecture; the same task sets over the same horizon give the same schedule
+    (translated missions have many FSA states that differ in no node)."""
     anchor = _anchor(app_name, mrep.name)
+    here = {"anchor": anchor, "mode": mrep.name}
     diagram = None
+    diagram_ref = None
     if svg is not None:
         app = next(x for x in system.applications if x.name == app_name)
-        dot = render_graph(architecture_graph(system, app, mode, mrep), "architecture.dot.j2")
-        diagram = inline_svg(svg(dot), f"arch-{anchor}")
+        key: Hashable = ("architecture", app_name,
+                         None if mode.processes is None else frozenset(mode.processes),
+                         frozenset(mode.nodes))
+        if key in drawn:
+            diagram_ref = drawn[key]
+        else:
+            drawn[key] = here
+            dot = render_graph(architecture_graph(system, app, mode, mrep),
+                               "architecture.dot.j2")
+            diagram = inline_svg(svg(dot), f"arch-{anchor}")
     gantt = None
+    gantt_ref = None
     if mr is not None and mr.runs:
-        gantt = inline_svg(gantt_svg(list(mr.runs), f"{app_name}, mode {mrep.name}: "
-                                     "simulated schedule"), f"gantt-{anchor}")
+        key = ("schedule", tuple((r.processor, r.taskset, r.result.horizon_ns)
+                                 for r in mr.runs))
+        if key in drawn:
+            gantt_ref = drawn[key]
+        else:
+            drawn[key] = here
+            gantt = inline_svg(gantt_svg(list(mr.runs), f"{app_name}, mode {mrep.name}: "
+                                         "simulated schedule"), f"gantt-{anchor}")
     return {
+        "diagram_ref": diagram_ref,
+        "gantt_ref": gantt_ref,
         "anchor": anchor,
         "app": app_name,
         "mode": mrep.name,

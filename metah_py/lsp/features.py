@@ -92,11 +92,11 @@ def _import_range(lines: list[str], imports: list[tuple[str, int, int, int]],
     target = Path(other).resolve()
     for imp, line, col, end in imports:
         if (base / imp).resolve() == target:
-            return _range(lines, line, col, line, end)
+            return text_range(lines, line, col, line, end)
     if imports:
         _, line, col, end = imports[0]
-        return _range(lines, line, col, line, end)
-    return _range(lines, 0, 0, 0, len(lines[0]) if lines else 0)
+        return text_range(lines, line, col, line, end)
+    return text_range(lines, 0, 0, 0, len(lines[0]) if lines else 0)
 
 
 def word_range(lines: list[str], line: int, col: int) -> lsp.Range:
@@ -106,18 +106,18 @@ def word_range(lines: list[str], line: int, col: int) -> lsp.Range:
     if line < 0 or line >= len(lines):
         last = max(len(lines) - 1, 0)
         n = len(lines[last]) if lines else 0
-        return _range(lines, last, n, last, n) if line >= len(lines) else \
-            _range(lines, 0, 0, 0, len(lines[0]) if lines else 0)
+        return text_range(lines, last, n, last, n) if line >= len(lines) else \
+            text_range(lines, 0, 0, 0, len(lines[0]) if lines else 0)
     col = max(col, 0)
     text = "\n".join(lines)
     w = sym.word_at(text, line, col)
     if w is None:
         end = col + 1 if col < len(lines[line]) else col
-        return _range(lines, line, col, line, end)
-    return _range(lines, line, w[0], line, w[1])
+        return text_range(lines, line, col, line, end)
+    return text_range(lines, line, w[0], line, w[1])
 
 
-def _range(lines: list[str], l1: int, c1: int, l2: int, c2: int) -> lsp.Range:
+def text_range(lines: list[str], l1: int, c1: int, l2: int, c2: int) -> lsp.Range:
     def pos(ln: int, c: int) -> lsp.Position:
         t = lines[ln] if 0 <= ln < len(lines) else ""
         return lsp.Position(line=ln, character=utf16_col(t, c))
@@ -126,7 +126,7 @@ def _range(lines: list[str], l1: int, c1: int, l2: int, c2: int) -> lsp.Range:
 
 
 def occ_range(lines: list[str], o: sym.Occurrence) -> lsp.Range:
-    return _range(lines, o.line, o.col, o.line, o.end)
+    return text_range(lines, o.line, o.col, o.line, o.end)
 
 
 # -- navigation ----------------------------------------------------------------------

@@ -181,7 +181,7 @@ async def hover(ls: MetahServer, params: lsp.HoverParams) -> lsp.Hover | None:
     lines = text.split("\n")
     if conn is not None and (occ is None or occ.kind != sym.PROCESS):
         body = ft.hover_connection(conn, st.report, st.why)
-        rng = ft._range(lines, conn.line, conn.col, conn.end_line, conn.end_col)
+        rng = ft.text_range(lines, conn.line, conn.col, conn.end_line, conn.end_col)
     else:
         assert occ is not None
         rng = ft.occ_range(lines, occ)
