@@ -3,8 +3,8 @@
 Generated from the language itself, so it cannot drift: the keywords are the parser's
 reserved words (:func:`metah_py.lang.parser.keywords`), the units those of
 :mod:`metah_py.lang.times`. Written by hand in the generator rather than by
-``textx-gen-coloring``, which escapes ``->`` wrongly (it emits ``\\->``-style patterns
-that Oniguruma reads differently) and knows nothing of units or comments in strings.
+``textx-gen-coloring`` (reported to escape ``->`` wrongly; its output was not
+shipped or checked here), which also knows nothing of units or of ``--`` inside strings.
 ``python -m metah_py.lsp.textmate`` rewrites the shipped file; a test checks that the
 shipped file is this output.
 """
