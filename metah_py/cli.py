@@ -19,7 +19,7 @@ from metah_py import __version__, exit_status
 
 # Subcommand modules, in the order ``metah --help`` lists them.
 COMMANDS = ("check", "fmt", "analyze", "synthesize", "gen", "simulate", "run", "report",
-            "watch", "lsp", "completion")
+            "watch", "lsp", "examples", "completion")
 
 EXIT_OK = exit_status.OK
 EXIT_ERRORS = exit_status.ERRORS

@@ -44,7 +44,7 @@ class PriorityAssignment:
 
 def audsley(ts: TaskSet) -> PriorityAssignment:
     """Find a feasible fixed-priority order with the exact test, or prove none exists."""
-    base = ts.order if ts.policy is not Policy.EDF else priority_order(ts.tasks,
+    base = ts.order if ts.policy.is_fixed_priority else priority_order(ts.tasks,
                                                                       Policy.DEADLINE_MONOTONIC)
     remaining = list(base)  # highest first
     bottom: list[int] = []  # lowest first
@@ -53,10 +53,11 @@ def audsley(ts: TaskSet) -> PriorityAssignment:
         chosen = -1
         for cand in reversed(remaining):
             others = [j for j in remaining if j != cand]
-            demand = Demand([(tasks[j].period_ns, tasks[j].cost_ns) for j in others])
+            demand = Demand([(tasks[j].period_ns, tasks[j].cost_ns) for j in others],
+                            [tasks[j].jitter_ns for j in others])
             t = tasks[cand]
             ok, _ = level_schedulable(t.cost_ns, t.period_ns, t.deadline_ns, demand,
-                                      len(others))
+                                      len(others), jitter=t.jitter_ns)
             if ok:
                 chosen = cand
                 break

@@ -27,27 +27,16 @@ from metah_py.analysis.report import (
 )
 from metah_py.analysis.scaling import LimitStatus
 from metah_py.analysis.verdict import Finding, describe, infeasibility_reason, pct
-from metah_py.lang.times import format_time
+from metah_py.lang.times import format_time_or as _t  # the one optional-time formatter
 from metah_py.model import PortKind, Scheduling
 
 __all__ = ["breakdown_cell", "max_exec_cell", "pct", "policy_name", "render_text",
            "render_verdict", "response_cell", "response_note", "slack_cell", "verdict_sentence",
            "work_cap_note"]
 
-_POLICY = {
-    Scheduling.RATE_MONOTONIC: "rate monotonic",
-    Scheduling.DEADLINE_MONOTONIC: "deadline monotonic",
-    Scheduling.FIXED_PRIORITY: "fixed priority",
-    Scheduling.EDF: "earliest deadline first",
-}
-
-
 def policy_name(s: Scheduling) -> str:
-    return _POLICY[s]
-
-
-def _t(ns: int | None) -> str:
-    return "unbounded" if ns is None else format_time(ns)
+    """The policy in prose (``rate monotonic`` ... ``earliest deadline first``)."""
+    return s.label
 
 
 def response_cell(x: ProcessReport) -> str:
@@ -167,14 +156,19 @@ def _table(p: ProcessorReport) -> list[str]:
 def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
     out = ["  Why:"]
     v = e.edf.first_violation if e.edf is not None else None
-    if p.policy is Scheduling.EDF and v is not None:
+    if not p.policy.is_fixed_priority and v is not None:
         jobs = ", ".join(f"{k} x {n}" for n, k in v.jobs)
         out.append(f"    jobs due by t = {_t(v.t_ns)} need {_t(v.demand_ns)} ({jobs}): "
                    f"{_t(v.excess_ns)} more than the time available")
     kinds = {x.name: x.response_kind for x in p.processes}
     for m in e.misses:
         if m.response_ns is None:
-            if kinds.get(m.task) is ResponseKind.NOT_COMPUTED:
+            if kinds.get(m.task) is ResponseKind.NOT_COMPUTED and \
+                    any(x.jitter_ns for x in p.processes):
+                out.append(f"    {m.task}: response not computed (release jitter at 100% "
+                           "level utilization: the busy period has no bound; treated as a "
+                           "miss)")
+            elif kinds.get(m.task) is ResponseKind.NOT_COMPUTED:
                 out.append(f"    {m.task}: response not computed (the busy-period iteration "
                            "reached its cap; treated as a miss)")
             else:
@@ -183,7 +177,9 @@ def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
             continue
         out.append(f"    {m.task} misses its deadline {_t(m.deadline_ns)} by "
                    f"{_t(m.lateness_ns)}: worst response {_t(m.response_ns)} "
-                   f"(job {m.critical_job} of a busy period of {_t(m.busy_period_ns)})")
+                   f"(job {m.critical_job} of a busy period of {_t(m.busy_period_ns)}"
+                   + (f", released up to {_t(m.jitter_ns)} after its arrival"
+                      if m.jitter_ns else "") + ")")
         w = window_ns(e, m.task)
         for i in m.interference:
             out.append(f"      preempted by {i.task}: {i.jobs} x {_t(i.cost_ns)} = "
@@ -206,7 +202,7 @@ def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
     elif a.audsley is not None and a.audsley.feasible and a.audsley.names:
         out.append("    or use explicit priorities (fixed_priority), highest first: "
                    + ", ".join(a.audsley.names))
-    if p.policy is not Scheduling.EDF and a.edf.feasible:
+    if p.policy.is_fixed_priority and a.edf.feasible:
         out.append("    or schedule the processor with EDF (scheduling => edf)")
     elif not a.edf.feasible:
         out.append("    no scheduling policy can help on one processor (EDF is optimal): "

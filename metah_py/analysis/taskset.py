@@ -7,6 +7,8 @@ inter-arrival time) tasks that share one processor in one mode, plus the schedul
 
 Conventions (see ``docs/analysis-core.md``):
 
+* :class:`Policy` is the model's own enum (:mod:`metah_py.model.policy`): one concept,
+  one type, from the ``.mh`` text to the reports.
 * All times are ``int`` nanoseconds.  Derived quantities are ``int`` or
   :class:`fractions.Fraction`; floats never appear inside an analysis.
 * The processor time a job needs is its **cost** ``wcet_ns + overhead_ns``.  The overhead
@@ -23,31 +25,14 @@ Conventions (see ``docs/analysis-core.md``):
 
 from __future__ import annotations
 
-import enum
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 from math import gcd
 
+from metah_py.model.policy import Policy, priority_key
+
 __all__ = ["Policy", "Task", "TaskSet", "exact_ratio_sum", "hyperperiod", "priority_order"]
-
-
-class Policy(enum.Enum):
-    """Scheduling policy of one processor (all preemptive)."""
-
-    RATE_MONOTONIC = "rm"
-    """Fixed priority, shorter period first (Liu & Layland 1973)."""
-    DEADLINE_MONOTONIC = "dm"
-    """Fixed priority, shorter relative deadline first (Leung & Whitehead 1982)."""
-    FIXED_PRIORITY = "fp"
-    """Fixed priority from each task's explicit ``priority`` (larger = higher)."""
-    EDF = "edf"
-    """Earliest absolute deadline first (Liu & Layland 1973)."""
-
-    @property
-    def is_fixed_priority(self) -> bool:
-        """True for the three fixed-priority policies."""
-        return self is not Policy.EDF
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,8 +44,12 @@ class Task:
     worst-case execution time of the task's own code, ``overhead_ns`` the fixed per-job
     overhead charged by the caller (so a job needs ``cost_ns = wcet_ns + overhead_ns``),
     ``bcet_ns`` an optional best-case execution time (used by the simulator on request),
-    ``offset_ns`` the release time of the first job and ``priority`` the explicit priority
-    for :attr:`Policy.FIXED_PRIORITY` (larger = higher).
+    ``offset_ns`` the arrival time of the first job, ``priority`` the explicit priority
+    for :attr:`Policy.FIXED_PRIORITY` (larger = higher) and ``jitter_ns`` the release
+    jitter: job ``k`` *arrives* at ``offset + k T`` and is *released* (becomes ready)
+    anywhere in ``[arrival, arrival + jitter]``, jobs of one task in arrival order.  The
+    deadline and the response time are measured from the arrival, so a response includes
+    the job's own release delay (Tindell, Burns & Wellings 1994).
     """
 
     name: str
@@ -71,6 +60,7 @@ class Task:
     bcet_ns: int | None = None
     offset_ns: int = 0
     priority: int | None = None
+    jitter_ns: int = 0
 
     def __post_init__(self) -> None:
         for label, value in (
@@ -79,6 +69,7 @@ class Task:
             ("wcet_ns", self.wcet_ns),
             ("overhead_ns", self.overhead_ns),
             ("offset_ns", self.offset_ns),
+            ("jitter_ns", self.jitter_ns),
         ):
             if not isinstance(value, int) or isinstance(value, bool):
                 raise TypeError(f"{self.name}: {label} must be an int (ns), got {value!r}")
@@ -86,8 +77,9 @@ class Task:
             raise ValueError(f"{self.name}: period_ns must be > 0")
         if self.deadline_ns <= 0:
             raise ValueError(f"{self.name}: deadline_ns must be > 0")
-        if self.wcet_ns < 0 or self.overhead_ns < 0 or self.offset_ns < 0:
-            raise ValueError(f"{self.name}: wcet_ns, overhead_ns, offset_ns must be >= 0")
+        if self.wcet_ns < 0 or self.overhead_ns < 0 or self.offset_ns < 0 or self.jitter_ns < 0:
+            raise ValueError(f"{self.name}: wcet_ns, overhead_ns, offset_ns, jitter_ns "
+                             f"must be >= 0")
         if self.bcet_ns is not None and not 0 <= self.bcet_ns <= self.wcet_ns:
             raise ValueError(f"{self.name}: bcet_ns must be in [0, wcet_ns]")
 
@@ -113,6 +105,7 @@ class Task:
             bcet,
             self.offset_ns,
             self.priority,
+            self.jitter_ns,
         )
 
 
@@ -129,14 +122,6 @@ def exact_ratio_sum(pairs: list[tuple[int, int]]) -> Fraction:
     return Fraction(num, den)
 
 
-def _rm_key(index: int, task: Task) -> tuple[int, int, int]:
-    return (task.period_ns, task.deadline_ns, index)
-
-
-def _dm_key(index: int, task: Task) -> tuple[int, int, int]:
-    return (task.deadline_ns, task.period_ns, index)
-
-
 def priority_order(tasks: Sequence[Task], policy: Policy) -> tuple[int, ...]:
     """Indices of ``tasks`` from highest to lowest fixed priority under ``policy``.
 
@@ -145,17 +130,12 @@ def priority_order(tasks: Sequence[Task], policy: Policy) -> tuple[int, ...]:
     returned; it is the order the simulator uses to break ties between equal absolute
     deadlines.
     """
-    indexed = list(enumerate(tasks))
-    if policy is Policy.RATE_MONOTONIC:
-        indexed.sort(key=lambda it: _rm_key(*it))
-    elif policy in (Policy.DEADLINE_MONOTONIC, Policy.EDF):
-        indexed.sort(key=lambda it: _dm_key(*it))
-    else:
+    if policy is Policy.FIXED_PRIORITY:
         missing = [t.name for t in tasks if t.priority is None]
         if missing:
             raise ValueError(f"FIXED_PRIORITY needs an explicit priority on {missing}")
-        indexed.sort(key=lambda it: (-(it[1].priority or 0), it[0]))
-    return tuple(i for i, _ in indexed)
+    return tuple(sorted(range(len(tasks)), key=lambda i: priority_key(
+        policy, i, tasks[i].period_ns, tasks[i].deadline_ns, tasks[i].priority)))
 
 
 def hyperperiod(tasks: Sequence[Task]) -> int:
@@ -192,7 +172,7 @@ class TaskSet:
 
     def with_order(self, order: Sequence[int]) -> TaskSet:
         """Same tasks under an explicit fixed-priority order (highest first)."""
-        return TaskSet(self.tasks, Policy.FIXED_PRIORITY if self.policy is Policy.EDF
+        return TaskSet(self.tasks, Policy.FIXED_PRIORITY if not self.policy.is_fixed_priority
                        else self.policy, tuple(order))
 
     def with_policy(self, policy: Policy) -> TaskSet:
@@ -219,6 +199,11 @@ class TaskSet:
     def utilization(self) -> Fraction:
         """Total utilization ``sum cost/period`` (exact)."""
         return exact_ratio_sum([(t.cost_ns, t.period_ns) for t in self.tasks])
+
+    @property
+    def has_jitter(self) -> bool:
+        """Some task has a non-zero release jitter."""
+        return any(t.jitter_ns for t in self.tasks)
 
     @property
     def hyperperiod_ns(self) -> int:

@@ -3,29 +3,14 @@
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 
 from metah_py import codes, exit_status
 from metah_py.diagnostics import Diagnostic, Diagnostics, render_text
-from metah_py.lang import load_file
 from metah_py.lang.times import TimeError, parse_time
 from metah_py.model import System
-from metah_py.validate import validate
-
-
-@dataclass(frozen=True)
-class Loaded:
-    path: str
-    system: System | None
-    diagnostics: list[Diagnostic]
-
-    @property
-    def ok(self) -> bool:
-        return self.system is not None and not any(
-            d.severity.value == "error" for d in self.diagnostics
-        )
-
+from metah_py.validate.load import Loaded as Loaded
+from metah_py.validate.load import load_checked as load_file_checked
 
 STDIN = "-"
 """The file name that reads the model from standard input (shown as ``<stdin>``)."""
@@ -40,23 +25,20 @@ def read_stdin(diags: Diagnostics) -> str | None:
 
 
 def load_checked(path: str) -> Loaded:
-    """Parse and validate one model file (``-``: standard input, imports relative to the
-    working directory); all diagnostics, sorted by position."""
-    diags = Diagnostics()
-    if path == STDIN:
-        from metah_py.lang import load_text
+    """:func:`metah_py.validate.load.load_checked`, where ``-`` reads the model from
+    standard input (imports relative to the working directory)."""
+    if path != STDIN:
+        return load_file_checked(path)
+    from metah_py.lang import load_text
+    from metah_py.validate import validate
 
-        text = read_stdin(diags)
-        system = None if text is None else load_text(text, STDIN_PATH, diags)
-        path = STDIN_PATH
-    else:
-        system = load_file(path, diags)
-    if system is not None and not diags.has_errors:
+    diags = Diagnostics()
+    text = read_stdin(diags)
+    system = None if text is None else load_text(text, STDIN_PATH, diags)
+    if system is not None:
+        # every error in one pass: reference problems alongside value errors
         diags.extend(validate(system))
-    elif system is not None:
-        # Still report reference problems alongside value errors: one pass, every error.
-        diags.extend(validate(system))
-    return Loaded(path, system, diags.sorted())
+    return Loaded(STDIN_PATH, system, diags.sorted())
 
 
 def print_diagnostics(diags: list[Diagnostic]) -> None:

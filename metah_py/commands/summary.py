@@ -23,7 +23,7 @@ from metah_py.lang.times import format_time
 from metah_py.model import System
 
 if TYPE_CHECKING:
-    from metah_py.generate.timeline import ProcessorRun
+    from metah_py.analysis.simulation import ProcessorRun
 
 MANY_MODES = 4
 """Above this many modes, the default output is the summary plus what fails."""

@@ -1,6 +1,11 @@
 """textX front end for ``.mh`` files: bytes in, textX tree or located diagnostics out.
 
-This module and :mod:`metah_py.lang.lower` are the only places that touch textX.
+For ``.mh`` this module (parsing, syntax errors as located diagnostics) and
+:mod:`metah_py.lang.lower` (the tree to the model) are the only places that touch textX
+(plus :mod:`metah_py.lang.textx_registration`, which registers the grammar with textX's
+CLI); no textX object leaves ``lang/``. The MissionLab readers
+(:mod:`metah_py.translate.cnl`, :mod:`metah_py.translate.cdl.parse`) have their own grammars
+and boundaries.
 """
 
 from __future__ import annotations
@@ -70,7 +75,7 @@ def blank_comments(text: str) -> str:
 def decode(data: bytes, path: str, diags: Diagnostics) -> str | None:
     """UTF-8 text of ``data`` (a leading byte-order mark, as some editors write, is
     dropped), or ``None`` with a located MH102 diagnostic."""
-    text = decode_source(data, path, diags, codes.ENCODING.code)
+    text = decode_source(data, path, diags, codes.ENCODING)
     return None if text is None else text.removeprefix("\ufeff")
 
 
@@ -87,10 +92,10 @@ def parse_blanked(blanked: str, path: str, diags: Diagnostics) -> Any | None:
     except TextXError as exc:
         line = int(getattr(exc, "line", 0) or 0)
         col = int(getattr(exc, "col", 0) or 0)
-        diags.error(Span(path, line, col), codes.SYNTAX.code,
+        diags.error(Span(path, line, col), codes.SYNTAX,
                     _syntax_message(exc, _found(blanked, line, col)))
     except RecursionError:
-        diags.error(Span(path, 1, 1), codes.SYNTAX.code, "input is nested too deeply to parse")
+        diags.error(Span(path, 1, 1), codes.SYNTAX, "input is nested too deeply to parse")
     return None
 
 

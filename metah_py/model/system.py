@@ -6,14 +6,8 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 
 from metah_py.diagnostics import NO_SPAN, Span
+from metah_py.model.policy import Policy
 from metah_py.model.synth import Choice, Constant, Constraint, Harmonic, Parameter, PeriodDomain
-
-
-class Scheduling(StrEnum):
-    RATE_MONOTONIC = "rate_monotonic"
-    DEADLINE_MONOTONIC = "deadline_monotonic"
-    FIXED_PRIORITY = "fixed_priority"
-    EDF = "edf"
 
 
 class PortDirection(StrEnum):
@@ -85,7 +79,7 @@ class TypeDef:
 @dataclass(frozen=True, slots=True)
 class Processor:
     name: str
-    scheduling: Scheduling = Scheduling.RATE_MONOTONIC
+    scheduling: Policy = Policy.RATE_MONOTONIC
     context_switch_ns: int = 0
     dispatch_overhead_ns: int = 0
     span: Span = field(default=NO_SPAN, compare=False)
@@ -125,6 +119,9 @@ class Process:
     period_ns: int | None = None
     deadline_ns: int | None = None  # as declared; see effective_deadline_ns
     offset_ns: int = 0
+    jitter_ns: int = 0
+    """Release jitter (``jitter => T;``): a job arriving on the period grid may be released
+    up to this much later; deadline and response are measured from the arrival."""
     execution_time: ExecTime | None = None
     nodes: tuple[Node, ...] | None = None
     priority: int | None = None
