@@ -10,6 +10,8 @@ the task model) must not pay for numpy and every analysis.
 from __future__ import annotations
 
 import importlib
+import sys
+import types
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -105,6 +107,21 @@ def __getattr__(name: str) -> Any:
     value = getattr(importlib.import_module(module), name)
     globals()[name] = value
     return value
+
+
+class _Package(types.ModuleType):
+    """Five functions share their name with their submodule (``audsley``, ``breakdown``,
+    ``explain``, ``sensitivity``, ``simulate``). Importing a submodule makes Python bind
+    it on the package; the package attribute stays the function, as it was when the
+    package imported everything eagerly."""
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if isinstance(value, types.ModuleType) and name in _MODULE:
+            value = getattr(value, name)
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
 
 
 __all__ = [
