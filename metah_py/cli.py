@@ -18,8 +18,8 @@ from collections.abc import Sequence
 from metah_py import __version__, exit_status
 
 # Subcommand modules, in the order ``metah --help`` lists them.
-COMMANDS = ("check", "fmt", "analyze", "synthesize", "gen", "simulate", "run", "report",
-            "watch", "lsp", "examples", "completion")
+COMMANDS = ("check", "fmt", "analyze", "synthesize", "gen", "simulate", "run", "calibrate",
+            "report", "watch", "lsp", "examples", "completion")
 
 EXIT_OK = exit_status.OK
 EXIT_ERRORS = exit_status.ERRORS

@@ -36,6 +36,7 @@ from metah_py.sim.geometry import (
     Shape,
     point_segment_distance,
     ray_hit,
+    surface_distance,
     wrap_angle,
 )
 from metah_py.sim.overlay import Overlay
@@ -156,7 +157,7 @@ class Simulator:
         self.events: list[Event] = []
         self.trajectory: list[tuple[int, float, float, float]] = [(0, x, y, self.theta)]
         self._next_sample = TRAJECTORY_EVERY_NS
-        self.commands: list[tuple[int, float, float, int | None]] = []
+        self.commands: list[tuple[int, float, float, int | None, int | None]] = []
         self.sonar_reads: list[tuple[int, frozenset[int]]] = []
         self.hits: list[tuple[int, float, float]] = []
         self._hit_stride = 1
@@ -298,15 +299,17 @@ class Simulator:
                        x=self.x, y=self.y)
 
     # ------------------------------------------------------------------ actuators
-    def command(self, t_ns: int, vx: float, vy: float, stamp: int | None = None) -> None:
+    def command(self, t_ns: int, vx: float, vy: float, stamp: int | None = None,
+                sonar: int | None = None) -> None:
         """Velocity ``(vx, vy)`` m/s in the robot frame, from time ``t_ns`` on; ``stamp``
-        is the newest sensor time the command reflects (for reaction-time checks)."""
+        is the newest sensor time the command reflects, ``sonar`` the time of the sonar
+        sweep its obstacle avoidance was computed from (for reaction-time checks)."""
         self.advance_to(t_ns)
         speed = min(math.hypot(vx, vy), self.cfg.base.max_speed)
         self.target_speed = speed
         if speed > 0.0:
             self.target_dir = wrap_angle(self.theta + math.atan2(vy, vx))
-        self.commands.append((t_ns, vx, vy, stamp))
+        self.commands.append((t_ns, vx, vy, stamp, sonar))
 
     # ------------------------------------------------------------------ sensors
     def _cast(self, ox: float, oy: float, ang: float, max_range: float,
@@ -345,7 +348,13 @@ class Simulator:
         return out
 
     def _visible_now(self) -> frozenset[int]:
-        return frozenset(ident for *_, ident in self._ring() if ident is not None)
+        """Shapes within the ring's reach: surface within ``range`` + ``radius`` of the
+        robot's centre. A superset of what the beams can echo from (every sensor sits
+        on the rim), so an entry is never recorded later than a beam could see it and a
+        measured reaction time is never too short; and cheap enough for every step."""
+        reach = self.cfg.sonar.range + self.radius
+        return frozenset(s.ident for s in self._sonar_near()
+                         if surface_distance(self.x, self.y, s) <= reach)
 
     def sonar(self, t_ns: int) -> tuple[SonarReturn, ...]:
         """Fire the ring at ``t_ns``: one return per sonar, ranges from the sensor."""
