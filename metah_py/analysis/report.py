@@ -107,7 +107,7 @@ class ProcessorReport:
 
     def _repr_html_(self) -> str:
         """Jupyter: the processor's table (as in ``metah report``)."""
-        from metah_py.generate.notebook import processor_html
+        from metah_py.analysis.notebook import processor_html
 
         return processor_html(self)
 
@@ -158,7 +158,7 @@ class SystemReport:
 
     def _repr_html_(self) -> str:
         """Jupyter: the verdict and every processor's table."""
-        from metah_py.generate.notebook import report_html
+        from metah_py.analysis.notebook import report_html
 
         return report_html(self)
 

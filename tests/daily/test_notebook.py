@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+from metah_py.analysis.notebook import processor_html
 from metah_py.analysis.system import AnalysisConfig, analyse_system
 from metah_py.diagnostics import Diagnostics
-from metah_py.generate.notebook import processor_html
 from metah_py.lang import load_text
 from tests.conftest import ROOT
 from tests.daily.test_did_you_mean import MODEL
