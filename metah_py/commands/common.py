@@ -7,12 +7,40 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from metah_py import codes, exit_status
-from metah_py.diagnostics import Diagnostic, render_text
+from metah_py.diagnostics import Diagnostic, Diagnostics, render_text
 from metah_py.lang.times import TimeError, parse_time
 from metah_py.model import System
 from metah_py.output import OutputError, write_outputs
 from metah_py.validate.load import Loaded as Loaded
-from metah_py.validate.load import load_checked as load_checked
+from metah_py.validate.load import load_checked as load_file_checked
+
+STDIN = "-"
+"""The file name that reads the model from standard input (shown as ``<stdin>``)."""
+STDIN_PATH = "<stdin>"
+
+
+def read_stdin(diags: Diagnostics) -> str | None:
+    """The model text on standard input (UTF-8), or ``None`` with its diagnostic."""
+    from metah_py.lang.parser import decode
+
+    return decode(sys.stdin.buffer.read(), STDIN_PATH, diags)
+
+
+def load_checked(path: str) -> Loaded:
+    """:func:`metah_py.validate.load.load_checked`, where ``-`` reads the model from
+    standard input (imports relative to the working directory)."""
+    if path != STDIN:
+        return load_file_checked(path)
+    from metah_py.lang import load_text
+    from metah_py.validate import validate
+
+    diags = Diagnostics()
+    text = read_stdin(diags)
+    system = None if text is None else load_text(text, STDIN_PATH, diags)
+    if system is not None:
+        # every error in one pass: reference problems alongside value errors
+        diags.extend(validate(system))
+    return Loaded(STDIN_PATH, system, diags.sorted())
 
 
 def print_diagnostics(diags: list[Diagnostic]) -> None:

@@ -203,8 +203,15 @@ def emit(views: dict[str, str], out_dir: Path, png: bool, who: str) -> int:
     if program is None:
         sys.stderr.write(f"{who}: warning: Graphviz 'dot' not found; writing .dot files "
                          "only (install graphviz for SVG/PNG)\n")
+    from metah_py.progress import progress
+
+    files: dict[str, str | bytes] = {}
     try:
-        files = render_images(views, png, program)
+        with progress("drawing", len(views) if program is not None else 0) as bar:
+            for name, text in views.items():  # one view at a time: a progress count
+                bar.advance(0, name)
+                files.update(render_images({name: text}, png, program))
+                bar.advance(1 if program is not None else 0)
     except DotError as exc:
         sys.stderr.write(f"{who}: error: {exc}\n")
         return EXIT_ERRORS

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from metah_py.analysis.simulation import all_modes, simulate_system
-from metah_py.analysis.system import AnalysisConfig, analyse_system
+from metah_py.analysis.system import AnalysisConfig
 from metah_py.commands.common import (
     EXIT_ERRORS,
     EXIT_MISMATCH,
@@ -65,7 +65,9 @@ def run(args: argparse.Namespace) -> int:
     if bad is not None:
         return bad
     modes = tuple(args.modes) if args.modes else None
-    report = analyse_system(system, AnalysisConfig(modes=modes, sensitivity=True))
+    from metah_py.commands.summary import analyse_with_progress
+
+    report = analyse_with_progress(system, AnalysisConfig(modes=modes, sensitivity=True))
     sims = simulate_system(system, all_modes(system, modes), horizon, record=True,
                            report=report, max_jobs=MAX_GANTT_JOBS)
     program = dot_program()

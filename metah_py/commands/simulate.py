@@ -58,6 +58,11 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--horizon", metavar="TIME",
                    help="simulated time, e.g. '2 s' (default: the hyperperiod)")
     p.add_argument("--format", choices=("text", "json"), default="text")
+    view = p.add_mutually_exclusive_group()
+    view.add_argument("-q", "--quiet", dest="view", action="store_const", const="quiet",
+                      help="text: one line for the whole simulation")
+    view.add_argument("--summary", dest="view", action="store_const", const="summary",
+                      help="text: one line per mode and processor")
     p.add_argument("--trace", metavar="F.json", type=Path,
                    help="write a Chrome trace (opens in Perfetto / chrome://tracing)")
     p.add_argument("--gantt", metavar="F.svg", type=Path, help="write a Gantt chart (SVG)")
@@ -116,6 +121,10 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_ERRORS
     if args.format == "json":
         sys.stdout.write(json.dumps(to_json(args.file, runs), indent=2) + "\n")
+    elif args.view:
+        from metah_py.commands.summary import simulate_lines
+
+        sys.stdout.write(simulate_lines(runs, args.view))
     else:
         sys.stdout.write(render_text(runs))
     bad = [r for r in runs if not r.check.ok]

@@ -82,6 +82,11 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--library", type=Path, help="library folder (CDL library, CNL procedures)")
     t.add_argument("--profile", type=Path, required=True, help="timing profile (TOML)")
     t.add_argument("-o", "--output", type=Path, required=True, help="output folder")
+    tv = t.add_mutually_exclusive_group()
+    tv.add_argument("-q", "--quiet", dest="view", action="store_const", const="quiet",
+                    help="errors only (warnings counted), then the files written")
+    tv.add_argument("--summary", dest="view", action="store_const", const="summary",
+                    help="errors, warnings counted by code, one line per robot")
     t.add_argument("--default-period", type=_time_arg, metavar="TIME",
                    help="period of nodes with no inputs and no profile period, e.g. '1 s'")
     t.add_argument("--default-exec-time", type=_exec_arg, metavar="TIME",
@@ -100,7 +105,38 @@ def build_parser() -> argparse.ArgumentParser:
     n.add_argument("--library", type=Path, help="library folder")
     n.add_argument("--format", choices=("json", "cnl"), default="json")
     n.add_argument("-o", "--output", type=Path, help="folder: one file per robot")
+    k = sub.add_parser("profile-skeleton",
+                       help="a complete timing profile (placeholders) for a mission")
+    k.add_argument("input", type=Path, help="mission .cdl, robot .cnl or network .json")
+    k.add_argument("--library", type=Path, help="library folder (CDL library, CNL procedures)")
+    k.add_argument("-o", "--output", type=Path, metavar="PROFILE.toml",
+                   help="write the profile here (default: standard output)")
     return p
+
+
+def _skeleton(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    from metah_py.output import OutputError, write_outputs
+    from metah_py.translate.skeleton import render_skeleton
+
+    diags = Diagnostics()
+    if args.library is not None and not args.library.is_dir():
+        return _usage(err, f"--library {args.library}: not a folder")
+    nets = load_networks(args.input, args.library, diags)
+    if not nets or diags.has_errors:
+        _report(diags, err)
+        return EXIT_MODEL
+    text = render_skeleton(nets, str(args.input))
+    _report(diags, err)
+    if args.output is None:
+        out.write(text)
+        return EXIT_OK
+    try:
+        write_outputs({args.output: text})
+    except OutputError as exc:
+        print(f"mlab2mh: error: {exc}", file=err)
+        return EXIT_MODEL
+    print(str(args.output), file=out)
+    return EXIT_OK
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -111,6 +147,8 @@ def main(argv: list[str] | None = None) -> int:
             return _translate(args, sys.stdout, sys.stderr)
         if args.command == "coverage":
             return _coverage(args, sys.stdout, sys.stderr)
+        if args.command == "profile-skeleton":
+            return _skeleton(args, sys.stdout, sys.stderr)
         return _network(args, sys.stdout, sys.stderr)
     except KeyboardInterrupt:
         return 130
@@ -122,9 +160,25 @@ def main(argv: list[str] | None = None) -> int:
 # --------------------------------------------------------------------------- helpers
 
 
-def _report(diags: Diagnostics, err: TextIO) -> None:
-    for d in diags:
+def _report(diags: Diagnostics, err: TextIO, view: str | None = None) -> None:
+    """Every diagnostic; with ``--quiet`` or ``--summary`` the errors, and the warnings
+    counted (by code for ``--summary``)."""
+    if view is None:
+        for d in diags:
+            print(d.render(), file=err)
+        return
+    for d in diags.errors:
         print(d.render(), file=err)
+    warnings = diags.warnings
+    if not warnings:
+        return
+    by_code: dict[str, int] = {}
+    for d in warnings:
+        by_code[d.code] = by_code.get(d.code, 0) + 1
+    detail = ("" if view == "quiet" else " (" + ", ".join(
+        f"{c} x{n}" for c, n in sorted(by_code.items())) + ")")
+    print(f"mlab2mh: {len(warnings)} warning{'s' if len(warnings) != 1 else ''}{detail}; "
+          "run without --quiet/--summary to see them", file=err)
 
 
 def _usage(err: TextIO, message: str) -> int:
@@ -327,8 +381,19 @@ def _translate(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if not _write_all(args.output, files, diags):
         _report(diags, err)
         return EXIT_MODEL
-    _report(diags, err)
-    print(f"mlab2mh: {cov.line()}", file=err)
+    view = getattr(args, "view", None)
+    _report(diags, err, view)
+    if view != "quiet":
+        print(f"mlab2mh: {cov.line()}", file=err)
+    if view == "summary":
+        for tr, stem in zip(trs, _unique_stems([t.network for t in trs]), strict=True):
+            if f"{stem}.mh" not in files:
+                continue
+            modes = sum(len(a.modes) for a in tr.system.applications)
+            print(f"{args.output / (stem + '.mh')}: robot {tr.app_name}: {modes} mode"
+                  f"{'s' if modes != 1 else ''}, {len(tr.system.processes)} process"
+                  f"{'es' if len(tr.system.processes) != 1 else ''}", file=out)
+        return EXIT_OK
     for name in files:
         if name.endswith(".mh"):
             print(str(args.output / name), file=out)
