@@ -17,8 +17,8 @@ from metah_py import __version__, exit_status
 from metah_py.commands.common import UsageError, usage_error
 
 # Subcommand modules, in the order ``metah --help`` lists them.
-COMMANDS = ("check", "fmt", "analyze", "synthesize", "gen", "simulate", "run", "report",
-            "lsp")
+COMMANDS = ("check", "fmt", "analyze", "synthesize", "allocate", "gen", "simulate", "run",
+            "report", "lsp")
 
 EXIT_OK = exit_status.OK
 EXIT_ERRORS = exit_status.ERRORS

@@ -93,6 +93,12 @@ EMPTY_MODE = _c("MH420", "mode lists nothing, so every process is active in it")
 QUEUE_ON_OUT_PORT = _c("MH421", "queue_size on an out port is ignored")
 DUPLICATE_CONNECTION = _c("MH422", "connection given twice")
 
+# --- MH43x: buses and distribution (docs/distribution.md) -------------------------------
+BUS_NO_SIZE = _c("MH430", "connection over a bus has no message size on its source port")
+BUS_BANDWIDTH = _c("MH431", "bus has no positive bandwidth")
+BUS_SAME_PROCESSOR = _c("MH432", "bus on a connection within one processor is ignored")
+BUS_ATTRIBUTE_ON_LOCAL = _c("MH433", "message size or frame priority without a bus")
+
 # --- MH5xx: analysis and usage ----------------------------------------------------------
 USAGE = _c("MH501", "command-line usage error")
 UNKNOWN_MODE = _c("MH503", "no such mode")

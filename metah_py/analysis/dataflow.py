@@ -182,6 +182,11 @@ class BufferReport:
     """
     freshness_exact: bool = False
     """Both figures above are attained."""
+    publication_ns: int | None = None
+    """Delayed connection between processors whose network delivery (or clock skew)
+    outlasts the producer's deadline: producer job ``j``'s value is taken from
+    ``r_j + publication_ns`` on (``D_eff``, docs/distribution.md); ``None``: at the
+    producer's deadline."""
 
 
 class FlowHop(NamedTuple):

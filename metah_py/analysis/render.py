@@ -14,6 +14,7 @@ Percentages are rounded half-up to one decimal from the exact fractions.
 
 from __future__ import annotations
 
+from metah_py.analysis.bus import BusResult
 from metah_py.analysis.dataflow import BufferReport, FlowReport
 from metah_py.analysis.explain import Explanation
 from metah_py.analysis.report import (
@@ -329,7 +330,29 @@ def render_mode(app: str, m: ModeReport, multi: bool) -> list[str]:
     for name, procs in m.inactive_flows:
         who = ", ".join(procs)
         lines += [f"  Flow {name}: not active in this mode ({who} inactive)", ""]
+    for b in m.buses:
+        lines += render_bus(b)
+        lines.append("")
     return lines
+
+
+def render_bus(b: BusResult) -> list[str]:
+    """A bus: its load, then per message stream its frame time and worst delivery."""
+    policy = "fixed-priority frames" if b.policy == "fixed_priority" else "FIFO"
+    out = [f"Bus {b.name} ({policy}, latency {format_time(b.latency_ns)})",
+           f"  Utilization = {float(b.utilization) * 100:.1f}%",
+           "  Messages are delivered in time" if b.feasible
+           else "  Bus is overloaded: some message delays are unbounded"]
+    for m in b.messages:
+        if m.response_ns is None or m.delivery_ns is None:
+            out.append(f"  {m.name}: frame {format_time(m.cost_ns)}, delay unbounded")
+            continue
+        jit = "unbounded" if m.jitter_ns is None else format_time(m.jitter_ns)
+        out.append(f"  {m.name}: frame {format_time(m.cost_ns)}, queued up to {jit} after "
+                   f"the producer's release, sent within {format_time(m.response_ns)}, "
+                   f"delivered within {format_time(m.delivery_ns)}"
+                   + (f" (blocking {format_time(m.blocking_ns)})" if m.blocking_ns else ""))
+    return out
 
 
 def _multi(report: SystemReport) -> bool:

@@ -16,6 +16,7 @@ from itertools import pairwise
 from typing import Any
 
 from metah_py.analysis.breakdown import Breakdown
+from metah_py.analysis.bus import BusResult
 from metah_py.analysis.dataflow import BufferReport, FlowReport
 from metah_py.analysis.edf_response import EdfResponse
 from metah_py.analysis.explain import Explanation
@@ -115,6 +116,8 @@ class ModeReport:
     inactive_flows: tuple[tuple[str, tuple[str, ...]], ...] = ()
     """Flows not analysed in this mode (a process of theirs is inactive): (flow, the
     inactive processes). A stimulus gets no response through them in this mode."""
+    buses: tuple[BusResult, ...] = ()
+    """Message responses on every bus the mode's connections use (declaration order)."""
 
     @property
     def schedulable(self) -> bool:
@@ -208,9 +211,30 @@ def _process(p: ProcessReport) -> dict[str, Any]:
     }
 
 
+def _bus(b: BusResult) -> dict[str, Any]:
+    return {
+        "name": b.name,
+        "policy": b.policy,
+        "utilization": float(b.utilization),
+        "utilization_exact": _frac(b.utilization),
+        "latency_ns": b.latency_ns,
+        "feasible": b.feasible,
+        "messages": [{
+            "name": m.name,
+            "rank": None if m.rank is None else m.rank + 1,
+            "transmission_ns": m.cost_ns,
+            "jitter_ns": m.jitter_ns,
+            "blocking_ns": m.blocking_ns,
+            "response_time_ns": m.response_ns,
+            "delivery_ns": m.delivery_ns,
+        } for m in b.messages],
+    }
+
+
 def _connection(b: BufferReport) -> dict[str, Any]:
     c = b.connection
     return {
+        "publication_ns": b.publication_ns,
         "source": f"{c.src_process}.{c.src_port}",
         "destination": f"{c.dst_process}.{c.dst_port}",
         "timing": c.timing.value,
@@ -388,6 +412,7 @@ def to_json(report: SystemReport) -> dict[str, Any]:
                         "processors": [_processor(p) for p in m.processors],
                         "inactive_flows": [{"name": n, "inactive_processes": list(ps)}
                                            for n, ps in m.inactive_flows],
+                        "buses": [_bus(b) for b in m.buses],
                     }
                     for m in a.modes
                 ],

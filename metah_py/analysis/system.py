@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from metah_py.analysis import network
 from metah_py.analysis.breakdown import Breakdown, breakdown
 from metah_py.analysis.dataflow import (
     BufferReport,
@@ -51,7 +52,7 @@ from metah_py.analysis.rta import ResponseStatus, ResponseTime
 from metah_py.analysis.scaling import LimitStatus
 from metah_py.analysis.sensitivity import MAX_EVALUATIONS, sensitivity
 from metah_py.analysis.taskset import Policy, Task, TaskSet
-from metah_py.model import Application, Connection, Mode, Process, Scheduling, System
+from metah_py.model import Application, Connection, Mode, Process, Scheduling, System, Timing
 
 __all__ = ["AnalysisConfig", "analyse_system", "chunks_of", "mode_tasksets"]
 
@@ -181,12 +182,17 @@ def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> 
             timing[pr.name] = ProcTiming(pr.period_ns, pr.deadline_ns, pr.offset_ns,
                                          pr.best_effective_ns, pr.response_time_ns)
     procs = system.process_map()
+    bus_results, delivery = network.analyse_buses(system, app, timing)
     buffers: dict[str, list[BufferReport]] = {c: [] for c in cpu_reports}
     by_conn: dict[tuple[str, str, str, str], BufferReport] = {}
     for c in app.connections:
         if c.src_process not in timing or c.dst_process not in timing:
             continue
-        br = _connection(c, procs, timing)
+        seen = network.producer_timing(app, c, timing, delivery)
+        br = _connection(c, procs, seen)
+        if c.timing is Timing.DELAYED and seen[c.src_process].deadline_ns != \
+                timing[c.src_process].deadline_ns:
+            br = replace(br, publication_ns=seen[c.src_process].deadline_ns)
         by_conn[(c.src_process, c.src_port, c.dst_process, c.dst_port)] = br
         cpu = app.processor_of(c.dst_process)
         if cpu in buffers:
@@ -210,7 +216,8 @@ def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> 
         replace(r, connections=tuple(buffers[name]), flows=tuple(flows[name]))
         for name, r in cpu_reports.items()
     )
-    return ModeReport(mode.name, mode.initial or not app.modes, final, tuple(inactive))
+    return ModeReport(mode.name, mode.initial or not app.modes, final, tuple(inactive),
+                      bus_results)
 
 
 def _connection(c: Connection, procs: dict[str, Process],

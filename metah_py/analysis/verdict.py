@@ -32,6 +32,7 @@ from metah_py.lang.times import format_time
 from metah_py.model import Overflow, Scheduling
 
 if TYPE_CHECKING:
+    from metah_py.analysis.bus import BusResult
     from metah_py.analysis.dataflow import BufferReport, FlowReport
     from metah_py.analysis.report import ModeReport, ProcessorReport
 
@@ -54,6 +55,8 @@ class Kind(enum.StrEnum):
     """A reason: the queue loses events and the model does not allow it."""
     QUEUE_OVERFLOW_ALLOWED = "queue_overflow_allowed"
     """A warning: the queue loses events, as its declared policy allows."""
+    BUS_INFEASIBLE = "bus_infeasible"
+    """A bus is overloaded: some message delay is unbounded (docs/distribution.md)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,6 +72,7 @@ class Finding:
     processor_report: ProcessorReport
     flow: FlowReport | None = None
     connection: BufferReport | None = None
+    bus: BusResult | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,6 +108,10 @@ def mode_verdict(app: str, mode: ModeReport) -> Verdict:
             if fl.age_met is False:
                 reasons.append(Finding(Kind.FLOW_AGE_VIOLATED, app, mode.name, p.name,
                                        fl.flow.name, p, flow=fl))
+    for bus in mode.buses:
+        if not bus.feasible and mode.processors:
+            reasons.append(Finding(Kind.BUS_INFEASIBLE, app, mode.name, bus.name, bus.name,
+                                   mode.processors[0], bus=bus))
     return Verdict(tuple(reasons), tuple(warnings))
 
 
@@ -222,6 +230,11 @@ def describe(f: Finding) -> str:
         if len(misses) > 3:
             shown.append(f"and {len(misses) - 3} more")
         return f"processor {f.processor} is infeasible: " + "; ".join(shown)
+    if f.kind is Kind.BUS_INFEASIBLE:
+        assert f.bus is not None
+        late = [m.name for m in f.bus.messages if m.response_ns is None]
+        return (f"bus {f.subject} is overloaded (utilization {pct(f.bus.utilization)}): "
+                f"unbounded delay for {', '.join(late)}")
     if f.kind is Kind.FLOW_LATENCY_VIOLATED:
         fl = f.flow
         assert fl is not None

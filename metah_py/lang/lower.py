@@ -29,6 +29,8 @@ from metah_py.lang.times import (
 from metah_py.model import (
     Application,
     Binding,
+    Bus,
+    BusPolicy,
     Connection,
     ExecTime,
     Flow,
@@ -99,6 +101,7 @@ class Lowered:
     imports: list[tuple[str, Span]] = field(default_factory=list)
     types: list[TypeDef] = field(default_factory=list)
     processors: list[Processor] = field(default_factory=list)
+    buses: list[Bus] = field(default_factory=list)
     processes: list[Process] = field(default_factory=list)
     applications: list[Application] = field(default_factory=list)
 
@@ -345,10 +348,29 @@ class _Lowerer:
             attr_spans={k: v.span for k, v in p.items()},
         )
 
+    def bus(self, d: Any) -> Bus:
+        self.check_end(d, "bus")
+        self.reserved(d, "bus")
+        p = self.props(d.props, {"bandwidth", "latency", "policy", "frame_overhead"}, "a bus")
+        overhead = self.integer(p.get("frame_overhead"))
+        if overhead is not None and overhead < 0:
+            self.kind_error(p["frame_overhead"], "a whole number of bits >= 0")
+            overhead = None
+        return Bus(
+            name=d.name,
+            bandwidth_bps=self.integer(p.get("bandwidth")),
+            latency_ns=self.time(p.get("latency")) or 0,
+            policy=self.enum(p.get("policy"), BusPolicy) or BusPolicy.FIXED_PRIORITY,
+            frame_overhead_bits=overhead or 0,
+            span=self.span(d),
+            attr_spans={k: v.span for k, v in p.items()},
+        )
+
     def port(self, d: Any) -> Port:
         self.reserved(d, "port", 0)
         kind = PortKind.EVENT_DATA if d.kind.startswith("event") else PortKind.DATA
-        p = self.props(d.props or [], {"queue_size", "overflow"}, "a port")
+        p = self.props(d.props or [], {"queue_size", "overflow", "message_size"}, "a port")
+        size = p.pop("message_size", None)
         if kind is PortKind.DATA and p:
             first = next(iter(p.values()))
             self.diags.error(
@@ -365,7 +387,9 @@ class _Lowerer:
             overflow=self.enum(p.get("overflow"), Overflow),
             span=self.span(d),
             type_span=offset_span(d, self.path, self.text, d.type),
-            attr_spans={k: v.span for k, v in p.items()},
+            attr_spans={k: v.span for k, v in p.items()}
+            | ({"message_size": size.span} if size is not None else {}),
+            message_size=self.integer(size, positive=True),
         )
 
     def process(self, d: Any) -> Process:
@@ -444,6 +468,8 @@ class _Lowerer:
         modes: list[Mode] = []
         flows: list[Flow] = []
         synth = lower_synth.AppSynth()
+        raw_props = [item for item in d.items if _cls(item) == "Prop"]
+        attrs = self.props(raw_props, {"clock_skew"}, "an application")
         for item in d.items:
             kind = _cls(item)
             if kind == "ProcessesClause":
@@ -471,12 +497,19 @@ class _Lowerer:
             span=self.span(d),
             process_spans=spans,
             **synth.fields(),
+            clock_skew_ns=self.time(attrs.get("clock_skew")) or 0,
+            attr_spans={k: v.span for k, v in attrs.items()},
         )
 
     def connection(self, c: Any) -> Connection:
         p = self.props(
-            c.props or [], {"timing", "queue_size", "overflow", "transfer_time"}, "a connection"
+            c.props or [], {"timing", "queue_size", "overflow", "transfer_time", "bus",
+                            "priority"}, "a connection"
         )
+        bus = p.get("bus")
+        if bus is not None and _cls(bus.value) != "NameValue":
+            self.kind_error(bus, "the name of a bus")
+            bus = None
         (sp, so), (dp, do) = _ref(c.src), _ref(c.dst)
         return Connection(
             src_process=sp,
@@ -489,6 +522,8 @@ class _Lowerer:
             transfer_ns=self.time(p.get("transfer_time")) or 0,
             span=self.span(c),
             attr_spans={k: v.span for k, v in p.items()},
+            bus=bus.value.value if bus is not None else None,
+            priority=self.integer(p.get("priority")),
         )
 
     def mode(self, m: Any) -> Mode:
@@ -536,6 +571,7 @@ def lower(tree: Any, path: str, text: str, diags: Diagnostics) -> Lowered:
     handlers: dict[str, Callable[[Any], None]] = {
         "TypeDecl": lambda d: out.types.append(lw.type_decl(d)),
         "ProcessorDecl": lambda d: out.processors.append(lw.processor(d)),
+        "BusDecl": lambda d: out.buses.append(lw.bus(d)),
         "ProcessDecl": lambda d: out.processes.append(lw.process(d)),
         "ApplicationDecl": lambda d: out.applications.append(lw.application(d)),
     }

@@ -115,7 +115,7 @@ def _syntax_message(exc: TextXError, found: str) -> str:
         names = sorted({_rule_text(r) for r in expected}, key=_rank)
         if "the end of the file" in names and len(names) > 1:
             # at the top level: something other than a declaration
-            names = ["a declaration (type, processor, process, application)"] + [
+            names = ["a declaration (type, processor, bus, process, application)"] + [
                 n for n in names if n not in _TOP_LEVEL]
         shown = ", ".join(names[:6]) + (", ..." if len(names) > 6 else "")
         if len(names) > 1:
@@ -125,7 +125,7 @@ def _syntax_message(exc: TextXError, found: str) -> str:
     return "syntax error: " + msg.split(" at position")[0].strip()
 
 
-_TOP_LEVEL = {"'import'", "'type'", "'processor'", "'process'", "'application'",
+_TOP_LEVEL = {"'import'", "'type'", "'processor'", "'bus'", "'process'", "'application'",
               "the end of the file"}
 
 

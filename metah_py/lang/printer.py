@@ -61,6 +61,7 @@ from metah_py.lang.source import Comment, Layout, Pos
 from metah_py.lang.times import format_time
 from metah_py.model import (
     Application,
+    Bus,
     Choice,
     Connection,
     ExecTime,
@@ -164,6 +165,7 @@ def _declarations(system: System, only_path: str | None) -> list[Item]:
     ]
     decls = [_leaf(f"type {t.name};", t.span, kind="type") for t in system.types if own(t.span)]
     decls += [_processor(p) for p in system.processors if own(p.span)]
+    decls += [_bus(b) for b in system.buses if own(b.span)]
     decls += [_process(p) for p in system.processes if own(p.span)]
     decls += [_application(a) for a in system.applications if own(a.span)]
     return imports + _ordered(decls)
@@ -233,8 +235,23 @@ def _processor(p: Processor) -> Item:
     return _block(f"processor {p.name} is", f"end {p.name};", [p.span], _ordered(attrs))
 
 
+def _bus(b: Bus) -> Item:
+    at = b.attr_spans
+    attrs = []
+    if b.bandwidth_bps is not None:
+        attrs.append(_attr("bandwidth", str(b.bandwidth_bps), at))
+    if b.latency_ns or "latency" in at:
+        attrs.append(_attr("latency", format_time(b.latency_ns), at))
+    attrs.append(_attr("policy", b.policy.value, at))
+    if b.frame_overhead_bits or "frame_overhead" in at:
+        attrs.append(_attr("frame_overhead", str(b.frame_overhead_bits), at))
+    return _block(f"bus {b.name} is", f"end {b.name};", [b.span], _ordered(attrs))
+
+
 def _port(p: Port, width: int) -> Item:
     props = []
+    if p.message_size is not None:
+        props.append(_attr("message_size", str(p.message_size), p.attr_spans))
     if p.queue_size is not None:
         props.append(_attr("queue_size", str(p.queue_size), p.attr_spans))
     if p.overflow is not None:
@@ -329,6 +346,10 @@ def _connection(c: Connection) -> Item:
         props.append(_attr("overflow", c.overflow.value, at))
     if c.transfer_ns or "transfer_time" in at:
         props.append(_attr("transfer_time", format_time(c.transfer_ns), at))
+    if c.bus is not None:
+        props.append(_attr("bus", c.bus, at))
+    if c.priority is not None:
+        props.append(_attr("priority", str(c.priority), at))
     head = f"{c.src_process}.{c.src_port} -> {c.dst_process}.{c.dst_port}"
     return _props(head, props, c.span, group="connections")
 
@@ -378,6 +399,8 @@ def _application(a: Application) -> Item:
     if a.processes:
         items.append(_leaf(_wrap("processes", a.processes, 1),
                            *(a.process_spans.get(n) for n in a.processes)))
+    if a.clock_skew_ns or "clock_skew" in a.attr_spans:
+        items.append(_attr("clock_skew", format_time(a.clock_skew_ns), a.attr_spans))
     items += [_choice(c) for c in a.choices]
     items += [_connection(c) for c in a.connections]
     for b in a.bindings:

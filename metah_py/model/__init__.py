@@ -26,6 +26,8 @@ from metah_py.model.synth import (
 from metah_py.model.system import (
     Application,
     Binding,
+    Bus,
+    BusPolicy,
     Connection,
     ExecTime,
     Flow,
@@ -51,6 +53,8 @@ __all__ = [
     "Attr",
     "BinOp",
     "Binding",
+    "Bus",
+    "BusPolicy",
     "Choice",
     "Connection",
     "Constant",

@@ -16,6 +16,14 @@ class Scheduling(StrEnum):
     EDF = "edf"
 
 
+class BusPolicy(StrEnum):
+    """Arbitration of a bus (``docs/distribution.md``): ``fixed_priority`` non-preemptive
+    frames (CAN-like), ``fifo`` one first-in first-out queue (Ethernet-like)."""
+
+    FIXED_PRIORITY = "fixed_priority"
+    FIFO = "fifo"
+
+
 class PortDirection(StrEnum):
     IN = "in"
     OUT = "out"
@@ -94,6 +102,21 @@ class Processor:
 
 
 @dataclass(frozen=True, slots=True)
+class Bus:
+    """A network between processors: ``bandwidth`` in bit/s, ``latency`` added to every
+    frame (propagation, protocol stack), ``frame_overhead`` bits per frame, arbitration
+    ``policy``."""
+
+    name: str
+    bandwidth_bps: int | None = None
+    latency_ns: int = 0
+    policy: BusPolicy = BusPolicy.FIXED_PRIORITY
+    frame_overhead_bits: int = 0
+    span: Span = field(default=NO_SPAN, compare=False)
+    attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
+
+
+@dataclass(frozen=True, slots=True)
 class Port:
     name: str
     direction: PortDirection
@@ -103,6 +126,8 @@ class Port:
     overflow: Overflow | None = None
     span: Span = field(default=NO_SPAN, compare=False)
     type_span: Span = field(default=NO_SPAN, compare=False)
+    message_size: int | None = None
+    """Bytes one message of this (out) port occupies on a bus (``message_size => N;``)."""
     attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
 
 
@@ -196,6 +221,11 @@ class Connection:
     transfer_ns: int = 0
     span: Span = field(default=NO_SPAN, compare=False)
     attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
+    bus: str | None = None
+    """The bus a connection between processors travels on (``bus => NAME;``)."""
+    priority: int | None = None
+    """Frame priority on a fixed-priority bus (larger = higher; default: by the
+    producer's period, shorter first)."""
 
     @property
     def label(self) -> str:
@@ -265,6 +295,10 @@ class Application:
     parameters: tuple[Parameter, ...] = ()
     constraints: tuple[Constraint, ...] = ()
     choices: tuple[Choice, ...] = ()
+    clock_skew_ns: int = 0
+    """Bound on the difference between any two processors' clocks (``clock_skew => T;``):
+    the clocks are assumed synchronised to within it (docs/distribution.md)."""
+    attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
 
     @property
     def members(self) -> tuple[str, ...]:
@@ -301,6 +335,7 @@ class System:
     processes: tuple[Process, ...] = ()
     applications: tuple[Application, ...] = ()
     imports: tuple[str, ...] = ()
+    buses: tuple[Bus, ...] = ()
     path: str = field(default="<model>", compare=False)
     import_spans: tuple[Span, ...] = field(default=(), compare=False)
 
@@ -321,6 +356,12 @@ class System:
         out: dict[str, Process] = {}
         for p in self.processes:
             out.setdefault(p.name, p)
+        return out
+
+    def bus_map(self) -> dict[str, Bus]:
+        out: dict[str, Bus] = {}
+        for b in self.buses:
+            out.setdefault(b.name, b)
         return out
 
     def processor_map(self) -> dict[str, Processor]:

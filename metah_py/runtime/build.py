@@ -151,7 +151,9 @@ def build_application(system: System, app_name: str | None = None) -> Applicatio
             min((b.min_age_ns for b in reps), default=0),
             None if not reps or any(x is None for x in maxes)
             else max(x for x in maxes if x is not None),
-            gcd(src.period_ns, dst.period_ns) if c.timing is Timing.DELAYED else None))
+            gcd(src.period_ns, dst.period_ns) if c.timing is Timing.DELAYED else None,
+            max((b.publication_ns for b in reps if b.publication_ns is not None),
+                default=None)))
     modes = tuple(ModeSpec(m.name, m.initial or not app.modes,
                            tuple(n for n in app.processes
                                  if m.processes is None or n in m.processes),

@@ -342,11 +342,12 @@ class Executive:
     # --- input resolution --------------------------------------------------------------
 
     def _expected(self, prod: ProcessSpec, a: int, delayed: bool,
-                  entries: list[tuple[int, int]]) -> int | None:
+                  entries: list[tuple[int, int]], publish: int | None = None) -> int | None:
         """Index of the producer job whose value must be visible at ``a`` (latest job
-        with release (+ deadline if delayed) <= a that ran in its mode), ``None`` if no
-        job qualifies yet."""
-        base = a - prod.offset_ns - (prod.deadline_ns if delayed else 0)
+        with release (+ deadline, or ``publish`` across a network, if delayed) <= a that
+        ran in its mode), ``None`` if no job qualifies yet."""
+        lag = (prod.deadline_ns if publish is None else publish) if delayed else 0
+        base = a - prod.offset_ns - lag
         if base < 0:
             return None
         j = base // prod.period_ns
@@ -385,7 +386,8 @@ class Executive:
                 slot = ch.newest()
             else:
                 want = self._expected(self.app.processes[d.producer], a,
-                                      timing == "delayed", entries)
+                                      timing == "delayed", entries,
+                                      d.connection.publish_ns)
                 if want is None:
                     slot = None
                 else:
@@ -481,7 +483,9 @@ class Executive:
                 for q in eo.queues:
                     queue: EventQueue | None = q.queue
                     assert queue is not None
-                    if not queue.push(job.k, job.release, visible, payload):
+                    shown = visible if q.connection.publish_ns is None \
+                        else job.release + q.connection.publish_ns
+                    if not queue.push(job.k, job.release, shown, payload):
                         job.flags |= Flag.LOST_EVENTS
 
     # --- running -------------------------------------------------------------------------

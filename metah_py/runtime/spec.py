@@ -120,6 +120,10 @@ class ConnectionSpec:
     age_step_ns: int | None = None
     """Delayed: ages take exactly the values ``min, min + step, ..., max`` (gcd of the
     periods); ``None`` when only the bounds are known."""
+    publish_ns: int | None = None
+    """Delayed, between processors, when the analysed network delivery (plus clock skew)
+    outlasts the producer's deadline: a value is taken from ``release + publish_ns`` on
+    (``D_eff``, ``docs/distribution.md``); ``None``: from the producer's deadline."""
 
     @property
     def label(self) -> str:

@@ -44,11 +44,47 @@ def _validate(system: System) -> list[Diagnostic]:
         _process(proc, types, diags)
     procs = system.process_map()
     processors = system.processor_map()
+    for bus in system.buses:
+        if bus.bandwidth_bps is None or bus.bandwidth_bps <= 0:
+            diags.error(bus.attr_spans.get("bandwidth", bus.span), codes.BUS_BANDWIDTH.code,
+                        f"bus '{bus.name}' needs 'bandwidth => N;' (bit/s, N > 0)")
     for app in system.applications:
         _application(app, procs, processors, diags)
         _synth_application(app, procs, processors, diags)
+        _buses(app, system, diags)
     # a problem found through two applications is reported once
     return list(dict.fromkeys(diags.items))
+
+
+def _buses(app: Application, system: System, diags: Diagnostics) -> None:
+    """Connections on buses (docs/distribution.md): the bus exists, joins two processors,
+    and the source port says how big a message is."""
+    buses = system.bus_map()
+    procs = system.process_map()
+    for c in app.connections:
+        src = procs.get(c.src_process)
+        port = src.port(c.src_port) if src is not None else None
+        at = c.attr_spans
+        if c.bus is None:
+            if c.priority is not None:
+                diags.warning(at.get("priority", c.span), codes.BUS_ATTRIBUTE_ON_LOCAL.code,
+                              f"frame priority on {c.label} has no effect: it is on no bus")
+            continue
+        if c.bus not in buses:
+            diags.error(at.get("bus", c.span), codes.UNRESOLVED.code,
+                        f"unknown bus '{c.bus}'{did_you_mean(c.bus, buses)}")
+            continue
+        cpu_s, cpu_d = app.processor_of(c.src_process), app.processor_of(c.dst_process)
+        if cpu_s is not None and cpu_s == cpu_d:
+            diags.warning(at.get("bus", c.span), codes.BUS_SAME_PROCESSOR.code,
+                          f"{c.label} joins two processes on processor '{cpu_s}': the bus "
+                          f"'{c.bus}' is not used")
+            continue
+        if port is not None and port.message_size is None:
+            diags.error(at.get("bus", c.span), codes.BUS_NO_SIZE.code,
+                        f"{c.label} travels on bus '{c.bus}' but port "
+                        f"'{c.src_process}.{c.src_port}' has no size: give it "
+                        f"'{{ message_size => N; }}' (bytes)")
 
 
 def _dup(diags: Diagnostics, span: Span, kind: str, name: str, first: Span) -> None:
@@ -61,6 +97,7 @@ def _names(system: System, diags: Diagnostics) -> None:
     decls: Iterable[tuple[str, str, Span]] = (
         [("type", t.name, t.span) for t in system.types]
         + [("processor", p.name, p.span) for p in system.processors]
+        + [("bus", b.name, b.span) for b in system.buses]
         + [("process", p.name, p.span) for p in system.processes]
         + [("application", a.name, a.span) for a in system.applications]
     )

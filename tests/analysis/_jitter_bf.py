@@ -38,9 +38,13 @@ class BfResult:
 
 
 def explore(tasks: list[BfTask], edf: bool, rank: list[int], cap: int,
-            max_states: int = 2_000_000) -> BfResult:
+            max_states: int = 2_000_000, policy: str | None = None) -> BfResult:
     """Explore every behaviour; ``rank[i]``: priority rank of task ``i`` (0 = highest;
-    the FP priority, and the EDF tie-break)."""
+    the FP priority, and the EDF tie-break). ``policy``: ``"fp"`` / ``"edf"`` (preemptive,
+    the default from ``edf``), ``"npfp"`` (non-preemptive fixed priority: a started job
+    runs to its end, as a frame on a CAN bus) or ``"fifo"`` (non-preemptive, earliest
+    release first; ties: every order is explored)."""
+    mode = policy or ("edf" if edf else "fp")
     n = len(tasks)
     jmax = max(t.jitter for t in tasks)
     window = [max(t.period, jmax + 1) for t in tasks]
@@ -58,44 +62,75 @@ def explore(tasks: list[BfTask], edf: bool, rank: list[int], cap: int,
             options = [_task_options(tasks[i], window[i], state[i]) for i in range(n)]
             for combo in itertools.product(*options):
                 # schedule one tick: the chosen job runs for one unit
-                pick = _pick(tasks, combo, edf, rank)
-                new: list[tuple[int, tuple[tuple[int, int, int], ...]]] = []
-                for i, (phase, jobs) in enumerate(combo):
-                    js = list(jobs)
-                    if pick is not None and pick[0] == i:
-                        age, rel, rem = js[pick[1]]
-                        if rem == 1:
-                            resp = age + 1
-                            max_resp[i] = max(max_resp[i], resp)
-                            if resp > tasks[i].deadline:
-                                miss = True
-                            del js[pick[1]]
-                        else:
-                            js[pick[1]] = (age, rel, rem - 1)
-                    aged = tuple((a + 1, r, m) for a, r, m in js)
-                    if any(a > cap for a, _, _ in aged):
-                        over[i] = True
+                picks = _picks(tasks, combo, mode, rank)
+                for pick in picks:
+                    st = _step(tasks, combo, pick, cap, max_resp, over)
+                    if st is None:
                         miss = True
-                        break
-                    new.append((phase - 1, aged))
-                if len(new) < n:
-                    continue  # a job passed the cap: branch abandoned
-                st = tuple(new)
-                if st not in seen:
-                    seen.add(st)
-                    nxt.append(st)
-                    if len(seen) > max_states:
-                        raise RuntimeError("brute force: too many states")
+                        continue
+                    if st[1]:
+                        miss = True
+                    if st[0] not in seen:
+                        seen.add(st[0])
+                        nxt.append(st[0])
+                        if len(seen) > max_states:
+                            raise RuntimeError("brute force: too many states")
         frontier = nxt
     return BfResult(tuple(max_resp), tuple(over), miss, len(seen))
 
 
-def _pick(tasks: list[BfTask],
-          combo: tuple[tuple[int, tuple[tuple[int, int, int], ...]], ...], edf: bool,
-          rank: list[int]) -> tuple[int, int] | None:
-    """(task, job index) of the job the scheduler runs, ``None`` if none is ready."""
+def _step(tasks: list[BfTask], combo: tuple[tuple[int, tuple[tuple[int, int, int], ...]], ...],
+          pick: tuple[int, int] | None, cap: int, max_resp: list[int], over: list[bool]
+          ) -> tuple[tuple[tuple[int, tuple[tuple[int, int, int], ...]], ...], bool] | None:
+    """Run ``pick`` for one tick; the next state and whether a job missed (``None``: a job
+    passed the cap)."""
+    n = len(tasks)
+    miss = False
+    new: list[tuple[int, tuple[tuple[int, int, int], ...]]] = []
+    for i, (phase, jobs) in enumerate(combo):
+        js = list(jobs)
+        if pick is not None and pick[0] == i:
+            age, rel, rem = js[pick[1]]
+            if rem == 1:
+                resp = age + 1
+                max_resp[i] = max(max_resp[i], resp)
+                if resp > tasks[i].deadline:
+                    miss = True
+                del js[pick[1]]
+            else:
+                js[pick[1]] = (age, rel, rem - 1)
+        aged = tuple((a + 1, r, m) for a, r, m in js)
+        if any(a > cap for a, _, _ in aged):
+            over[i] = True
+            miss = True
+            break
+        new.append((phase - 1, aged))
+    if len(new) < n:
+        return None  # a job passed the cap: branch abandoned
+    return tuple(new), miss
+
+
+def _picks(tasks: list[BfTask],
+           combo: tuple[tuple[int, tuple[tuple[int, int, int], ...]], ...], mode: str,
+           rank: list[int]) -> list[tuple[int, int] | None]:
+    """The jobs (task, job index) the scheduler may run now (``[None]``: none ready).
+    Deterministic except FIFO ties between equal release instants (all explored)."""
+    if mode in ("npfp", "fifo"):
+        for i, (_, jobs) in enumerate(combo):
+            for k, (_age, rel, rem) in enumerate(jobs):
+                if rel and rem < tasks[i].cost:
+                    return [(i, k)]  # a started frame runs to its end
+    if mode == "fifo":
+        # released at age - rel_age ago: rel holds 1 + the age at release
+        ready = [(jobs[k][0] - (jobs[k][1] - 1), i, k) for i, (_, jobs) in enumerate(combo)
+                 for k in range(len(jobs)) if jobs[k][1]]
+        if not ready:
+            return [None]
+        oldest = max(r[0] for r in ready)
+        return [(i, k) for since, i, k in ready if since == oldest]
     best: tuple[int, int, int] | None = None
     pick: tuple[int, int] | None = None
+    edf = mode == "edf"
     for i, (_, jobs) in enumerate(combo):
         for k, (age, rel, _rem) in enumerate(jobs):
             if not rel:
@@ -105,7 +140,7 @@ def _pick(tasks: list[BfTask],
                 best, pick = key, (i, k)
             if not edf:
                 break  # FP: the task's oldest job
-    return pick
+    return [pick]
 
 
 def _task_options(t: BfTask, window: int, state: tuple[int, tuple[tuple[int, int, int], ...]]
@@ -131,6 +166,6 @@ def _task_options(t: BfTask, window: int, state: tuple[int, tuple[tuple[int, int
             new = list(js)
             for k in unrel[:m]:
                 a, _, rem = new[k]
-                new[k] = (a, 1, rem)
+                new[k] = (a, a + 1, rem)  # released: 1 + its age at release
             out.append((ph, tuple(new)))
     return out
