@@ -72,6 +72,23 @@ def _options(p: argparse.ArgumentParser) -> None:
                    help="run even when the model has more processors than cores")
     p.add_argument("--no-realtime", action="store_true",
                    help="do not ask for SCHED_FIFO, CPU affinity or the RLIMIT_RTTIME backstop")
+    z = p.add_argument_group("distribution (docs/distribution.md)")
+    z.add_argument("--processor", metavar="NAME",
+                   help="run only this processor's processes; connections with the other "
+                   "processors travel over Zenoh")
+    z.add_argument("--zenoh", action="store_true",
+                   help="run every processor of the model as its own OS process on this "
+                   "machine, connected through Zenoh on loopback")
+    z.add_argument("--zenoh-listen", metavar="ENDPOINT", action="append", default=[],
+                   help="Zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable)")
+    z.add_argument("--zenoh-connect", metavar="ENDPOINT", action="append", default=[],
+                   help="Zenoh peer or router to connect to (repeatable)")
+    z.add_argument("--zenoh-config", metavar="FILE.json5",
+                   help="a Zenoh configuration file (router mode, TLS ...)")
+    z.add_argument("--epoch", metavar="NS", type=int,
+                   help="time 0 of the run as time.monotonic_ns() (runs of one model on "
+                   "one machine share it; --zenoh sets it)")
+    z.add_argument("--epoch-from-stdin", action="store_true", help=argparse.SUPPRESS)
 
 
 def add_parser(sub: Any) -> None:
@@ -131,6 +148,17 @@ class _Progress:
             sys.stderr.flush()
 
 
+READY = "metah-run: ready"
+"""What a ``--processor`` child of ``metah run --zenoh`` writes on stderr when its Zenoh
+session is up and its peers are alive; the launcher answers with the epoch on stdin."""
+
+
+def _rendezvous() -> int:
+    sys.stderr.write(READY + "\n")
+    sys.stderr.flush()
+    return int(sys.stdin.readline())
+
+
 def execute(app: Any, args: argparse.Namespace) -> int:
     """Run an application spec with the parsed options; print; exit status."""
     from metah_py.runtime import RunError, RunOptions
@@ -139,7 +167,23 @@ def execute(app: Any, args: argparse.Namespace) -> int:
     duration = _duration(args.duration)
     progress = _Progress() if (sys.stderr.isatty() and duration >= PROGRESS_MIN_NS
                                and args.format == "text") else None
+    if args.zenoh and args.processor is None:
+        from metah_py.commands.run_zenoh import launch
+
+        if getattr(args, "file", None) is None:
+            _err(f"--zenoh needs the model file: metah run MODEL --zenoh [{codes.USAGE}]")
+            return EXIT_USAGE
+        return launch(app, args)
+    zenoh = None
+    if args.processor is not None:
+        from metah_py.runtime.zenoh_link import ZenohOptions
+
+        zenoh = ZenohOptions(tuple(args.zenoh_listen), tuple(args.zenoh_connect),
+                             args.zenoh_config)
+    ready = _rendezvous if getattr(args, "epoch_from_stdin", False) else None
     opts = RunOptions(duration_ns=duration, mode=args.mode, isolation=args.isolation,
+                      processor=args.processor, zenoh=zenoh, epoch_ns=args.epoch,
+                      ready=ready,
                       synthetic=args.draw if args.synthetic else None, seed=args.seed,
                       impl=args.impl,
                       clock=args.clock, spin_ns=_spin(args.spin), wait=args.wait,

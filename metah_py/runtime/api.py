@@ -32,10 +32,11 @@ from metah_py.runtime.clock import (
 )
 from metah_py.runtime.executive import ExecOptions, Executive, ModeRequestError
 from metah_py.runtime.loader import ImplementationError, NodeFunction, resolve
-from metah_py.runtime.monitor import RunStats, summarise
+from metah_py.runtime.monitor import RunStats, fmt_ns, summarise
 from metah_py.runtime.plan import plan_memory
 from metah_py.runtime.records import Flag, JobRecord
 from metah_py.runtime.spec import ApplicationSpec
+from metah_py.runtime.zenoh_link import ZenohLink, ZenohOptions, local_processes
 
 __all__ = ["DEFAULT_SPIN_NS", "Progress", "RunError", "RunHandle", "RunOptions", "RunResult",
            "current_run", "measure_overhead", "run"]
@@ -78,6 +79,17 @@ class RunOptions:
     seed: int = 0
     impl: str | None = None
     """Module giving node functions that the model does not name."""
+    processor: str | None = None
+    """Run only this processor's processes (one interpreter), the connections with the
+    other processors over Zenoh (``docs/distribution.md``)."""
+    zenoh: ZenohOptions | None = None
+    """Zenoh session of a ``processor`` run (default: peer mode, no endpoint)."""
+    epoch_ns: int | None = None
+    """``time.monotonic_ns()`` of the run's time 0 (``processor`` runs on one machine
+    share it); default: now + ``startup_ns``."""
+    ready: Callable[[], int] | None = None
+    """``processor`` runs: called once the Zenoh session is up and the peers are alive;
+    returns the epoch (a launcher's rendezvous, ``metah run --zenoh``)."""
     clock: str = "real"
     """``real``, or ``virtual`` (isolation none only): time advances by the declared
     execution times, instantly and deterministically."""
@@ -190,7 +202,15 @@ def _check(app: ApplicationSpec, opts: RunOptions) -> tuple[str, int]:
     if opts.clock == "virtual" and isolation != "none":
         raise RunError("the virtual clock runs with --isolation none only",
                        codes.USAGE.code, 2)
-    if isolation == "none" and len(app.processors) > 1:
+    if opts.processor is not None:
+        if opts.processor not in [p.name for p in app.processors]:
+            raise RunError(f"no processor {opts.processor} in {app.name} (processors: "
+                           f"{', '.join(p.name for p in app.processors)})",
+                           codes.USAGE.code, 2)
+        if opts.clock == "virtual":
+            raise RunError("--processor runs on the real clock", codes.USAGE.code, 2)
+        isolation = "none"
+    elif isolation == "none" and len(app.processors) > 1:
         raise RunError(f"--isolation none runs one processor; {app.name} has "
                        f"{len(app.processors)} (use --isolation process)",
                        codes.ISOLATION_NONE_PROCESSORS.code, 2)
@@ -277,16 +297,34 @@ def _run_inline(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFuncti
     if not virtual:
         realtime.freeze_gc()
     t0 = time.monotonic_ns()
-    clock: Clock = VirtualClock() if virtual else RealClock(t0 + opts.startup_ns,
-                                                             opts.spin_ns, opts.wait)
+    epoch = opts.epoch_ns if opts.epoch_ns is not None else t0 + opts.startup_ns
+    procs = (local_processes(app, opts.processor) if opts.processor is not None
+             else range(len(app.processes)))
+    link = None
+    if opts.processor is not None:
+        zo = opts.zenoh or ZenohOptions()
+        link = ZenohLink(app, opts.processor, plan, zo)
+        wait = zo.wait_peers_ns if opts.ready is not None or opts.epoch_ns is None \
+            else max(0, min(zo.wait_peers_ns, epoch - time.monotonic_ns()))
+        missing = link.wait_for_peers(wait)
+        if missing:
+            warnings.append(f"processors not alive at the start: {', '.join(missing)} "
+                            f"(their values will be stale)")
+        if opts.ready is not None:
+            epoch = opts.ready()
+        elif opts.epoch_ns is None:
+            epoch = time.monotonic_ns() + opts.startup_ns
+        link.epoch_ns = epoch
+    clock: Clock = VirtualClock() if virtual else RealClock(epoch, opts.spin_ns, opts.wait)
     end = hard_end(app, opts.duration_ns, "none")
     slices: list[tuple[int, int, int, int, int]] | None = [] if opts.trace else None
-    ex = Executive(app, range(len(app.processes)), clock=clock, plan=plan, log=log,
+    ex = Executive(app, procs, clock=clock, plan=plan, log=log,
                    impls=impls, devices=devices, node_config=config,
                    options=ExecOptions(opts.duration_ns, end, "none", opts.synthetic,
                                        opts.seed, slices=slices),
                    sink=records.append,
                    notice=lambda m: notices.append(m) if len(notices) < 20 else None)
+    ex.remote = link
     handle = RunHandle(clock, lambda name: ex.request_mode(name), ex.stop)
     ex.warm_up()
     last = [0]
@@ -312,6 +350,8 @@ def _run_inline(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFuncti
     finally:
         loop.close()
         _runs.pop()
+        if link is not None:
+            link.close()
         saved.restore()
         if not virtual:
             realtime.unfreeze_gc(was_frozen)
@@ -320,11 +360,35 @@ def _run_inline(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFuncti
     modes_run = sorted({mode} | {m for _, m in log.entries()[1:]})
     stats = summarise(app, records, "none", modes_run,
                       synthetic=frozenset(p.spec.name for p in ex.procs if p.synthetic))
+    if link is not None:
+        stats = _local(stats, {p.spec.name for p in ex.procs})
+        for name, at in link.stats.departed:
+            if at < opts.duration_ns:
+                warnings.append(f"processor {name} disappeared during the run (its values "
+                                f"went stale, flagged)")
+        lat = sorted(link.stats.latencies_ns)
+        note = (f"zenoh ({opts.processor}): {link.stats.sent} values sent, "
+                f"{link.stats.received} received")
+        if lat:
+            note += (f"; from publication to use p50 {fmt_ns(lat[len(lat) // 2])}, max "
+                     f"{fmt_ns(lat[-1])}")
+        notices.append(note)
     return RunResult(app, "none", opts.clock, app.modes[mode].name, opts.duration_ns,
                      opts.synthetic, tuple(records), stats, tuple(warnings), tuple(notices),
-                     changes, tuple((p.name, c) for p, c in zip(app.processors, cores,
-                                                                strict=False)),
+                     changes, tuple((p.name, c) for p, c in zip(
+                         [x for x in app.processors if opts.processor in (None, x.name)],
+                         cores, strict=False)),
                      scheduling if not virtual else "virtual", wall, tuple(slices or ()))
+
+
+def _local(stats: RunStats, names: set[str]) -> RunStats:
+    """The statistics of the processes this runtime ran (and the connections into them)."""
+    from dataclasses import replace
+
+    local_conns = tuple(c for c in stats.connections
+                        if c.label.split(" -> ")[1].split(".")[0] in names)
+    return replace(stats, processes=tuple(p for p in stats.processes if p.name in names),
+                   connections=local_conns)
 
 
 def describe_load() -> str:

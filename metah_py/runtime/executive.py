@@ -31,7 +31,7 @@ import traceback
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any
+from typing import Any, Protocol
 
 from metah_py.runtime.channels import EventQueue, ModeLog, Slot
 from metah_py.runtime.clock import Clock
@@ -208,6 +208,19 @@ class _Job:
             self.budget += tolerance_ns(self.budget)
 
 
+class RemoteLink(Protocol):
+    """Forwards what a local producer publishes to other processors (Zenoh,
+    :mod:`metah_py.runtime.zenoh_link`)."""
+
+    def data(self, process: str, port: str, job: int, release: int, visible: int,
+             origin: int, payload: bytes) -> None: ...
+
+    def event(self, process: str, port: str, job: int, release: int, visible: int,
+              payload: bytes) -> None: ...
+
+    def poll(self) -> None: ...
+
+
 class Executive:
     """Runs ``procs`` (indices into ``app.processes``; all on one processor)."""
 
@@ -237,6 +250,9 @@ class Executive:
         self._stop = False
         self._last_seen = -1
         self._active: dict[tuple[int, int], tuple[int, ...] | None] = {}
+        self.remote: RemoteLink | None = None
+        """Set by a runtime that runs one processor of several (``--processor``)."""
+        self._local = set(procs)
         self.edf = app.processor(app.processes[procs[0]].processor).edf if procs else False
         for i in procs:
             p = _Proc(app.processes[i], i)
@@ -367,6 +383,8 @@ class Executive:
         return None
 
     def _resolve(self, job: _Job) -> JobFrame:
+        if self.remote is not None:
+            self.remote.poll()  # values from other processors, into the local buffers
         p = job.proc
         a = job.release
         entries = self.log.entries()
@@ -472,6 +490,9 @@ class Executive:
                 item = p.last.get(port, (_NONE, -1))
             assert out.channel is not None
             out.channel.publish(job.k, job.release, visible, item[1], item[0])
+            if self.remote is not None:
+                self.remote.data(p.spec.name, port, job.k, job.release, visible, item[1],
+                                 item[0])
         for port, evs in f.events.items():
             if len(evs) > 1:
                 job.flags |= Flag.EXTRA_EVENTS
@@ -480,7 +501,12 @@ class Executive:
                 continue
             for ev in evs:
                 payload = pickle.dumps(ev, protocol=pickle.HIGHEST_PROTOCOL)
+                if self.remote is not None:
+                    self.remote.event(p.spec.name, port, job.k, job.release, visible,
+                                      payload)
                 for q in eo.queues:
+                    if self.remote is not None and q.process not in self._local:
+                        continue  # a consumer on another processor: sent above
                     queue: EventQueue | None = q.queue
                     assert queue is not None
                     shown = visible if q.connection.publish_ns is None \

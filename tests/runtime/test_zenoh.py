@@ -1,0 +1,80 @@
+"""Deployment over real Zenoh (``eclipse-zenoh``; no mock): one runtime per processor,
+each its own OS process, connected on loopback (``docs/distribution.md``)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from metah_py.cli import main
+from tests.conftest import ROOT
+
+MODEL = ROOT / "models" / "two_processors.mh"
+RUN = [sys.executable, "-c",
+       "import sys; from metah_py.cli import main; sys.exit(main(sys.argv[1:]))", "run"]
+
+
+def test_two_processors_for_10_s(capsys: pytest.CaptureFixture[str]) -> None:
+    """Zero semantic violations (every value a consumer read is one the analysis allows,
+    none stale) and zero misses, with values and events crossing processors."""
+    rc = main(["run", str(MODEL), "--zenoh", "--synthetic", "--duration", "10s",
+               "--format", "json"])
+    cap = capsys.readouterr()
+    doc = json.loads(cap.out)
+    assert doc["schema"] == "metah-run-zenoh/1"
+    by = {p["processor"]: p["result"] for p in doc["processors"]}
+    assert set(by) == {"sensing", "control"}
+    for name, res in by.items():
+        assert res is not None, (name, cap.err)
+        assert all(p["misses"] == 0 for p in res["processes"]), (name, res["processes"])
+        for c in res["connections"]:
+            assert c["violations"] == 0 and c["stale"] == 0, (name, c)
+    remote = {c["connection"]: c for c in by["control"]["connections"]}
+    # LET across processors: pilot (40 ms) reads localizer (20 ms) at exactly 20 ms
+    pose = remote["localizer.pose -> pilot.pose"]
+    assert pose["reads"] >= 240 and pose["min_age_ns"] == pose["max_age_ns"] == 20_000_000
+    assert remote["localizer.alarm -> pilot.alarm"]["reads"] >= 490
+    assert "zenoh (control): 0 values sent" in cap.err
+    assert rc in (0, 5)  # 5 only for timing figures of a loaded machine, checked above
+
+
+def test_a_processor_that_disappears_is_reported(tmp_path: Path) -> None:
+    """The producer's runtime is killed: the consumer's runtime ends on time, flags the
+    values it could not get as stale and says the processor is gone."""
+    epoch = time.monotonic_ns() + 8_000_000_000
+    common = ["--synthetic", "--no-realtime", "--epoch", str(epoch), "--format", "json"]
+    env = dict(os.environ)
+    prod = subprocess.Popen([*RUN, str(MODEL), "--processor", "sensing", "--duration", "9s",
+                             "--zenoh-listen", "tcp/127.0.0.1:17457",
+                             "--zenoh-connect", "tcp/127.0.0.1:17458", *common],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    cons = subprocess.run([*RUN, str(MODEL), "--processor", "control", "--duration", "2500ms",
+                           "--zenoh-listen", "tcp/127.0.0.1:17458",
+                           "--zenoh-connect", "tcp/127.0.0.1:17457", *common],
+                          capture_output=True, text=True, env=env, timeout=60,
+                          preexec_fn=lambda: _kill_later(prod.pid, epoch))
+    prod.kill()
+    prod.wait()
+    assert cons.returncode == 5, cons.stderr
+    res = json.loads(cons.stdout)
+    assert any("sensing disappeared" in w for w in res["warnings"]), res["warnings"]
+    pose = next(c for c in res["connections"] if c["connection"].endswith("pilot.pose"))
+    assert pose["stale"] > 0 and pose["violations"] == 0
+
+
+def _kill_later(pid: int, epoch: int) -> None:
+    """In the consumer's child before exec: fork a watcher that kills the producer 1 s
+    after the epoch."""
+    if os.fork() == 0:
+        try:
+            time.sleep(max(0.0, (epoch - time.monotonic_ns()) / 1e9 + 1.0))
+            os.kill(pid, signal.SIGKILL)
+        finally:
+            os._exit(0)
