@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -48,16 +49,17 @@ def test_two_processors_for_10_s(capsys: pytest.CaptureFixture[str]) -> None:
 def test_a_processor_that_disappears_is_reported(tmp_path: Path) -> None:
     """The producer's runtime is killed: the consumer's runtime ends on time, flags the
     values it could not get as stale and says the processor is gone."""
+    a, b = _free_port(), _free_port()
     epoch = time.monotonic_ns() + 8_000_000_000
     common = ["--synthetic", "--no-realtime", "--epoch", str(epoch), "--format", "json"]
     env = dict(os.environ)
     prod = subprocess.Popen([*RUN, str(MODEL), "--processor", "sensing", "--duration", "9s",
-                             "--zenoh-listen", "tcp/127.0.0.1:17457",
-                             "--zenoh-connect", "tcp/127.0.0.1:17458", *common],
+                             "--zenoh-listen", f"tcp/127.0.0.1:{a}",
+                             "--zenoh-connect", f"tcp/127.0.0.1:{b}", *common],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     cons = subprocess.run([*RUN, str(MODEL), "--processor", "control", "--duration", "2500ms",
-                           "--zenoh-listen", "tcp/127.0.0.1:17458",
-                           "--zenoh-connect", "tcp/127.0.0.1:17457", *common],
+                           "--zenoh-listen", f"tcp/127.0.0.1:{b}",
+                           "--zenoh-connect", f"tcp/127.0.0.1:{a}", *common],
                           capture_output=True, text=True, env=env, timeout=60,
                           preexec_fn=lambda: _kill_later(prod.pid, epoch))
     prod.kill()
@@ -67,6 +69,13 @@ def test_a_processor_that_disappears_is_reported(tmp_path: Path) -> None:
     assert any("sensing disappeared" in w for w in res["warnings"]), res["warnings"]
     pose = next(c for c in res["connections"] if c["connection"].endswith("pilot.pose"))
     assert pose["stale"] > 0 and pose["violations"] == 0
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port: int = s.getsockname()[1]
+        return port
 
 
 def _kill_later(pid: int, epoch: int) -> None:
