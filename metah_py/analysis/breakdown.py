@@ -138,11 +138,12 @@ def edf_breakdown(ts: TaskSet) -> Breakdown:
 def breakdown(ts: TaskSet) -> Breakdown:
     """:func:`edf_breakdown` or :func:`fp_breakdown` according to ``ts.policy``.
 
-    With release jitter the scaling searches are not implemented: the result is "not
-    computed" (:attr:`LimitStatus.CAP`), never a number that ignores the jitter."""
+    With release jitter: a verified lower bound found by bisection on the exact
+    jitter-aware verdict (:func:`.jitter_search.jitter_breakdown`)."""
     if ts.has_jitter:
-        return Breakdown(ts.policy, LimitStatus.CAP, None, None, ts.utilization, None, None,
-                         None, exact=False)
+        from metah_py.analysis.jitter_search import jitter_breakdown
+
+        return jitter_breakdown(ts)
     if ts.policy is Policy.EDF:
         return edf_breakdown(ts)
     return fp_breakdown(ts)

@@ -259,11 +259,12 @@ def sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None, *,
                 max_evaluations: int | None = MAX_EVALUATIONS) -> tuple[Sensitivity, ...]:
     """:func:`edf_sensitivity` or :func:`fp_sensitivity` according to ``ts.policy``.
 
-    With release jitter the searches are not implemented: every task's result is "not
-    computed" (:attr:`LimitStatus.CAP`)."""
+    With release jitter: exact, by bisection on the exact jitter-aware verdict
+    (:func:`.jitter_search.jitter_sensitivity`)."""
     if ts.has_jitter:
-        return tuple(Sensitivity(t.name, t.wcet_ns, LimitStatus.CAP, None, None, None)
-                     for t in ts.tasks if tasks is None or t.name in tasks)
+        from metah_py.analysis.jitter_search import jitter_sensitivity
+
+        return jitter_sensitivity(ts, tasks)
     if ts.policy is Policy.EDF:
         return edf_sensitivity(ts, tasks)
     return fp_sensitivity(ts, tasks=tasks, max_evaluations=max_evaluations)

@@ -123,16 +123,46 @@ def test_edf_jitter_at_deadline_is_infeasible() -> None:
     assert res.first_violation.jobs == (("a", 1),)
 
 
-def test_advisory_analyses_not_computed_with_jitter() -> None:
+def test_breakdown_and_sensitivity_with_jitter() -> None:
     ts = TaskSet((Task("a", 10, 10, 1, jitter_ns=2), Task("b", 20, 20, 3)))
-    assert breakdown(ts).status is LimitStatus.CAP
-    assert all(s.status is LimitStatus.CAP for s in sensitivity(ts))
+    bd = breakdown(ts)
+    assert bd.status is LimitStatus.BOUNDED and bd.scaling_factor is not None
+    assert not bd.exact and bd.scaling_factor > 1
+    sens = {s.task: s for s in sensitivity(ts)}
+    # a alone allows D - J = 8, but b then needs w = 3 + ceil((w + 2) / 10) C_a <= 20:
+    # C_a = 8 gives w = 27 (miss), C_a = 7 gives w = 17
+    assert sens["a"].status is LimitStatus.BOUNDED and sens["a"].max_wcet_ns == 7
+    assert sens["b"].max_wcet_ns is not None and sens["b"].max_wcet_ns > 3
     # Audsley uses the jitter-aware test: a jitter-heavy task must go on top
     ts2 = TaskSet((Task("x", 10, 10, 4), Task("y", 100, 7, 2, jitter_ns=5)),
                   Policy.RATE_MONOTONIC)
     assert not fp_schedulable(ts2)
     pa = audsley(ts2)
     assert pa.feasible and pa.names == ("y", "x")
+
+
+@settings(SETTINGS, max_examples=max(1, EXAMPLES // 2))
+@given(jitter_sets(Policy.DEADLINE_MONOTONIC) | jitter_sets(Policy.EDF))
+def test_sensitivity_with_jitter_is_exact_against_brute_force(ts: TaskSet) -> None:
+    edf = ts.policy is Policy.EDF
+    for s in sensitivity(ts):
+        if s.max_wcet_ns is None:
+            continue
+        k = ts.index(s.task)
+
+        def with_c(c: int, k: int = k) -> TaskSet:
+            return ts.with_tasks([t.with_wcet(c) if i == k else t
+                                  for i, t in enumerate(ts.tasks)])
+
+        if with_c(s.max_wcet_ns).tasks[k].cost_ns > 0:  # (the brute force needs work)
+            _, at = _bf(with_c(s.max_wcet_ns), edf)
+            assert not at.miss, s  # the limit is schedulable in every behaviour ...
+        over = with_c(s.max_wcet_ns + 1)
+        # (above 100 % the brute force's state space explodes; the analysis is exact there
+        # for a simple reason: the backlog grows)
+        if over.tasks[k].cost_ns <= over.tasks[k].deadline_ns and over.utilization < 1:
+            _, past = _bf(over, edf)
+            assert past.miss, s  # ... and one more ns of work misses in some behaviour
 
 
 @pytest.mark.parametrize("n", [5, 40])
