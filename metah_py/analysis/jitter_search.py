@@ -30,7 +30,7 @@ from metah_py.analysis.taskset import Policy, TaskSet, exact_ratio_sum
 
 __all__ = ["MAX_VERDICTS", "jitter_breakdown", "jitter_sensitivity", "verdict"]
 
-MAX_VERDICTS = 4_000
+MAX_VERDICTS = 1_500
 """Exact verdicts one search may spend (deterministic work cap)."""
 _BITS = 16
 
