@@ -3,40 +3,16 @@
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
+from collections.abc import Mapping
 from pathlib import Path
 
 from metah_py import codes, exit_status
-from metah_py.diagnostics import Diagnostic, Diagnostics, render_text
-from metah_py.lang import load_file
+from metah_py.diagnostics import Diagnostic, render_text
 from metah_py.lang.times import TimeError, parse_time
 from metah_py.model import System
-from metah_py.validate import validate
-
-
-@dataclass(frozen=True)
-class Loaded:
-    path: str
-    system: System | None
-    diagnostics: list[Diagnostic]
-
-    @property
-    def ok(self) -> bool:
-        return self.system is not None and not any(
-            d.severity.value == "error" for d in self.diagnostics
-        )
-
-
-def load_checked(path: str) -> Loaded:
-    """Parse and validate one model file; all diagnostics, sorted by position."""
-    diags = Diagnostics()
-    system = load_file(path, diags)
-    if system is not None and not diags.has_errors:
-        diags.extend(validate(system))
-    elif system is not None:
-        # Still report reference problems alongside value errors: one pass, every error.
-        diags.extend(validate(system))
-    return Loaded(path, system, diags.sorted())
+from metah_py.output import OutputError, write_outputs
+from metah_py.validate.load import Loaded as Loaded
+from metah_py.validate.load import load_checked as load_checked
 
 
 def print_diagnostics(diags: list[Diagnostic]) -> None:
@@ -137,3 +113,19 @@ def positive_time(command: str, option: str, text: str | None) -> int | None:
     if value <= 0:
         raise UsageError(command, f"{option} must be positive [{codes.USAGE}]")
     return value
+
+
+def write_files(who: str, files: Mapping[Path, str | bytes], *, list_paths: bool = False
+                ) -> int:
+    """Write every file or none (:func:`metah_py.output.write_outputs`), the one output
+    step of every command: on failure print ``WHO: error: ...`` and return the model-error
+    status (1); with ``list_paths`` print each written path (sorted) on stdout."""
+    try:
+        write_outputs(dict(files))
+    except OutputError as exc:
+        sys.stderr.write(f"{who}: error: {exc}\n")
+        return EXIT_ERRORS
+    if list_paths:
+        for path in sorted(files):
+            sys.stdout.write(f"{path}\n")
+    return EXIT_OK

@@ -1,6 +1,11 @@
 """textX front end for ``.mh`` files: bytes in, textX tree or located diagnostics out.
 
-This module and :mod:`metah_py.lang.lower` are the only places that touch textX.
+For ``.mh`` this module (parsing, syntax errors as located diagnostics) and
+:mod:`metah_py.lang.lower` (the tree to the model) are the only places that touch textX
+(plus :mod:`metah_py.lang.textx_registration`, which registers the grammar with textX's
+CLI); no textX object leaves ``lang/``. The MissionLab readers
+(:mod:`metah_py.translate.cnl`, :mod:`metah_py.translate.cdl.parse`) have their own grammars
+and boundaries.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ from textx import TextXError, get_model, metamodel_from_str
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span, decode_source
 from metah_py.lang.source import COMMENT_OR_STRING
+from metah_py.lang.textx_boundary import error_position, parse_located, textx_message
 from metah_py.resources import grammar
 
 _COMMENT_RULE = re.compile(r"^Comment:.*$", re.MULTILINE)
@@ -70,7 +76,7 @@ def blank_comments(text: str) -> str:
 def decode(data: bytes, path: str, diags: Diagnostics) -> str | None:
     """UTF-8 text of ``data`` (a leading byte-order mark, as some editors write, is
     dropped), or ``None`` with a located MH102 diagnostic."""
-    text = decode_source(data, path, diags, codes.ENCODING.code)
+    text = decode_source(data, path, diags, codes.ENCODING)
     return None if text is None else text.removeprefix("\ufeff")
 
 
@@ -81,17 +87,10 @@ def parse_text(text: str, path: str, diags: Diagnostics) -> Any | None:
 
 def parse_blanked(blanked: str, path: str, diags: Diagnostics) -> Any | None:
     """:func:`parse_text` of a text whose comments :func:`blank_comments` blanked out."""
-    try:
-        # textX reads the file itself when given an empty string: never let it.
-        return metamodel(comments=False).model_from_str(blanked or "\n", file_name=path)
-    except TextXError as exc:
-        line = int(getattr(exc, "line", 0) or 0)
-        col = int(getattr(exc, "col", 0) or 0)
-        diags.error(Span(path, line, col), codes.SYNTAX.code,
-                    _syntax_message(exc, _found(blanked, line, col)))
-    except RecursionError:
-        diags.error(Span(path, 1, 1), codes.SYNTAX.code, "input is nested too deeply to parse")
-    return None
+    return parse_located(
+        metamodel(comments=False), blanked, path, diags, codes.SYNTAX,
+        lambda exc: _syntax_message(exc, _found(blanked, *error_position(exc))),
+        "input is nested too deeply to parse")
 
 
 _TOKEN = re.compile(r'[A-Za-z_][A-Za-z0-9_]*|[0-9][0-9.]*|"[^"\n]*"?|=>|->|\.\.|\S')
@@ -121,8 +120,7 @@ def _syntax_message(exc: TextXError, found: str) -> str:
         if len(names) > 1:
             shown = "one of " + shown
         return f"syntax error: expected {shown}, found {found}"
-    msg = str(exc.message if hasattr(exc, "message") else exc)
-    return "syntax error: " + msg.split(" at position")[0].strip()
+    return "syntax error: " + textx_message(exc)
 
 
 _TOP_LEVEL = {"'import'", "'type'", "'processor'", "'bus'", "'process'", "'application'",

@@ -36,7 +36,7 @@ from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span
 from metah_py.model import Application, System
 from metah_py.model.synth import Choice, Option
-from metah_py.translate.periods import node_predecessors
+from metah_py.translate.periods import node_predecessors, upstream_closure
 from metah_py.translate.profile import _locate, _Reader, read_toml
 
 __all__ = ["Alternative", "apply_alternatives", "load_alternatives"]
@@ -56,8 +56,8 @@ class Alternative:
 
 
 class _AltReader(_Reader):
-    unknown_code = codes.ALTERNATIVES_INVALID.code
-    bad_code = codes.ALTERNATIVES_INVALID.code
+    unknown_code = codes.ALTERNATIVES_INVALID
+    bad_code = codes.ALTERNATIVES_INVALID
 
 
 def load_alternatives(path: Path, diags: Diagnostics) -> list[Alternative] | None:
@@ -65,23 +65,23 @@ def load_alternatives(path: Path, diags: Diagnostics) -> list[Alternative] | Non
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        diags.error(Span(spath, 1, 1), codes.ALTERNATIVES_INVALID.code,
+        diags.error(Span(spath, 1, 1), codes.ALTERNATIVES_INVALID,
                     f"cannot read alternatives file: {exc}")
         return None
-    doc = read_toml(text, spath, diags, codes.ALTERNATIVES_INVALID.code, "alternatives file")
+    doc = read_toml(text, spath, diags, codes.ALTERNATIVES_INVALID, "alternatives file")
     if doc is None:
         return None
     r = _AltReader(spath, _locate(text, spath), diags)
     before = len(diags.errors)
     r.keys(doc, (), {"schema", "alternative"})
     if doc.get("schema", SCHEMA) != SCHEMA:
-        diags.error(r.span(("schema",)), codes.ALTERNATIVES_INVALID.code,
+        diags.error(r.span(("schema",)), codes.ALTERNATIVES_INVALID,
                     f"schema must be \"{SCHEMA}\", not {doc.get('schema')!r}")
     out = []
     for name, spec in (r.table(doc, ("alternative",)) or {}).items():
         key = ("alternative", name)
         if not _IDENT.fullmatch(name) or not isinstance(spec, dict):
-            diags.error(r.span(key), codes.ALTERNATIVES_INVALID.code,
+            diags.error(r.span(key), codes.ALTERNATIVES_INVALID,
                         f"[alternative.{name}] must be a table named with letters, digits "
                         f"and '_'")
             continue
@@ -104,7 +104,7 @@ def load_alternatives(path: Path, diags: Diagnostics) -> list[Alternative] | Non
                         for x in qual)):
             bad.append("'quality' must be two numbers")
         for b in bad:
-            diags.error(r.span(key), codes.ALTERNATIVES_INVALID.code, f"[alternative.{name}]: {b}")
+            diags.error(r.span(key), codes.ALTERNATIVES_INVALID, f"[alternative.{name}]: {b}")
         if bad:
             continue
         out.append(Alternative(name, str(proc), tuple(keep), (opts[0], opts[1]),
@@ -142,7 +142,7 @@ def apply_alternatives(system: System, net: object, node_ids: dict[str, str],
                     and lk.source.node is not None]
             if len(kept) < len(alt.keep):
                 continue  # a constant where the substitute's input should be: not this one
-            keep_closure = _upstream(preds, [k for k in kept if k is not None])
+            keep_closure = upstream_closure(preds, [k for k in kept if k is not None])
             others = [lk.source.node for lk in links if lk.input not in alt.keep
                       and lk.source.node is not None]
             owned = _exclusive(n.name, [o for o in others if o is not None], preds,
@@ -164,24 +164,12 @@ def apply_alternatives(system: System, net: object, node_ids: dict[str, str],
     return replace(system, applications=(new_app, *system.applications[1:])), len(choices)
 
 
-def _upstream(preds: dict[str, list[str]], start: list[str]) -> set[str]:
-    seen: set[str] = set()
-    stack = list(start)
-    while stack:
-        x = stack.pop()
-        if x in seen:
-            continue
-        seen.add(x)
-        stack.extend(preds.get(x, ()))
-    return seen
-
-
 def _exclusive(root: str, inputs: list[str], preds: dict[str, list[str]],
                consumers: dict[str, set[str]], excluded: set[str]) -> set[str]:
     """``root`` and the nodes upstream of ``inputs`` whose every consumer is already in
     the set (they feed nothing but the behaviour): what leaves with it."""
     owned = {root}
-    cands = _upstream(preds, inputs) - excluded - {root}
+    cands = upstream_closure(preds, inputs) - excluded - {root}
     changed = True
     while changed:
         changed = False

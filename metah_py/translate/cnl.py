@@ -29,6 +29,7 @@ from textx import TextXError, metamodel_from_file
 
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span, decode_source
+from metah_py.lang.textx_boundary import parse_located, textx_message
 from metah_py.resources import grammar
 from metah_py.translate.network import (
     Fsa,
@@ -142,7 +143,7 @@ def prescan(text: str, path: str, diags: Diagnostics) -> tuple[str, list[RawProc
     if state != "top":
         diags.error(
             Span(path, start_line, 1),
-            codes.CNL_UNTERMINATED.code,
+            codes.CNL_UNTERMINATED,
             f"procedure starting here is not terminated by 'pend' (end of file at line "
             f"{len(lines)})",
         )
@@ -188,7 +189,7 @@ def _metamodel() -> Any:
 
 
 def _decode(data: bytes, path: str, diags: Diagnostics) -> str | None:
-    return decode_source(data, path, diags, codes.CNL_ENCODING.code)
+    return decode_source(data, path, diags, codes.CNL_ENCODING)
 
 
 @dataclass
@@ -211,7 +212,7 @@ def _parse(path: Path, diags: Diagnostics) -> _Parsed | None:
     try:
         data = path.read_bytes()
     except OSError as exc:
-        diags.error(Span(spath, 1, 1), codes.CNL_IO.code,
+        diags.error(Span(spath, 1, 1), codes.CNL_IO,
                     f"cannot read file: {exc.strerror or exc}")
         return None
     text = _decode(data, spath, diags)
@@ -225,16 +226,9 @@ def _parse_text(text: str, path: str, diags: Diagnostics) -> _Parsed | None:
     masked, raw = prescan(text, path, diags)
     if len(diags.errors) > before:
         return None
-    try:
-        # textX reads ``file_name`` from disk when the string is empty: never pass one.
-        tree = _metamodel().model_from_str(masked or "\n", file_name=path)
-    except TextXError as exc:
-        line = int(getattr(exc, "line", 0) or 0)
-        col = int(getattr(exc, "col", 0) or 0)
-        diags.error(Span(path, line, col), codes.CNL_SYNTAX.code, _syntax_message(exc))
-        return None
-    except RecursionError:
-        diags.error(Span(path, 1, 1), codes.CNL_SYNTAX.code, "input is nested too deeply")
+    tree = parse_located(_metamodel(), masked, path, diags, codes.CNL_SYNTAX,
+                         _syntax_message, "input is nested too deeply")
+    if tree is None:
         return None
     if not hasattr(tree, "items"):  # textX gives a bare string for an empty model
         return _Parsed(path, _Empty(), raw, None)
@@ -259,8 +253,7 @@ def _syntax_message(exc: TextXError) -> str:
                 names.add(_RULE_NAMES.get(str(getattr(rule, "rule_name", "")), "a token"))
         shown = ", ".join(sorted(names)[:8]) + (", ..." if len(names) > 8 else "")
         return f"syntax error: expected {shown}"
-    msg = str(getattr(exc, "message", exc))
-    return "syntax error: " + msg.split(" at position")[0].strip()
+    return "syntax error: " + textx_message(exc)
 
 
 _RULE_NAMES = {
@@ -300,7 +293,7 @@ def _procedures(parsed: _Parsed, diags: Diagnostics) -> list[tuple[Procedure, Sp
         if proc.name in seen:
             diags.error(
                 span,
-                codes.CNL_DUPLICATE_PROC.code,
+                codes.CNL_DUPLICATE_PROC,
                 f"procedure '{proc.name}' is already defined at {seen[proc.name]}",
             )
             continue
@@ -322,7 +315,7 @@ def read_library(paths: list[Path], diags: Diagnostics) -> ProcedureIndex:
             if proc.name in procs:
                 diags.error(
                     span,
-                    codes.CNL_DUPLICATE_PROC.code,
+                    codes.CNL_DUPLICATE_PROC,
                     f"procedure '{proc.name}' is already defined at {spans[proc.name]}",
                 )
                 continue
@@ -377,7 +370,7 @@ def _lower_network(parsed: _Parsed, diags: Diagnostics) -> Network | None:
             if item.name in seen:
                 diags.error(
                     span,
-                    codes.CNL_DUPLICATE_NODE.code,
+                    codes.CNL_DUPLICATE_NODE,
                     f"node '{item.name}' is already defined at {seen[item.name]}",
                 )
                 continue
@@ -386,7 +379,7 @@ def _lower_network(parsed: _Parsed, diags: Diagnostics) -> Network | None:
             nodes.append(NetNode(item.name, item.proc, desc, span))
             node_decls.append(item)
     if module is None:
-        diags.error(Span(parsed.path, 1, 1), codes.CNL_NO_MODULE.code,
+        diags.error(Span(parsed.path, 1, 1), codes.CNL_NO_MODULE,
                     "network file has no 'modulename = NAME;'")
     links: list[Link] = []
     for decl in node_decls:
@@ -402,7 +395,7 @@ def _lower_network(parsed: _Parsed, diags: Diagnostics) -> Network | None:
                 if src.node not in seen:
                     diags.error(
                         parsed.span(src),
-                        codes.CNL_UNKNOWN_SOURCE.code,
+                        codes.CNL_UNKNOWN_SOURCE,
                         f"input '{inp.name}' of node '{decl.name}' comes from '{src.node}', "
                         "which is no node of this network",
                     )
@@ -420,7 +413,7 @@ def _lower_network(parsed: _Parsed, diags: Diagnostics) -> Network | None:
         if fsa is None:
             diags.warning(
                 node.span,
-                codes.CNL_FSA_UNRECOGNISED.code,
+                codes.CNL_FSA_UNRECOGNISED,
                 f"the code of FSA procedure '{node.proc}' is not in the recognised form; "
                 f"node '{node.name}' is treated as a plain node (all its inputs always needed)",
             )

@@ -11,8 +11,10 @@ from pathlib import Path
 
 import pytest
 
+from metah_py.analysis.system import AnalysisConfig, analyse_system
+from metah_py.commands.gen import network_diagrams
 from metah_py.diagnostics import Diagnostics
-from metah_py.generate.dot import architecture_views, file_part, network_diagrams
+from metah_py.generate.dot import architecture_views, file_part
 from metah_py.generate.templates import dot_quote
 from metah_py.lang import load_file
 from metah_py.translate.profile import Profile
@@ -28,7 +30,7 @@ def _model_views(name: str) -> dict[str, str]:
     d = Diagnostics()
     system = load_file(MODELS / name, d)
     assert system is not None and not d.has_errors
-    return architecture_views(system)
+    return architecture_views(system, analyse_system(system, AnalysisConfig(sensitivity=False)))
 
 
 def _tiny_views(nasty: bool = False) -> dict[str, str]:
@@ -93,6 +95,15 @@ def test_dot_quote_escapes() -> None:
     assert dot_quote("x\ny\x00z") == '"x\\nyz"'
     assert file_part("$AN_7*a/b") == "_AN_7_a_b"
     assert file_part("..x") == "x"
+
+
+def test_mlab2mh_and_gen_dot_name_a_robot_alike() -> None:
+    """One sanitiser (metah_py.output.robot_stem) names a robot's files in both."""
+    from metah_py.output import robot_stem
+
+    assert robot_stem("$AN_7") == "AN_7"
+    assert robot_stem("$a b/c\\d") == "a_b_c_d"
+    assert robot_stem("$") == robot_stem(" . ") == "robot"
 
 
 def _as_read(name: str) -> str:
