@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from math import gcd
 
-from metah_py.model.policy import Policy, priority_key
+from metah_py.model.policy import Policy, priority_keys
 
 __all__ = ["Policy", "Task", "TaskSet", "exact_ratio_sum", "hyperperiod", "priority_order"]
 
@@ -134,8 +134,9 @@ def priority_order(tasks: Sequence[Task], policy: Policy) -> tuple[int, ...]:
         missing = [t.name for t in tasks if t.priority is None]
         if missing:
             raise ValueError(f"FIXED_PRIORITY needs an explicit priority on {missing}")
-    return tuple(sorted(range(len(tasks)), key=lambda i: priority_key(
-        policy, i, tasks[i].period_ns, tasks[i].deadline_ns, tasks[i].priority)))
+    keys = priority_keys(policy, [t.period_ns for t in tasks], [t.deadline_ns for t in tasks],
+                         [t.priority for t in tasks])
+    return tuple(sorted(range(len(tasks)), key=keys.__getitem__))
 
 
 def hyperperiod(tasks: Sequence[Task]) -> int:

@@ -10,9 +10,10 @@ and its validation need to know (names, whether priorities are fixed).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from enum import StrEnum
 
-__all__ = ["Policy", "Scheduling", "priority_key"]
+__all__ = ["Policy", "Scheduling", "priority_keys"]
 
 
 class Policy(StrEnum):
@@ -60,21 +61,24 @@ _RULE = {Policy.RATE_MONOTONIC: "the shorter period runs first",
          Policy.FIXED_PRIORITY: "the larger priority runs first",
          Policy.EDF: "the earliest absolute deadline runs first"}
 
-def priority_key(policy: Policy, index: int, period_ns: int, deadline_ns: int,
-                 priority: int | None) -> tuple[int, int, int]:
-    """Sort key of the ``index``-th declared task under ``policy``: smaller runs first.
+def priority_keys(policy: Policy, periods_ns: Sequence[int], deadlines_ns: Sequence[int],
+                  priorities: Sequence[int | None]) -> list[tuple[int, int, int]]:
+    """Sort key of each declared task under ``policy`` (smaller runs first): sorting the
+    indices by them gives the priority order, highest first.
 
     Rate monotonic (Liu & Layland 1973): shorter period, then shorter deadline; deadline
     monotonic (Leung & Whitehead 1982) and EDF's tie order: shorter deadline, then shorter
     period; explicit priorities: larger ``priority`` first. Every key ends in declaration
     order, so the order is total and stable. The one definition of the order (the
-    analyses' ``priority_order`` and the validation of immediate connections use it).
+    analyses' ``priority_order`` and the validation of immediate connections use it); one
+    list comprehension per call, no function call per task.
     """
     if policy is Policy.RATE_MONOTONIC:
-        return (period_ns, deadline_ns, index)
+        return [(p, d, i) for i, (p, d) in enumerate(zip(periods_ns, deadlines_ns,
+                                                          strict=True))]
     if policy is Policy.FIXED_PRIORITY:
-        return (-(priority or 0), index, 0)
-    return (deadline_ns, period_ns, index)
+        return [(-(q or 0), i, 0) for i, q in enumerate(priorities)]
+    return [(d, p, i) for i, (p, d) in enumerate(zip(periods_ns, deadlines_ns, strict=True))]
 
 
 Scheduling = Policy

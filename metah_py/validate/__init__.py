@@ -24,7 +24,7 @@ from metah_py.model import (
     System,
     Timing,
 )
-from metah_py.model.policy import priority_key
+from metah_py.model.policy import priority_keys
 from metah_py.perf import gc_paused
 from metah_py.validate.synth import check_application as _synth_application
 from metah_py.validate.synth import exclusive_options
@@ -362,9 +362,10 @@ def _immediate(app: Application, procs: dict[str, Process], processors: Mapping[
             continue  # reported as MH310
         on_cpu = [procs[n] for n in members if n in procs and app.processor_of(n) == cpu_s]
         idx = {p.name: i for i, p in enumerate(on_cpu)}
-        order = sorted(range(len(on_cpu)), key=lambda i: priority_key(
-            sched, i, max(1, on_cpu[i].period_ns or 1),
-            max(1, on_cpu[i].effective_deadline_ns or 1), on_cpu[i].priority or 0))
+        keys = priority_keys(sched, [max(1, p.period_ns or 1) for p in on_cpu],
+                             [max(1, p.effective_deadline_ns or 1) for p in on_cpu],
+                             [p.priority or 0 for p in on_cpu])
+        order = sorted(range(len(on_cpu)), key=keys.__getitem__)
         rank = {i: r for r, i in enumerate(order)}
         if rank[idx[src.name]] > rank[idx[dst.name]]:
             diags.error(c.span, codes.IMMEDIATE_PRECEDENCE,
