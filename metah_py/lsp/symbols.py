@@ -16,6 +16,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 
+from metah_py.lang.parser import keywords
 from metah_py.lang.source import COMMENT_OR_STRING
 
 # Kinds of named things; a symbol is identified by (kind, container, name): a port or a
@@ -42,10 +43,8 @@ CONNECTION_KEYS = ("timing", "queue_size", "overflow", "transfer_time")
 FLOW_KEYS = ("latency", "age")
 NODE_KEYS = ("implementation",)
 UNITS = ("ns", "us", "ms", "s")
-KEYWORDS = ("import", "type", "processor", "process", "is", "end", "attributes", "in",
-            "out", "data", "event", "application", "processes", "connections", "on",
-            "modes", "initial", "mode", "nodes", "flows", "flow", "one", "of", "step",
-            "harmonic", "constant", "parameter", "constraint", "choice", "option")
+KEYWORDS: tuple[str, ...] = tuple(sorted(keywords()))
+"""The reserved words, derived from the grammar (``lang.parser.keywords``), not copied."""
 
 
 @dataclass(frozen=True, slots=True)
