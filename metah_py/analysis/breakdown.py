@@ -140,11 +140,12 @@ def breakdown(ts: TaskSet) -> Breakdown:
     :class:`~metah_py.analysis.schedulers.Scheduler`: :func:`fp_breakdown` or
     :func:`edf_breakdown`).
 
-    With release jitter the scaling searches are not implemented: the result is "not
-    computed" (:attr:`LimitStatus.CAP`), never a number that ignores the jitter."""
+    With release jitter: a verified lower bound found by bisection on the exact
+    jitter-aware verdict (:func:`.jitter_search.jitter_breakdown`)."""
     if ts.has_jitter:
-        return Breakdown(ts.policy, LimitStatus.CAP, None, None, ts.utilization, None, None,
-                         None, exact=False)
+        from metah_py.analysis.jitter_search import jitter_breakdown
+
+        return jitter_breakdown(ts)
     from metah_py.analysis.schedulers import SCHEDULERS  # the table imports this module
 
     return SCHEDULERS[ts.policy].breakdown(ts)

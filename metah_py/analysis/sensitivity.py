@@ -261,11 +261,12 @@ def sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None, *,
     :class:`~metah_py.analysis.schedulers.Scheduler`: :func:`fp_sensitivity` or
     :func:`edf_sensitivity`).
 
-    With release jitter the searches are not implemented: every task's result is "not
-    computed" (:attr:`LimitStatus.CAP`)."""
+    With release jitter: exact, by bisection on the exact jitter-aware verdict
+    (:func:`.jitter_search.jitter_sensitivity`)."""
     if ts.has_jitter:
-        return tuple(Sensitivity(t.name, t.wcet_ns, LimitStatus.CAP, None, None, None)
-                     for t in ts.tasks if tasks is None or t.name in tasks)
+        from metah_py.analysis.jitter_search import jitter_sensitivity
+
+        return jitter_sensitivity(ts, tasks)
     from metah_py.analysis.schedulers import SCHEDULERS  # the table imports this module
 
     return SCHEDULERS[ts.policy].sensitivity(ts, tasks, max_evaluations=max_evaluations)

@@ -31,7 +31,7 @@ import traceback
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any
+from typing import Any, Protocol
 
 from metah_py.runtime.channels import EventQueue, ModeLog, Slot
 from metah_py.runtime.clock import Clock
@@ -208,6 +208,19 @@ class _Job:
             self.budget += tolerance_ns(self.budget)
 
 
+class RemoteLink(Protocol):
+    """Forwards what a local producer publishes to other processors (Zenoh,
+    :mod:`metah_py.runtime.zenoh_link`)."""
+
+    def data(self, process: str, port: str, job: int, release: int, visible: int,
+             origin: int, payload: bytes) -> None: ...
+
+    def event(self, process: str, port: str, job: int, release: int, visible: int,
+              payload: bytes) -> None: ...
+
+    def poll(self) -> None: ...
+
+
 class Executive:
     """Runs ``procs`` (indices into ``app.processes``; all on one processor)."""
 
@@ -237,6 +250,9 @@ class Executive:
         self._stop = False
         self._last_seen = -1
         self._active: dict[tuple[int, int], tuple[int, ...] | None] = {}
+        self.remote: RemoteLink | None = None
+        """Set by a runtime that runs one processor of several (``--processor``)."""
+        self._local = set(procs)
         self.edf = app.processor(app.processes[procs[0]].processor).edf if procs else False
         for i in procs:
             p = _Proc(app.processes[i], i)
@@ -342,11 +358,12 @@ class Executive:
     # --- input resolution --------------------------------------------------------------
 
     def _expected(self, prod: ProcessSpec, a: int, delayed: bool,
-                  entries: list[tuple[int, int]]) -> int | None:
+                  entries: list[tuple[int, int]], publish: int | None = None) -> int | None:
         """Index of the producer job whose value must be visible at ``a`` (latest job
-        with release (+ deadline if delayed) <= a that ran in its mode), ``None`` if no
-        job qualifies yet."""
-        base = a - prod.offset_ns - (prod.deadline_ns if delayed else 0)
+        with release (+ deadline, or ``publish`` across a network, if delayed) <= a that
+        ran in its mode), ``None`` if no job qualifies yet."""
+        lag = (prod.deadline_ns if publish is None else publish) if delayed else 0
+        base = a - prod.offset_ns - lag
         if base < 0:
             return None
         j = base // prod.period_ns
@@ -366,6 +383,8 @@ class Executive:
         return None
 
     def _resolve(self, job: _Job) -> JobFrame:
+        if self.remote is not None:
+            self.remote.poll()  # values from other processors, into the local buffers
         p = job.proc
         a = job.release
         entries = self.log.entries()
@@ -385,7 +404,8 @@ class Executive:
                 slot = ch.newest()
             else:
                 want = self._expected(self.app.processes[d.producer], a,
-                                      timing == "delayed", entries)
+                                      timing == "delayed", entries,
+                                      d.connection.publish_ns)
                 if want is None:
                     slot = None
                 else:
@@ -470,6 +490,9 @@ class Executive:
                 item = p.last.get(port, (_NONE, -1))
             assert out.channel is not None
             out.channel.publish(job.k, job.release, visible, item[1], item[0])
+            if self.remote is not None:
+                self.remote.data(p.spec.name, port, job.k, job.release, visible, item[1],
+                                 item[0])
         for port, evs in f.events.items():
             if len(evs) > 1:
                 job.flags |= Flag.EXTRA_EVENTS
@@ -478,10 +501,17 @@ class Executive:
                 continue
             for ev in evs:
                 payload = pickle.dumps(ev, protocol=pickle.HIGHEST_PROTOCOL)
+                if self.remote is not None:
+                    self.remote.event(p.spec.name, port, job.k, job.release, visible,
+                                      payload)
                 for q in eo.queues:
+                    if self.remote is not None and q.process not in self._local:
+                        continue  # a consumer on another processor: sent above
                     queue: EventQueue | None = q.queue
                     assert queue is not None
-                    if not queue.push(job.k, job.release, visible, payload):
+                    shown = visible if q.connection.publish_ns is None \
+                        else job.release + q.connection.publish_ns
+                    if not queue.push(job.k, job.release, shown, payload):
                         job.flags |= Flag.LOST_EVENTS
 
     # --- running -------------------------------------------------------------------------
