@@ -16,6 +16,7 @@ import pytest
 
 from metah_py.cli import main
 from tests.conftest import ROOT
+from tests.runtime.helpers import realtime_permitted
 
 MODEL = ROOT / "models" / "two_processors.mh"
 RUN = [sys.executable, "-c",
@@ -32,9 +33,13 @@ def test_two_processors_for_10_s(capsys: pytest.CaptureFixture[str]) -> None:
     assert doc["schema"] == "metah-run-zenoh/1"
     by = {p["processor"]: p["result"] for p in doc["processors"]}
     assert set(by) == {"sensing", "control"}
+    # zero misses is a timing claim: asserted where SCHED_FIFO is permitted and the
+    # machine is not overloaded (as the other runtime timing tests); semantics always
+    timing = realtime_permitted() and os.getloadavg()[0] <= 2 * (os.cpu_count() or 1)
     for name, res in by.items():
         assert res is not None, (name, cap.err)
-        assert all(p["misses"] == 0 for p in res["processes"]), (name, res["processes"])
+        if timing:
+            assert all(p["misses"] == 0 for p in res["processes"]), (name, res["processes"])
         for c in res["connections"]:
             assert c["violations"] == 0 and c["stale"] == 0, (name, c)
     remote = {c["connection"]: c for c in by["control"]["connections"]}
