@@ -62,28 +62,23 @@ def test_overrun_is_detected_and_logged() -> None:
 
 def _skips_follow(records: object, trigger: int) -> None:
     """``skip_next``: the first release handled after a triggering job completed is
-    skipped, and only such releases are. Replayed on the recorded instants (one clock), so
-    the check holds however late a loaded machine runs the jobs: a trigger's completion
-    (``end_ns``) arms the skip, the next release handled (``seen_ns``) consumes it."""
-    recs = list(records)  # type: ignore[call-overload]
-    events: list[tuple[int, int, int]] = []  # (instant, order at a tie, kind)
+    skipped, and only such releases are. Replayed in handling order (one process: release
+    order) against the recorded instants, so the check holds however late a loaded machine
+    runs the jobs: a trigger's completion (``end_ns``) arms the skip, and the next release
+    handled at or after it (``seen_ns``) consumes it."""
+    recs = sorted(records, key=lambda r: r.release_ns)  # type: ignore[call-overload]
+    ends = sorted(r.end_ns for r in recs if r.flags & trigger)
+    assert ends and all(e >= 0 for e in ends)  # these triggers complete (no abort here)
+    armed, nxt, skips = False, 0, 0
     for r in recs:
-        if r.flags & trigger:
-            assert r.end_ns >= 0, r  # these triggers complete (no abort policy here)
-            events.append((r.end_ns, 0, 0))
-        events.append((r.seen_ns, 1, 1 if r.flags & Flag.SKIPPED else 2))
-    armed = False
-    skips = 0
-    for instant, _, kind in sorted(events):
-        if kind == 0:
-            armed = True
-        elif kind == 1:
-            assert armed, f"release skipped at {instant} ns with no trigger before it"
-            armed = False
-            skips += 1
+        while nxt < len(ends) and ends[nxt] <= r.seen_ns:
+            armed, nxt = True, nxt + 1
+        if r.flags & Flag.SKIPPED:
+            assert armed, f"release at {r.release_ns} ns skipped with no trigger before it"
+            armed, skips = False, skips + 1
         else:
-            assert not armed, f"release at {instant} ns ran although a trigger armed a skip"
-    assert skips > 0 and any(r.flags & trigger for r in recs)
+            assert not armed, f"release at {r.release_ns} ns ran although a trigger armed a skip"
+    assert skips > 0
 
 
 def test_skip_next_after_an_overrun(fnodes: object) -> None:
