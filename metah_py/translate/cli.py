@@ -119,12 +119,9 @@ def _skeleton(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     from metah_py.translate.skeleton import render_skeleton
 
     diags = Diagnostics()
-    if args.library is not None and not args.library.is_dir():
-        return _usage(err, f"--library {args.library}: not a folder")
-    nets = load_networks(args.input, args.library, diags)
-    if not nets or diags.has_errors:
-        _report(diags, err)
-        return EXIT_MODEL
+    nets = _input_networks(args, diags, err)
+    if isinstance(nets, int):
+        return nets
     text = render_skeleton(nets, str(args.input))
     _report(diags, err)
     if args.output is None:
@@ -543,14 +540,24 @@ def _coverage(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
 # --------------------------------------------------------------------------- network
 
 
-def _network(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
-    diags = Diagnostics()
+def _input_networks(args: argparse.Namespace, diags: Diagnostics,
+                    err: TextIO) -> list[Network] | int:
+    """The networks of ``args.input`` (with ``args.library``), or the exit status after
+    reporting why there are none."""
     if args.library is not None and not args.library.is_dir():
         return _usage(err, f"--library {args.library}: not a folder")
     nets = load_networks(args.input, args.library, diags)
     if not nets or diags.has_errors:
         _report(diags, err)
         return EXIT_MODEL
+    return nets
+
+
+def _network(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    diags = Diagnostics()
+    nets = _input_networks(args, diags, err)
+    if isinstance(nets, int):
+        return nets
     _report(diags, err)
     if args.format == "json":
         doc = json.dumps({"schema": "mlab2mh-network/1",
