@@ -533,45 +533,36 @@ def _unescape(s: str) -> str:
 
 # --------------------------------------------------------------------------- CDL classes
 
-_CDL_COMMENT = re.compile(r"/\*.*?\*/|//[^\n]*", re.S)
-_CDL_DEF = re.compile(
-    r"\bdef(?:Agent|Sensor|Actuator|Op)\s*\[\s*[\w.]+\s*\]\s*binds\s+[^\s(|;]+\s+([^(|;<]*)",
-    re.I,
-)
+_PROCEDURE_KINDS = ("agent", "sensor", "actuator", "op")
+"""CDL class kinds whose architecture bindings are CNL procedures (FORMATS.md §3)."""
 
 
 def cdl_library_index(directory: Path) -> ProcedureIndex:
     """Output types of the architecture-bound classes of a CDL library (the CNL procedure
     names, FORMATS.md §3): ``def…[ARCH] binds GENERIC [OUTTYPE] NAME [STYLE] (``.
 
-    This is a light scan for port types and profile checks only; the CDL front end
-    (:mod:`metah_py.translate.cdl`) does the real parsing. First definition wins (files in
-    sorted order). Signatures carry no inputs.
+    Read by the one CDL front end (:func:`metah_py.translate.cdl.library.load_library`,
+    cached on disk), for port types and profile checks only. Architectures in sorted
+    order, the first binding of a name wins. Signatures carry no inputs. A folder that is
+    not a CDL library (no ``default.gen``/``agents.gen``) contributes nothing.
     """
+    from metah_py.translate.cdl.library import check_library, load_library
+
+    quiet = Diagnostics()
+    if not check_library(directory, quiet):
+        return ProcedureIndex()
+    world = load_library(directory, quiet)
+    if world is None:
+        return ProcedureIndex()
     procs: dict[str, Procedure] = {}
     spans: dict[str, Span] = {}
-    if not directory.is_dir():
-        return ProcedureIndex()
-    for path in sorted(p for p in directory.iterdir() if p.is_file()):
-        if path.suffix in (".cnl", ".inc", ".json", ".md", ".tsv"):
-            continue
-        try:
-            text = path.read_text(encoding="utf-8", errors="replace")
-        except OSError:
-            continue
-        text = _CDL_COMMENT.sub(lambda m: "\n" * m.group(0).count("\n"), text)
-        for m in _CDL_DEF.finditer(text):
-            words = m.group(1).split()
-            if words and words[-1].lower().endswith("style"):
-                words = words[:-1]
-            if not words:
+    for scope in sorted(world.classes):
+        for name, cdef in world.classes[scope].items():
+            if cdef.arch is None or cdef.binds is None or cdef.kind not in _PROCEDURE_KINDS:
                 continue
-            name = words[-1]
-            output = words[-2] if len(words) > 1 else "void"
-            if name in procs:
-                continue
-            procs[name] = Procedure(name, "procedure", output)
-            spans[name] = Span(str(path), text.count("\n", 0, m.start()) + 1, 1)
+            if name not in procs:
+                procs[name] = Procedure(name, "procedure", cdef.out)
+                spans[name] = Span(cdef.span.path, cdef.span.line, 1)
     return ProcedureIndex(procs, spans)
 
 
