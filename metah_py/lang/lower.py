@@ -19,6 +19,7 @@ from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span, did_you_mean
 from metah_py.lang import lower_synth
 from metah_py.lang.parser import keywords, location, offset_span
+from metah_py.lang.textx_boundary import RuleTable
 from metah_py.lang.times import (
     NUMBER_WORD,
     UNIT_NS,
@@ -461,32 +462,16 @@ class _Lowerer:
 
     def application(self, d: Any) -> Application:
         self.check_end(d, "application")
-        processes: list[str] = []
-        spans: dict[str, Span] = {}
-        connections: list[Connection] = []
-        bindings: list[Binding] = []
-        modes: list[Mode] = []
-        flows: list[Flow] = []
         synth = lower_synth.AppSynth()
         raw_props = [item for item in d.items if _cls(item) == "Prop"]
         attrs = self.props(raw_props, {"clock_skew"}, "an application")
+        acc = _AppItems(synth=synth)
         for item in d.items:
-            kind = _cls(item)
-            if kind == "ProcessesClause":
-                for ref in item.names:
-                    processes.append(ref.name)
-                    spans.setdefault(ref.name, self.span(ref))
-            elif kind == "ConnectionsClause":
-                connections.extend(self.connection(c) for c in item.connections)
-            elif kind == "BindClause":
-                names = tuple(r.name for r in item.names) if item.names else None
-                bindings.append(Binding(item.processor.name, names, self.span(item)))
-            elif kind == "ModesClause":
-                modes.extend(self.mode(m) for m in item.modes)
-            elif kind == "FlowsClause":
-                flows.extend(self.flow(f) for f in item.flows)
-            elif kind in lower_synth.SYNTH_ITEMS:
-                lower_synth.app_item(self, item, synth)
+            handler = _APP_ITEMS.get(item)
+            if handler is not None:
+                handler(self, item, acc)
+        processes, spans = acc.processes, acc.spans
+        connections, bindings, modes, flows = acc.connections, acc.bindings, acc.modes, acc.flows
         return Application(
             name=d.name,
             processes=tuple(processes),
@@ -568,16 +553,64 @@ def lower(tree: Any, path: str, text: str, diags: Diagnostics) -> Lowered:
     if not hasattr(tree, "decls"):  # textX returns "" for a file with nothing in it
         return out
     out.imports = [(imp.path[1:-1], lw.span(imp)) for imp in tree.imports]
-    handlers: dict[str, Callable[[Any], None]] = {
-        "TypeDecl": lambda d: out.types.append(lw.type_decl(d)),
-        "ProcessorDecl": lambda d: out.processors.append(lw.processor(d)),
-        "BusDecl": lambda d: out.buses.append(lw.bus(d)),
-        "ProcessDecl": lambda d: out.processes.append(lw.process(d)),
-        "ApplicationDecl": lambda d: out.applications.append(lw.application(d)),
-    }
     for d in tree.decls:
-        handlers[_cls(d)](d)
+        lower_decl, into = _DECLS[d]
+        getattr(out, into).append(lower_decl(lw, d))
     return out
+
+
+# --------------------------------------------------------------------------- dispatch
+
+_DECLS: RuleTable[tuple[Callable[[_Lowerer, Any], Any], str]] = RuleTable(
+    "metah.tx", "Decl", {
+        "TypeDecl": (_Lowerer.type_decl, "types"),
+        "ProcessorDecl": (_Lowerer.processor, "processors"),
+        "BusDecl": (_Lowerer.bus, "buses"),
+        "ProcessDecl": (_Lowerer.process, "processes"),
+        "ApplicationDecl": (_Lowerer.application, "applications"),
+    })
+"""Top-level declarations: how each is lowered and which :class:`Lowered` list gets it."""
+
+
+@dataclass(slots=True)
+class _AppItems:
+    """What an application's items add up to, in source order."""
+
+    synth: lower_synth.AppSynth
+    processes: list[str] = field(default_factory=list)
+    spans: dict[str, Span] = field(default_factory=dict)
+    connections: list[Connection] = field(default_factory=list)
+    bindings: list[Binding] = field(default_factory=list)
+    modes: list[Mode] = field(default_factory=list)
+    flows: list[Flow] = field(default_factory=list)
+
+
+def _app_processes(lw: _Lowerer, item: Any, acc: _AppItems) -> None:
+    for ref in item.names:
+        acc.processes.append(ref.name)
+        acc.spans.setdefault(ref.name, lw.span(ref))
+
+
+def _app_bind(lw: _Lowerer, item: Any, acc: _AppItems) -> None:
+    names = tuple(r.name for r in item.names) if item.names else None
+    acc.bindings.append(Binding(item.processor.name, names, lw.span(item)))
+
+
+def _app_synth(lw: _Lowerer, item: Any, acc: _AppItems) -> None:
+    lower_synth.app_item(lw, item, acc.synth)
+
+
+_APP_ITEMS: RuleTable[Callable[[_Lowerer, Any, _AppItems], None]] = RuleTable(
+    "metah.tx", "AppItem", {
+        "ProcessesClause": _app_processes,
+        "ConnectionsClause": lambda lw, it, acc: acc.connections.extend(
+            lw.connection(c) for c in it.connections),
+        "BindClause": _app_bind,
+        "ModesClause": lambda lw, it, acc: acc.modes.extend(lw.mode(m) for m in it.modes),
+        "FlowsClause": lambda lw, it, acc: acc.flows.extend(lw.flow(f) for f in it.flows),
+        **{kind: _app_synth for kind in lower_synth.SYNTH_ITEMS},
+    }, rest=("Prop",))
+"""Application items (the ``Prop`` items are system attributes, read beforehand)."""
 
 
 def _cls(obj: Any) -> str:

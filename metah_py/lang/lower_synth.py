@@ -8,6 +8,7 @@ kinds, ranges, ``end NAME``). Names, dimensions and structure are checked by
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import TYPE_CHECKING, Any
@@ -15,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 from metah_py import codes
 from metah_py.diagnostics import Span
 from metah_py.lang.quantities import QuantityError, parse_quantity
+from metah_py.lang.textx_boundary import RuleTable
 from metah_py.model.synth import (
     Attr,
     BinOp,
@@ -35,8 +37,6 @@ from metah_py.model.synth import (
 if TYPE_CHECKING:
     from metah_py.lang.lower import _Lowerer, _Prop
 
-SYNTH_ITEMS = frozenset({"HarmonicClause", "ConstantDecl", "ParameterDecl", "ConstraintDecl",
-                         "ChoiceDecl"})
 _SPACES = re.compile(r"\s+")
 
 
@@ -139,23 +139,32 @@ def expr(lw: _Lowerer, tx: Any) -> Expr | None:
         if tx.neg:
             out = Neg(out, lw.span(tx))
         return out
-    if kind == "Group":
-        return expr(lw, tx.expr)
-    if kind == "Quantity":
-        text = _SPACES.sub(" ", tx.text.strip())
-        text = re.sub(r"\s*([*/])\s*", r"\1", text)
-        try:
-            value, dim = parse_quantity(text)
-        except QuantityError as exc:
-            lw.diags.error(lw.span(tx), exc.code, str(exc))
-            return None
-        return Num(value, dim, text, lw.span(tx))
-    if kind == "AttrRef":
-        proc, attr = (s.strip() for s in tx.ref.split(".", 1))
-        return Attr(proc, attr, lw.span(tx))
-    if kind == "VarRef":
-        return Name(tx.name, lw.span(tx))
-    raise AssertionError(f"unexpected expression node {kind}")
+    return _PRIMARIES[tx](lw, tx)
+
+
+def _quantity(lw: _Lowerer, tx: Any) -> Expr | None:
+    text = _SPACES.sub(" ", tx.text.strip())
+    text = re.sub(r"\s*([*/])\s*", r"\1", text)
+    try:
+        value, dim = parse_quantity(text)
+    except QuantityError as exc:
+        lw.diags.error(lw.span(tx), exc.code, str(exc))
+        return None
+    return Num(value, dim, text, lw.span(tx))
+
+
+def _attr_ref(lw: _Lowerer, tx: Any) -> Expr:
+    proc, attr = (s.strip() for s in tx.ref.split(".", 1))
+    return Attr(proc, attr, lw.span(tx))
+
+
+_PRIMARIES: RuleTable[Callable[[_Lowerer, Any], Expr | None]] = RuleTable(
+    "metah.tx", "Primary", {
+        "Group": lambda lw, tx: expr(lw, tx.expr),
+        "Quantity": _quantity,
+        "AttrRef": _attr_ref,
+        "VarRef": lambda lw, tx: Name(tx.name, lw.span(tx)),
+    })
 
 
 def _chain(lw: _Lowerer, first: Any, tails: Any, attr: str) -> Expr | None:
@@ -176,31 +185,52 @@ def _chain(lw: _Lowerer, first: Any, tails: Any, attr: str) -> Expr | None:
 
 
 def app_item(lw: _Lowerer, item: Any, acc: AppSynth) -> None:
-    kind = type(item).__name__
-    span = lw.span(item)
-    if kind == "HarmonicClause":
-        names = tuple(r.name for r in item.names) if item.names else None
-        acc.harmonic.append(Harmonic(names, span))
-    elif kind == "ConstantDecl":
-        lw.reserved(item, "constant")
-        e = expr(lw, item.value)
-        if e is not None:
-            acc.constants.append(Constant(item.name, e, span))
-    elif kind == "ParameterDecl":
-        lw.reserved(item, "parameter")
-        low, high = expr(lw, item.low), expr(lw, item.high)
-        step = expr(lw, item.step) if item.step is not None else None
-        if low is not None and high is not None and (item.step is None or step is not None):
-            acc.parameters.append(Parameter(item.name, low, high, step, span))
-    elif kind == "ConstraintDecl":
-        lw.reserved(item, "constraint")
-        left, right = expr(lw, item.left), expr(lw, item.right)
-        if left is not None and right is not None:
-            op = "==" if item.op == "=" else item.op
-            acc.constraints.append(Constraint(item.name, left, op, right, span))
-    elif kind == "ChoiceDecl":
-        lw.check_end(item, "choice")
-        acc.choices.append(Choice(item.name, tuple(_option(lw, o) for o in item.options), span))
+    _SYNTH_ITEMS[item](lw, item, acc, lw.span(item))
+
+
+def _harmonic(lw: _Lowerer, item: Any, acc: AppSynth, span: Span) -> None:
+    names = tuple(r.name for r in item.names) if item.names else None
+    acc.harmonic.append(Harmonic(names, span))
+
+
+def _constant(lw: _Lowerer, item: Any, acc: AppSynth, span: Span) -> None:
+    lw.reserved(item, "constant")
+    e = expr(lw, item.value)
+    if e is not None:
+        acc.constants.append(Constant(item.name, e, span))
+
+
+def _parameter(lw: _Lowerer, item: Any, acc: AppSynth, span: Span) -> None:
+    lw.reserved(item, "parameter")
+    low, high = expr(lw, item.low), expr(lw, item.high)
+    step = expr(lw, item.step) if item.step is not None else None
+    if low is not None and high is not None and (item.step is None or step is not None):
+        acc.parameters.append(Parameter(item.name, low, high, step, span))
+
+
+def _constraint(lw: _Lowerer, item: Any, acc: AppSynth, span: Span) -> None:
+    lw.reserved(item, "constraint")
+    left, right = expr(lw, item.left), expr(lw, item.right)
+    if left is not None and right is not None:
+        op = "==" if item.op == "=" else item.op
+        acc.constraints.append(Constraint(item.name, left, op, right, span))
+
+
+def _choice(lw: _Lowerer, item: Any, acc: AppSynth, span: Span) -> None:
+    lw.check_end(item, "choice")
+    acc.choices.append(Choice(item.name, tuple(_option(lw, o) for o in item.options), span))
+
+
+_SYNTH_ITEMS: RuleTable[Callable[[_Lowerer, Any, AppSynth, Span], None]] = RuleTable(
+    "metah.tx", "SynthItem", {
+        "HarmonicClause": _harmonic,
+        "ConstantDecl": _constant,
+        "ParameterDecl": _parameter,
+        "ConstraintDecl": _constraint,
+        "ChoiceDecl": _choice,
+    })
+SYNTH_ITEMS = frozenset(_SYNTH_ITEMS.handlers)
+"""The application items this module lowers."""
 
 
 def _option(lw: _Lowerer, o: Any) -> Option:

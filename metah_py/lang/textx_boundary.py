@@ -10,15 +10,16 @@ and input nested too deeply for the parser is an error, not a traceback. What di
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Mapping
+from typing import Any, Generic, TypeVar
 
 from textx import TextXError
 
 from metah_py.codes import Code
 from metah_py.diagnostics import Diagnostics, Span
 
-__all__ = ["error_position", "parse_located", "textx_message"]
+__all__ = ["RULE_TABLES", "RuleTable", "error_position", "parse_located", "rule_name",
+           "textx_message"]
 
 
 def error_position(exc: TextXError, *, clamp: bool = False) -> tuple[int, int]:
@@ -47,3 +48,53 @@ def parse_located(metamodel: Any, text: str, path: str, diags: Diagnostics, code
     except RecursionError:
         diags.error(Span(path, 1, 1), code, too_deep)
     return None
+
+
+# --------------------------------------------------------------------------- dispatch
+
+H = TypeVar("H")
+
+
+def rule_name(obj: Any) -> str:
+    """The grammar rule that made a textX object (textX names its class after the rule)."""
+    return type(obj).__name__
+
+
+class RuleTable(Generic[H]):
+    """What a front end does with each alternative of one choice rule of its grammar.
+
+    ``RuleTable("metah.tx", "AppItem", {"ProcessesClause": ..., ...}, rest=("Prop",))``
+    maps the concrete rules under ``AppItem`` to handlers; ``rest`` names the alternatives
+    the caller handles elsewhere (or on purpose not at all). Every table is registered in
+    :data:`RULE_TABLES`, and tests/lang/test_rule_tables.py checks each against its
+    grammar: the handled and ``rest`` rules together are exactly the rule's alternatives.
+    So a rule added to, renamed in or removed from a grammar cannot silently fall through a
+    front end's dispatch, which is what comparing class-name strings in ``if`` chains
+    allowed.
+    """
+
+    def __init__(self, grammar: str, rule: str, handlers: Mapping[str, H],
+                 rest: tuple[str, ...] = ()) -> None:
+        self.grammar = grammar
+        self.rule = rule
+        self.handlers: dict[str, H] = dict(handlers)
+        self.rest = frozenset(rest)
+        RULE_TABLES.append(self)
+
+    def get(self, obj: Any) -> H | None:
+        """The handler of ``obj``'s rule, or ``None`` for a ``rest`` rule."""
+        kind = rule_name(obj)
+        handler = self.handlers.get(kind)
+        if handler is None and kind not in self.rest:
+            raise KeyError(f"{self.grammar}: no handler for {self.rule} alternative {kind}")
+        return handler
+
+    def __getitem__(self, obj: Any) -> H:
+        handler = self.get(obj)
+        if handler is None:
+            raise KeyError(f"{self.grammar}: {rule_name(obj)} is not handled here")
+        return handler
+
+
+RULE_TABLES: list[RuleTable[Any]] = []
+"""Every front end's dispatch tables (filled as the front ends are imported)."""

@@ -20,6 +20,7 @@ the node stays a plain node and an ML308 warning says so.
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
@@ -29,7 +30,7 @@ from textx import TextXError, metamodel_from_file
 
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span, decode_source
-from metah_py.lang.textx_boundary import parse_located, textx_message
+from metah_py.lang.textx_boundary import RuleTable, parse_located, textx_message
 from metah_py.resources import grammar
 from metah_py.translate.network import (
     Fsa,
@@ -349,35 +350,73 @@ def read_network_text(text: str, path: str, diags: Diagnostics) -> Network | Non
     return _lower_network(parsed, diags)
 
 
+@dataclass(slots=True)
+class _NetItems:
+    """What the items of a network file add up to, in source order."""
+
+    parsed: _Parsed
+    diags: Diagnostics
+    module: str | None = None
+    modules: list[str] = field(default_factory=list)
+    includes: list[str] = field(default_factory=list)
+    nodes: list[NetNode] = field(default_factory=list)
+    node_decls: list[Any] = field(default_factory=list)
+    seen: dict[str, Span] = field(default_factory=dict)
+
+
+def _module_name(item: Any, acc: _NetItems) -> None:
+    acc.module = item.name
+
+
+def _node_decl(item: Any, acc: _NetItems) -> None:
+    span = acc.parsed.span(item)
+    if item.name in acc.seen:
+        acc.diags.error(span, codes.CNL_DUPLICATE_NODE,
+                        f"node '{item.name}' is already defined at {acc.seen[item.name]}")
+        return
+    acc.seen[item.name] = span
+    desc = item.desc[1:-1] if item.desc else None
+    acc.nodes.append(NetNode(item.name, item.proc, desc, span))
+    acc.node_decls.append(item)
+
+
+_NET_ITEMS: RuleTable[Callable[[Any, _NetItems], None]] = RuleTable(
+    "cnl.tx", "Item", {
+        "ModuleName": _module_name,
+        "ModuleDecl": lambda item, acc: acc.modules.append(item.name),
+        "Include": lambda item, acc: acc.includes.append(Path(item.path).name),
+        "NodeDecl": _node_decl,
+    }, rest=("ProcDecl",))
+"""Network file items (procedure declarations are read by :func:`_procedures`)."""
+
+
+def _node_source(src: Any, what: str, acc: _NetItems) -> Source | None:
+    if src.node not in acc.seen:
+        acc.diags.error(acc.parsed.span(src), codes.CNL_UNKNOWN_SOURCE,
+                        f"{what} comes from '{src.node}', which is no node of this network")
+        return None
+    return Source(node=src.node)
+
+
+_SOURCES: RuleTable[Callable[[Any, str, _NetItems], Source | None]] = RuleTable(
+    "cnl.tx", "SourceRef", {
+        "ConstSource": lambda src, what, acc: Source(const=src.text),
+        # Another robot's node: an external input of this robot's dataflow.
+        "RemoteSource": lambda src, what, acc: Source(const=f"{src.module}:{src.node}"),
+        "NodeSource": _node_source,
+    })
+"""Where a node input comes from."""
+
+
 def _lower_network(parsed: _Parsed, diags: Diagnostics) -> Network | None:
     before = len(diags.errors)
-    module: str | None = None
-    modules: list[str] = []
-    includes: list[str] = []
-    nodes: list[NetNode] = []
-    node_decls: list[Any] = []
-    seen: dict[str, Span] = {}
+    acc = _NetItems(parsed, diags)
     for item in parsed.tree.items:
-        kind = item.__class__.__name__
-        if kind == "ModuleName":
-            module = item.name
-        elif kind == "ModuleDecl":
-            modules.append(item.name)
-        elif kind == "Include":
-            includes.append(Path(item.path).name)
-        elif kind == "NodeDecl":
-            span = parsed.span(item)
-            if item.name in seen:
-                diags.error(
-                    span,
-                    codes.CNL_DUPLICATE_NODE,
-                    f"node '{item.name}' is already defined at {seen[item.name]}",
-                )
-                continue
-            seen[item.name] = span
-            desc = item.desc[1:-1] if item.desc else None
-            nodes.append(NetNode(item.name, item.proc, desc, span))
-            node_decls.append(item)
+        handler = _NET_ITEMS.get(item)
+        if handler is not None:
+            handler(item, acc)
+    module, modules, includes = acc.module, acc.modules, acc.includes
+    nodes, node_decls = acc.nodes, acc.node_decls
     if module is None:
         diags.error(Span(parsed.path, 1, 1), codes.CNL_NO_MODULE,
                     "network file has no 'modulename = NAME;'")
@@ -385,22 +424,9 @@ def _lower_network(parsed: _Parsed, diags: Diagnostics) -> Network | None:
     for decl in node_decls:
         for inp in decl.inputs or []:
             src = inp.source
-            skind = src.__class__.__name__
-            if skind == "ConstSource":
-                source = Source(const=src.text)
-            elif skind == "RemoteSource":
-                # Another robot's node: an external input of this robot's dataflow.
-                source = Source(const=f"{src.module}:{src.node}")
-            else:
-                if src.node not in seen:
-                    diags.error(
-                        parsed.span(src),
-                        codes.CNL_UNKNOWN_SOURCE,
-                        f"input '{inp.name}' of node '{decl.name}' comes from '{src.node}', "
-                        "which is no node of this network",
-                    )
-                    continue
-                source = Source(node=src.node)
+            source = _SOURCES[src](src, f"input '{inp.name}' of node '{decl.name}'", acc)
+            if source is None:
+                continue
             links.append(Link(decl.name, inp.name, source))
     procs = _procedures(parsed, diags)
     fsas: list[Fsa] = []

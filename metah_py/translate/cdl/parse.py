@@ -7,6 +7,7 @@ here raises for bad input.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -15,7 +16,7 @@ from textx import metamodel_from_file
 
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span, decode_source
-from metah_py.lang.textx_boundary import parse_located, textx_message
+from metah_py.lang.textx_boundary import RuleTable, parse_located, rule_name, textx_message
 from metah_py.resources import grammar
 
 from . import ast
@@ -104,31 +105,35 @@ class _Lowerer:
         return ast.CdlFile(self.path, tuple(self.stmt(s) for s in self.model.stmts))
 
     def stmt(self, s: Any) -> ast.Stmt:
-        kind = type(s).__name__
-        if kind == "InstStmt" and s.fromkw.lower() != "from" and not s.decos:
+        return _STMTS[s](self, s)
+
+    def inst_stmt(self, s: Any) -> ast.Stmt:
+        if s.fromkw.lower() != "from" and not s.decos:
             # ``defType NAME DisplayAs WIDGET;`` has the same shape as an inst statement.
             v = s.value
-            if type(v.body).__name__ == "Ref" and not v.inlines:
+            if rule_name(v.body) == "Ref" and not v.inlines:
                 words: tuple[str, ...] = (s.name, s.fromkw, v.body.name)
                 words += tuple(str(d.text) for d in v.body.decos or ())
                 return ast.Decl(s.kw, None, words, None, self.span(s))
-        if kind == "InstStmt":
-            return ast.InstDecl(
-                kw=s.kw,
-                desc=self.desc(s.decos),
-                name=s.name,
-                value=self.agent(s.value, s.fromkw),
-                span=self.span(s),
-            )
-        if kind == "DeclStmt":
-            dwords = tuple(w if isinstance(w, str) else str(w.text) for w in s.words or ())
-            params: tuple[ast.ParamDecl | ast.SlotDecl, ...] | None = None
-            if getattr(s, "params", None) is not None and self._has_parens(s):
-                out: list[ast.ParamDecl | ast.SlotDecl] = []
-                for p in s.params:
-                    out.extend(self.param(p))
-                params = tuple(out)
-            return ast.Decl(s.kw, getattr(s, "arch", None), dwords, params, self.span(s))
+        return ast.InstDecl(
+            kw=s.kw,
+            desc=self.desc(s.decos),
+            name=s.name,
+            value=self.agent(s.value),
+            span=self.span(s),
+        )
+
+    def decl_stmt(self, s: Any) -> ast.Stmt:
+        dwords = tuple(w if isinstance(w, str) else str(w.text) for w in s.words or ())
+        params: tuple[ast.ParamDecl | ast.SlotDecl, ...] | None = None
+        if getattr(s, "params", None) is not None and self._has_parens(s):
+            out: list[ast.ParamDecl | ast.SlotDecl] = []
+            for p in s.params:
+                out.extend(self.param(p))
+            params = tuple(out)
+        return ast.Decl(s.kw, getattr(s, "arch", None), dwords, params, self.span(s))
+
+    def agent_stmt(self, s: Any) -> ast.Stmt:
         return ast.AgentStmt(self.agent(s.agent), self.span(s))
 
     def _has_parens(self, s: Any) -> bool:
@@ -140,12 +145,16 @@ class _Lowerer:
         return ")" in text[s._tx_position:end]
 
     def param(self, p: Any) -> list[ast.ParamDecl | ast.SlotDecl]:
-        kind = type(p).__name__
-        if kind == "SlotParam":
-            return [ast.SlotDecl(p.kind, p.slot, p.cls, self.span(p))]
-        if kind == "ListGroupParam":
-            self.group += 1
-            return [self.simple(q, force_list=True, group=self.group) for q in p.params]
+        return _PARAMS[p](self, p)
+
+    def slot_param(self, p: Any) -> list[ast.ParamDecl | ast.SlotDecl]:
+        return [ast.SlotDecl(p.kind, p.slot, p.cls, self.span(p))]
+
+    def list_group_param(self, p: Any) -> list[ast.ParamDecl | ast.SlotDecl]:
+        self.group += 1
+        return [self.simple(q, force_list=True, group=self.group) for q in p.params]
+
+    def simple_param(self, p: Any) -> list[ast.ParamDecl | ast.SlotDecl]:
         return [self.simple(p, force_list=False, group=0)]
 
     def simple(self, p: Any, force_list: bool, group: int) -> ast.ParamDecl:
@@ -168,44 +177,65 @@ class _Lowerer:
 
     def desc(self, decos: Any) -> str | None:
         for d in decos or ():
-            if type(d).__name__ == "Desc":
+            if rule_name(d) == "Desc":
                 return _strip(d.text)
         return None
 
-    def agent(self, a: Any, _ctx: str = "") -> ast.Agent:
-        body = a.body
-        kind = type(body).__name__
+    def agent(self, a: Any) -> ast.Agent:
         inlines = tuple(i.name for i in a.inlines or ())
-        sp = self.span(a)
-        if kind == "Group":
-            items = tuple(self.item(i) for i in body.items or ())
-            return ast.Agent(inlines, "group", "", items, self.desc(body.decos), sp)
-        if kind == "Call":
-            items = tuple(self.item(i) for i in body.args or ())
-            return ast.Agent(inlines, "call", body.cls, items, self.desc(body.decos), sp)
+        return _BODIES[a.body](self, a.body, inlines, self.span(a))
+
+    def body_group(self, body: Any, inlines: tuple[str, ...], sp: Span) -> ast.Agent:
+        items = tuple(self.item(i) for i in body.items or ())
+        return ast.Agent(inlines, "group", "", items, self.desc(body.decos), sp)
+
+    def body_call(self, body: Any, inlines: tuple[str, ...], sp: Span) -> ast.Agent:
+        items = tuple(self.item(i) for i in body.args or ())
+        return ast.Agent(inlines, "call", body.cls, items, self.desc(body.decos), sp)
+
+    def body_ref(self, body: Any, inlines: tuple[str, ...], sp: Span) -> ast.Agent:
         return ast.Agent(inlines, "ref", body.name, (), self.desc(body.decos), sp)
 
     def item(self, i: Any) -> ast.Item:
-        if type(i).__name__ == "Link":
-            lhs = i.lhs
-            rhs = getattr(i, "rhs", None)
-            value: ast.Const | ast.IfGoto | ast.Agent | None
-            if rhs is None:
-                value = None
-            else:
-                rk = type(rhs).__name__
-                if rk == "Const":
-                    value = ast.Const(rhs.text, self.span(rhs))
-                elif rk == "IfGoto":
-                    value = ast.IfGoto(
-                        tuple(self.item(x) for x in rhs.items or ()),
-                        self.desc(rhs.decos),
-                        rhs.state,
-                        self.span(rhs),
-                    )
-                else:
-                    value = self.agent(rhs)
-            return ast.Link(
-                lhs.name, getattr(lhs, "index", None), self.desc(lhs.decos), value, self.span(i)
-            )
-        return self.agent(i)
+        return _ITEMS[i](self, i)
+
+    def link(self, i: Any) -> ast.Item:
+        lhs = i.lhs
+        rhs = getattr(i, "rhs", None)
+        value = None if rhs is None else _RHS[rhs](self, rhs)
+        return ast.Link(
+            lhs.name, getattr(lhs, "index", None), self.desc(lhs.decos), value, self.span(i)
+        )
+
+    def const(self, rhs: Any) -> ast.Const | ast.IfGoto | ast.Agent:
+        return ast.Const(rhs.text, self.span(rhs))
+
+    def if_goto(self, rhs: Any) -> ast.Const | ast.IfGoto | ast.Agent:
+        return ast.IfGoto(
+            tuple(self.item(x) for x in rhs.items or ()),
+            self.desc(rhs.decos),
+            rhs.state,
+            self.span(rhs),
+        )
+
+    def rhs_agent(self, rhs: Any) -> ast.Const | ast.IfGoto | ast.Agent:
+        return self.agent(rhs)
+
+
+# Dispatch tables: one handler per alternative of a choice rule of cdl.tx (checked
+# against the grammar by tests/lang/test_rule_tables.py).
+_STMTS: RuleTable[Callable[[_Lowerer, Any], ast.Stmt]] = RuleTable(
+    "cdl.tx", "Stmt", {"InstStmt": _Lowerer.inst_stmt, "DeclStmt": _Lowerer.decl_stmt,
+                       "AgentStmt": _Lowerer.agent_stmt})
+_PARAMS: RuleTable[Callable[[_Lowerer, Any], list[ast.ParamDecl | ast.SlotDecl]]] = RuleTable(
+    "cdl.tx", "Param", {"SlotParam": _Lowerer.slot_param,
+                        "ListGroupParam": _Lowerer.list_group_param,
+                        "SimpleParam": _Lowerer.simple_param})
+_BODIES: RuleTable[Callable[[_Lowerer, Any, tuple[str, ...], Span], ast.Agent]] = RuleTable(
+    "cdl.tx", "AgentBody", {"Group": _Lowerer.body_group, "Call": _Lowerer.body_call,
+                            "Ref": _Lowerer.body_ref})
+_ITEMS: RuleTable[Callable[[_Lowerer, Any], ast.Item]] = RuleTable(
+    "cdl.tx", "Item", {"Link": _Lowerer.link, "Agent": _Lowerer.agent})
+_RHS: RuleTable[Callable[[_Lowerer, Any], ast.Const | ast.IfGoto | ast.Agent]] = RuleTable(
+    "cdl.tx", "Rhs", {"Const": _Lowerer.const, "IfGoto": _Lowerer.if_goto,
+                      "Agent": _Lowerer.rhs_agent})
