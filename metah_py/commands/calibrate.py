@@ -135,8 +135,8 @@ def _from_mh(path: Path, args: argparse.Namespace, diags: Diagnostics) -> _Input
 
 def _from_cdl(path: Path, args: argparse.Namespace, diags: Diagnostics) -> list[_Input]:
     from metah_py.translate import cnl
-    from metah_py.translate.cli import load_networks, translate_all
     from metah_py.translate.emit import Options
+    from metah_py.translate.pipeline import load_networks, translate_all
     from metah_py.translate.profile import load_profile
 
     if args.profile is None:

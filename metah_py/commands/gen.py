@@ -120,7 +120,7 @@ def _model_views(args: argparse.Namespace) -> dict[str, str] | int:
 
 def _network_views(args: argparse.Namespace, default_period: int | None
                    ) -> dict[str, str] | int:
-    from metah_py.translate.cli import load_networks
+    from metah_py.translate.pipeline import load_networks
     from metah_py.translate.profile import Profile, load_profile
 
     diags = Diagnostics()

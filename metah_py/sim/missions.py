@@ -150,8 +150,8 @@ def run_mission(mlab: Path, mission: str, profile: Any, index: Any, limit_ns: in
     from metah_py.sim.device import RobotDevice
     from metah_py.sim.drive import detection_period, reactions
     from metah_py.sim.lockstep import ExecutorError, VirtualExecutor
-    from metah_py.translate.cli import load_networks, translate_all
     from metah_py.translate.emit import Options
+    from metah_py.translate.pipeline import load_networks, translate_all
 
     d = Diagnostics()
     nets = load_networks(mlab / "cdl" / mission, mlab / "library", d)

@@ -126,7 +126,7 @@ def test_gen_dot_network_options_with_a_model_are_refused(
 
 
 def test_every_json_output_names_its_schema(capsys: pytest.CaptureFixture[str]) -> None:
-    from metah_py.translate.cli import main as mlab2mh
+    from metah_py.cli import mlab2mh
 
     for argv, schema in ((["check", MODELS / "figure8.mh", "--format", "json"], "metah-check/1"),
                          (["analyze", MODELS / "figure8.mh", "--format", "json"],

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
+from metah_py.cli import mlab2mh
 from metah_py.diagnostics import Diagnostics
-from metah_py.translate.cli import load_networks
-from metah_py.translate.cli import main as mlab2mh
+from metah_py.translate.pipeline import load_networks
 from tests.translate.mlab_paths import require_mlab
 
 MISSIONS = ["demos/ao-fnc_demos/sample-type-I-bidder.cdl",

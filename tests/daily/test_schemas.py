@@ -11,8 +11,7 @@ import jsonschema
 import pytest
 
 from metah_py import schemas
-from metah_py.cli import main
-from metah_py.translate.cli import main as mlab2mh
+from metah_py.cli import main, mlab2mh
 from tests.conftest import ROOT
 from tests.translate.mlab_paths import require_mlab
 

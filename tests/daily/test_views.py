@@ -9,11 +9,10 @@ import pytest
 
 from metah_py.analysis.render import render_text
 from metah_py.analysis.system import AnalysisConfig, analyse_system
-from metah_py.cli import main
+from metah_py.cli import main, mlab2mh
 from metah_py.commands.summary import MANY_MODES
 from metah_py.diagnostics import Diagnostics
 from metah_py.lang import load_file
-from metah_py.translate.cli import main as mlab2mh
 from tests.conftest import ROOT
 from tests.translate.mlab_paths import require_mlab
 

@@ -9,8 +9,8 @@ import pytest
 
 from metah_py.diagnostics import Diagnostics
 from metah_py.translate import cnl
-from metah_py.translate.cli import load_networks, translate_all
 from metah_py.translate.emit import Options, Translation
+from metah_py.translate.pipeline import load_networks, translate_all
 from metah_py.translate.profile import load_profile
 from tests.translate.mlab_paths import ROOT, require_mlab
 

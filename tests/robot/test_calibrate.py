@@ -16,10 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from metah_py.cli import main
+from metah_py.cli import main, mlab2mh
 from metah_py.diagnostics import Diagnostics
 from metah_py.sim.calibrate import budget_ns, gumbel_pwcet, gumbel_pwcet_upper
-from metah_py.translate.cli import main as mlab2mh
 from metah_py.translate.profile import dump_profile, load_profile, parse_profile
 from tests.robot.conftest import PIONEER
 from tests.translate.mlab_paths import ROOT, require_mlab

@@ -13,8 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from metah_py.cli import main
-from metah_py.translate.cli import main as mlab2mh
+from metah_py.cli import main, mlab2mh
 from tests.robot.conftest import PIONEER
 from tests.translate.mlab_paths import require_mlab
 

@@ -9,9 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from metah_py.cli import main
+from metah_py.cli import main, mlab2mh
 from metah_py.runtime import RunOptions, load_application, run
-from metah_py.translate.cli import main as mlab2mh
 from tests.runtime.helpers import ROOT
 from tests.translate.mlab_paths import require_mlab
 

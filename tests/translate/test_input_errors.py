@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from metah_py.cli import main as metah
-from metah_py.translate.cli import main as mlab2mh
+from metah_py.cli import mlab2mh
 
 PROFILE = Path(__file__).parent / "data" / "goto_xy.toml"
 

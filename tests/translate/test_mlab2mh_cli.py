@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
+from metah_py.cli import mlab2mh as main
 from metah_py.diagnostics import Diagnostics
 from metah_py.lang import load_file
 from metah_py.translate import cnl
-from metah_py.translate.cli import main
 from metah_py.validate import validate
 
 DATA = Path(__file__).parent / "data"

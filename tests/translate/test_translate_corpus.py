@@ -13,9 +13,9 @@ from metah_py.analysis.system import AnalysisConfig, analyse_system
 from metah_py.diagnostics import Diagnostics
 from metah_py.model import ExecTime
 from metah_py.translate import cnl
-from metah_py.translate.cli import render, translate_all
 from metah_py.translate.emit import Options
 from metah_py.translate.network import load_network_json
+from metah_py.translate.pipeline import render, translate_all
 from metah_py.translate.profile import Profile, load_profile
 
 _spec = importlib.util.spec_from_file_location(

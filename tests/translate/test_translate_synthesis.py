@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from metah_py.cli import main as metah
-from metah_py.translate.cli import main as mlab2mh
+from metah_py.cli import mlab2mh
 from tests.conftest import ROOT
 
 _spec = importlib.util.spec_from_file_location(
