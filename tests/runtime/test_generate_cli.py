@@ -229,25 +229,37 @@ def test_processors_need_cores(tmp_path: Path, capsys: pytest.CaptureFixture[str
 
 
 def test_figure8_edf_meets_every_deadline_with_process_isolation(
-        capsys: pytest.CaptureFixture[str]) -> None:
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     """EDF by the ranker (FIFO priorities re-ranked by absolute deadline at every
     release): the Figure 8 pair that misses under RM meets every deadline. A timing
-    claim: asserted where SCHED_FIFO is permitted and the machine is not overloaded."""
+    claim: asserted where SCHED_FIFO is permitted and the machine is not overloaded.
+
+    The pair runs scaled by 10 in time (A = 20 ms every 50 ms, B = 32.5 ms every 70 ms:
+    the same utilisation, 86.4 %, and the same RM miss), over 1.4 s (four hyperperiods).
+    At the paper's scale the runtime's per-job cost on a loaded VM (up to a few hundred
+    microseconds) is several percent of a 5 ms period and took the pair past 100 %, so the
+    claim could rarely be asserted; scaled, the same cost is a fraction of a percent."""
     from tests.runtime.helpers import need_realtime
 
     need_realtime()
     if os.getloadavg()[0] > 2 * (os.cpu_count() or 1):
         pytest.skip("machine overloaded: a timing claim would not be meaningful now")
-    rc = main(["run", str(MODELS / "figure8_edf.mh"), "--synthetic", "--duration", "700ms",
-               "--format", "json"])
+    text = (MODELS / "figure8_edf.mh").read_text(encoding="utf-8")
+    for a, b in (("=> 5 ms;", "=> 50 ms;"), ("=> 7 ms;", "=> 70 ms;"),
+                 ("=> 2 ms;", "=> 20 ms;"), ("=> 3.25 ms;", "=> 32.5 ms;")):
+        assert a in text
+        text = text.replace(a, b)
+    model = tmp_path / "figure8_edf_x10.mh"
+    model.write_text(text, encoding="utf-8")
+    rc = main(["run", str(model), "--synthetic", "--duration", "1400ms", "--format", "json"])
     doc = json.loads(capsys.readouterr().out)
     assert doc["isolation"] == "process" and rc in (0, 5)
+    assert {p["period_ns"] for p in doc["processes"]} == {50_000_000, 70_000_000}
     # EDF with implicit deadlines is feasible iff the utilisation is at most 1. The claim
     # holds for the work the machine actually did: each job's measured execution plus the
-    # runtime's measured per-job overhead. On a loaded VM that overhead grows from tens of
-    # microseconds to several hundred, which takes this 86 % pair past 100 %: then misses are
-    # the right outcome and say nothing about the ranker (a 10 % margin for what the
-    # per-job figures do not see: ranker wake-ups, context switches).
+    # runtime's measured per-job overhead (a 10 % margin for what the per-job figures do
+    # not see: ranker wake-ups, context switches). Past that, misses are the right outcome
+    # and say nothing about the ranker.
     demand = sum(Fraction(p["execution_time_max_ns"] + p["overhead_p99_ns"], p["period_ns"])
                  for p in doc["processes"])
     if demand > Fraction(9, 10):

@@ -99,10 +99,9 @@ USAGE = [
 
 @pytest.mark.parametrize("argv", USAGE)
 def test_usage_errors_exit_2(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
-    assert "Traceback" not in capsys.readouterr().err
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and err.rstrip().endswith("[MH501]")
 
 
 def test_library_not_a_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
