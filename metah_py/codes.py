@@ -158,6 +158,7 @@ TRANSLATE_INPUT_KIND = _c("ML405", "input is neither a .cdl, .cnl nor .json netw
 TRANSLATE_NO_NETWORK = _c("ML406", "mission produced no robot network")
 TRANSLATE_INVALID = _c("ML407", "generated model does not validate")
 TRANSLATE_BAD_OPTION = _c("ML408", "bad command-line value")
+TEAM_PARTIAL = _c("ML409", "team model leaves out per-robot constraints or alternatives")
 HARDWARE_INVALID = _c("ML330", "hardware file is not valid (TOML, keys, kinds)")
 HARDWARE_EXPRESSION = _c("ML331", "bad quantity, period choice or constraint in the hardware file")
 HARDWARE_NO_PERIOD = _c("ML332", "no period choice meets the hardware constraint")

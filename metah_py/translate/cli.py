@@ -5,11 +5,14 @@
     mlab2mh translate MISSION.cdl|ROBOT.cnl|NET.json --library DIR --profile P.toml -o OUT
             [--default-period T] [--default-exec-time T]
             [--hardware ROBOT.toml] [--alternatives FILE.toml]
+            [--robots-on ROBOT=PROCESSOR[,...]]
     mlab2mh network MISSION.cdl|ROBOT.cnl|NET.json [--library DIR] [--format json|cnl] [-o DIR]
 
 Exit codes: 0 success, 1 model or input errors (``path:line:col: error: message [MLnnn]``
 on stderr), 2 usage errors, 70 an internal error (a bug; reported, never a traceback).
-Nothing is written unless every robot translated and validated.
+Nothing is written unless every robot translated and validated. A multi-robot mission
+also gives ``<mission>_team.mh`` (one processor per robot, inter-robot messages over a
+wireless-like bus; :mod:`metah_py.translate.team`).
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from metah_py.output import OutputError, robot_stem, write_outputs
 from metah_py.translate import cnl
 from metah_py.translate.cnl import ProcedureIndex
 from metah_py.translate.emit import (
+    Namer,
     Options,
     Translation,
     exec_times,
@@ -74,6 +78,15 @@ def _exec_arg(text: str) -> ExecTime:
         raise argparse.ArgumentTypeError(str(exc)) from exc
 
 
+def _robots_on_arg(text: str) -> dict[str, str]:
+    from metah_py.translate.team import parse_robots_on
+
+    try:
+        return parse_robots_on(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from exc
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="mlab2mh", description="Translate MissionLab missions into .mh models.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -95,6 +108,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="robot quantities and constraints that deduce critical periods")
     t.add_argument("--alternatives", type=Path, metavar="FILE.toml",
                    help="behaviours and their cheaper substitutes (choice points)")
+    t.add_argument("--robots-on", type=_robots_on_arg, metavar="ROBOT=PROCESSOR[,...]",
+                   action="append", default=[],
+                   help="multi-robot missions: run these robots on these processors of the "
+                   "team model (default: one processor per robot)")
     c = sub.add_parser("coverage", help="procedures the networks use vs the behaviour library")
     c.add_argument("inputs", type=Path, nargs="+",
                    help="missions (.cdl), networks (.cnl, .json) or folders of them")
@@ -371,6 +388,8 @@ def _translate(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             continue
         files[f"{stem}.mh"] = text
         files[f"{stem}.map.json"] = json.dumps(tr.name_map(), indent=2, sort_keys=False) + "\n"
+    team_files = _team(args, trs, diags) if not diags.has_errors else {}
+    files.update(team_files)
     if diags.has_errors or not files:
         _report(diags, err)
         return EXIT_MODEL
@@ -390,11 +409,65 @@ def _translate(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             print(f"{args.output / (stem + '.mh')}: robot {tr.app_name}: {modes} mode"
                   f"{'s' if modes != 1 else ''}, {len(tr.system.processes)} process"
                   f"{'es' if len(tr.system.processes) != 1 else ''}", file=out)
+        for name in team_files:
+            if name.endswith(".mh"):
+                print(f"{args.output / name}: team of {len(trs)} robots", file=out)
         return EXIT_OK
     for name in files:
         if name.endswith(".mh"):
             print(str(args.output / name), file=out)
     return EXIT_OK
+
+
+def _team(args: argparse.Namespace, trs: Sequence[Translation],
+          diags: Diagnostics) -> dict[str, str]:
+    """``<mission>_team.mh`` and its map for a multi-robot mission (``--robots-on``
+    applies); {} for one robot."""
+    from metah_py.translate.team import combine
+
+    robots_on: dict[str, str] = {}
+    for m in args.robots_on:
+        for robot, cpu in m.items():
+            if robots_on.get(robot, cpu) != cpu:
+                diags.error(Span(str(args.input), 1, 1), codes.TRANSLATE_BAD_OPTION,
+                            f"--robots-on maps robot '{robot}' twice")
+            robots_on[robot] = cpu
+    if len(trs) < 2:
+        if robots_on:
+            diags.error(Span(str(args.input), 1, 1), codes.TRANSLATE_BAD_OPTION,
+                        "--robots-on needs a multi-robot mission; this one has "
+                        f"{len(trs)} robot")
+        return {}
+    names = sorted({tr.network.module for tr in trs})
+    for robot in robots_on:
+        if not any(robot in (tr.network.module, tr.app_name) for tr in trs):
+            diags.error(Span(str(args.input), 1, 1), codes.TRANSLATE_BAD_OPTION,
+                        f"--robots-on: the mission has no robot '{robot}' (robots: "
+                        f"{', '.join(names)})")
+    if diags.has_errors:
+        return {}
+    if args.hardware or args.alternatives:
+        diags.warning(Span(str(args.input), 1, 1), codes.TEAM_PARTIAL,
+                      "the team model leaves out the hardware constraints and alternatives "
+                      "(they are in each robot's model)")
+    stem = robot_stem(args.input.stem)
+    team = combine(trs, Namer.base(stem), robots_on)
+    from metah_py.lang import load_text
+    from metah_py.lang.printer import format_system
+    from metah_py.validate import validate
+
+    text = format_system(team.system)
+    check = Diagnostics()
+    system = load_text(text, f"<{stem}_team.mh>", check)
+    if system is not None:
+        check.extend(validate(system))
+    for d in check.errors:
+        diags.error(Span(str(args.input), 1, 1), codes.TRANSLATE_INVALID,
+                    f"generated team model does not validate: {d.render()}")
+    if check.errors:
+        return {}
+    return {f"{stem}_team.mh": text,
+            f"{stem}_team.map.json": json.dumps(team.team_map(), indent=2) + "\n"}
 
 
 def _hardware(path: Path, profile: Profile | None, diags: Diagnostics) -> object | None:

@@ -10,6 +10,7 @@ import socket
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -92,3 +93,54 @@ def _kill_later(pid: int, epoch: int) -> None:
             os.kill(pid, signal.SIGKILL)
         finally:
             os._exit(0)
+
+
+def test_a_two_robot_mission_runs_one_runtime_per_robot(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The team model of MissionLab's iplan mission (two robots that notify each other,
+    docs/mlab2mh.md "Multi-robot missions"): one runtime per robot over Zenoh; every
+    message a robot read from the other is one the analysis allows."""
+    from metah_py.diagnostics import Diagnostics
+    from metah_py.lang.printer import format_system
+    from metah_py.model import ExecTime
+    from metah_py.translate import cnl
+    from metah_py.translate.cli import translate_all
+    from metah_py.translate.emit import Options
+    from metah_py.translate.network import load_network_json
+    from metah_py.translate.profile import load_profile
+    from metah_py.translate.team import combine
+    from tests.translate.mlab_paths import require_mlab
+
+    d = require_mlab()
+    diags = Diagnostics()
+    prof = load_profile(ROOT / "models" / "profiles" / "pioneer.toml", diags)
+    assert prof is not None
+    nets = [load_network_json(d / "expected" / "demos" / "mars2020_demos" / "iplan" /
+                              f"iplanRobot{k}.json") for k in (1, 2)]
+    trs = translate_all(nets, prof, cnl.library_index(d / "library", diags),
+                        Options(1_000_000_000, ExecTime(50_000)), diags)
+    team = combine(trs, "iplan").system
+    # the run starts in the initial mode and stays there (mode changes across processor
+    # runtimes are not done): keep that mode only, so each runtime starts quickly
+    (app,) = team.applications
+    init = app.initial_mode
+    assert init is not None
+    team = replace(team, applications=(replace(app, modes=(init,)),))
+    model = tmp_path / "iplan_team.mh"
+    model.write_text(format_system(team))
+    rc = main(["run", str(model), "--zenoh", "--synthetic", "--duration", "1s",
+               "--format", "json"])
+    cap = capsys.readouterr()
+    doc = json.loads(cap.out)
+    by = {p["processor"]: p["result"] for p in doc["processors"]}
+    assert set(by) == {"iplanRobot1_cpu", "iplanRobot2_cpu"}
+    for name, res in by.items():
+        assert res is not None, (name, cap.err)
+        radio = [c for c in res["connections"] if ".rx_" in c["connection"]]
+        assert len(radio) == 2, res["connections"]  # two message paths into each robot
+        for c in radio:
+            # LET over the radio: read at the analysed age, the same for every read
+            assert c["reads"] >= 1 and c["violations"] == 0, c
+            if c["reads"] > c["stale"]:
+                assert c["min_age_ns"] == c["max_age_ns"] == 200_000_000, c
+    assert rc in (0, 5)  # 5: timing figures of a loaded machine (not the claim here)

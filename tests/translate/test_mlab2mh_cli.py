@@ -247,7 +247,10 @@ def test_translate_cdl_mission(mission: str, tmp_path: Path,
     assert rc == 0, err
     robots = [r for r in mlab_paths.ok_rows() if r[0] == mission]
     written = sorted(p.name for p in tmp_path.glob("*.mh"))
-    assert len(written) == len(robots) == len(out.splitlines())
+    # one model per robot, and the team model of a multi-robot mission
+    team = len(robots) > 1
+    assert len(written) == len(robots) + team == len(out.splitlines())
+    assert any(n.endswith("_team.mh") for n in written) == team
     for p in tmp_path.glob("*.mh"):
         diags = Diagnostics()
         system = load_file(p, diags)
