@@ -58,6 +58,7 @@ __all__ = [
     "ResponseTime",
     "RtaResult",
     "fp_schedulable",
+    "level_response",
     "level_schedulable",
     "response_times",
 ]
@@ -302,6 +303,20 @@ def _response_of_level(cost: int, period: int, demand: Demand, k: int, start: in
             # The walk would reach the job cap: answer now what it would answer then.
             return ResponseStatus.ITERATION_CAP, 0, 0, 0, 0, 0, 0
         w = r + cost
+
+
+def level_response(cost: int, period: int, demand: Demand, k: int, start: int = 0, *,
+                   jitter: int = 0) -> tuple[ResponseStatus, int | None, int]:
+    """One priority level of :func:`response_times`: ``(status, worst response, w0)`` of
+    a task whose higher-priority tasks are the first ``k`` entries of ``demand`` (``w0``,
+    the first job's completion, is a valid ``start - C`` for the next level; ``start``
+    must be a lower bound of this level's ``w0``). For callers that recompute only the
+    levels a change can affect (the synthesis heuristic), with the same caps."""
+    status, worst, _, _, _, _, w0 = _response_of_level(
+        cost, period, demand, k, start, DEFAULT_MAX_ITERATIONS, DEFAULT_MAX_JOBS, jitter)
+    if status is not ResponseStatus.BOUNDED:
+        return status, None, 0
+    return status, worst, w0
 
 
 _SATURATION_PROBE = 1024

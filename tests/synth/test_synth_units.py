@@ -97,7 +97,7 @@ def test_heuristic_answer_is_verified_when_the_work_limit_stops_the_proof() -> N
     assert system is not None
     # The proof of optimality takes ~60 million units of work here; a counted limit of
     # 1.2 million stops it deterministically (no clock), after the heuristic (a quarter
-    # of the budget; it needs ~0.3 million) gave its verified assignment.
+    # of the budget; it needs ~0.08 million) gave its verified assignment.
     r = synthesize(system, timeout_s=None, work=1_200_000)
     assert r.status == "feasible" and r.stopped_by == "work" and r.assignment is not None
     assert r.search.heuristic and not r.objectives[0].optimal
