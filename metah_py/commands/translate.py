@@ -1,4 +1,6 @@
-"""``mlab2mh translate``: one checked ``.mh`` model (and ``.map.json``) per robot."""
+"""``mlab2mh translate``: one checked ``.mh`` model (and ``.map.json``) per robot, and for a
+multi-robot mission ``<mission>_team.mh`` (one processor per robot, inter-robot messages
+over a wireless-like bus; :mod:`metah_py.translate.team`)."""
 
 from __future__ import annotations
 
@@ -28,11 +30,21 @@ from metah_py.translate.pipeline import (
     place_hardware,
     render,
     report_coverage,
+    team_files,
     translate_all,
     unique_stems,
     with_deduced,
 )
 from metah_py.translate.profile import load_profile
+
+
+def _robots_on_arg(text: str) -> dict[str, str]:
+    from metah_py.translate.team import parse_robots_on
+
+    try:
+        return parse_robots_on(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from exc
 
 
 def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -54,6 +66,10 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    help="robot quantities and constraints that deduce critical periods")
     p.add_argument("--alternatives", type=Path, metavar="FILE.toml",
                    help="behaviours and their cheaper substitutes (choice points)")
+    p.add_argument("--robots-on", type=_robots_on_arg, metavar="ROBOT=PROCESSOR[,...]",
+                   action="append", default=[],
+                   help="multi-robot missions: run these robots on these processors of the "
+                   "team model (default: one processor per robot)")
     p.set_defaults(run=run)
 
 
@@ -99,6 +115,10 @@ def translate(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             continue
         files[f"{stem}.mh"] = text
         files[f"{stem}.map.json"] = json.dumps(tr.name_map(), indent=2, sort_keys=False) + "\n"
+    team = (team_files(args.input, trs, args.robots_on,
+                       bool(args.hardware or args.alternatives), diags)
+            if not diags.has_errors else {})
+    files.update(team)
     if diags.has_errors or not files:
         report(diags, err)
         return EXIT_MODEL
@@ -118,6 +138,9 @@ def translate(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             print(f"{args.output / (stem + '.mh')}: robot {tr.app_name}: {modes} mode"
                   f"{'s' if modes != 1 else ''}, {len(tr.system.processes)} process"
                   f"{'es' if len(tr.system.processes) != 1 else ''}", file=out)
+        for name in team:
+            if name.endswith(".mh"):
+                print(f"{args.output / name}: team of {len(trs)} robots", file=out)
         return EXIT_OK
     for name in files:
         if name.endswith(".mh"):

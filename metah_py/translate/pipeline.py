@@ -18,6 +18,7 @@ from metah_py.output import robot_stem
 from metah_py.translate import cnl
 from metah_py.translate.cnl import ProcedureIndex
 from metah_py.translate.emit import (
+    Namer,
     Options,
     Translation,
     exec_times,
@@ -30,7 +31,7 @@ from metah_py.translate.profile import Profile, check_names
 
 __all__ = ["Options", "json_networks", "load_deduced_hardware", "load_networks",
            "place_alternatives", "place_hardware", "render", "report_coverage",
-           "translate_all", "unique_stems", "with_deduced"]
+           "team_files", "translate_all", "unique_stems", "with_deduced"]
 
 
 def load_networks(path: Path, library: Path | None, diags: Diagnostics) -> list[Network]:
@@ -260,3 +261,57 @@ def report_coverage(nets: Sequence[Network], diags: Diagnostics) -> Coverage:
             diags.warning(located(net.node(bad).span, net.origin), codes.BEHAVIOR_BAD_CONST,
                           f"node {bad}, input {inp}: {msg}; the node cannot run")
     return cov
+
+
+def team_files(mission: Path, trs: Sequence[Translation], robots_on_maps: Sequence[dict[str, str]],
+               partial: bool, diags: Diagnostics) -> dict[str, str]:
+    """``<mission>_team.mh`` and its map for a multi-robot mission (``--robots-on`` maps
+    applied; ``partial``: hardware constraints or alternatives were given, which the team
+    model leaves out); {} for one robot. The team model is checked like every robot's
+    (printed, parsed back, validated)."""
+    from metah_py.translate.team import combine
+
+    robots_on: dict[str, str] = {}
+    for m in robots_on_maps:
+        for robot, cpu in m.items():
+            if robots_on.get(robot, cpu) != cpu:
+                diags.error(Span(str(mission), 1, 1), codes.TRANSLATE_BAD_OPTION,
+                            f"--robots-on maps robot '{robot}' twice")
+            robots_on[robot] = cpu
+    if len(trs) < 2:
+        if robots_on:
+            diags.error(Span(str(mission), 1, 1), codes.TRANSLATE_BAD_OPTION,
+                        "--robots-on needs a multi-robot mission; this one has "
+                        f"{len(trs)} robot")
+        return {}
+    names = sorted({tr.network.module for tr in trs})
+    for robot in robots_on:
+        if not any(robot in (tr.network.module, tr.app_name) for tr in trs):
+            diags.error(Span(str(mission), 1, 1), codes.TRANSLATE_BAD_OPTION,
+                        f"--robots-on: the mission has no robot '{robot}' (robots: "
+                        f"{', '.join(names)})")
+    if diags.has_errors:
+        return {}
+    if partial:
+        diags.warning(Span(str(mission), 1, 1), codes.TEAM_PARTIAL,
+                      "the team model leaves out the hardware constraints and alternatives "
+                      "(they are in each robot's model)")
+    stem = robot_stem(mission.stem)
+    team = combine(trs, Namer.base(stem), robots_on)
+    from metah_py.lang import load_text
+    from metah_py.lang.printer import format_system
+    from metah_py.validate import validate
+
+    text = format_system(team.system)
+    check = Diagnostics()
+    system = load_text(text, f"<{stem}_team.mh>", check)
+    if system is not None:
+        check.extend(validate(system))
+    for d in check.errors:
+        diags.error(Span(str(mission), 1, 1), codes.TRANSLATE_INVALID,
+                    f"generated team model does not validate: {d.render()}")
+    if check.errors:
+        return {}
+    return {f"{stem}_team.mh": text,
+            f"{stem}_team.map.json": json.dumps(team.team_map(), indent=2) + "\n"}
+
