@@ -10,7 +10,7 @@ CPython than numpy, whose per-call overhead dominates for a handful of candidate
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 
 Point = tuple[float, float]
@@ -80,12 +80,25 @@ def ray_hit(ox: float, oy: float, dx: float, dy: float, shape: Shape) -> float |
 
 
 class GridIndex:
-    """Shapes bucketed by the grid cells their bounding boxes overlap."""
+    """Shapes bucketed by the grid cells their bounding boxes overlap.
 
-    def __init__(self, shapes: Iterable[Shape], cell: float = 2.0) -> None:
+    :meth:`near` answers with the shapes of the cells a query box overlaps. A robot moves
+    millimetres per step, so consecutive queries almost always cover the same block of
+    cells: the answer is cached per block ``(i0, j0, i1, j1)`` (at most ``CACHE_SIZE``
+    blocks, then the cache starts over), which makes a query four floors and a dictionary
+    look-up instead of a walk over ~100 cells. The cached answer is exactly what the walk
+    gives (same shapes, same order), so trajectories do not change
+    (``tests/robot/test_sim.py``).
+    """
+
+    CACHE_SIZE = 4096
+
+    def __init__(self, shapes: Iterable[Shape], cell: float = 2.0, cache: bool = True) -> None:
         self.cell = cell
         self.cells: dict[tuple[int, int], list[Shape]] = {}
         self.shapes: list[Shape] = list(shapes)
+        self.cache: dict[tuple[int, int, int, int], tuple[Shape, ...]] | None = (
+            {} if cache else None)
         for s in self.shapes:
             x0, y0, x1, y1 = _bbox(s)
             for key in self._keys(x0, y0, x1, y1):
@@ -99,17 +112,32 @@ class GridIndex:
             for j in range(j0, j1 + 1):
                 yield (i, j)
 
-    def near(self, x: float, y: float, radius: float) -> list[Shape]:
+    def near(self, x: float, y: float, radius: float) -> Sequence[Shape]:
         """Every shape whose bounding box may come within ``radius`` of (x, y); each
-        shape once, in a deterministic order (by ident)."""
+        shape once, in a deterministic order (by ident). Do not mutate the answer."""
+        c = self.cell
+        i0, i1 = math.floor((x - radius) / c), math.floor((x + radius) / c)
+        j0, j1 = math.floor((y - radius) / c), math.floor((y + radius) / c)
+        cache = self.cache
+        if cache is not None:
+            block = (i0, j0, i1, j1)
+            got = cache.get(block)
+            if got is not None:
+                return got
         seen: dict[int, Shape] = {}
         cells = self.cells
-        for key in self._keys(x - radius, y - radius, x + radius, y + radius):
-            bucket = cells.get(key)
-            if bucket:
-                for s in bucket:
-                    seen[s.ident] = s
-        return [seen[k] for k in sorted(seen)]
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                bucket = cells.get((i, j))
+                if bucket:
+                    for s in bucket:
+                        seen[s.ident] = s
+        out = tuple(seen[k] for k in sorted(seen))
+        if cache is not None:
+            if len(cache) >= self.CACHE_SIZE:
+                cache.clear()
+            cache[block] = out
+        return out
 
     def clearance(self, x: float, y: float, reach: float) -> tuple[float, Shape | None]:
         """(distance to the nearest surface within ``reach``, that shape); ``reach`` when

@@ -25,6 +25,7 @@ from __future__ import annotations
 import itertools
 import math
 import random
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -313,7 +314,7 @@ class Simulator:
 
     # ------------------------------------------------------------------ sensors
     def _cast(self, ox: float, oy: float, ang: float, max_range: float,
-              near: list[Shape]) -> tuple[float | None, int | None]:
+              near: Sequence[Shape]) -> tuple[float | None, int | None]:
         best: float | None = None
         ident = None
         for off in self.ray_offsets:
@@ -325,7 +326,7 @@ class Simulator:
                     best, ident = t, s.ident
         return best, ident
 
-    def _sonar_near(self) -> list[Shape]:
+    def _sonar_near(self) -> Sequence[Shape]:
         cs = self.cfg.sonar
         near = self.index.near(self.x, self.y, self.radius + cs.range)
         if self.objects_solid:

@@ -181,3 +181,45 @@ def test_robot_toml_errors_are_located_and_all_reported() -> None:
     assert cfg is not None
     assert start_pose(parse_overlay("PP A 1 1 1\n", "w.ovl", d), cfg, d) is None
     assert d.items[0].code == "ML523" and "places: A" in d.items[0].message
+
+
+CLUTTER = "".join(f"OBSTACLE {(i * 37) % 23 - 11 + 0.3 * (i % 3)} {(i * 53) % 19 - 9} "
+                  f"{0.2 + 0.1 * (i % 4)}\n" for i in range(60)) + (
+    "WALL w1 -12 -10 12 -10\nWALL w2 12 -10 12 10\n"
+    "Object 4 4 0.5 Movable orange\nObject -5 3 0.4 Fixed Black\n")
+
+
+def _drive_cluttered(cache: bool) -> tuple[object, ...]:
+    sim = world(CLUTTER, base=HOLO, sonar=SonarSpec(count=16, range=5.0, rays=3, noise=0.02))
+    sim.track_visibility = True
+    if not cache:
+        sim.index.cache = sim.object_index.cache = None
+    sonar, seen = [], []
+    t = 0
+    for k in range(400):  # 40 s at 10 Hz: sweep, look, command
+        t += 100_000_000
+        sonar.append(sim.sonar(t))
+        seen.append(sim.vision(t, 8.0))
+        sim.command(t, 0.5 * math.cos(k / 17), 0.5 * math.sin(k / 23))
+    return (sim.trajectory, sonar, seen, sim.collisions, sim.entered, sim.x, sim.y,
+            sim.distance)
+
+
+def test_grid_index_cache_changes_nothing() -> None:
+    """The per-block cache of GridIndex.near gives exactly the uncached walk's answers:
+    same trajectory, sonar returns, vision, collisions and reach entries, bit for bit."""
+    cached, walked = _drive_cluttered(True), _drive_cluttered(False)
+    assert cached == walked
+    assert cached[3] > 0 and len(cached[4]) > 10  # the run did meet obstacles
+
+
+def test_grid_index_near_cached_equals_walk() -> None:
+    from metah_py.sim.geometry import Circle, GridIndex
+
+    shapes = [Circle((i * 7.3) % 40 - 20, (i * 3.1) % 30 - 15, 0.1 + (i % 5) * 0.4, i)
+              for i in range(200)]
+    a, b = GridIndex(shapes), GridIndex(shapes, cache=False)
+    a.CACHE_SIZE = 8  # also exercise the cache starting over
+    for k in range(2000):
+        x, y, r = (k * 0.37) % 44 - 22, (k * 0.91) % 34 - 17, 0.5 + (k % 7)
+        assert tuple(a.near(x, y, r)) == tuple(b.near(x, y, r))
