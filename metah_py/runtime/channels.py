@@ -121,8 +121,19 @@ class _Slots:
 
 
 class DataChannel:
-    """The values of one data out port: job ``j`` lives in slot ``j mod slots``, one
-    writer (the producer), any number of readers (its consumers)."""
+    """The values of one data out port: a ring of ``slots`` in publication order, one
+    writer (the producer), any number of readers (its consumers).
+
+    The writer overwrites the slot holding the *oldest* job (an empty one first), so the
+    ring keeps the last ``slots`` publications whatever their job indices; readers find
+    a job by its stamp. (Placing job ``j`` in slot ``j mod slots`` is the same ring while
+    the producer runs every period, but breaks when it does not: after a mode in which
+    the producer did not run, its first job can land on the slot of the value that is
+    still the visible one, and consumers read an older value, flagged stale and
+    overwritten, although nobody was late.) The buffer analysis sizes ``slots`` for a
+    producer that runs every period; skipped jobs only mean fewer publications since
+    any value a consumer may still want, so that size stays enough.
+    """
 
     def __init__(self, mem: memoryview, base: int, slots: int, capacity: int) -> None:
         self.slots = _Slots(mem, base, slots, capacity)
@@ -136,18 +147,41 @@ class DataChannel:
 
     def publish(self, job: int, release: int, visible: int, origin: int,
                 payload: bytes) -> None:
-        self.slots.write(job % self.slots.count, job, release, visible, origin, payload)
+        """Write job ``job``'s value over the oldest slot (an empty one first, the same
+        job's slot if it is there); a job older than every kept one is dropped (a late
+        duplicate from a network link)."""
+        slots = self.slots
+        target: int | None = None
+        oldest, oldest_i = None, 0
+        for i in range(slots.count):
+            stamp = slots.job_at(i)  # only this writer writes: None means empty
+            if stamp is None or stamp == job:
+                target = i
+                break
+            if oldest is None or stamp < oldest:
+                oldest, oldest_i = stamp, i
+        if target is None:
+            if oldest is not None and job < oldest:
+                return
+            target = oldest_i
+        slots.write(target, job, release, visible, origin, payload)
 
     def get(self, job: int) -> tuple[str, Slot | None]:
-        """``("ok", slot)`` if job ``job`` is there; ``("missing", None)`` if its slot holds
-        an older job, is empty or is being written; ``("overwritten", None)`` if a newer
-        job took the slot."""
-        slot = self.slots.read(job % self.slots.count)
-        if slot is None or slot.job < job:
-            return "missing", None
-        if slot.job > job:
-            return "overwritten", None
-        return "ok", slot
+        """``("ok", slot)`` if job ``job`` is there; ``("overwritten", None)`` if every
+        slot holds a newer job (it was published and replaced); ``("missing", None)``
+        otherwise (not published yet, or being written)."""
+        slots = self.slots
+        newer = 0
+        for i in range(slots.count):
+            stamp = slots.job_at(i)
+            if stamp == job:
+                slot = slots.read(i)
+                if slot is not None and slot.job == job:
+                    return "ok", slot
+                return "missing", None  # being rewritten under us
+            if stamp is not None and stamp > job:
+                newer += 1
+        return ("overwritten", None) if newer == slots.count else ("missing", None)
 
     def newest(self, below: int | None = None) -> Slot | None:
         """The slot with the largest job (``< below`` if given)."""

@@ -8,8 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from metah_py.runtime import RunOptions, run
+from metah_py.runtime import RunOptions, RunResult, run
 from metah_py.runtime.records import Flag
+from metah_py.runtime.spec import ApplicationSpec
 from tests.runtime.helpers import node_module, spec_of, virtual
 
 MS = 1_000_000
@@ -268,3 +269,40 @@ def test_value_held_while_its_producer_does_not_run_is_no_violation() -> None:
     assert conn.max_age_ns > conn.analysed_max_age_ns  # the value was held across the mode
     assert conn.violations == 0
     assert res.stats.ok
+
+
+def _held_run(back_after_ms: int) -> tuple[ApplicationSpec, RunResult]:
+    app = spec_of(HELD)
+    plan = [(30 * MS, "alone"), (30 * MS + back_after_ms * MS, "both")]
+
+    def until() -> bool:
+        from metah_py.runtime import current_run
+
+        h = current_run()
+        if h is not None and plan and h.now_ns() >= plan[0][0]:
+            h.request_mode(plan.pop(0)[1])
+        return False
+
+    return app, virtual(app, 200 * MS, until=until)
+
+
+@pytest.mark.parametrize("gap", [20, 30, 40, 50])
+def test_producer_back_after_a_mode_without_it_does_not_overwrite_the_visible_value(
+        gap: int) -> None:
+    """src skips the jobs of mode ``alone``; its first job back must not take the slot
+    of the value that is still the visible one (a ring indexed by job number mod slots
+    did, for gaps of a multiple of the slot count: dst then read an older value, flagged
+    stale and overwritten, although nothing was late). Every read is the LET value: the
+    latest src job that ran, with release + deadline <= dst's release."""
+    app, res = _held_run(gap)
+    assert [m for _, m in res.mode_changes] == ["alone", "both"]
+    src, dst = app.index("src"), app.index("dst")
+    ran = {r.job: r.release_ns for r in res.records if r.process == src and r.start_ns >= 0}
+    reads = [r for r in res.records if r.process == dst and r.start_ns >= 0]
+    assert len(reads) > 15
+    for r in reads:
+        want = max((j for j, rel in ran.items() if rel + 10 * MS <= r.release_ns),
+                   default=-1)
+        assert not r.stale and not r.flags & (Flag.STALE | Flag.OVERWRITTEN), r
+        assert r.inputs[0] == want, (r, want)
+    assert res.stats.ok, res.stats.findings
