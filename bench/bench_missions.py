@@ -18,7 +18,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from metah_py.diagnostics import Diagnostics
-from metah_py.sim.missions import MissionRun, corpus_missions, run_mission
+from metah_py.sim.missions import COMPLETE, MissionRun, corpus_missions, run_mission
 from metah_py.translate import cnl
 from metah_py.translate.profile import load_profile
 
@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
         runs.append(got)
         print(f"# {_row(got[-1])} ({sum(r.wall_s for r in got):.1f} s wall, {len(got)} "
               "world(s))", file=sys.stderr, flush=True)
-    done = sum(1 for g in runs if g[-1].end in ("final", "halted"))
+    done = sum(1 for g in runs if g[-1].end in COMPLETE)
     if args.markdown:
         print("| mission | world | end | states visited | misses | collisions | time (s) "
               "| reaction max / bound |")
@@ -78,7 +78,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{r.mission:62} {r.world:55} {r.end[:40]:40} misses "
                       f"{'-' if r.misses is None else r.misses:>3} coll {r.collisions:>2} "
                       f"t {r.time_ns / S:7.1f} s wall {r.wall_s:6.1f} s")
-    print(f"\n{done}/{len(runs)} missions reached their final state or halted")
+    print(f"\n{done}/{len(runs)} missions complete (final state, halted, or cycle "
+          "completed)")
     steps = sum(r.steps for g in runs for r in g)
     wall = sum(r.wall_s for g in runs for r in g)
     if wall:

@@ -113,9 +113,10 @@ def add_parser(sub: Any) -> None:
     w.add_argument("--robot", metavar="ROBOT.toml", type=Path,
                    help="robot and world parameters (default: a Pioneer-like robot at the "
                    "overlay's StartPlace)")
-    w.add_argument("--until", choices=("final",),
+    w.add_argument("--until", choices=("final", "complete"),
                    help="final: stop releasing jobs once the mission reaches its final FSA "
-                   "state (or halts)")
+                   "state (or halts); complete: also once a mission without a final state "
+                   "has completed its cycle (docs/robot.md)")
     w.add_argument("--trajectory", metavar="FILE.json", type=Path,
                    help="write the trajectory, events and commands (JSON)")
     w.add_argument("--plot", metavar="FILE.svg", type=Path,
@@ -225,7 +226,7 @@ def execute(app: Any, args: argparse.Namespace, world: Any = None) -> int:
         devices = {"robot": world.device}
         node_config = world.config
         handles: list[Any] = []
-        final = getattr(args, "until", None) == "final"
+        until_mode = getattr(args, "until", None)
 
         def start(h: Any) -> None:
             handles.append(h)
@@ -234,7 +235,9 @@ def execute(app: Any, args: argparse.Namespace, world: Any = None) -> int:
         def until() -> bool:  # polled between jobs: advance the world off the jobs' time
             if handles:
                 world.tick(handles[0].now_ns())
-            return final and bool(world.device.finished())
+            if until_mode == "complete":
+                return bool(world.device.complete())
+            return until_mode == "final" and bool(world.device.finished())
 
         opts = replace(opts, on_start=start, until=until)
     if args.impl is not None and "" not in sys.path:

@@ -9,22 +9,61 @@ this object, in order).
 
 Besides sensors and actuators it keeps the mission's bookkeeping that the run reports:
 FSA states visited, the final state, messages, alerts and the operator database.
+
+Completion of a cyclic mission (``docs/robot.md``, "When a mission is complete"). A
+mission whose top FSA (the one that drives the modes) reaches no state without rules
+from its start state never ends in MissionLab: it patrols, tracks or waits forever. Such
+a mission has *completed its cycle* when every state reachable from the start state
+(following the rules' targets, whatever their triggers) has been entered, and then the
+FSA has taken one more transition: that transition re-enters a state already visited,
+so the run has closed a loop through the last new state and shown all of its
+behaviour. A reachable state the world never triggers keeps the mission incomplete
+(the honest answer: that part of the mission was not exercised).
 """
 
 from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from metah_py.sim.world import SeenObject, Simulator, SonarReturn
 
 
+def mission_cycle(node_config: Mapping[str, Mapping[str, Any]]) -> frozenset[str] | None:
+    """Labels of the states reachable from the start state of the FSA that drives the
+    modes, when none of them is final (a cyclic mission); ``None`` when that FSA can
+    reach a final state, or when there is no such FSA."""
+    for cfg in node_config.values():
+        fsa = cfg.get("fsa")
+        if not isinstance(fsa, Mapping) or not fsa.get("drives_modes"):
+            continue
+        states = list(fsa.get("states", ()))
+        start = int(fsa.get("start", 0))
+        if not 0 <= start < len(states):
+            return None
+        seen, todo = {start}, [start]
+        while todo:
+            st = states[todo.pop()]
+            rules = st.get("rules") or ()
+            if not rules:
+                return None  # a reachable final state: the mission can end
+            for _, to in rules:
+                if int(to) not in seen and 0 <= int(to) < len(states):
+                    seen.add(int(to))
+                    todo.append(int(to))
+        return frozenset(str(states[i].get("label") or states[i].get("name")) for i in seen)
+    return None
+
+
 class RobotDevice:
     """One simulated robot, as a device of a run."""
 
-    def __init__(self, sim: Simulator, clock: Callable[[], int]) -> None:
+    def __init__(self, sim: Simulator, clock: Callable[[], int],
+                 cycle: frozenset[str] | None = None) -> None:
+        """``cycle``: the states of a cyclic mission (:func:`mission_cycle`), to tell
+        when it has completed its cycle."""
         self.sim = sim
         self.clock = clock
         self.lock = threading.Lock()
@@ -40,6 +79,11 @@ class RobotDevice:
         self.turret_deg = 0.0
         self.estimate = (0.0, 0.0, 0.0)  # offset of the position estimate (SETXYTHETA)
         self.calls = 0
+        self.cycle = cycle
+        self._top_seen: set[str] = set()
+        self._all_seen_at: int | None = None  # entries of the top FSA when all were seen
+        self._top_entries = 0
+        self.cycle_completed: tuple[int, str] | None = None
 
     def _now(self) -> int:
         t = self.clock()
@@ -151,6 +195,15 @@ class RobotDevice:
             self.sim.event("state", fsa=fsa, state=label, final=final)
             if final and top and self.final_state is None:
                 self.final_state = (t, fsa, label)
+            if top and self.cycle is not None and self.cycle_completed is None:
+                self._top_entries += 1
+                self._top_seen.add(label)
+                if self._all_seen_at is None:
+                    if self.cycle <= self._top_seen:
+                        self._all_seen_at = self._top_entries
+                elif self._top_entries > self._all_seen_at:
+                    self.cycle_completed = (t, label)
+                    self.sim.event("cycle_completed", fsa=fsa, state=label)
 
     # ------------------------------------------------------------------ results
     def states_visited(self, fsa: str | None = None) -> list[str]:
@@ -164,6 +217,10 @@ class RobotDevice:
     def finished(self) -> bool:
         return self.final_state is not None or self.halted is not None
 
+    def complete(self) -> bool:
+        """Final state reached, halted, or (a cyclic mission) its cycle completed."""
+        return self.finished() or self.cycle_completed is not None
+
     def results(self) -> dict[str, Any]:
         """The per-robot results of a run (the ``metah run --world`` JSON contract)."""
         s = self.sim
@@ -172,6 +229,11 @@ class RobotDevice:
             "final_state_reached": self.final_state is not None,
             "final_state": self.final_state[2] if self.final_state else None,
             "halted": self.halted[1] if self.halted else None,
+            "cyclic": self.cycle is not None,
+            "cycle_states": sorted(self.cycle) if self.cycle is not None else None,
+            "cycle_completed": self.cycle_completed is not None,
+            "cycle_completed_ns": self.cycle_completed[0] if self.cycle_completed else None,
+            "completed": self.complete(),
             "collisions": s.collisions,
             "states_visited": self.states_visited(),
             "distance_m": round(s.distance, 6),

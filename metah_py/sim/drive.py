@@ -22,7 +22,7 @@ from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span
 from metah_py.model import System
 from metah_py.sim import build_simulator, load_world
-from metah_py.sim.device import RobotDevice
+from metah_py.sim.device import RobotDevice, mission_cycle
 from metah_py.sim.world import Simulator
 
 __all__ = ["DETECTION_PROCEDURES", "Reactions", "WorldRun", "detection_period",
@@ -193,7 +193,8 @@ class WorldRun:
         sim = build_simulator(*got, diags, track_visibility=True)
         if sim is None:
             return None
-        dev = RobotDevice(sim, lambda: 0)  # the run's clock: use_clock()
+        # the run's clock: use_clock()
+        dev = RobotDevice(sim, lambda: 0, cycle=mission_cycle(node_config))
         return cls(sim, dev, runtime_config(system, node_config, got[1].seed),
                    detection_period(system, node_config), world, node_config)
 
@@ -249,7 +250,7 @@ def trajectory_json(wr: WorldRun) -> dict[str, Any]:
 
 
 _TRACE_KINDS = ("state", "collision", "halt", "pickup", "drop", "alert", "message",
-                "start_overlap")
+                "start_overlap", "cycle_completed")
 
 
 def robot_trace_events(wr: WorldRun, pid: int) -> list[dict[str, Any]]:
@@ -285,6 +286,15 @@ def render_robots(wr: WorldRun) -> str:
                      f"{fmt_ns(wr.device.final_state[0] if wr.device.final_state else 0)}")
     elif r["halted"]:
         lines.append(f"  halted ({r['halted']})")
+    elif wr.device.cycle_completed is not None:
+        lines.append(f"  cycle completed at {fmt_ns(wr.device.cycle_completed[0])} (every "
+                     f"one of the {len(r['cycle_states'])} reachable states entered, then "
+                     "one more transition; the FSA has no final state)")
+    elif r["cyclic"]:
+        missing = sorted(set(r["cycle_states"]) - set(r["states_visited"]))
+        lines.append("  cycle not completed (no final state; "
+                     + (f"never entered: {', '.join(missing)})" if missing else
+                        "no transition after the last new state)"))
     else:
         lines.append("  final state not reached")
     lines.append(f"  states visited: {' > '.join(r['states_visited']) or 'none'}")

@@ -20,7 +20,7 @@ from typing import Any
 from metah_py.diagnostics import Diagnostics
 from metah_py.sim.overlay import read_overlay
 
-__all__ = ["DEFAULT_WORLD", "MESSAGES", "WORLDS", "MissionRun", "candidate_worlds",
+__all__ = ["COMPLETE", "DEFAULT_WORLD", "MESSAGES", "WORLDS", "MissionRun", "candidate_worlds",
            "corpus_missions", "final_states", "pick_world", "run_mission", "start_place"]
 
 DEFAULT_WORLD = "demos/usability_demos-1997/Task0/World_A.ovl"
@@ -116,6 +116,10 @@ def final_states(node_config: dict[str, dict[str, Any]]) -> list[str] | None:
     return None
 
 
+COMPLETE = ("final", "halted", "cycle completed")
+"""The ends of a :class:`MissionRun` that count as a mission run to completion."""
+
+
 @dataclass(frozen=True)
 class MissionRun:
     """One mission driven in one world by the virtual-time executor."""
@@ -123,8 +127,10 @@ class MissionRun:
     mission: str
     world: str
     end: str
-    """``final`` (final FSA state), ``halted``, ``time limit``, ``no final state`` (a
-    cyclic FSA: run for the limit), ``not run: ...`` (a procedure the library lacks)."""
+    """``final`` (final FSA state), ``halted``, ``cycle completed`` (a cyclic FSA: every
+    reachable state entered, then one more transition; ``RobotDevice``), ``time limit``,
+    ``cycle not completed`` (a cyclic FSA at the limit), ``not run: ...`` (a procedure
+    the library lacks)."""
     states: tuple[str, ...]
     misses: int | None
     collisions: int
@@ -141,13 +147,13 @@ def run_mission(mlab: Path, mission: str, profile: Any, index: Any, limit_ns: in
                 ) -> list[MissionRun]:
     """Translate a corpus mission (``profile``: a parsed timing profile; ``index``: the
     library's procedure index) and drive it in its worlds until its final state: each
-    candidate world in turn (:func:`candidate_worlds`) until one reaches it; a mission
-    without a final state runs once, in its first world. One :class:`MissionRun` per
-    world tried."""
+    candidate world in turn (:func:`candidate_worlds`) until one reaches it, or, for a
+    mission without a final state, until it completes its cycle. One :class:`MissionRun`
+    per world tried."""
     import time
 
     from metah_py.sim import build_simulator, load_world
-    from metah_py.sim.device import RobotDevice
+    from metah_py.sim.device import RobotDevice, mission_cycle
     from metah_py.sim.drive import detection_period, reactions
     from metah_py.sim.lockstep import ExecutorError, VirtualExecutor
     from metah_py.translate.cli import load_networks, translate_all
@@ -160,14 +166,12 @@ def run_mission(mlab: Path, mission: str, profile: Any, index: Any, limit_ns: in
         return [MissionRun(mission, "-", "translation failed", (), None, 0, 0, 0.0, None,
                            None, 0, 0.0)]
     tr = trs[0]
-    finals = final_states(tr.node_config)
+    cycle = mission_cycle(tr.node_config)
     worlds = [world] if world is not None else candidate_worlds(mlab, mission)
-    if not finals:
-        worlds = worlds[:1]
     out: list[MissionRun] = []
     rel_root = mlab / "overlays"
     for k, w in enumerate(worlds):
-        limit = limit_ns if (k == 0 and finals) or other_limit_ns is None else other_limit_ns
+        limit = limit_ns if k == 0 or other_limit_ns is None else other_limit_ns
         wd = Diagnostics()
         got = load_world(w, None, wd)
         place = start_place(mission) if k == 0 and world is None else None
@@ -186,7 +190,7 @@ def run_mission(mlab: Path, mission: str, profile: Any, index: Any, limit_ns: in
         sim = build_simulator(*got, wd, track_visibility=True) if got is not None else None
         assert sim is not None, [x.render() for x in wd.errors]
         clock = [0]
-        dev = RobotDevice(sim, lambda c=clock: c[0])  # type: ignore[misc]
+        dev = RobotDevice(sim, lambda c=clock: c[0], cycle=cycle)  # type: ignore[misc]
         name = str(w.relative_to(rel_root)) if w.is_relative_to(rel_root) else str(w)
         try:
             ex = VirtualExecutor(tr.system, tr.node_config, {"robot": dev}, clock=clock)
@@ -200,11 +204,12 @@ def run_mission(mlab: Path, mission: str, profile: Any, index: Any, limit_ns: in
         t0 = time.perf_counter()
         misses: int | None
         try:
-            res = ex.run(limit, stop=dev.finished)
+            res = ex.run(limit, stop=dev.complete)
             misses = res.misses
             end = ("final" if dev.final_state is not None else
                    "halted" if dev.halted is not None else
-                   "no final state" if not finals else "time limit")
+                   "cycle completed" if dev.cycle_completed is not None else
+                   "cycle not completed" if cycle is not None else "time limit")
         except ExecutorError as exc:
             end, misses = f"failed: {exc}"[:120], None
         wall = time.perf_counter() - t0
@@ -213,6 +218,6 @@ def run_mission(mlab: Path, mission: str, profile: Any, index: Any, limit_ns: in
         out.append(MissionRun(mission, name, end, tuple(r["states_visited"]), misses,
                               r["collisions"], sim.t_ns, r["distance_m"], rx.max_ns,
                               rx.bound_ns, sim.steps, wall))
-        if end in ("final", "halted"):
+        if end in COMPLETE:
             break
     return out
