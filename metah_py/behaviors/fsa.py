@@ -54,7 +54,7 @@ def _report(ctx: Ctx, cfg: Mapping[str, Any], index: int) -> None:
         return
     st = cfg["states"][index]
     dev.state_changed(ctx.node, st.get("label") or st.get("name"), not st.get("rules"),
-                      bool(cfg.get("drives_modes")))
+                      bool(cfg.get("drives_modes")), state=str(st.get("name") or index))
 
 
 def fsa(ctx: Ctx) -> None:

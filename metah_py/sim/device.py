@@ -31,9 +31,16 @@ from typing import Any
 from metah_py.sim.world import SeenObject, Simulator, SonarReturn
 
 
-def mission_cycle(node_config: Mapping[str, Mapping[str, Any]]) -> frozenset[str] | None:
-    """Labels of the states reachable from the start state of the FSA that drives the
-    modes, when none of them is final (a cyclic mission); ``None`` when that FSA can
+def _state_id(st: Mapping[str, Any], index: int) -> str:
+    """A state's identity: its name (labels may repeat: sound_demo_motivated has two
+    states labelled State5), else its index."""
+    return str(st.get("name") or index)
+
+
+def mission_cycle(node_config: Mapping[str, Mapping[str, Any]]) -> dict[str, str] | None:
+    """Names of the states reachable from the start state of the FSA that drives the
+    modes (name -> label), when none of them is final (a cyclic mission); ``None`` when
+    that FSA can
     reach a final state, or when there is no such FSA."""
     for cfg in node_config.values():
         fsa = cfg.get("fsa")
@@ -53,7 +60,8 @@ def mission_cycle(node_config: Mapping[str, Mapping[str, Any]]) -> frozenset[str
                 if int(to) not in seen and 0 <= int(to) < len(states):
                     seen.add(int(to))
                     todo.append(int(to))
-        return frozenset(str(states[i].get("label") or states[i].get("name")) for i in seen)
+        return {_state_id(states[i], i): str(states[i].get("label") or _state_id(states[i], i))
+                for i in sorted(seen)}
     return None
 
 
@@ -61,7 +69,7 @@ class RobotDevice:
     """One simulated robot, as a device of a run."""
 
     def __init__(self, sim: Simulator, clock: Callable[[], int],
-                 cycle: frozenset[str] | None = None) -> None:
+                 cycle: Mapping[str, str] | None = None) -> None:
         """``cycle``: the states of a cyclic mission (:func:`mission_cycle`), to tell
         when it has completed its cycle."""
         self.sim = sim
@@ -79,7 +87,7 @@ class RobotDevice:
         self.turret_deg = 0.0
         self.estimate = (0.0, 0.0, 0.0)  # offset of the position estimate (SETXYTHETA)
         self.calls = 0
-        self.cycle = cycle
+        self.cycle = dict(cycle) if cycle is not None else None
         self._top_seen: set[str] = set()
         self._all_seen_at: int | None = None  # entries of the top FSA when all were seen
         self._top_entries = 0
@@ -185,9 +193,11 @@ class RobotDevice:
             self._now()
             self.sim.database[key] = value
 
-    def state_changed(self, fsa: str, label: str, final: bool, top: bool) -> None:
+    def state_changed(self, fsa: str, label: str, final: bool, top: bool,
+                      state: str | None = None) -> None:
         """An FSA entered a state (``final``: a state without rules; ``top``: the FSA that
-        drives the modes, whose final state ends the mission)."""
+        drives the modes, whose final state ends the mission; ``state``: the state's
+        name, unique where labels may not be, default the label)."""
         with self.lock:
             t = self._now()
             self.states.append((t, fsa, label))
@@ -197,9 +207,9 @@ class RobotDevice:
                 self.final_state = (t, fsa, label)
             if top and self.cycle is not None and self.cycle_completed is None:
                 self._top_entries += 1
-                self._top_seen.add(label)
+                self._top_seen.add(state or label)
                 if self._all_seen_at is None:
-                    if self.cycle <= self._top_seen:
+                    if self.cycle.keys() <= self._top_seen:
                         self._all_seen_at = self._top_entries
                 elif self._top_entries > self._all_seen_at:
                     self.cycle_completed = (t, label)
@@ -213,6 +223,15 @@ class RobotDevice:
             return []
         which = fsa or self.states[0][1]
         return [lab for _, f, lab in self.states if f == which]
+
+    def cycle_states(self) -> list[str] | None:
+        """Labels of the reachable states of a cyclic mission (``None``: not cyclic)."""
+        return sorted(self.cycle.values()) if self.cycle is not None else None
+
+    def cycle_missing(self) -> list[str]:
+        """Labels of the reachable states of a cyclic mission not entered yet."""
+        cyc = self.cycle or {}
+        return sorted(cyc[n] for n in cyc.keys() - self._top_seen)
 
     def finished(self) -> bool:
         return self.final_state is not None or self.halted is not None
@@ -230,7 +249,7 @@ class RobotDevice:
             "final_state": self.final_state[2] if self.final_state else None,
             "halted": self.halted[1] if self.halted else None,
             "cyclic": self.cycle is not None,
-            "cycle_states": sorted(self.cycle) if self.cycle is not None else None,
+            "cycle_states": self.cycle_states(),
             "cycle_completed": self.cycle_completed is not None,
             "cycle_completed_ns": self.cycle_completed[0] if self.cycle_completed else None,
             "completed": self.complete(),

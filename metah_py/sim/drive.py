@@ -291,7 +291,7 @@ def render_robots(wr: WorldRun) -> str:
                      f"one of the {len(r['cycle_states'])} reachable states entered, then "
                      "one more transition; the FSA has no final state)")
     elif r["cyclic"]:
-        missing = sorted(set(r["cycle_states"]) - set(r["states_visited"]))
+        missing = wr.device.cycle_missing()
         lines.append("  cycle not completed (no final state; "
                      + (f"never entered: {', '.join(missing)})" if missing else
                         "no transition after the last new state)"))

@@ -18,10 +18,24 @@ from pathlib import Path
 from typing import Any
 
 from metah_py.diagnostics import Diagnostics
+from metah_py.sim.config import DatabaseEvent
 from metah_py.sim.overlay import read_overlay
 
-__all__ = ["COMPLETE", "DEFAULT_WORLD", "MESSAGES", "WORLDS", "MissionRun", "candidate_worlds",
-           "corpus_missions", "final_states", "pick_world", "run_mission", "start_place"]
+__all__ = [
+    "COMPLETE",
+    "DEFAULT_WORLD",
+    "MESSAGES",
+    "SOUNDS",
+    "WORLDS",
+    "MissionRun",
+    "Sound",
+    "candidate_worlds",
+    "corpus_missions",
+    "final_states",
+    "pick_world",
+    "run_mission",
+    "start_place",
+]
 
 DEFAULT_WORLD = "demos/usability_demos-1997/Task0/World_A.ovl"
 
@@ -86,6 +100,43 @@ def pick_world(mlab: Path, mission: str) -> Path:
 MESSAGES: dict[str, tuple[tuple[float, str], ...]] = {
     # operator input a mission waits for (seconds, message): the robot TOML's [[messages]]
     "demos/mars2020_demos/benning-archives/robot-AB.cdl": ((5.0, "PROCEED MISSION"),),
+}
+
+
+@dataclass(frozen=True)
+class Sound:
+    """A sound the robot hears, as the Honda demos' sound localiser reports it: it writes
+    the operator database (``sound_volume``, ``sound_direction_x/y``: the direction in
+    the world frame) that ``DETECT_SOUND`` and ``SOUND`` read. Heard for ``length_s``
+    seconds every ``every_s`` seconds from ``first_s`` on, silent in between."""
+
+    first_s: float
+    every_s: float
+    length_s: float
+    volume: float
+    direction: tuple[float, float]
+
+    def events(self, limit_ns: int) -> tuple[DatabaseEvent, ...]:
+        out: list[DatabaseEvent] = []
+        k = 0
+        while True:
+            at = int((self.first_s + k * self.every_s) * 1e9)
+            if at > limit_ns:
+                return tuple(out)
+            out += [DatabaseEvent(at, "sound_direction_x", self.direction[0]),
+                    DatabaseEvent(at, "sound_direction_y", self.direction[1]),
+                    DatabaseEvent(at, "sound_volume", self.volume),
+                    DatabaseEvent(at + int(self.length_s * 1e9), "sound_volume", 0.0)]
+            k += 1
+
+
+_HONDA_SOUND = Sound(first_s=30.0, every_s=45.0, length_s=2.0, volume=6.0,
+                     direction=(0.0, 1.0))
+SOUNDS: dict[str, Sound] = {
+    # the sound demos patrol and go to look at a sound (volume thresholds 3.0-4.71)
+    "demos/honda_demos/sound_demo.cdl": _HONDA_SOUND,
+    "demos/honda_demos/sound_demo2.cdl": _HONDA_SOUND,
+    "demos/honda_demos/sound_demo_motivated.cdl": _HONDA_SOUND,
 }
 
 
@@ -175,7 +226,8 @@ def run_mission(mlab: Path, mission: str, profile: Any, index: Any, limit_ns: in
         wd = Diagnostics()
         got = load_world(w, None, wd)
         place = start_place(mission) if k == 0 and world is None else None
-        if got is not None and (place is not None or mission in MESSAGES):
+        if got is not None and (place is not None or mission in MESSAGES
+                                or mission in SOUNDS):
             from dataclasses import replace
 
             from metah_py.sim.config import Message
@@ -186,6 +238,10 @@ def run_mission(mlab: Path, mission: str, profile: Any, index: Any, limit_ns: in
             if mission in MESSAGES:
                 cfg = replace(cfg, messages=tuple(Message(int(at * 1e9), text)
                                                   for at, text in MESSAGES[mission]))
+            if mission in SOUNDS:
+                cfg = replace(cfg, database_events=tuple(sorted(
+                    cfg.database_events + SOUNDS[mission].events(limit),
+                    key=lambda e: e.at_ns)))
             got = (got[0], cfg)
         sim = build_simulator(*got, wd, track_visibility=True) if got is not None else None
         assert sim is not None, [x.render() for x in wd.errors]

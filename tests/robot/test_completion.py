@@ -24,21 +24,24 @@ from tests.translate.mlab_paths import require_mlab
 def fsa(states: list[tuple[str, list[int]]], start: int = 0, top: bool = True
         ) -> dict[str, dict[str, Any]]:
     return {"f": {"fsa": {"start": start, "drives_modes": top, "states": [
-        {"label": lab, "rules": [[f"t{k}", to] for k, to in enumerate(rules)]}
-        for lab, rules in states]}}}
+        {"name": lab, "label": lab.rstrip("'"),
+         "rules": [[f"t{k}", to] for k, to in enumerate(rules)]} for lab, rules in states]}}}
 
 
 def test_mission_cycle_is_the_reachable_part_when_no_final_state_is_reachable() -> None:
     # Start -> A <-> B, plus C -> Done unreachable: cyclic, cycle {Start, A, B}
     cfg = fsa([("Start", [1]), ("A", [2]), ("B", [1, 1]), ("C", [4]), ("Done", [])])
-    assert mission_cycle(cfg) == {"Start", "A", "B"}
+    assert mission_cycle(cfg) == {"Start": "Start", "A": "A", "B": "B"}
+    # labels may repeat (sound_demo_motivated): states are told apart by name
+    two = fsa([("Start", [1]), ("S5", [2]), ("S5'", [1])])
+    assert mission_cycle(two) == {"Start": "Start", "S5": "S5", "S5'": "S5"}
     # the final state reachable (through B): not cyclic
     assert mission_cycle(fsa([("Start", [1]), ("A", [2]), ("B", [1, 3]), ("D", [])])) is None
     assert mission_cycle(fsa([("Start", [0])], top=False)) is None  # no mode-driving FSA
     assert mission_cycle({}) is None
 
 
-def device(cycle: frozenset[str] | None) -> tuple[RobotDevice, list[int]]:
+def device(cycle: dict[str, str] | None) -> tuple[RobotDevice, list[int]]:
     d = Diagnostics()
     sim = build_simulator(parse_overlay("", "w.ovl", d), RobotConfig(), d)
     assert sim is not None
@@ -47,7 +50,7 @@ def device(cycle: frozenset[str] | None) -> tuple[RobotDevice, list[int]]:
 
 
 def test_cycle_completed_after_every_state_and_one_more_transition() -> None:
-    dev, clock = device(frozenset({"Start", "A", "B"}))
+    dev, clock = device({"Start": "Start", "A": "A", "B": "B"})
     for t, label in enumerate(["Start", "A", "A", "B"]):
         clock[0] = t
         dev.state_changed("f", label, False, True)
@@ -63,10 +66,11 @@ def test_cycle_completed_after_every_state_and_one_more_transition() -> None:
 
 
 def test_a_reachable_state_never_entered_keeps_the_cycle_incomplete() -> None:
-    dev, _ = device(frozenset({"Start", "A", "B"}))
-    for label in ["Start", "A", "A", "A", "A"]:
-        dev.state_changed("f", label, False, True)
+    dev, _ = device({"Start": "Start", "A": "A", "B": "S", "C": "S"})
+    for name in ["Start", "A", "B", "A", "B", "A"]:  # C, labelled like B, never entered
+        dev.state_changed("f", "S" if name in "BC" else name, False, True, state=name)
     assert dev.cycle_completed is None and not dev.results()["completed"]
+    assert dev.cycle_missing() == ["S"] and dev.cycle_states() == ["A", "S", "S", "Start"]
     plain, _ = device(None)  # a mission with a final state never "completes a cycle"
     for label in ["Start", "A", "Start", "A"]:
         plain.state_changed("f", label, False, True)
