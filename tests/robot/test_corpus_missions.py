@@ -1,6 +1,8 @@
 """Shared corpus missions driven to their final FSA state in their worlds (a representative
 part of ``bench/bench_missions.py``, whose full table is in ``docs/robot.md``): the quick
-ones, in virtual time, so the outcome is exact and independent of the machine's load."""
+ones, in virtual time, so the outcome is exact and independent of the machine's load.
+A cyclic corpus mission driven to the completion of its cycle: ``test_completion.py``
+(grousal's patrol, through ``metah run --until complete``)."""
 
 from __future__ import annotations
 
