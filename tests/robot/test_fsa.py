@@ -25,7 +25,8 @@ class Robot:
     def __init__(self) -> None:
         self.states: list[tuple[str, str, bool, bool]] = []
 
-    def state_changed(self, fsa: str, label: str, final: bool, top: bool) -> None:
+    def state_changed(self, fsa: str, label: str, final: bool, top: bool,
+                      state: str | None = None) -> None:
         self.states.append((fsa, label, final, top))
 
 
