@@ -9,13 +9,12 @@ from typing import Any
 
 import pytest
 
-from metah_py.cli import main
+from metah_py.cli import main, mlab2mh
 from metah_py.diagnostics import Diagnostics
 from metah_py.sim import build_simulator
 from metah_py.sim.config import RobotConfig
 from metah_py.sim.device import RobotDevice, mission_cycle
 from metah_py.sim.overlay import parse_overlay
-from metah_py.translate.cli import main as mlab2mh
 from tests.robot.conftest import PIONEER
 from tests.robot.test_world_run import VIRTUAL
 from tests.translate.mlab_paths import require_mlab
