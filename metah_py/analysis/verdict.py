@@ -169,7 +169,11 @@ def limited_reason(p: ProcessorReport) -> str:
     parts = []
     for r in sorted((r for r in lim.responses if not r.schedulable), key=lambda r: r.rank):
         if r.response_ns is None:
-            parts.append(f"{r.task}: active period unbounded")
+            from metah_py.analysis.rta import ResponseStatus
+
+            parts.append(f"{r.task}: response not computed (treated as a miss)"
+                         if r.status is ResponseStatus.ITERATION_CAP else
+                         f"{r.task}: active period unbounded")
             continue
         by = f", blocked {_t(r.blocking_ns)} by a node of {r.blocker}" if r.blocker else ""
         parts.append(f"{r.task} can respond in {_t(r.response_ns)} > deadline "
@@ -221,8 +225,12 @@ def describe(f: Finding) -> str:
         misses = [x for x in p.processes if not x.schedulable]
         if p.utilization.utilization > 1 or not p.policy.is_fixed_priority or not misses:
             return f"processor {f.processor} is infeasible: {infeasibility_reason(p)}"
-        shown = [f"{x.name} can miss its deadline {_t(x.deadline_ns)} (worst response "
-                 f"{_t(x.response_time_ns)})" for x in misses[:3]]
+        from metah_py.analysis.report import ResponseKind
+
+        shown = [f"{x.name} can miss its deadline {_t(x.deadline_ns)} ("
+                 + ("response not computed: treated as a miss"
+                    if x.response_kind is ResponseKind.NOT_COMPUTED else
+                    f"worst response {_t(x.response_time_ns)}") + ")" for x in misses[:3]]
         if len(misses) > 3:
             shown.append(f"and {len(misses) - 3} more")
         return f"processor {f.processor} is infeasible: " + "; ".join(shown)

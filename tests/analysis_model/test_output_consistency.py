@@ -79,6 +79,23 @@ def test_edf_response_cap_on_an_infeasible_processor_says_not_computed(tmp_path:
     assert {p["response_time_kind"] for p in procs} == {"not_computed"}
 
 
+def test_a_response_not_computed_is_never_called_unbounded(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    """Preemption between nodes only (``--isolation none``) does not analyse release
+    jitter: the responses are not computed and treated as misses. Text and JSON say the
+    same, in the verdict line too (it used to say "worst response unbounded")."""
+    path = model(tmp_path, "rate_monotonic", ("a", "5 ms", "2 ms", "jitter => 1 ms;\n  "),
+                 ("b", "7 ms", "3.25 ms", ""))
+    rc, out = run(capsys, "analyze", path, "--isolation", "none")
+    assert rc == 3
+    assert "unbounded" not in out
+    assert "a can miss its deadline 5 ms (response not computed: treated as a miss)" in out
+    assert "a: response not computed (treated as a miss)" in out
+    rc, out = run(capsys, "analyze", path, "--isolation", "none", "--format", "json")
+    procs = json.loads(out)["applications"][0]["modes"][0]["processors"][0]["processes"]
+    assert {p["response_time_kind"] for p in procs} == {"not_computed"}
+
+
 def test_liu_layland_only_for_rate_monotonic_order(capsys: pytest.CaptureFixture[str],
                                                    tmp_path: Path) -> None:
     # explicit priorities against the periods: the RM bounds say nothing about them
