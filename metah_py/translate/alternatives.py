@@ -37,7 +37,7 @@ from metah_py.diagnostics import Diagnostics, Span
 from metah_py.model import Application, System
 from metah_py.model.synth import Choice, Option
 from metah_py.translate.periods import node_predecessors, upstream_closure
-from metah_py.translate.profile import _locate, _Reader, read_toml
+from metah_py.translate.profile import _locate, _Reader, read_toml_file
 
 __all__ = ["Alternative", "apply_alternatives", "load_alternatives"]
 
@@ -62,15 +62,10 @@ class _AltReader(_Reader):
 
 def load_alternatives(path: Path, diags: Diagnostics) -> list[Alternative] | None:
     spath = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        diags.error(Span(spath, 1, 1), codes.ALTERNATIVES_INVALID,
-                    f"cannot read alternatives file: {exc}")
+    read = read_toml_file(path, diags, codes.ALTERNATIVES_INVALID, "alternatives file")
+    if read is None:
         return None
-    doc = read_toml(text, spath, diags, codes.ALTERNATIVES_INVALID, "alternatives file")
-    if doc is None:
-        return None
+    text, doc = read
     r = _AltReader(spath, _locate(text, spath), diags)
     before = len(diags.errors)
     r.keys(doc, (), {"schema", "alternative"})

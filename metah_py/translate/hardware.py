@@ -51,7 +51,7 @@ from metah_py.model.synth import (
     Pow,
 )
 from metah_py.synth.expr import NS_PER_S, DimensionError, compare, dim_of, evaluate
-from metah_py.translate.profile import _locate, _Reader, read_toml
+from metah_py.translate.profile import _locate, _Reader, read_toml_file
 
 __all__ = ["Deduction", "Hardware", "deduce", "load_hardware", "place"]
 
@@ -87,15 +87,10 @@ class _HwReader(_Reader):
 
 def load_hardware(path: Path, diags: Diagnostics) -> Hardware | None:
     spath = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        diags.error(Span(spath, 1, 1), codes.HARDWARE_INVALID,
-                    f"cannot read hardware file: {exc}")
+    read = read_toml_file(path, diags, codes.HARDWARE_INVALID, "hardware file")
+    if read is None:
         return None
-    doc = read_toml(text, spath, diags, codes.HARDWARE_INVALID, "hardware file")
-    if doc is None:
-        return None
+    text, doc = read
     r = _HwReader(spath, _locate(text, spath), diags)
     before = len(diags.errors)
     r.keys(doc, (), {"schema", "constants", "deduce"})

@@ -143,6 +143,27 @@ def read_toml(text: str, path: str, diags: Diagnostics, code: codes.Code, what: 
         return None
 
 
+def read_toml_file(path: Path, diags: Diagnostics, code: codes.Code, what: str
+                   ) -> tuple[str, dict[str, Any]] | None:
+    """``(text, document)`` of a TOML file, or ``None`` with one located error (``code``)
+    naming ``what``: unreadable, not UTF-8 (at the line of the first bad byte), or not
+    TOML (at the parser's position)."""
+    spath = str(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        diags.error(Span(spath, 1, 1), code, f"cannot read {what}: {exc.strerror or exc}")
+        return None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        diags.error(Span(spath, line, 1), code, f"{what} is not UTF-8 text")
+        return None
+    doc = read_toml(text, spath, diags, code, what)
+    return None if doc is None else (text, doc)
+
+
 def parse_profile(text: str, path: str, diags: Diagnostics) -> Profile | None:
     doc = read_toml(text, path, diags, codes.PROFILE_SYNTAX, "profile")
     if doc is None:
