@@ -187,14 +187,16 @@ def all_modes(system: System, modes: Sequence[str] | None = None
 def simulate_system(system: System, selected: Sequence[tuple[Application, Mode]],
                     horizon_ns: int | None = None, *, record: bool = True,
                     report: SystemReport | None = None,
-                    max_jobs: int | None = None) -> list[ModeRuns]:
+                    max_jobs: int | None = None,
+                    on_mode: Callable[[str], None] | None = None) -> list[ModeRuns]:
     """Simulate every processor of the ``selected`` (application, mode) pairs and
     cross-check each against the analysis.
 
     ``report`` is the analysis to check against (default: computed here for the selected
     modes, without sensitivity and advice, which the cross-check does not read). A mode in
     which a processor would release more than ``max_jobs`` jobs is not simulated (its
-    :class:`ModeRuns` has no runs and says how many)."""
+    :class:`ModeRuns` has no runs and says how many). ``on_mode(name)`` is called as each
+    mode is done (commands draw progress with it)."""
     if report is None:
         names = tuple(sorted({m.name for _, m in selected}))
         report = analyse_system(system, AnalysisConfig(modes=names, sensitivity=False,
@@ -207,9 +209,13 @@ def simulate_system(system: System, selected: Sequence[tuple[Application, Mode]]
                        default=0)
             if jobs > max_jobs:
                 out.append(ModeRuns(app.name, mode.name, (), jobs, horizon_ns))
+                if on_mode is not None:
+                    on_mode(mode.name)
                 continue
         mrep = next(m for m in by_app[app.name].modes if m.name == mode.name)
         out.append(ModeRuns(app.name, mode.name,
                             tuple(simulate_mode(system, app, mode, mrep, horizon_ns, record)),
                             None, horizon_ns))
+        if on_mode is not None:
+            on_mode(mode.name)
     return out

@@ -68,8 +68,13 @@ def run(args: argparse.Namespace) -> int:
     from metah_py.commands.summary import analyse_with_progress
 
     report = analyse_with_progress(system, AnalysisConfig(modes=modes, sensitivity=True))
-    sims = simulate_system(system, all_modes(system, modes), horizon, record=True,
-                           report=report, max_jobs=MAX_GANTT_JOBS)
+    from metah_py.progress import progress
+
+    selected = all_modes(system, modes)
+    with progress("simulating", total=len(selected)) as bar:
+        sims = simulate_system(system, selected, horizon, record=True, report=report,
+                               max_jobs=MAX_GANTT_JOBS,
+                               on_mode=lambda name: bar.advance(item=f"mode {name}"))
     program = dot_program()
     if program is None:
         sys.stderr.write("metah report: warning: Graphviz 'dot' not found; the report has no "

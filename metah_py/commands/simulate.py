@@ -109,9 +109,12 @@ def run(args: argparse.Namespace) -> int:
     if too_big is not None:
         _err(too_big)
         return EXIT_USAGE
-    runs = [r for m in simulate_system(system, selected, horizon,
-                                       record=bool(args.trace or args.gantt))
-            for r in m.runs]
+    from metah_py.progress import progress
+
+    with progress("simulating", total=len(selected)) as bar:
+        modes = simulate_system(system, selected, horizon, record=bool(args.trace or args.gantt),
+                                on_mode=lambda name: bar.advance(item=f"mode {name}"))
+    runs = [r for m in modes for r in m.runs]
     files: dict[Path, str | bytes] = {}
     if args.trace:
         files[args.trace] = json.dumps(chrome_trace(runs), indent=1) + "\n"

@@ -143,6 +143,18 @@ def test_analyze_progress_does_not_change_the_result(
     assert capsys.readouterr().out == j1
 
 
+def test_simulate_progress_per_mode_does_not_change_the_result(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.setenv("METAH_PROGRESS", "never")
+    rc = main(["simulate", str(MULTIMODE), "--format", "json"])
+    plain = capsys.readouterr()
+    monkeypatch.setenv("METAH_PROGRESS", "always")
+    assert main(["simulate", str(MULTIMODE), "--format", "json"]) == rc
+    shown = capsys.readouterr()
+    assert shown.out == plain.out
+    assert "simulating: 1/1 mode explore" in shown.err and "simulating" not in plain.err
+
+
 @pytest.fixture(scope="module")
 def bash_script() -> str:
     out = io.StringIO()

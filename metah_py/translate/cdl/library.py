@@ -99,12 +99,17 @@ def load_library(library: Path, diags: Diagnostics) -> World | None:
             return world
         except Exception:  # a corrupt cache: rebuild it
             blob = None
+    from metah_py.progress import progress
+
     world = World(Diagnostics())
-    for f in files:
-        parsed = parse_file(f, world.diags)
-        if parsed is None:
-            continue
-        world.load_file(parsed)
+    with progress("reading the CDL library (cached for next time)", total=len(files)) as bar:
+        for f in files:
+            bar.advance(0, item=f.name)
+            parsed = parse_file(f, world.diags)
+            bar.advance(item=f.name)
+            if parsed is None:
+                continue
+            world.load_file(parsed)
     world.resolve_pending()
     lib_diags = list(world.diags)
     world.diags = Diagnostics()
