@@ -233,7 +233,7 @@ def _relaxations(search: Any, conflicts: list[Conflict], budget: Budget
             ordered.append((2, kind, name))
         elif c.kind == "flow":
             fname = c.text.split()[1]
-            if fname in flows:
+            if fname in flows and flows[fname].latency_ns is not None:
                 ordered.append((0, "latency", fname))
         elif c.kind == "constraints":  # the parameter sub-problem: its quantities
             from metah_py.synth.expr import names_used

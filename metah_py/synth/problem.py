@@ -109,6 +109,7 @@ class Problem:
     immediate: list[tuple[str, str, object]]
     """(producer, consumer, connection) of immediate connections."""
     latency_flows: list[object] = field(default_factory=list)
+    """Flows with a requirement (``latency =>`` or ``age =>``): judged by the analysis."""
     inner: list[Constraint] = field(default_factory=list)
     """Constraints with a parameter, or non-linear in periods and responses: judged per
     proposal by the parameter sub-problem (:mod:`metah_py.synth.inner`), not by the main
@@ -170,7 +171,8 @@ class Problem:
             if conn.timing is Timing.IMMEDIATE and conn.src_process in procs \
                     and conn.dst_process in procs:
                 prob.immediate.append((conn.src_process, conn.dst_process, conn))
-        prob.latency_flows = [f for f in app.flows if f.latency_ns is not None]
+        prob.latency_flows = [f for f in app.flows
+                             if f.latency_ns is not None or f.age_ns is not None]
         return prob
 
     def _presence(self, p: str, m: Mode) -> Cond:
