@@ -27,6 +27,7 @@ from typing import Any
 
 import z3
 
+from metah_py.analysis.dataflow import FlowReport
 from metah_py.analysis.edf import edf_demand_test
 from metah_py.analysis.edf_response import edf_response_times
 from metah_py.analysis.rta import ResponseStatus, response_times
@@ -39,6 +40,7 @@ from metah_py.synth.budget import ORACLE_UNITS, Budget
 from metah_py.synth.cores import Core, edf_core, fp_core, opa_core
 from metah_py.synth.determine import Assignment, determine
 from metah_py.synth.encode import Encoding
+from metah_py.synth.flowcuts import Box, FlowShape, age_bound, excluded_divisors, reaction_bound
 from metah_py.synth.inner import Inner, Query
 from metah_py.synth.problem import Problem, cond_holds
 
@@ -548,6 +550,11 @@ class Oracle:
                 continue
             res.ok = False
             res.failures.append(f"{what} in mode {f.mode}")
+            if f.flow is not None:
+                cut = self._flow_cut(res, f.flow, f.mode, what, span)
+                if cut is not None:
+                    res.cuts.append(cut)
+                    continue
             key = self.timing_key(res, names, timed, f.mode)
             self.cut_count += 1
             periods = ", ".join(f"{n}.period = "
@@ -557,6 +564,138 @@ class Oracle:
             res.cuts.append(Cut(f"cut:{self.cut_count}", z3.Not(z3.And(key)), kind, text,
                                 span))
         del app_rep
+
+
+    # --- flows: interval cuts (metah_py.synth.flowcuts) -----------------------------------
+
+    def _flow_cut(self, res: Check, fr: FlowReport, mode: str, what: str, span: Span
+                  ) -> Cut | None:
+        """The refuted flow's timing generalised to a box of periods over which a lower
+        bound of the analysis' figure exceeds the requirement (``None``: no such bound
+        at this point; the caller excludes the point)."""
+        prob, enc = self.prob, self.enc
+        steps = fr.flow.steps
+        chain = (steps[0].src_process, *(x.dst_process for x in steps))
+        if any(a.dst_process != b.src_process for a, b in itertools.pairwise(steps)):
+            return None
+        timing = {(c.src_process, c.src_port, c.dst_process, c.dst_port): c.timing
+                  for c in prob.app.connections}
+        delayed = tuple(timing.get((x.src_process, x.src_port, x.dst_process, x.dst_port),
+                                   Timing.DELAYED) is Timing.DELAYED for x in steps)
+        shape = FlowShape(chain, delayed)
+        last = shape.last
+        rv = res.responses.get((last, mode))
+        if rv is None or fr.last_response_ns != rv or (last, mode) not in enc.R:
+            return None
+        procs = res.system.process_map()
+        point = {n: procs[n].period_ns or 0 for n in chain}
+        explicit = {n: d for n in chain if (d := prob.explicit_deadline(n)) is not None}
+        coords = sorted({shape.first, *(p for p in shape.producers() if p not in explicit)})
+
+        def top(n: str) -> int:
+            dom = prob.period_domain(n)
+            return point[n] if dom is None else dom.maximum
+
+        def bottom(n: str) -> int:
+            dom = prob.period_domain(n)
+            return point[n] if dom is None else dom.minimum
+
+        def values(n: str) -> list[int] | None:
+            dom = prob.period_domain(n)
+            if dom is None:
+                return [point[n]]
+            return list(dom.enumerate()) if dom.finite else None
+
+        tries: list[tuple[str, int, bool]] = []
+        if fr.latency_met is False and fr.required_ns is not None:
+            if delayed[0] and chain[1] != chain[0] and point[chain[0]] % point[chain[1]]:
+                tries.append(("reaction", fr.required_ns, True))
+            tries.append(("reaction", fr.required_ns, False))
+        if fr.age_met is False and fr.required_age_ns is not None:
+            tries.append(("age", fr.required_age_ns, False))
+        for figure, req, gap in tries:
+            box: Box = {n: (point[n], top(n)) for n in coords}
+            second = chain[1]
+            if gap:
+                box[shape.first] = (point[shape.first], point[shape.first])
+                box[second] = (point[second], point[second])
+
+            def bound(b: Box, figure: str = figure, gap: bool = gap) -> int | None:
+                if figure == "age":
+                    return age_bound(shape, b, explicit, rv)
+                return reaction_bound(shape, b, explicit, rv, gap=gap)
+
+            def beats(b: Box, req: int = req) -> bool:
+                v = bound(b)
+                return v is None or v > req
+
+            if not beats(box):
+                continue
+            if gap:  # the interval of T_2 around its value, upwards first
+                lo2 = point[second]
+                hi2 = self._widen(_probe(beats, box, second, lo=lo2),
+                                  lo2, top(second), values(second))
+                box[second] = (lo2, hi2)
+                lo2 = self._widen(_probe(beats, box, second, hi=hi2),
+                                  lo2, bottom(second), values(second), down=True)
+                box[second] = (lo2, hi2)
+            for n in coords:
+                if gap and n in (shape.first, second):
+                    continue
+                hi_n = box[n][1]
+                lo_n = self._widen(_probe(beats, box, n, hi=hi_n),
+                                   box[n][0], bottom(n), values(n), down=True)
+                box[n] = (lo_n, hi_n)
+            return self._flow_box_cut(res, shape, mode, box, gap, rv, what, span)
+        return None
+
+    def _flow_box_cut(self, res: Check, shape: FlowShape, mode: str, box: Box, gap: bool,
+                      rv: int, what: str, span: Span) -> Cut:
+        prob, enc = self.prob, self.enc
+        conj: list[Any] = [enc.pres(n, mode) for n in sorted(set(shape.chain))]
+        shown = []
+        for n in sorted(box):
+            lo, hi = box[n]
+            dom = prob.period_domain(n)
+            if dom is None:
+                continue  # a fixed period: nothing to say
+            t = enc.T[n]
+            if lo == hi:
+                conj.append(t == lo)
+                shown.append(f"{n}.period = {format_time(lo)}")
+                continue
+            if lo > dom.minimum:
+                conj.append(t >= lo)
+            if hi < dom.maximum:
+                conj.append(t <= hi)
+            shown.append(f"{n}.period in {format_time(lo)} .. {format_time(hi)}"
+                         if hi < dom.maximum else f"{n}.period >= {format_time(lo)}")
+        if gap:
+            second, p1 = shape.chain[1], box[shape.first][0]
+            lo2, hi2 = box[second]
+            skip = [d for d in excluded_divisors(p1, lo2, hi2)]
+            if prob.period_domain(second) is not None:
+                conj += [enc.T[second] != d for d in skip]
+            if skip:
+                shown.append(f"{second}.period not dividing {format_time(p1)}")
+        r, inf = enc.R[(shape.last, mode)], enc.inf[(shape.last, mode)]
+        conj.append(z3.Or(inf, r >= rv))
+        shown.append(f"{shape.last}.response >= {format_time(rv)}")
+        conj += [enc.sel[(c, o)] for c, o in res.assignment.options.items()]
+        self.cut_count += 1
+        text = f"{what} is not met{self._in_mode(mode)} when {', '.join(shown)}"
+        return Cut(f"cut:{self.cut_count}", z3.Not(z3.And(conj)), "flow", text, span,
+                   box=dict(box))
+
+
+def _probe(beats: Callable[[Box], bool], box: Box, name: str, *, lo: int | None = None,
+           hi: int | None = None) -> Callable[[int], bool]:
+    """``beats`` of ``box`` with the interval of ``name`` from ``lo`` to the probed value
+    (or from the probed value to ``hi``)."""
+    def probe(v: int) -> bool:
+        return beats({**box, name: (lo, v) if lo is not None else (v, hi if hi is not None
+                                                                    else v)})
+    return probe
 
 
 def _interval(hopeless: Callable[[dict[str, tuple[int, int]]], bool],
