@@ -100,11 +100,14 @@ class _Ticker:
         self.last = 0.0
 
     def __call__(self, p: Progress) -> None:
-        if self.quiet or p.elapsed_s < 1.5 or p.elapsed_s - self.last < 1.0:
+        # the command's own clock: the heuristic, the search and each probe of an
+        # explanation report their own elapsed time
+        elapsed = time.monotonic() - self.start
+        if self.quiet or elapsed < 1.5 or elapsed - self.last < 1.0:
             return
-        self.last = p.elapsed_s
+        self.last = elapsed
         line = (f"synthesize: {p.stage}: {p.iterations} proposals, {p.cuts} cuts learnt, "
-                f"{p.elapsed_s:.1f} s")
+                f"{elapsed:.1f} s")
         if self.tty:
             sys.stderr.write("\r" + line + "\x1b[K")
         else:
@@ -135,8 +138,9 @@ def run(args: argparse.Namespace) -> int:
     except SynthesisError as exc:
         ticker.done()
         raise UsageError("synthesize", f"{exc} [{codes.USAGE}]") from None
+    reasons = why_not(result, timeout_s, args.work, ticker) if result.system is not None \
+        else []
     ticker.done()
-    reasons = why_not(result, timeout_s, args.work) if result.system is not None else []
     written = None
     if args.output and result.system is not None:
         text = _header(args, result) + format_system(result.system)

@@ -196,12 +196,12 @@ def _feasible(system: System, search: Any, budget: Budget) -> bool | None:
     earlier probes) are facts about the analysis, true whatever the bounds being relaxed,
     so every probe starts with all of them; a flow or queue cut depends on the
     requirements, and is not carried over."""
-    from metah_py.synth.search import Objective, SearchOptions, _Search
+    from metah_py.synth.search import _Search
 
     if budget.expired():
         return None
     prob = Problem.build(system, search.prob.app.name)
-    s = _Search(prob, SearchOptions([Objective("feasibility")], budget=budget))
+    s = _Search(prob, _options(search, budget))
     _seed(s, search)
     out = s.run()
     _harvest(s, search)
@@ -259,6 +259,7 @@ def _relaxations(search: Any, conflicts: list[Conflict], budget: Budget
         w, t = budget.remaining_work(), budget.remaining_s()
         share = budget.share(1.0, work=None if w is None else max(PER_CANDIDATE_WORK, w // 4),
                              seconds=None if t is None else max(PER_CANDIDATE_S, t / 4))
+        search.progress_label = f"explaining: relaxation {key}"
         r = _relax_one(system, search, how, target, share)
         if r is None:
             untried.append(key)
@@ -267,6 +268,21 @@ def _relaxations(search: Any, conflicts: list[Conflict], budget: Budget
         else:
             out.append(r)
     return out, untried, undecided
+
+
+def _options(search: Any, budget: Budget) -> Any:
+    """A probe's search options: feasibility within ``budget``, its progress reported
+    under the candidate being decided."""
+    from metah_py.synth.search import Objective, Progress, SearchOptions
+
+    report = search.opts.progress
+    label = getattr(search, "progress_label", "explaining")
+
+    def relay(p: Progress) -> None:
+        report(Progress(f"{label} ({p.stage})", p.iterations, p.cuts, p.elapsed_s, p.best))
+
+    return SearchOptions([Objective("feasibility")], budget=budget,
+                         progress=None if report is None else relay)
 
 
 def _core_names(search: Any, tag: str) -> set[str]:
@@ -291,14 +307,14 @@ def _relax_latency(system: System, search: Any, flow: str, budget: Budget
     assignments that meet everything else, by search (each assignment found excludes
     every other with the same timing of the flow's processes, until none is left)."""
     from metah_py.analysis.system import AnalysisConfig, analyse_system
-    from metah_py.synth.search import Objective, SearchOptions, Stage, _Search
+    from metah_py.synth.search import Objective, Stage, _Search
 
     prob: Problem = search.prob
     f = next(x for x in prob.app.flows if x.name == flow)
     assert f.latency_ns is not None
     free = _with_flow(system, prob.app.name, flow, None)
     rprob = Problem.build(free, prob.app.name)
-    s = _Search(rprob, SearchOptions([Objective("feasibility")], budget=budget))
+    s = _Search(rprob, _options(search, budget))
     _seed(s, search)
     best: int | None = None
     while not budget.expired():
@@ -342,7 +358,7 @@ def _relax_period(system: System, search: Any, target: str, up: bool, budget: Bu
     """The smallest extension of one period domain that makes the model feasible, as
     one exact search: the domain gets the values beyond its end up to a new variable
     ``H`` (down to ``L``), and the search minimises ``H`` (maximises ``L``)."""
-    from metah_py.synth.search import Objective, SearchOptions, Stage, _Search
+    from metah_py.synth.search import Objective, Stage, _Search
 
     prob: Problem = search.prob
     p = prob.procs[target]
@@ -361,7 +377,7 @@ def _relax_period(system: System, search: Any, target: str, up: bool, budget: Bu
                         span=dom.span if dom is not None else p.span)
     relaxed = _with_process(system, target, wide)
     rprob = Problem.build(relaxed, prob.app.name)
-    s = _Search(rprob, SearchOptions([Objective("feasibility")], budget=budget))
+    s = _Search(rprob, _options(search, budget))
     _seed(s, search)
     t = s.enc.T[target]
     bound = z3.Int(f"relax|{target}|{'up' if up else 'down'}")

@@ -33,18 +33,23 @@ def _ok(oracle: Oracle, a: Assignment) -> Check | None:
     return chk if chk.ok else None
 
 
-def descend(prob: Problem, oracle: Oracle, weights: dict[str, Fraction], budget: Budget
-            ) -> Check | None:
+def descend(prob: Problem, oracle: Oracle, weights: dict[str, Fraction], budget: Budget,
+            tick: Callable[[], None] | None = None) -> Check | None:
     """The best verified assignment the heuristic reaches within ``budget``: the
     constructive start (from the shortest periods up) when it works, else the longest
-    periods, then the descent."""
-    start = _construct(prob, oracle, weights, budget) or _start(prob, oracle, budget)
+    periods, then the descent. ``tick`` is called at every step (progress)."""
+    tick = tick or _nothing
+    start = _construct(prob, oracle, weights, budget, tick) or _start(prob, oracle, budget)
     if start is None:
         return None
-    fast = _descend_fast(prob, oracle, weights, budget, start)
+    fast = _descend_fast(prob, oracle, weights, budget, start, tick)
     if fast is not None:
         return fast
     return _descend_checked(prob, oracle, weights, budget, start)
+
+
+def _nothing() -> None:
+    pass
 
 
 def _order(prob: Problem, free: list[str], periods: dict[str, int],
@@ -62,7 +67,7 @@ def _processors_only(oracle: Oracle) -> bool:
 
 
 def _descend_fast(prob: Problem, oracle: Oracle, weights: dict[str, Fraction],
-                  budget: Budget, start: Check) -> Check | None:
+                  budget: Budget, start: Check, tick: Callable[[], None]) -> Check | None:
     """The descent on the incremental analysis (:mod:`metah_py.synth.levels`): a move is
     re-analysed only on the processors and priority levels it can change. ``None`` when
     that analysis disagrees with the oracle (then :func:`_descend_checked` runs)."""
@@ -81,6 +86,7 @@ def _descend_fast(prob: Problem, oracle: Oracle, weights: dict[str, Fraction],
         for p in _order(prob, free, periods, weights):
             if budget.expired():
                 break
+            tick()
             dom = prob.free_period[p]
             cur = periods[p]
             held: dict[int, Check] = {}
@@ -160,7 +166,7 @@ def _descend_checked(prob: Problem, oracle: Oracle, weights: dict[str, Fraction]
 
 
 def _construct(prob: Problem, oracle: Oracle, weights: dict[str, Fraction],
-               budget: Budget) -> Check | None:
+               budget: Budget, tick: Callable[[], None] = _nothing) -> Check | None:
     """From every free period at its shortest, lengthen periods until the exact analysis
     accepts. At each step the processor (and mode) with the largest total lateness is
     relieved: its lowest-priority process that misses is the *victim*, and the move is
@@ -180,6 +186,7 @@ def _construct(prob: Problem, oracle: Oracle, weights: dict[str, Fraction],
     steps = 0
     while not budget.expired() and steps < 50 * max(1, len(doms)):
         steps += 1
+        tick()
         late = [(lv.set_badness(tl), k) for k, tl in enumerate(lv.sets) if tl.misses()]
         if not late:
             return _ok(oracle, _assignment(prob, lv.periods, options))

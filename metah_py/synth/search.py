@@ -363,7 +363,8 @@ class _Search:
         part = self.budget.share(0.25)
         old = self.oracle.use(part)
         try:
-            chk = descend(self.prob, self.oracle, self.opts.weights, part)
+            chk = descend(self.prob, self.oracle, self.opts.weights, part,
+                          lambda: self.progress(f"{objs[0].text} (heuristic start)"))
         finally:
             self.oracle.use(old)
         self.heuristic_used = chk is not None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from fractions import Fraction
 from typing import Any
@@ -11,6 +12,7 @@ from metah_py.lang.times import format_time
 from metah_py.synth.explain import EXPLAIN_WORK, Explanation
 from metah_py.synth.render import format_value, render_requirements
 from metah_py.synth.report import frac, requirement_dims, requirements_json
+from metah_py.synth.search import Progress
 from metah_py.synth.synthesize import ObjectiveValue, Result
 
 __all__ = ["WhyNot", "result_json", "result_text", "why_not"]
@@ -32,11 +34,11 @@ class WhyNot:
     status: str
 
 
-def why_not(result: Result, timeout_s: float | None, work: int | None = None
-            ) -> list[WhyNot]:
+def why_not(result: Result, timeout_s: float | None, work: int | None = None,
+            progress: Callable[[Progress], None] | None = None) -> list[WhyNot]:
     """For ``max-quality``: each option of higher quality than the chosen one, and the
     reason it could not be taken (a synthesis of the model with that option forced,
-    with half the limits of the first)."""
+    with half the limits of the first; its progress reported under "why not")."""
     from metah_py.synth.synthesize import synthesize
 
     if result.assignment is None or not any(o.objective.kind == "max-quality"
@@ -55,9 +57,16 @@ def why_not(result: Result, timeout_s: float | None, work: int | None = None
             forced = replace(prob.system, applications=tuple(
                 forced_app if a.name == prob.app.name else a
                 for a in prob.system.applications))
+            relay = None
+            if progress is not None:
+                def relay(p: Progress, label: str = f"why not {better.name}",
+                          report: Callable[[Progress], None] = progress) -> None:
+                    report(Progress(f"{label}: {p.stage}", p.iterations, p.cuts,
+                                    p.elapsed_s, p.best))
             r = synthesize(forced, prob.app.name, objectives="max-rate",
                            timeout_s=None if timeout_s is None else max(2.0, timeout_s / 2),
-                           work=None if work is None else max(1, work // 2))
+                           work=None if work is None else max(1, work // 2),
+                           progress=relay)
             out.append(WhyNot(c.name, better.name, better.quality, chosen or "",
                               r.explanation, r.status))
     return out
