@@ -22,6 +22,7 @@ from metah_py import codes, exit_status
 from metah_py.commands.common import UsageError, distinct_outputs, load_model, positive_time
 from metah_py.lang.printer import format_system
 from metah_py.output import OutputError, write_outputs
+from metah_py.progress import enabled as progress_enabled
 from metah_py.synth.problem import SynthesisError
 from metah_py.synth.search import Progress
 from metah_py.synth.synthesize import Result, synthesize
@@ -90,10 +91,12 @@ def _weights(items: list[str]) -> dict[str, Fraction]:
 
 
 class _Ticker:
-    """Progress on stderr for searches longer than about a second."""
+    """Progress on stderr for searches longer than about a second and a half: on a
+    terminal (redrawn in place), or wherever ``METAH_PROGRESS=always`` says (one line
+    per update); never in a pipe, a file or a CI log otherwise (``metah_py.progress``)."""
 
     def __init__(self, quiet: bool) -> None:
-        self.quiet = quiet
+        self.quiet = quiet or not progress_enabled(sys.stderr)
         self.start = time.monotonic()
         self.shown = False
         self.tty = sys.stderr.isatty()

@@ -56,7 +56,8 @@ def test_an_explanation_reports_progress_per_relaxation() -> None:
 
 
 def test_the_ticker_shows_progress_after_a_second_and_a_half(
-        capsys: pytest.CaptureFixture[str]) -> None:
+        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("METAH_PROGRESS", "always")  # stderr is captured: not a terminal
     late = _Ticker(quiet=False)
     late.start -= 2.0  # as if the run had started two seconds ago
     late(Progress("max-rate", 3, 2, 0.0, None))
@@ -67,4 +68,8 @@ def test_the_ticker_shows_progress_after_a_second_and_a_half(
     quiet = _Ticker(quiet=True)
     quiet.start -= 2.0
     quiet(Progress("max-rate", 3, 2, 0.0, None))
+    monkeypatch.setenv("METAH_PROGRESS", "never")
+    piped = _Ticker(quiet=False)
+    piped.start -= 2.0
+    piped(Progress("max-rate", 3, 2, 0.0, None))
     assert capsys.readouterr().err == ""
