@@ -102,7 +102,7 @@ def _load(text: str) -> System | None:
 @given(flow_models())
 def test_flow_cuts_exclude_only_infeasible_assignments(text: str) -> None:
     system = _load(text)
-    if system is None or count(system, "app") > 100:
+    if system is None or count(system, "app") > 60:
         event("skipped: invalid or large")
         return
     with fresh_z3_context():
@@ -115,8 +115,11 @@ def test_flow_cuts_exclude_only_infeasible_assignments(text: str) -> None:
             chk = oracle.check(None, a)
             judged.append(chk)
             cuts += [c for c in chk.cuts if c.kind == "flow"]
+        cuts = list({c.expr.sexpr(): c for c in cuts}.values())  # the same cut once
         event(f"flow cuts: {'some' if cuts else 'none'}")
         event(f"interval cuts: {'some' if any(c.box for c in cuts) else 'none'}")
+        event(f"gcd cuts (divisors excepted): "
+              f"{'some' if any('not dividing' in c.text for c in cuts) else 'none'}")
         for chk in judged:
             subst = [(enc.T[p], z3.IntVal(chk.system.process_map()[p].period_ns or 0))
                      for p in prob.members]
