@@ -127,6 +127,13 @@ class Encoding:
         sched = prob.cpus[prob.cpu_of[i]].scheduling
         before = prob.members.index(j) < prob.members.index(i)
         tie = z3.BoolVal(before)
+        if sched in (Scheduling.RATE_MONOTONIC, Scheduling.DEADLINE_MONOTONIC) and \
+                prob.explicit_deadline(j) is None and prob.explicit_deadline(i) is None:
+            # implicit deadlines: both rules order by period, ties by declaration (the
+            # same relation as below, one term instead of six: 100 processes build
+            # ~10 000 of these)
+            tj, ti = self.T[j], self.T[i]
+            return tj <= ti if before else tj < ti
         if sched is Scheduling.RATE_MONOTONIC:
             tj, ti, dj, di = self.T[j], self.T[i], self.deadline(j), self.deadline(i)
             return z3.Or(tj < ti, z3.And(tj == ti, z3.Or(dj < di, z3.And(dj == di, tie))))

@@ -235,10 +235,14 @@ def _assignment(prob: Problem, periods: dict[str, int], options: dict[str, str]
 
 
 def _start(prob: Problem, oracle: Oracle, budget: Budget) -> Check | None:
+    """Every free period at its longest, the options by quality: the first combination
+    the oracle accepts. The first is judged even when the budget has run out (the
+    constructive start used it up): one judgement beyond the heuristic's share, so that
+    a slow start still leaves a verified answer."""
     choices = prob.app.choices
     ranked = [sorted(c.options, key=lambda o: -o.quality) for c in choices]
-    for combo in itertools.islice(itertools.product(*ranked), 64):
-        if budget.expired():
+    for k, combo in enumerate(itertools.islice(itertools.product(*ranked), 64)):
+        if k > 0 and budget.expired():
             return None
         options = {c.name: o.name for c, o in zip(choices, combo, strict=True)}
         periods = {p: d.maximum for p, d in prob.free_period.items()}

@@ -25,6 +25,7 @@ from metah_py.synth.heuristic import descend
 from metah_py.synth.levels import TaskLevels
 from metah_py.synth.oracle import Oracle
 from metah_py.synth.problem import Problem
+from metah_py.synth.synthesize import synthesize
 from tests.synth.brute import feasible
 
 POLICIES = [Policy.RATE_MONOTONIC, Policy.DEADLINE_MONOTONIC, Policy.FIXED_PRIORITY,
@@ -124,3 +125,15 @@ def test_hundred_free_periods_get_a_verified_assignment_within_little_work() -> 
     # not the longest periods: the descent shortened most of them
     longest = sum(d.maximum for d in prob.free_period.values())
     assert sum(chk.assignment.periods.values()) < longest * 3 // 4
+
+
+def test_a_budget_too_small_for_the_heuristic_still_gives_a_verified_answer() -> None:
+    system = _random_model(40, 1, 2)
+    # the heuristic's quarter (50 000 units) runs out in its constructive start: the
+    # longest periods are judged once more, verified, and returned
+    r = synthesize(system, timeout_s=None, work=200_000, explain=False)
+    assert r.status == "feasible" and r.stopped_by == "work" and r.assignment is not None
+    assert r.search.heuristic
+    assert feasible(system, "app", r.assignment)
+    prob = Problem.build(system, "app")
+    assert r.assignment.periods == {p: d.maximum for p, d in prob.free_period.items()}
