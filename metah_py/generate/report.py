@@ -38,7 +38,14 @@ from metah_py.generate.timeline import check_summary, gantt_svg
 from metah_py.lang.times import format_time_or as _t  # the one optional-time formatter
 from metah_py.model import Mode, System
 
-__all__ = ["inline_svg", "render_report"]
+__all__ = ["COMPACT_MODES", "inline_svg", "render_report"]
+
+COMPACT_MODES = 8
+"""Above this many mode sections the report is compact: every mode keeps its verdict,
+tables, simulated figures and explanations, but pictures are drawn only for the initial
+mode of each application and for infeasible modes (the ones a reader opens); every other
+mode says how its processes and nodes differ from the initial mode's, and which command
+draws its own pictures. A 79-state translated robot is otherwise ~240 KB of SVG per state."""
 
 
 def _skipped(mr: ModeRuns) -> str | None:
@@ -179,14 +186,20 @@ def render_report(system: System, model_path: str, report: SystemReport,
     apps = {a.name: a for a in system.applications}
     sections = []
     drawn: dict[Hashable, dict[str, str]] = {}  # what a picture shows -> where it is drawn
+    compact = sum(len(a.modes) for a in report.applications) > COMPACT_MODES
     for a in report.applications:
         app = apps[a.name]
         decl = {m.name: m for m in app.modes}
+        initial = next((m for m in app.modes if m.initial), None)
         for mrep in a.modes:
             mode = decl.get(mrep.name, Mode(mrep.name, initial=True))
             mr = sim_of.get((a.name, mrep.name))
             runs = {r.processor: r for r in mr.runs} if mr is not None else {}
-            sections.append(_section(system, app.name, mode, mrep, mr, runs, svg, drawn))
+            draw = not compact or mode.initial or not mrep.feasible
+            sections.append(_section(system, app.name, mode, mrep, mr, runs,
+                                     svg if draw else None, drawn, draw=draw,
+                                     model_path=model_path,
+                                     against=None if draw or initial is None else initial))
     verdict = report.verdict
     multi = len(sections) > 1 or any(m.name != "default" for a in report.applications
                                      for m in a.modes)
@@ -208,13 +221,15 @@ def render_report(system: System, model_path: str, report: SystemReport,
         warnings=[line(f) for f in verdict.warnings],
         sections=sections,
         graphviz=svg is not None,
+        compact=compact,
     )
 
 
 def _section(system: System, app_name: str, mode: Mode, mrep: ModeReport,
              mr: ModeRuns | None, runs: dict[str, ProcessorRun],
              svg: Callable[[str], str] | None,
-             drawn: dict[Hashable, dict[str, str]]) -> dict[str, Any]:
+             drawn: dict[Hashable, dict[str, str]], *, draw: bool = True,
+             model_path: str = "", against: Mode | None = None) -> dict[str, Any]:
     """One mode's section. A picture equal to one already drawn (``drawn``) is referenced
     instead of drawn again: the same active processes and nodes give the same analysed
     architecture; the same task sets over the same horizon give the same schedule
@@ -237,7 +252,7 @@ def _section(system: System, app_name: str, mode: Mode, mrep: ModeReport,
             diagram = inline_svg(svg(dot), f"arch-{anchor}")
     gantt = None
     gantt_ref = None
-    if mr is not None and mr.runs:
+    if draw and mr is not None and mr.runs:
         key = ("schedule", tuple((r.processor, r.taskset, r.result.horizon_ns)
                                  for r in mr.runs))
         if key in drawn:
@@ -258,4 +273,37 @@ def _section(system: System, app_name: str, mode: Mode, mrep: ModeReport,
         "diagram": diagram,
         "gantt": gantt,
         "gantt_note": None if mr is None else _skipped(mr),
+        "undrawn": None if draw else _undrawn(system, app_name, mode, against, model_path),
     }
+
+
+def _active(system: System, app_name: str, mode: Mode) -> set[str]:
+    """The processes and ``process.node``s active in a mode."""
+    app = next(a for a in system.applications if a.name == app_name)
+    procs = app.processes if mode.processes is None else mode.processes
+    listed = {p for p, _ in mode.nodes}
+    by_name = {p.name: p for p in system.processes}
+    out = set(procs)
+    for p in procs:
+        proc = by_name.get(p)
+        if proc is None:
+            continue
+        if p in listed:
+            out |= {f"{p}.{n}" for q, n in mode.nodes if q == p}
+        else:
+            out |= {f"{p}.{n.name}" for n in proc.nodes or ()}
+    return out
+
+
+def _undrawn(system: System, app_name: str, mode: Mode, against: Mode | None,
+             model_path: str) -> dict[str, Any]:
+    """What a compact report says instead of a mode's pictures: how it differs from the
+    initial mode, and the commands that draw it."""
+    out: dict[str, Any] = {
+        "command": f"metah report {model_path} --mode {mode.name} -o {mode.name}.html",
+        "against": None, "added": [], "removed": []}
+    if against is not None:
+        now, then = _active(system, app_name, mode), _active(system, app_name, against)
+        out.update(against=against.name, against_anchor=_anchor(app_name, against.name),
+                   added=sorted(now - then), removed=sorted(then - now))
+    return out

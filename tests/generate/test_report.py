@@ -126,3 +126,63 @@ def test_report_without_graphviz(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
     assert "the architecture diagram is left out" in html
     assert html.count("<svg") == 1  # the Gantt chart needs no Graphviz
     assert "warning: Graphviz 'dot' not found" in capsys.readouterr().err
+
+
+def _many_mode_model(path: Path, modes: int) -> Path:
+    """``modes`` modes over four processes; mode m3 also runs ``heavy`` (infeasible)."""
+    procs = [("a", "10 ms", "2 ms"), ("b", "20 ms", "4 ms"), ("c", "40 ms", "8 ms"),
+             ("heavy", "10 ms", "7 ms")]
+    text = "processor cpu is\n  scheduling => rate_monotonic;\nend cpu;\n\n"
+    for name, period, exec_time in procs:
+        text += (f"process {name} is\nattributes\n  period => {period};\n"
+                 f"  execution_time => {exec_time};\nend {name};\n\n")
+    text += "application many is\n  processes a, b, c, heavy;\n  on cpu;\n  modes\n"
+    for m in range(modes):
+        active = {0: "a", 1: "a, b", 3: "a, b, heavy"}.get(m % 4, "a, b, c")
+        initial = "initial " if m == 0 else ""
+        text += f"    {initial}mode m{m} is\n      processes {active};\n    end m{m};\n"
+    text += "end many;\n"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_many_mode_report_draws_the_modes_a_reader_opens(tmp_path: Path) -> None:
+    """Above COMPACT_MODES sections, pictures only for the initial mode and the
+    infeasible ones; every mode keeps its tables and says how it differs."""
+    from metah_py.generate.report import COMPACT_MODES
+
+    need("dot")
+    n = COMPACT_MODES + 2
+    model = _many_mode_model(tmp_path / "many.mh", n)
+    out = tmp_path / "many.html"
+    assert metah("report", model, "-o", out) == 3  # the heavy modes miss
+    html = out.read_text(encoding="utf-8")
+    sections = re.findall(r'<section class="mode" id="([^"]+)">(.*?)</section>', html, re.S)
+    assert [a for a, _ in sections] == [f"many-m{m}" for m in range(n)]
+    drawn = {a for a, body in sections if '<figure class="diagram">' in body
+             or "its architecture diagram applies" in body}  # m7 refers to m3's
+    infeasible = {f"many-m{m}" for m in range(n) if m % 4 == 3}
+    assert drawn == {"many-m0"} | infeasible
+    for anchor, body in sections:
+        assert "<table class=\"processes\">" in body  # tables for every mode
+        if anchor in drawn:
+            assert '<figure class="gantt">' in body or "simulated schedule applies" in body
+            continue
+        assert "Not drawn in this many-mode report" in body
+        assert f"--mode {anchor.removeprefix('many-')} -o" in body
+        assert '<a href="#many-m0">m0</a>' in body
+    m1 = dict(sections)["many-m1"]
+    assert "active here only: b;" in m1
+    m4 = dict(sections)["many-m4"]
+    assert "the same processes and nodes." in m4
+    # the index of modes and their verdicts comes first
+    assert html.index("<nav>") < html.index('<section class="mode"')
+
+
+def test_few_modes_keep_every_picture(tmp_path: Path) -> None:
+    need("dot")
+    model = _many_mode_model(tmp_path / "few.mh", 4)
+    out = tmp_path / "few.html"
+    assert metah("report", model, "-o", out) == 3
+    html = out.read_text(encoding="utf-8")
+    assert "Not drawn" not in html and html.count('<figure class="diagram">') == 4
