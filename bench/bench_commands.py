@@ -10,6 +10,7 @@ core alone (``analyse_system``). Prints best wall and CPU seconds of ``--repeat`
 and the analyze/check ratio (target <= 2).
 
     .venv/bin/python bench/bench_commands.py [--sizes 1000,5000] [--repeat N] [--skip-sensitivity]
+        [--robot ROBOT.mh]   (also times ``metah report`` of the robot and prints its size)
 """
 
 from __future__ import annotations
@@ -85,18 +86,25 @@ def core(path: Path, sensitivity: bool) -> float:
     return time.perf_counter() - t0
 
 
-def bench(label: str, path: Path, repeat: int, sensitivity: bool) -> None:
+def bench(label: str, path: Path, repeat: int, sensitivity: bool,
+          report: bool = False) -> None:
     check = timed(["check", str(path)], repeat)
     rows = [("check", check)]
     rows.append(("analyze --no-sensitivity",
                  timed(["analyze", "--no-sensitivity", str(path)], repeat)))
     if sensitivity:
         rows.append(("analyze", timed(["analyze", str(path)], repeat)))
+    out = path.with_suffix(".report.html")
+    if report:
+        rows.append(("report", timed(["report", str(path), "-o", str(out)], repeat)))
     print(f"\n{label}")
     print(f"  {'command':28} {'wall s':>8} {'cpu s':>8} {'cpu/check':>10} {'exit':>5}")
     for name, (wall, cpu, rc) in rows:
         print(f"  {name:28} {wall:8.2f} {cpu:8.2f} {cpu / check[1]:10.2f} {rc:5}")
     print(f"  {'core analyse_system, no sens.':28} {core(path, False):8.2f}")
+    if report and out.exists():
+        print(f"  report size: {out.stat().st_size / 1e6:.2f} MB (target <= 3 MB, <= 5 s)")
+        out.unlink()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -114,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
                   args.repeat, not args.skip_sensitivity)
     if args.robot is not None:
         bench(f"translated robot {args.robot.name}", args.robot, args.repeat,
-              not args.skip_sensitivity)
+              not args.skip_sensitivity, report=True)
     return 0
 
 
