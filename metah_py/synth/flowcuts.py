@@ -32,7 +32,9 @@ neighbours. The bounds below follow the analysis' formulas (module docstring of
 proper divisor ``d`` of ``T_2`` that divides ``T_1``, so ``S_1 = (k - 1) d`` with
 ``T_2 = k d``, ``k >= 2``. With ``T_1`` fixed at ``P``, the least ``S_1`` over an
 interval of ``T_2`` (its divisors of ``P`` excluded) is found by enumerating the
-divisors of ``P`` (:func:`least_gap`). Everything else in the bounds is non-decreasing
+divisors of ``P`` (:func:`least_gap`); with ``T_2`` fixed at ``Q``, over an interval of
+``T_1`` (its multiples of ``Q`` excluded), from the divisors of ``Q``
+(:func:`least_gap_over_producer`). Everything else in the bounds is non-decreasing
 in each period, so a box's bound takes each period at its lower end.
 
 ``R_n`` enters as the response the search's encoding carries (``R >= r`` in the cut),
@@ -48,7 +50,7 @@ from functools import cache
 from math import isqrt
 
 __all__ = ["Box", "FlowShape", "age_bound", "divisors", "excluded_divisors", "least_gap",
-           "reaction_bound"]
+           "least_gap_over_producer", "reaction_bound"]
 
 Box = dict[str, tuple[int, int]]
 """Per process, the interval of its period (both ends included)."""
@@ -105,6 +107,22 @@ def least_gap(p: int, lo: int, hi: int) -> int | None:
     return best
 
 
+def least_gap_over_producer(q: int, lo: int, hi: int) -> int | None:
+    """The least ``q - gcd(t, q)`` over the integers ``t`` in ``[lo, hi]`` that are not
+    multiples of ``q`` (``None``: there is none): ``q`` minus the largest proper divisor
+    of ``q`` with such a multiple in the interval (``gcd(t, q)`` is a proper divisor of
+    ``q`` that divides ``t``, and a multiple ``t`` of ``d`` has ``gcd(t, q) >= d``)."""
+    for d in reversed(divisors(q)):
+        if d == q:
+            continue
+        m = -(-lo // d) * d
+        while m <= hi and m % q == 0:
+            m += d
+        if m <= hi:
+            return q - d
+    return None
+
+
 def _deadline(p: str, box: Box, explicit: dict[str, int]) -> int:
     return explicit[p] if p in explicit else box[p][0]
 
@@ -114,15 +132,17 @@ def reaction_bound(shape: FlowShape, box: Box, explicit: dict[str, int], respons
     """A lower bound of the analysis' reaction time over every assignment whose periods
     lie in ``box`` (every process of ``shape`` that enters the bound must be in it;
     explicit deadlines in ``explicit``) and whose last process's response is at least
-    ``response``. With ``gap`` (the first hop delayed, ``T_1`` a single value, ``T_2`` in
-    ``box``) the bound adds the least ``S_1`` and holds for the box without the values of
-    ``T_2`` that divide ``T_1`` (``None``: the box holds nothing else)."""
+    ``response``. With ``gap`` (the first hop delayed; ``T_1`` or ``T_2`` a single value,
+    the other in ``box``) the bound adds the least ``S_1`` and holds for the box without
+    the points where ``T_2`` divides ``T_1`` (``None``: the box holds nothing else)."""
     total = box[shape.first][0] + response
     total += sum(_deadline(p, box, explicit) for p in shape.producers())
     if gap:
         lo1, hi1 = box[shape.first]
-        assert shape.delayed[0] and lo1 == hi1
-        least = least_gap(lo1, *box[shape.chain[1]])
+        lo2, hi2 = box[shape.chain[1]]
+        assert shape.delayed[0] and (lo1 == hi1 or lo2 == hi2)
+        least = least_gap(lo1, lo2, hi2) if lo1 == hi1 \
+            else least_gap_over_producer(lo2, lo1, hi1)
         if least is None:
             return None
         total += least

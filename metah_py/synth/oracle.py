@@ -551,9 +551,9 @@ class Oracle:
             res.ok = False
             res.failures.append(f"{what} in mode {f.mode}")
             if f.flow is not None:
-                cut = self._flow_cut(res, f.flow, f.mode, what, span)
-                if cut is not None:
-                    res.cuts.append(cut)
+                box_cuts = self._flow_cut(res, f.flow, f.mode, what, span)
+                if box_cuts:
+                    res.cuts.extend(box_cuts)
                     continue
             key = self.timing_key(res, names, timed, f.mode)
             self.cut_count += 1
@@ -569,15 +569,15 @@ class Oracle:
     # --- flows: interval cuts (metah_py.synth.flowcuts) -----------------------------------
 
     def _flow_cut(self, res: Check, fr: FlowReport, mode: str, what: str, span: Span
-                  ) -> Cut | None:
-        """The refuted flow's timing generalised to a box of periods over which a lower
-        bound of the analysis' figure exceeds the requirement (``None``: no such bound
-        at this point; the caller excludes the point)."""
+                  ) -> list[Cut]:
+        """The refuted flow's timing generalised to boxes of periods over which a lower
+        bound of the analysis' figure exceeds the requirement (none: no such bound at
+        this point; the caller excludes the point)."""
         prob, enc = self.prob, self.enc
         steps = fr.flow.steps
         chain = (steps[0].src_process, *(x.dst_process for x in steps))
         if any(a.dst_process != b.src_process for a, b in itertools.pairwise(steps)):
-            return None
+            return []
         timing = {(c.src_process, c.src_port, c.dst_process, c.dst_port): c.timing
                   for c in prob.app.connections}
         delayed = tuple(timing.get((x.src_process, x.src_port, x.dst_process, x.dst_port),
@@ -586,7 +586,7 @@ class Oracle:
         last = shape.last
         rv = res.responses.get((last, mode))
         if rv is None or fr.last_response_ns != rv or (last, mode) not in enc.R:
-            return None
+            return []
         procs = res.system.process_map()
         point = {n: procs[n].period_ns or 0 for n in chain}
         explicit = {n: d for n in chain if (d := prob.explicit_deadline(n)) is not None}
@@ -606,24 +606,28 @@ class Oracle:
                 return [point[n]]
             return list(dom.enumerate()) if dom.finite else None
 
-        tries: list[tuple[str, int, bool]] = []
+        # every bound that works gives a cut: the gcd gap with T_1 fixed (T_2 over an
+        # interval), with T_2 fixed (T_1 over an interval), and the monotone one
+        tries: list[tuple[str, int, str | None]] = []
         if fr.latency_met is False and fr.required_ns is not None:
             if delayed[0] and chain[1] != chain[0] and point[chain[0]] % point[chain[1]]:
-                tries.append(("reaction", fr.required_ns, True))
-            tries.append(("reaction", fr.required_ns, False))
+                tries += [("reaction", fr.required_ns, "consumer"),
+                          ("reaction", fr.required_ns, "producer")]
+            tries.append(("reaction", fr.required_ns, None))
         if fr.age_met is False and fr.required_age_ns is not None:
-            tries.append(("age", fr.required_age_ns, False))
+            tries.append(("age", fr.required_age_ns, None))
+        cuts: list[Cut] = []
+        first, second = shape.first, chain[1]
         for figure, req, gap in tries:
             box: Box = {n: (point[n], top(n)) for n in coords}
-            second = chain[1]
-            if gap:
-                box[shape.first] = (point[shape.first], point[shape.first])
+            if gap is not None:
+                box[first] = (point[first], point[first])
                 box[second] = (point[second], point[second])
 
-            def bound(b: Box, figure: str = figure, gap: bool = gap) -> int | None:
+            def bound(b: Box, figure: str = figure, gap: str | None = gap) -> int | None:
                 if figure == "age":
                     return age_bound(shape, b, explicit, rv)
-                return reaction_bound(shape, b, explicit, rv, gap=gap)
+                return reaction_bound(shape, b, explicit, rv, gap=gap is not None)
 
             def beats(b: Box, req: int = req) -> bool:
                 v = bound(b)
@@ -631,26 +635,26 @@ class Oracle:
 
             if not beats(box):
                 continue
-            if gap:  # the interval of T_2 around its value, upwards first
-                lo2 = point[second]
-                hi2 = self._widen(_probe(beats, box, second, lo=lo2),
-                                  lo2, top(second), values(second))
-                box[second] = (lo2, hi2)
-                lo2 = self._widen(_probe(beats, box, second, hi=hi2),
-                                  lo2, bottom(second), values(second), down=True)
-                box[second] = (lo2, hi2)
+            if gap is not None:  # the free one's interval around its value, upwards first
+                n = second if gap == "consumer" else first
+                lo = point[n]
+                hi = self._widen(_probe(beats, box, n, lo=lo), lo, top(n), values(n))
+                box[n] = (lo, hi)
+                lo = self._widen(_probe(beats, box, n, hi=hi), lo, bottom(n), values(n),
+                                 down=True)
+                box[n] = (lo, hi)
             for n in coords:
-                if gap and n in (shape.first, second):
+                if gap is not None and n in (first, second):
                     continue
                 hi_n = box[n][1]
                 lo_n = self._widen(_probe(beats, box, n, hi=hi_n),
                                    box[n][0], bottom(n), values(n), down=True)
                 box[n] = (lo_n, hi_n)
-            return self._flow_box_cut(res, shape, mode, box, gap, rv, what, span)
-        return None
+            cuts.append(self._flow_box_cut(res, shape, mode, box, gap, rv, what, span))
+        return cuts
 
-    def _flow_box_cut(self, res: Check, shape: FlowShape, mode: str, box: Box, gap: bool,
-                      rv: int, what: str, span: Span) -> Cut:
+    def _flow_box_cut(self, res: Check, shape: FlowShape, mode: str, box: Box,
+                      gap: str | None, rv: int, what: str, span: Span) -> Cut:
         prob, enc = self.prob, self.enc
         conj: list[Any] = [enc.pres(n, mode) for n in sorted(set(shape.chain))]
         shown = []
@@ -670,14 +674,22 @@ class Oracle:
                 conj.append(t <= hi)
             shown.append(f"{n}.period in {format_time(lo)} .. {format_time(hi)}"
                          if hi < dom.maximum else f"{n}.period >= {format_time(lo)}")
-        if gap:
-            second, p1 = shape.chain[1], box[shape.first][0]
+        first, second = shape.first, shape.chain[1]
+        if gap == "consumer":  # T_1 fixed: T_2's divisors of it are excepted
+            p1 = box[first][0]
             lo2, hi2 = box[second]
-            skip = [d for d in excluded_divisors(p1, lo2, hi2)]
+            skip = list(excluded_divisors(p1, lo2, hi2))
             if prob.period_domain(second) is not None:
                 conj += [enc.T[second] != d for d in skip]
             if skip:
                 shown.append(f"{second}.period not dividing {format_time(p1)}")
+        elif gap == "producer":  # T_2 fixed: T_1's multiples of it are excepted
+            p2 = box[second][0]
+            lo1, hi1 = box[first]
+            if -(-lo1 // p2) * p2 <= hi1:
+                if prob.period_domain(first) is not None:
+                    conj.append(enc.T[first] % p2 != 0)
+                shown.append(f"{first}.period not a multiple of {format_time(p2)}")
         r, inf = enc.R[(shape.last, mode)], enc.inf[(shape.last, mode)]
         conj.append(z3.Or(inf, r >= rv))
         shown.append(f"{shape.last}.response >= {format_time(rv)}")

@@ -23,7 +23,13 @@ from metah_py.diagnostics import Diagnostics
 from metah_py.lang import load_text
 from metah_py.model import System
 from metah_py.synth.encode import Encoding
-from metah_py.synth.flowcuts import FlowShape, divisors, least_gap, reaction_bound
+from metah_py.synth.flowcuts import (
+    FlowShape,
+    divisors,
+    least_gap,
+    least_gap_over_producer,
+    reaction_bound,
+)
 from metah_py.synth.oracle import Oracle
 from metah_py.synth.problem import Problem
 from metah_py.synth.synthesize import fresh_z3_context, synthesize
@@ -178,3 +184,33 @@ def test_an_unstepped_consumer_range_is_cut_by_intervals() -> None:
     assert r.assignment.periods["dst"] == 200_000_000
     assert r.iterations < 20 and r.work < 5_000_000
     assert feasible(system, "app", r.assignment)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 400), st.integers(1, 400), st.integers(0, 60))
+def test_least_gap_over_the_producer_is_the_least_over_the_interval(q: int, lo: int,
+                                                                     width: int) -> None:
+    hi = lo + width
+    brute = [q - gcd(t, q) for t in range(lo, hi + 1) if t % q]
+    assert least_gap_over_producer(q, lo, hi) == (min(brute) if brute else None)
+
+
+def test_an_unstepped_producer_range_is_cut_by_intervals() -> None:
+    """The producer's period free over an unstepped range, the consumer's fixed at
+    100 ms: every producer period p has a reaction of at least 2p + (100 ms - gcd) +
+    10 ms, above 240 ms unless p is a multiple of 100 ms (and those are slower still):
+    infeasible, proved in a handful of proposals instead of one per nanosecond."""
+    text = "\n".join([
+        "type T;", "processor cpu is", "  scheduling => rate_monotonic;", "end cpu;",
+        "process src is", "  o : out data T;", "attributes", "  period => 101 ms .. 1000 ms;",
+        "  execution_time => 20 ms;", "end src;",
+        "process dst is", "  i : in data T;", "attributes", "  period => 100 ms;",
+        "  execution_time => 10 ms;", "end dst;",
+        "application app is", "  processes src, dst;", "  connections", "    src.o -> dst.i;",
+        "  on cpu;", "  flows", "    flow f : src.o -> dst.i { latency => 240 ms; };",
+        "end app;"]) + "\n"
+    system = _load(text)
+    assert system is not None
+    r = synthesize(system, timeout_s=None, work=50_000_000, explain=False)
+    assert r.status == "infeasible"
+    assert r.iterations < 20 and r.work < 5_000_000
