@@ -104,9 +104,9 @@ def test_a_two_robot_mission_runs_one_runtime_per_robot(
     from metah_py.lang.printer import format_system
     from metah_py.model import ExecTime
     from metah_py.translate import cnl
-    from metah_py.translate.cli import translate_all
     from metah_py.translate.emit import Options
     from metah_py.translate.network import load_network_json
+    from metah_py.translate.pipeline import translate_all
     from metah_py.translate.profile import load_profile
     from metah_py.translate.team import combine
     from tests.translate.mlab_paths import require_mlab

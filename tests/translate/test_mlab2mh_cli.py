@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
+from metah_py.cli import mlab2mh as main
 from metah_py.diagnostics import Diagnostics
 from metah_py.lang import load_file
 from metah_py.translate import cnl
-from metah_py.translate.cli import main
 from metah_py.validate import validate
 
 DATA = Path(__file__).parent / "data"
@@ -99,10 +99,9 @@ USAGE = [
 
 @pytest.mark.parametrize("argv", USAGE)
 def test_usage_errors_exit_2(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
-    assert "Traceback" not in capsys.readouterr().err
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and err.rstrip().endswith("[MH501]")
 
 
 def test_library_not_a_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
