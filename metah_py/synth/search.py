@@ -166,6 +166,7 @@ class _Search:
             self.oracle.used_responses = prob.uses_responses()
         self.base = self.enc.base() + self._facts()
         self.cuts: list[Cut] = []
+        self.bound_cuts = 0  # bound cuts of parameter stages (stage-local, not in cuts)
         self.lemmas: list[Any] = []
         self.pins: list[Any] = []
         self.start = time.monotonic()
@@ -237,8 +238,8 @@ class _Search:
             return
         self.last_progress = now
         best = None
-        self.opts.progress(Progress(stage, self.iterations, len(self.cuts), now - self.start,
-                                    best))
+        self.opts.progress(Progress(stage, self.iterations, len(self.cuts) + self.bound_cuts,
+                                    now - self.start, best))
 
     def solver(self, kind: str) -> Any:
         s = z3.Optimize() if kind == "opt" else z3.Solver()
@@ -461,6 +462,11 @@ class _Search:
         # shortest (longest) such period first.
         prefer: dict[str, int] = {}
         guided: Any = None
+        # Bound cuts say "nothing in this box beats the best value": true for this stage
+        # only. They also exclude the boxes that attain the best value, which the next
+        # stage (the parameter pinned to it) must still reach, so they stay out of
+        # self.cuts (every later solver's constraints) and live in this stage's solvers.
+        bounds: list[Cut] = []
         while True:
             if self.expired():
                 return self._give_up_param(st, best, var)
@@ -498,7 +504,8 @@ class _Search:
                 self.best, self.best_model = chk, model
             bound = [var > best if maximise else var < best, *self.oracle.inner_extra]
             cut = self.oracle.nogood(chk, periods, bound, "bound")
-            self.cuts.append(cut)
+            bounds.append(cut)
+            self.bound_cuts += 1
             s.add(cut.expr)
             if guided is not None:
                 guided.add(cut.expr)
@@ -513,6 +520,8 @@ class _Search:
                     prefer[p], changed = 1, True
             if changed:
                 guided = self.solver("opt")
+                for b in bounds:
+                    guided.add(b.expr)
                 guided.minimize(z3.Sum([-z3.ToReal(self.enc.T[p]) if d > 0
                                         else z3.ToReal(self.enc.T[p])
                                         for p, d in prefer.items()]))

@@ -16,7 +16,7 @@ from __future__ import annotations
 import os
 from fractions import Fraction
 
-from hypothesis import HealthCheck, assume, event, given, settings
+from hypothesis import HealthCheck, assume, event, example, given, settings
 from hypothesis import strategies as st
 
 from metah_py.diagnostics import Diagnostics
@@ -151,9 +151,47 @@ def _load(text: str) -> System:
     return system
 
 
+_PARAM_THEN_SLACK = """type T;
+processor cpu0 is
+  scheduling => fixed_priority;
+end cpu0;
+process p0 is
+  o : out data T;
+attributes
+  period => one of (4 ms, 5 ms, 6 ms);
+  execution_time => 1000 us;
+  priority => free;
+end p0;
+process p1 is
+  i : in data T;
+attributes
+  period => one of (4 ms, 5 ms, 6 ms);
+  execution_time => 1000 us;
+  priority => free;
+end p1;
+process p2 is
+attributes
+  period => one of (4 ms, 5 ms, 6 ms);
+  execution_time => 1000 us;
+  priority => free;
+end p2;
+application app is
+  processes p0, p1, p2;
+  parameter g => 1 .. 3 step 1;
+  constraint par: g * p0.period >= 15 ms;
+  connections
+    p0.o -> p1.i;
+  on cpu0 (p0, p1, p2);
+end app;
+"""
+"""Found by a random draw: the parameter stage's bound cuts ("nothing in this box beats
+g = 3") leaked into the max-slack stage, which then found no assignment with g = 3."""
+
+
 @settings(max_examples=EXAMPLES, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(models())
+@example((_PARAM_THEN_SLACK, 27, "min:g,max-slack", {}))
 def test_synthesis_equals_enumeration(case: Case) -> None:
     text, _, objective, weights = case
     system = _load(text)
