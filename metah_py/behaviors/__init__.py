@@ -11,7 +11,13 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from metah_py.behaviors import actuators, motor, perception, triggers  # noqa: F401 (register)
+from metah_py.behaviors import (  # noqa: F401 (register)
+    actuators,
+    motor,
+    perception,
+    planning,
+    triggers,
+)
 from metah_py.behaviors.fsa import fsa
 from metah_py.behaviors.node import REGISTRY, BehaviorError, Primitive, missing
 

@@ -71,6 +71,6 @@ def test_a_mission_with_a_missing_procedure_is_reported_not_run(
         tools: tuple[object, object]) -> None:
     mlab = require_mlab()
     prof, index = tools
-    (run,) = run_mission(mlab, "demos/mars_demos/sample_dstar.cdl", prof, index, S)
-    assert run.end.startswith("not run: no ") and "MOVE_TO_GOAL_DSTAR" in run.end
+    (run,) = run_mission(mlab, "demos/mars2020_demos/mini-demo.cdl", prof, index, S)
+    assert run.end == "not run: no CMDLi"
     assert Path(run.world).suffix == ".ovl"

@@ -125,12 +125,12 @@ def test_model_without_implementations_is_refused(tmp_path: Path,
 
 def test_a_missing_primitive_is_a_located_error_naming_it(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    model = translate(tmp_path, "demos/mars_demos/sample_dstar.cdl")
-    world = require_mlab() / "overlays" / "demos/mars_demos/indoor_bio.ovl"
+    model = translate(tmp_path, "demos/mars2020_demos/tsrb-parking-archives/testCMDLi-single.cdl")
+    world = require_mlab() / "overlays" / "demos/mars2020_demos/tsrb-parking-archives/Empty.ovl"
     capsys.readouterr()
     assert main(["run", str(model), "--world", str(world), *VIRTUAL]) == 1
     err = capsys.readouterr().err
-    (line,) = [x for x in err.splitlines() if "MOVE_TO_GOAL_DSTAR" in x]
+    (line,) = [x for x in err.splitlines() if "procedure CMDLi " in x]
     assert line.startswith(f"{model}:") and "error:" in line and line.endswith("[ML601]")
 
 
