@@ -1,6 +1,7 @@
 """Benchmark of the 2-D robot simulator, headless: physics steps per second and sonar
-sweeps per second in MissionLab worlds of different sizes, with the grid index against a
-naive scan of every shape (the baseline), and with and without the visibility tracking
+sweeps per second in MissionLab worlds of different sizes, with the grid index (cached
+answers per cell block) against the same grid walked on every query and a naive scan of
+every shape (the baselines), and with and without the visibility tracking
 that the reaction-time check uses. Prints its figures.
 
     .venv/bin/python bench/bench_robot_sim.py [--seconds 60]
@@ -33,13 +34,15 @@ class NaiveIndex(GridIndex):
         return list(self.shapes)
 
 
-def drive(world: Path, seconds: float, visibility: bool, naive: bool) -> tuple[float, float]:
+def drive(world: Path, seconds: float, visibility: bool, index: str) -> tuple[float, float]:
     d = Diagnostics()
     got = load_world(world, None, d)
     assert got is not None
     sim = build_simulator(*got, d, track_visibility=visibility)
     assert sim is not None
-    if naive:
+    if index == "walk":  # the grid without its per-block cache of answers
+        sim.index.cache = sim.object_index.cache = None
+    if index == "naive":
         shapes = [s for s in sim.shapes if sim.shape_kind[s.ident] != "item"]
         idx = NaiveIndex(shapes)
         sim.index = idx
@@ -72,10 +75,10 @@ def main(argv: list[str] | None = None) -> int:
         sim = build_simulator(*got, d)
         assert sim is not None
         n = len(sim.shapes)
-        for naive in (False, True):
+        for index in ("grid", "walk", "naive"):
             for vis in (False, True):
-                steps, sweeps = drive(world, args.seconds, vis, naive)
-                print(f"{rel:45} {n:>6} {'naive' if naive else 'grid':>6} "
+                steps, sweeps = drive(world, args.seconds, vis, index)
+                print(f"{rel:45} {n:>6} {index:>6} "
                       f"{'yes' if vis else 'no':>6} {steps:10,.0f} {sweeps:9,.0f}")
     return 0
 
