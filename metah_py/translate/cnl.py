@@ -20,6 +20,7 @@ the node stays a plain node and an ML308 warning says so.
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
@@ -29,7 +30,7 @@ from textx import TextXError, metamodel_from_file
 
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span, decode_source
-from metah_py.lang.textx_boundary import parse_located, textx_message
+from metah_py.lang.textx_boundary import RuleTable, parse_located, textx_message
 from metah_py.resources import grammar
 from metah_py.translate.network import (
     Fsa,
@@ -349,35 +350,73 @@ def read_network_text(text: str, path: str, diags: Diagnostics) -> Network | Non
     return _lower_network(parsed, diags)
 
 
+@dataclass(slots=True)
+class _NetItems:
+    """What the items of a network file add up to, in source order."""
+
+    parsed: _Parsed
+    diags: Diagnostics
+    module: str | None = None
+    modules: list[str] = field(default_factory=list)
+    includes: list[str] = field(default_factory=list)
+    nodes: list[NetNode] = field(default_factory=list)
+    node_decls: list[Any] = field(default_factory=list)
+    seen: dict[str, Span] = field(default_factory=dict)
+
+
+def _module_name(item: Any, acc: _NetItems) -> None:
+    acc.module = item.name
+
+
+def _node_decl(item: Any, acc: _NetItems) -> None:
+    span = acc.parsed.span(item)
+    if item.name in acc.seen:
+        acc.diags.error(span, codes.CNL_DUPLICATE_NODE,
+                        f"node '{item.name}' is already defined at {acc.seen[item.name]}")
+        return
+    acc.seen[item.name] = span
+    desc = item.desc[1:-1] if item.desc else None
+    acc.nodes.append(NetNode(item.name, item.proc, desc, span))
+    acc.node_decls.append(item)
+
+
+_NET_ITEMS: RuleTable[Callable[[Any, _NetItems], None]] = RuleTable(
+    "cnl.tx", "Item", {
+        "ModuleName": _module_name,
+        "ModuleDecl": lambda item, acc: acc.modules.append(item.name),
+        "Include": lambda item, acc: acc.includes.append(Path(item.path).name),
+        "NodeDecl": _node_decl,
+    }, rest=("ProcDecl",))
+"""Network file items (procedure declarations are read by :func:`_procedures`)."""
+
+
+def _node_source(src: Any, what: str, acc: _NetItems) -> Source | None:
+    if src.node not in acc.seen:
+        acc.diags.error(acc.parsed.span(src), codes.CNL_UNKNOWN_SOURCE,
+                        f"{what} comes from '{src.node}', which is no node of this network")
+        return None
+    return Source(node=src.node)
+
+
+_SOURCES: RuleTable[Callable[[Any, str, _NetItems], Source | None]] = RuleTable(
+    "cnl.tx", "SourceRef", {
+        "ConstSource": lambda src, what, acc: Source(const=src.text),
+        # Another robot's node: an external input of this robot's dataflow.
+        "RemoteSource": lambda src, what, acc: Source(const=f"{src.module}:{src.node}"),
+        "NodeSource": _node_source,
+    })
+"""Where a node input comes from."""
+
+
 def _lower_network(parsed: _Parsed, diags: Diagnostics) -> Network | None:
     before = len(diags.errors)
-    module: str | None = None
-    modules: list[str] = []
-    includes: list[str] = []
-    nodes: list[NetNode] = []
-    node_decls: list[Any] = []
-    seen: dict[str, Span] = {}
+    acc = _NetItems(parsed, diags)
     for item in parsed.tree.items:
-        kind = item.__class__.__name__
-        if kind == "ModuleName":
-            module = item.name
-        elif kind == "ModuleDecl":
-            modules.append(item.name)
-        elif kind == "Include":
-            includes.append(Path(item.path).name)
-        elif kind == "NodeDecl":
-            span = parsed.span(item)
-            if item.name in seen:
-                diags.error(
-                    span,
-                    codes.CNL_DUPLICATE_NODE,
-                    f"node '{item.name}' is already defined at {seen[item.name]}",
-                )
-                continue
-            seen[item.name] = span
-            desc = item.desc[1:-1] if item.desc else None
-            nodes.append(NetNode(item.name, item.proc, desc, span))
-            node_decls.append(item)
+        handler = _NET_ITEMS.get(item)
+        if handler is not None:
+            handler(item, acc)
+    module, modules, includes = acc.module, acc.modules, acc.includes
+    nodes, node_decls = acc.nodes, acc.node_decls
     if module is None:
         diags.error(Span(parsed.path, 1, 1), codes.CNL_NO_MODULE,
                     "network file has no 'modulename = NAME;'")
@@ -385,22 +424,9 @@ def _lower_network(parsed: _Parsed, diags: Diagnostics) -> Network | None:
     for decl in node_decls:
         for inp in decl.inputs or []:
             src = inp.source
-            skind = src.__class__.__name__
-            if skind == "ConstSource":
-                source = Source(const=src.text)
-            elif skind == "RemoteSource":
-                # Another robot's node: an external input of this robot's dataflow.
-                source = Source(const=f"{src.module}:{src.node}")
-            else:
-                if src.node not in seen:
-                    diags.error(
-                        parsed.span(src),
-                        codes.CNL_UNKNOWN_SOURCE,
-                        f"input '{inp.name}' of node '{decl.name}' comes from '{src.node}', "
-                        "which is no node of this network",
-                    )
-                    continue
-                source = Source(node=src.node)
+            source = _SOURCES[src](src, f"input '{inp.name}' of node '{decl.name}'", acc)
+            if source is None:
+                continue
             links.append(Link(decl.name, inp.name, source))
     procs = _procedures(parsed, diags)
     fsas: list[Fsa] = []
@@ -533,45 +559,36 @@ def _unescape(s: str) -> str:
 
 # --------------------------------------------------------------------------- CDL classes
 
-_CDL_COMMENT = re.compile(r"/\*.*?\*/|//[^\n]*", re.S)
-_CDL_DEF = re.compile(
-    r"\bdef(?:Agent|Sensor|Actuator|Op)\s*\[\s*[\w.]+\s*\]\s*binds\s+[^\s(|;]+\s+([^(|;<]*)",
-    re.I,
-)
+_PROCEDURE_KINDS = ("agent", "sensor", "actuator", "op")
+"""CDL class kinds whose architecture bindings are CNL procedures (FORMATS.md §3)."""
 
 
 def cdl_library_index(directory: Path) -> ProcedureIndex:
     """Output types of the architecture-bound classes of a CDL library (the CNL procedure
     names, FORMATS.md §3): ``def…[ARCH] binds GENERIC [OUTTYPE] NAME [STYLE] (``.
 
-    This is a light scan for port types and profile checks only; the CDL front end
-    (:mod:`metah_py.translate.cdl`) does the real parsing. First definition wins (files in
-    sorted order). Signatures carry no inputs.
+    Read by the one CDL front end (:func:`metah_py.translate.cdl.library.load_library`,
+    cached on disk), for port types and profile checks only. Architectures in sorted
+    order, the first binding of a name wins. Signatures carry no inputs. A folder that is
+    not a CDL library (no ``default.gen``/``agents.gen``) contributes nothing.
     """
+    from metah_py.translate.cdl.library import check_library, load_library
+
+    quiet = Diagnostics()
+    if not check_library(directory, quiet):
+        return ProcedureIndex()
+    world = load_library(directory, quiet)
+    if world is None:
+        return ProcedureIndex()
     procs: dict[str, Procedure] = {}
     spans: dict[str, Span] = {}
-    if not directory.is_dir():
-        return ProcedureIndex()
-    for path in sorted(p for p in directory.iterdir() if p.is_file()):
-        if path.suffix in (".cnl", ".inc", ".json", ".md", ".tsv"):
-            continue
-        try:
-            text = path.read_text(encoding="utf-8", errors="replace")
-        except OSError:
-            continue
-        text = _CDL_COMMENT.sub(lambda m: "\n" * m.group(0).count("\n"), text)
-        for m in _CDL_DEF.finditer(text):
-            words = m.group(1).split()
-            if words and words[-1].lower().endswith("style"):
-                words = words[:-1]
-            if not words:
+    for scope in sorted(world.classes):
+        for name, cdef in world.classes[scope].items():
+            if cdef.arch is None or cdef.binds is None or cdef.kind not in _PROCEDURE_KINDS:
                 continue
-            name = words[-1]
-            output = words[-2] if len(words) > 1 else "void"
-            if name in procs:
-                continue
-            procs[name] = Procedure(name, "procedure", output)
-            spans[name] = Span(str(path), text.count("\n", 0, m.start()) + 1, 1)
+            if name not in procs:
+                procs[name] = Procedure(name, "procedure", cdef.out)
+                spans[name] = Span(cdef.span.path, cdef.span.line, 1)
     return ProcedureIndex(procs, spans)
 
 

@@ -13,13 +13,14 @@ from pathlib import Path
 import pytest
 
 from metah_py.analysis.system import AnalysisConfig, analyse_system
+from metah_py.cli import mlab2mh as main
 from metah_py.diagnostics import Diagnostics
 from metah_py.lang import load_file
 from metah_py.model import ExecTime, System
 from metah_py.translate import cnl
-from metah_py.translate.cli import main, translate_all
 from metah_py.translate.emit import Options, Translation
 from metah_py.translate.network import Network, load_network_json
+from metah_py.translate.pipeline import translate_all
 from metah_py.translate.profile import Profile, load_profile
 from metah_py.translate.team import RADIO, combine, parse_robots_on
 from metah_py.validate import validate
