@@ -3,8 +3,8 @@ shared mission MissionLab compiles, translated with the Pioneer profile and driv
 virtual-time executor in its worlds until it is complete (its final FSA state, a halt, or
 for a cyclic mission its cycle completed: ``docs/robot.md``, "When a mission is
 complete"), or a virtual time limit; a mission not complete in its first world is tried
-in the other overlays of its folder (:func:`metah_py.sim.missions.run_mission`). Prints the table and
-the simulator's speed with the mission's nodes running.
+in the other overlays of its folder (:func:`metah_py.sim.missions.run_mission`). Prints
+the table and the simulator's speed with the mission's nodes running.
 
     .venv/bin/python bench/bench_missions.py [--limit-s 1800] [--other-limit-s 300]
                                              [--markdown] [--only TEXT]
