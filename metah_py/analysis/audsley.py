@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from metah_py.analysis._kernel import Demand
+from metah_py.analysis.blocking import blocking_from
 from metah_py.analysis.rta import level_schedulable
 from metah_py.analysis.taskset import Policy, TaskSet, priority_order
 
@@ -56,8 +57,9 @@ def audsley(ts: TaskSet) -> PriorityAssignment:
             demand = Demand([(tasks[j].period_ns, tasks[j].cost_ns) for j in others],
                             [tasks[j].jitter_ns for j in others])
             t = tasks[cand]
+            b = blocking_from(ts, remaining, bottom).blocking_ns if ts.resources else 0
             ok, _ = level_schedulable(t.cost_ns, t.period_ns, t.deadline_ns, demand,
-                                      len(others), jitter=t.jitter_ns)
+                                      len(others), jitter=t.jitter_ns, blocking=b)
             if ok:
                 chosen = cand
                 break

@@ -140,9 +140,10 @@ def breakdown(ts: TaskSet) -> Breakdown:
     :class:`~metah_py.analysis.schedulers.Scheduler`: :func:`fp_breakdown` or
     :func:`edf_breakdown`).
 
-    With release jitter: a verified lower bound found by bisection on the exact
-    jitter-aware verdict (:func:`.jitter_search.jitter_breakdown`)."""
-    if ts.has_jitter:
+    With release jitter or blocking on shared resources: a verified lower bound found
+    by bisection on the exact verdict (:func:`.jitter_search.jitter_breakdown`; the
+    critical sections scale with the wcets)."""
+    if ts.has_jitter or ts.has_blocking:
         from metah_py.analysis.jitter_search import jitter_breakdown
 
         return jitter_breakdown(ts)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from metah_py.analysis.audsley import PriorityAssignment
 from metah_py.analysis.breakdown import Breakdown
 from metah_py.analysis.edf import EdfResult
+from metah_py.analysis.limited import LimitedEdfResult
 from metah_py.analysis.rta import Interference, ResponseTime, RtaResult
 from metah_py.analysis.sensitivity import Sensitivity
 from metah_py.analysis.taskset import Policy, TaskSet
@@ -37,6 +38,10 @@ class Miss:
     interference: tuple[Interference, ...]
     jitter_ns: int = 0
     """The task's own release jitter (part of :attr:`response_ns`)."""
+    blocking_ns: int = 0
+    """Blocking by a lower-priority critical section (part of :attr:`response_ns`)."""
+    blocking_resource: str | None = None
+    blocker: str | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,12 +90,16 @@ class Explanation:
     """Fixed priority: the tasks that may miss, by priority."""
     advice: Advice | None
     """Present when the set is infeasible and advice was requested."""
+    srp: LimitedEdfResult | None = None
+    """EDF with shared resources: the demand test with SRP blocking (Baker 1991;
+    :func:`.limited.edf_blocking_test`), which must hold as well as :attr:`edf`."""
 
 
 def miss_of(r: ResponseTime) -> Miss:
     """The :class:`Miss` that a fixed-priority response explains."""
     return Miss(r.task, r.deadline_ns, r.response_ns, r.lateness_ns, r.busy_period_ns,
-                r.critical_job, r.interference, r.jitter_ns)
+                r.critical_job, r.interference, r.jitter_ns, r.blocking_ns,
+                r.blocking_resource, r.blocker)
 
 
 def cuts_of(sens: tuple[Sensitivity, ...]) -> tuple[WcetCut, ...]:

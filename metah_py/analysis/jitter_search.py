@@ -1,5 +1,6 @@
-"""Breakdown utilization and wcet sensitivity of task sets with release jitter, by search
-on the exact jitter-aware verdict (``docs/analysis.md``, "Release jitter").
+"""Breakdown utilization and wcet sensitivity of task sets with release jitter or blocking
+on shared resources, by search on the exact verdict (``docs/analysis.md``, "Release
+jitter", "Shared data and blocking").
 
 The affine-cost engine of :mod:`.scaling` walks the scheduling points of jitter-free
 sets; with jitter the interference term is ``ceil((t + J_j) / T_j)``, so instead:
@@ -22,11 +23,9 @@ from collections.abc import Callable, Sequence
 from fractions import Fraction
 
 from metah_py.analysis.breakdown import Breakdown
-from metah_py.analysis.edf import edf_demand_test
-from metah_py.analysis.rta import fp_schedulable
 from metah_py.analysis.scaling import LimitStatus
 from metah_py.analysis.sensitivity import Sensitivity
-from metah_py.analysis.taskset import Policy, TaskSet, exact_ratio_sum
+from metah_py.analysis.taskset import TaskSet, exact_ratio_sum
 
 __all__ = ["MAX_VERDICTS", "jitter_breakdown", "jitter_sensitivity", "verdict"]
 
@@ -36,10 +35,11 @@ _BITS = 16
 
 
 def verdict(ts: TaskSet) -> bool:
-    """The exact verdict of ``ts`` under its policy (jitter included)."""
-    if ts.policy is Policy.EDF:
-        return edf_demand_test(ts).feasible
-    return fp_schedulable(ts)
+    """The exact verdict of ``ts`` under its policy (jitter and blocking included: the
+    policy's :class:`~metah_py.analysis.schedulers.Scheduler`)."""
+    from metah_py.analysis.schedulers import SCHEDULERS  # the table imports this module
+
+    return SCHEDULERS[ts.policy].feasible(ts)
 
 
 class _Counter:
@@ -98,9 +98,10 @@ def jitter_breakdown(ts: TaskSet, max_verdicts: int = MAX_VERDICTS) -> Breakdown
     uo = exact_ratio_sum([(t.overhead_ns, t.period_ns) for t in ts.tasks])
     spend = _Counter(max_verdicts)
 
-    def at(num: int) -> bool:  # alpha = num / 2^_BITS
-        return verdict(ts.with_tasks([t.with_wcet(-(-t.wcet_ns * num >> _BITS))
-                                      for t in ts.tasks]))
+    def at(num: int) -> bool:  # alpha = num / 2^_BITS; critical sections scale too
+        return verdict(TaskSet(tuple(t.with_wcet(-(-t.wcet_ns * num >> _BITS))
+                                     for t in ts.tasks), ts.policy, ts.order,
+                               tuple(r.scaled(num, _BITS) for r in ts.resources)))
 
     def scaled(alpha: Fraction) -> bool | None:
         num = alpha * (1 << _BITS)

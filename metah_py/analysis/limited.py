@@ -14,7 +14,8 @@ scheduling with limited preemptions", Real-Time Systems 47). With ``C_i`` the co
 job of task ``i``, ``F_i`` its last chunk and ``Q_j`` the longest non-preemptive region of
 a lower-priority task ``j``:
 
-* blocking ``B_i = max_{j in lp(i)} Q_j``;
+* blocking ``B_i = max_{j in lp(i)} Q_j`` (or a longer critical section on a shared
+  resource, :func:`.blocking.fp_blocking`: one of the two blocks a job, not both);
 * the level-i active period ``L_i`` is the least fixed point of
   ``L = B_i + sum_{j in hep(i)} ceil(L / T_j) C_j``; it holds ``K_i = ceil(L_i / T_i)`` jobs;
 * job ``k = 0 .. K_i - 1`` starts its last chunk at the least fixed point of
@@ -53,20 +54,24 @@ one, or equal to one with blocking) or a reached cap yields ``response_ns = None
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
 
+from metah_py.analysis.blocking import EdfBlocker, edf_blocking_at, fp_blocking, srp_blockers
 from metah_py.analysis.breakdown import Breakdown
 from metah_py.analysis.edf import DemandBound, EdfResult, edf_demand_test
 from metah_py.analysis.rta import ResponseStatus
 from metah_py.analysis.scaling import LimitStatus
-from metah_py.analysis.taskset import Task, TaskSet, exact_ratio_sum
+from metah_py.analysis.taskset import Resource, Task, TaskSet, exact_ratio_sum
 
 __all__ = [
+    "BlockingViolation",
     "LimitedEdfResult",
     "LimitedFpResult",
     "LimitedResponse",
     "LimitedStatus",
+    "Regions",
+    "edf_blocking_test",
     "first_job_response",
     "limited_breakdown",
     "limited_edf_test",
@@ -108,6 +113,8 @@ class LimitedResponse:
     jobs_in_active_period: int | None
     first_job_response_ns: int | None
     """Response of the first job only (the optimistic textbook figure)."""
+    blocking_resource: str | None = None
+    """When a critical section on shared data blocks longest: its resource."""
 
     @property
     def schedulable(self) -> bool:
@@ -139,6 +146,9 @@ class BlockingViolation:
     demand_ns: int
     blocking_ns: int
     blocker: str
+    resource: str | None = None
+    """The shared resource of the blocking critical section (``None``: a non-preemptive
+    region of :attr:`blocker`)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -154,9 +164,49 @@ class LimitedEdfResult:
     deadline (the blocking its jobs can suffer at ``t = D_i``)."""
 
 
-def regions(ts: TaskSet, chunks: Sequence[Sequence[int]]) -> tuple[list[int], list[int]]:
+@dataclass(frozen=True, slots=True)
+class Regions:
+    """Non-preemptive regions inside otherwise preemptible jobs (``preemptible =>
+    false`` on a process or on some of its nodes, full preemption elsewhere), per task
+    in declaration order: ``longest[i]`` the longest non-preemptive stretch of its own
+    code (0: none), ``last[i]`` the final stretch when the job ends non-preemptively (0:
+    it ends preemptibly).
+
+    As regions: ``Q = longest + overhead`` (0 without a non-preemptive stretch), and
+    ``F = last``, or ``F = 1`` for a job that ends preemptibly: in integer time the
+    last-chunk formula with a 1 ns chunk is exactly the fully preemptive one
+    (``floor((w - 1) / T) + 1 = ceil(w / T)``)."""
+
+    longest: tuple[int, ...]
+    last: tuple[int, ...]
+
+    def scaled(self, alpha: Fraction) -> Regions:
+        """Every stretch times ``alpha``, rounded up."""
+        def up(x: int) -> int:
+            return _ceil(x * alpha.numerator, alpha.denominator)
+        return Regions(tuple(up(x) for x in self.longest), tuple(up(x) for x in self.last))
+
+
+Chunks = Sequence[Sequence[int]] | Regions
+"""Either every chunk of every job (preemption between chunks only) or :class:`Regions`."""
+
+
+def regions(ts: TaskSet, chunks: Chunks) -> tuple[list[int], list[int]]:
     """``(Q, F)`` per task: longest non-preemptive region (chunk + overhead) and last
-    chunk (see the module docstring). ``chunks[i]`` must sum to ``ts.tasks[i].wcet_ns``."""
+    chunk (see the module docstring). ``chunks[i]`` must sum to ``ts.tasks[i].wcet_ns``;
+    for :class:`Regions` see there."""
+    if isinstance(chunks, Regions):
+        if len(chunks.longest) != len(ts.tasks) or len(chunks.last) != len(ts.tasks):
+            raise ValueError("one region entry per task")
+        qs: list[int] = []
+        fs: list[int] = []
+        for t, longest, last in zip(ts.tasks, chunks.longest, chunks.last, strict=True):
+            if not 0 <= last <= longest <= t.wcet_ns:
+                raise ValueError(f"{t.name}: regions must satisfy 0 <= last <= longest "
+                                 f"<= wcet_ns")
+            qs.append(longest + t.overhead_ns if longest and t.cost_ns else 0)
+            fs.append(last if last else min(1, t.cost_ns))
+        return qs, fs
     if len(chunks) != len(ts.tasks):
         raise ValueError("one chunk list per task")
     q: list[int] = []
@@ -200,7 +250,7 @@ def _last_chunk_start(base: int, hp: list[Task], limit: int, cap: int) -> int | 
     return None
 
 
-def limited_fp_response_times(ts: TaskSet, chunks: Sequence[Sequence[int]],
+def limited_fp_response_times(ts: TaskSet, chunks: Chunks,
                               order: Sequence[int] | None = None, *,
                               max_iterations: int = DEFAULT_MAX_ITERATIONS,
                               max_jobs: int = DEFAULT_MAX_JOBS) -> LimitedFpResult:
@@ -216,12 +266,18 @@ def limited_fp_response_times(ts: TaskSet, chunks: Sequence[Sequence[int]],
     q, f = regions(ts, chunks)
     out: list[LimitedResponse | None] = [None] * len(ts.tasks)
     by_rank = [ts.tasks[i] for i in order]
+    locks = fp_blocking(ts, order)
+    resource_of: dict[int, str | None] = {}
     for rank, idx in enumerate(order):
         t = ts.tasks[idx]
         lower = [order[k] for k in range(rank + 1, len(order))]
         blocker = max(lower, key=lambda j: (q[j], -order.index(j)), default=None)
         b = q[blocker] if blocker is not None else 0
         blocker_name = ts.tasks[blocker].name if blocker is not None and b > 0 else None
+        shared = locks[rank]
+        if shared.blocking_ns > b:  # a critical section blocks longer than any region
+            b, blocker_name = shared.blocking_ns, shared.blocker
+            resource_of[idx] = shared.resource
         hp = by_rank[:rank]
         hep = by_rank[: rank + 1]
 
@@ -271,28 +327,44 @@ def limited_fp_response_times(ts: TaskSet, chunks: Sequence[Sequence[int]],
         out[idx] = LimitedResponse(t.name, idx, rank, t.deadline_ns, t.period_ns, t.cost_ns,
                                    f[idx], b, blocker_name, LimitedStatus.BOUNDED, worst,
                                    worst_k, length, jobs, first_resp)
+    for idx, name in resource_of.items():
+        r = out[idx]
+        if r is not None:
+            out[idx] = replace(r, blocking_resource=name)
     return LimitedFpResult(order, tuple(r for r in out if r is not None))
 
 
-def first_job_response(ts: TaskSet, chunks: Sequence[Sequence[int]], task: str) -> int | None:
+def first_job_response(ts: TaskSet, chunks: Chunks, task: str) -> int | None:
     """The textbook first-job-only response of ``task`` (optimistic; for comparison)."""
     return limited_fp_response_times(ts, chunks).of(task).first_job_response_ns
 
 
-def limited_edf_test(ts: TaskSet, chunks: Sequence[Sequence[int]], *,
+def limited_edf_test(ts: TaskSet, chunks: Chunks, *,
                      max_points: int = DEFAULT_MAX_POINTS) -> LimitedEdfResult:
-    """EDF with preemption only between chunks (Bertogna & Baruah 2010; module docstring)."""
+    """EDF with preemption only between chunks (Bertogna & Baruah 2010; module
+    docstring). Shared resources of ``ts`` (SRP, :mod:`.blocking`) block as well."""
     q, _ = regions(ts, chunks)
     tasks = ts.tasks
+    blockers = [EdfBlocker(t.deadline_ns, 0, q[j], t.name, None)
+                for j, t in enumerate(tasks) if q[j] > 0]
+    return edf_blocking_test(ts, blockers + srp_blockers(ts), max_points=max_points)
+
+
+def edf_blocking_test(ts: TaskSet, blockers: Sequence[EdfBlocker], *,
+                      max_points: int = DEFAULT_MAX_POINTS) -> LimitedEdfResult:
+    """EDF feasibility with blocking: the fully preemptive processor-demand test and
+    ``dbf(t) + B(t) <= t`` at every absolute deadline ``t < D_max`` (Baker 1991 for
+    shared resources under SRP; Baruah 2005 for non-preemptive regions), ``B(t)`` the
+    longest blocker with ``reach <= t < D_j`` (:func:`.blocking.edf_blocking_at`)."""
+    tasks = ts.tasks
     pre = edf_demand_test(ts)
-    per_task = tuple(max((q[j] for j, o in enumerate(tasks) if o.deadline_ns > t.deadline_ns),
-                         default=0) for t in tasks)
+    per_task = tuple(edf_blocking_at(blockers, t.deadline_ns).blocking_ns for t in tasks)
     if not pre.feasible:
         return LimitedEdfResult(False, pre, None, False, per_task)
     if ts.has_jitter:  # not analysed with jitter: not computed (pessimistic)
         return LimitedEdfResult(False, pre, None, True, per_task)
     d_max = max((t.deadline_ns for t in tasks), default=0)
-    later = sorted(((t.deadline_ns, q[j], t.name) for j, t in enumerate(tasks) if q[j] > 0),
+    later = sorted(blockers, key=lambda b: (b.deadline_ns, b.length_ns, b.blocker),
                    reverse=True)
     dbf = DemandBound([t.period_ns for t in tasks], [t.deadline_ns for t in tasks],
                       [t.cost_ns for t in tasks])
@@ -309,22 +381,23 @@ def limited_edf_test(ts: TaskSet, chunks: Sequence[Sequence[int]], *,
             if len(points) > max_points:
                 return LimitedEdfResult(False, pre, None, True, per_task)
     for point in sorted(points):
-        blocking, who = 0, ""
-        for d, qj, name in later:
-            if d <= point:
+        blocking, who, res = 0, "", None
+        for b in later:
+            if b.deadline_ns <= point:
                 break
-            if qj > blocking:
-                blocking, who = qj, name
+            if b.length_ns > blocking and b.reach_ns <= point:
+                blocking, who, res = b.length_ns, b.blocker, b.resource
         if blocking == 0:
             continue
         demand = dbf(point)
         if demand + blocking > point:
-            return LimitedEdfResult(False, pre, BlockingViolation(point, demand, blocking, who),
+            return LimitedEdfResult(False, pre,
+                                    BlockingViolation(point, demand, blocking, who, res),
                                     False, per_task)
     return LimitedEdfResult(True, pre, None, False, per_task)
 
 
-def limited_schedulable(ts: TaskSet, chunks: Sequence[Sequence[int]]) -> bool:
+def limited_schedulable(ts: TaskSet, chunks: Chunks) -> bool:
     """Verdict of ``ts`` under its policy with preemption only between chunks (the
     policy's :class:`~metah_py.analysis.schedulers.Scheduler`)."""
     from metah_py.analysis.schedulers import SCHEDULERS  # the table imports this module
@@ -335,23 +408,33 @@ def limited_schedulable(ts: TaskSet, chunks: Sequence[Sequence[int]]) -> bool:
 _BREAKDOWN_BITS = 16
 
 
-def limited_breakdown(ts: TaskSet, chunks: Sequence[Sequence[int]]) -> Breakdown:
+def limited_breakdown(ts: TaskSet, chunks: Chunks) -> Breakdown:
     """Largest uniform wcet scaling factor (to ``2**-16``) keeping the set schedulable
     with preemption only between chunks: a *verified lower bound* (``exact=False``),
     found by bisection on dyadic factors, each one checked by :func:`limited_schedulable`.
 
-    Chunks scale with the wcet (rounded up, so the scaled set is never lighter than the
-    factor says); overheads stay fixed, as in :func:`.breakdown.breakdown`."""
+    Chunks (regions, critical sections) scale with the wcet (rounded up, so the scaled
+    set is never lighter than the factor says); overheads stay fixed, as in
+    :func:`.breakdown.breakdown`."""
     uw = exact_ratio_sum([(t.wcet_ns, t.period_ns) for t in ts.tasks])
     uo = exact_ratio_sum([(t.overhead_ns, t.period_ns) for t in ts.tasks])
 
+    def up(x: int, alpha: Fraction) -> int:
+        return _ceil(x * alpha.numerator, alpha.denominator)
+
     def scaled(alpha: Fraction) -> bool:
+        res = tuple(Resource(r.name, tuple((n, up(c, alpha)) for n, c in r.accesses))
+                    for r in ts.resources)
+        if isinstance(chunks, Regions):
+            tasks = [t.with_wcet(up(t.wcet_ns, alpha)) for t in ts.tasks]
+            return limited_schedulable(ts.with_tasks(tasks).with_resources(res),
+                                       chunks.scaled(alpha))
         tasks, chs = [], []
         for t, ch in zip(ts.tasks, chunks, strict=True):
-            new = [_ceil(c * alpha.numerator, alpha.denominator) for c in ch]
+            new = [up(c, alpha) for c in ch]
             tasks.append(t.with_wcet(sum(new)))
             chs.append(new)
-        return limited_schedulable(ts.with_tasks(tasks), chs)
+        return limited_schedulable(ts.with_tasks(tasks).with_resources(res), chs)
 
     def result(status: LimitStatus, value: Fraction | None) -> Breakdown:
         bu = None if value is None else value * uw + uo

@@ -26,6 +26,14 @@ Theory (see ``docs/analysis-core.md``):
   period is bounded only for ``U_i < 1``: at ``U_i = 1`` the result is "not computed"
   (:attr:`ResponseStatus.ITERATION_CAP`, pessimistic).
 
+* Shared data (Sha, Rajkumar & Lehoczky 1990, "Priority inheritance protocols: an
+  approach to real-time synchronization", IEEE ToC 39(9)): under the priority ceiling or
+  the immediate ceiling protocol a job is blocked at most once per busy period, by one
+  critical section of a lower-priority task whose resource has a ceiling at least its
+  priority; the blocking term ``B_i`` (:mod:`.blocking`) is added once to every
+  ``w_q``: ``w_q = B_i + (q + 1) C_i + sum ...``. With blocking in the level the busy
+  period is bounded only for ``U_i < 1`` (at ``U_i = 1``: "not computed").
+
 Here ``C = wcet_ns + overhead_ns``.  The synchronous release is the critical instant for
 independent periodic or sporadic tasks without release jitter, so the results are exact
 for those; with non-zero offsets they are safe upper bounds.  Jobs of one task run in
@@ -48,6 +56,7 @@ from dataclasses import dataclass
 from math import gcd
 
 from metah_py.analysis._kernel import Budget, Demand
+from metah_py.analysis.blocking import fp_blocking, fp_blocking_ns
 from metah_py.analysis.taskset import Policy, TaskSet
 
 __all__ = [
@@ -125,6 +134,13 @@ class ResponseTime:
     """The task's own release jitter (included in :attr:`response_ns`)."""
     hp_jitters: tuple[int, ...] = ()
     """Release jitters of the higher-priority tasks (empty: none)."""
+    blocking_ns: int = 0
+    """Blocking term ``B_i``: the longest critical section of a lower-priority task on
+    shared data whose ceiling is at least this task's priority (:mod:`.blocking`)."""
+    blocking_resource: str | None = None
+    """The shared data of that critical section (``None``: no blocking)."""
+    blocker: str | None = None
+    """The lower-priority task holding it."""
 
     @property
     def interference(self) -> tuple[Interference, ...]:
@@ -177,10 +193,81 @@ class RtaResult:
         raise KeyError(name)
 
 
+def _busy_window(cost: int, period: int, demand: Demand, k: int, start: int,
+                 max_iterations: int, max_jobs: int, jitter: int, blocking: int,
+                 deadline: int | None, budget: Budget | None
+                 ) -> tuple[ResponseStatus, int, int, int, int, int, int]:
+    """The one walk over the jobs of the level-i busy period (Lehoczky 1990; Tindell et
+    al. 1994), for both the exact responses and the verdict-only test.
+
+    Job ``q`` completes at the least fixed point of
+    ``w = B + (q + 1) C + demand(w, k)``; the busy period ends with the first job whose
+    completion is at most ``(q + 1) T - J``. With ``deadline`` given (verdict only) the
+    walk stops at the first job whose completion exceeds its absolute deadline (the
+    climb is monotone from below, so an iterate past it proves the miss: status
+    ``UNBOUNDED`` then means "misses"). Returns (status, worst response, critical job,
+    its completion, busy period, jobs, first job's completion ``w0``).
+    """
+    if cost == 0:  # a job without work completes at its release
+        if deadline is not None and jitter > deadline:
+            return ResponseStatus.UNBOUNDED, 0, 0, 0, 0, 0, 0
+        return ResponseStatus.BOUNDED, jitter, 0, 0, 0, 1, 0
+    verdict = deadline is not None
+    strict = jitter > 0 or blocking > 0 or demand.level_jitter(k)
+    w = max(start, blocking + cost + demand.cost_sum(k))
+    q = 0
+    worst, worst_q, worst_w, w0 = -1, 0, 0, 0
+    checked = False
+    while True:
+        end = (q + 1) * period - jitter
+        limit = None if deadline is None else q * period + deadline - jitter
+        base = blocking + (q + 1) * cost
+        if not checked and (limit is None or limit > end):
+            # Climb only up to the end of this job's period first: past it the busy period
+            # continues, and the level utilization must be checked before iterating on
+            # (with U > 1 the iteration would diverge).
+            r = demand.fixed_point(w, base, k, end, max_iterations, budget)
+            if r is None:
+                why = _level_bounded(demand, k, cost, period, strict)
+                if why is not None:
+                    return why, 0, 0, 0, 0, 0, 0
+                checked = True
+                r = demand.fixed_point(w, base, k, limit, max_iterations, budget)
+        else:
+            r = demand.fixed_point(w, base, k, limit, max_iterations, budget)
+        if r is None:  # past the deadline (verdict only)
+            return ResponseStatus.UNBOUNDED, 0, 0, 0, 0, 0, 0
+        if r < 0:
+            return ResponseStatus.ITERATION_CAP, 0, 0, 0, 0, 0, 0
+        if limit is not None and r > limit:
+            return ResponseStatus.UNBOUNDED, 0, 0, 0, 0, 0, 0
+        if q == 0:
+            w0 = r
+        resp = r - q * period + jitter
+        if resp > worst:
+            worst, worst_q, worst_w = resp, q, r
+        if r <= end:
+            return ResponseStatus.BOUNDED, worst, worst_q, worst_w, r, q + 1, w0
+        q += 1
+        if not checked:
+            why = _level_bounded(demand, k, cost, period, strict)
+            if why is not None:
+                return why, 0, 0, 0, 0, 0, 0
+            checked = True
+        if q >= max_jobs:
+            return ResponseStatus.ITERATION_CAP, 0, 0, 0, 0, 0, 0
+        if not verdict and q == _SATURATION_PROBE and \
+                _saturated_jobs(demand, k, cost, period) > max_jobs:
+            # The walk would reach the job cap: answer now what it would answer then.
+            return ResponseStatus.ITERATION_CAP, 0, 0, 0, 0, 0, 0
+        w = r + cost
+
+
 def level_schedulable(cost: int, period: int, deadline: int, demand: Demand, k: int,
                       start: int = 0, *, max_iterations: int = DEFAULT_MAX_ITERATIONS,
                       max_jobs: int = DEFAULT_MAX_JOBS,
-                      budget: Budget | None = None, jitter: int = 0) -> tuple[bool, int]:
+                      budget: Budget | None = None, jitter: int = 0,
+                      blocking: int = 0) -> tuple[bool, int]:
     """Verdict-only exact test of one task whose higher-priority tasks are the first ``k``
     entries of ``demand``.
 
@@ -191,117 +278,47 @@ def level_schedulable(cost: int, period: int, deadline: int, demand: Demand, k: 
     of ``w0``.  Caps yield ``False`` (pessimistic); every demand evaluation is charged
     to ``budget`` (which raises :class:`~._kernel.BudgetExhausted` when used up).
     ``jitter`` is the task's own release jitter (the higher-priority jitters are in
-    ``demand``); the deadline is measured from the arrival.
+    ``demand``); the deadline is measured from the arrival. ``blocking`` is the task's
+    blocking term ``B_i`` (:mod:`.blocking`), added once to the busy window.
     """
-    if cost == 0:
-        return jitter <= deadline, 0  # a job without work completes at its release
-    strict = jitter > 0 or demand.level_jitter(k)
-    w = max(start, cost + demand.cost_sum(k))
-    q = 0
-    w0 = 0
-    checked = False
-    while True:
-        limit = q * period + deadline - jitter
-        end = (q + 1) * period - jitter
-        if not checked and limit > end:
-            r = demand.fixed_point(w, (q + 1) * cost, k, end, max_iterations, budget)
-            if r is None:
-                if not demand.level_utilization_le_one(k, cost, period, strict):
-                    return False, 0
-                checked = True
-                r = demand.fixed_point(w, (q + 1) * cost, k, limit, max_iterations, budget)
-        else:
-            r = demand.fixed_point(w, (q + 1) * cost, k, limit, max_iterations, budget)
-        if r is None or r < 0 or r > limit:
-            return False, 0
-        if q == 0:
-            w0 = r
-        if r <= end:
-            return True, w0
-        q += 1
-        if not checked:
-            if not demand.level_utilization_le_one(k, cost, period, strict):
-                return False, 0
-            checked = True
-        if q >= max_jobs:
-            return False, 0
-        w = r + cost
+    status, _, _, _, _, _, w0 = _busy_window(cost, period, demand, k, start, max_iterations,
+                                             max_jobs, jitter, blocking, deadline, budget)
+    if status is ResponseStatus.BOUNDED:
+        return True, w0
+    return False, 0
 
 
 def fp_schedulable(ts: TaskSet, order: Sequence[int] | None = None) -> bool:
-    """Exact fixed-priority verdict for ``ts`` (under ``order`` if given), early exit."""
+    """Exact fixed-priority verdict for ``ts`` (under ``order`` if given), early exit.
+    Blocking on shared data (``ts.resources``) is included (:mod:`.blocking`)."""
     order = ts.order if order is None else tuple(order)
     demand = Demand([(ts.tasks[i].period_ns, ts.tasks[i].cost_ns) for i in order],
                     [ts.tasks[i].jitter_ns for i in order])
+    blocks = fp_blocking_ns(ts, order)
     prev_w0 = 0
+    prev_b = 0
     for k, idx in enumerate(order):
         t = ts.tasks[idx]
+        b = blocks[k]
         ok, w0 = level_schedulable(t.cost_ns, t.period_ns, t.deadline_ns, demand, k,
-                                   prev_w0 + t.cost_ns, jitter=t.jitter_ns)
+                                   prev_w0 + t.cost_ns if b >= prev_b else 0,
+                                   jitter=t.jitter_ns, blocking=b)
         if not ok:
             return False
-        prev_w0 = w0
+        prev_w0, prev_b = w0, b
     return True
 
 
-def _level_bounded(demand: Demand, k: int, cost: int, period: int, jitter: int
+def _level_bounded(demand: Demand, k: int, cost: int, period: int, strict: bool
                    ) -> ResponseStatus | None:
     """``None`` if the level-i busy period is bounded, else why not: ``U_i > 1`` is
-    unbounded; ``U_i = 1`` with jitter in the level is not computed (pessimistic)."""
+    unbounded; ``U_i = 1`` with jitter or blocking in the level (``strict``) is not
+    computed (pessimistic)."""
     if not demand.level_utilization_le_one(k, cost, period):
         return ResponseStatus.UNBOUNDED
-    if (jitter > 0 or demand.level_jitter(k)) and \
-            not demand.level_utilization_le_one(k, cost, period, strict=True):
+    if strict and not demand.level_utilization_le_one(k, cost, period, strict=True):
         return ResponseStatus.ITERATION_CAP
     return None
-
-
-def _response_of_level(cost: int, period: int, demand: Demand, k: int, start: int,
-                       max_iterations: int, max_jobs: int, jitter: int = 0
-                       ) -> tuple[ResponseStatus, int, int, int, int, int, int]:
-    """(status, worst response, critical job, its completion, busy period, jobs, w0)."""
-    if cost == 0:
-        return ResponseStatus.BOUNDED, jitter, 0, 0, 0, 1, 0  # no work: done at release
-    w = max(start, cost + demand.cost_sum(k))
-    q = 0
-    worst, worst_q, worst_w, w0 = -1, 0, 0, 0
-    checked = False
-    while True:
-        end = (q + 1) * period - jitter
-        if not checked:
-            # Climb only up to the end of this job's period first: past it the busy period
-            # continues, and the level utilization must be checked before iterating on
-            # (with U > 1 the iteration would diverge).
-            r = demand.fixed_point(w, (q + 1) * cost, k, end, max_iterations)
-            if r is None:
-                why = _level_bounded(demand, k, cost, period, jitter)
-                if why is not None:
-                    return why, 0, 0, 0, 0, 0, 0
-                checked = True
-                r = demand.fixed_point(w, (q + 1) * cost, k, None, max_iterations)
-        else:
-            r = demand.fixed_point(w, (q + 1) * cost, k, None, max_iterations)
-        if r is None or r < 0:
-            return ResponseStatus.ITERATION_CAP, 0, 0, 0, 0, 0, 0
-        if q == 0:
-            w0 = r
-        resp = r - q * period + jitter
-        if resp > worst:
-            worst, worst_q, worst_w = resp, q, r
-        if r <= end:
-            return ResponseStatus.BOUNDED, worst, worst_q, worst_w, r, q + 1, w0
-        q += 1
-        if not checked:
-            why = _level_bounded(demand, k, cost, period, jitter)
-            if why is not None:
-                return why, 0, 0, 0, 0, 0, 0
-            checked = True
-        if q >= max_jobs:
-            return ResponseStatus.ITERATION_CAP, 0, 0, 0, 0, 0, 0
-        if q == _SATURATION_PROBE and _saturated_jobs(demand, k, cost, period) > max_jobs:
-            # The walk would reach the job cap: answer now what it would answer then.
-            return ResponseStatus.ITERATION_CAP, 0, 0, 0, 0, 0, 0
-        w = r + cost
 
 
 _SATURATION_PROBE = 1024
@@ -351,23 +368,31 @@ def response_times(ts: TaskSet, order: Sequence[int] | None = None, *,
     jitters = tuple(t.jitter_ns for t in tasks)
     demand = Demand(list(zip(periods, costs, strict=True)), jitters)
     has_jitter = any(jitters)
+    blocks = fp_blocking(ts, order)
     out: list[ResponseTime | None] = [None] * len(ts.tasks)
     prev_w0 = 0
+    prev_b = 0
     prev_ok = True
     for rank, (idx, t) in enumerate(zip(order, tasks, strict=True)):
-        start = prev_w0 + t.cost_ns if prev_ok else 0
-        status, worst, q, w, busy, jobs, w0 = _response_of_level(
+        bl = blocks[rank]
+        b = bl.blocking_ns
+        start = prev_w0 + t.cost_ns if prev_ok and b >= prev_b else 0
+        status, worst, q, w, busy, jobs, w0 = _busy_window(
             t.cost_ns, t.period_ns, demand, rank, start, max_iterations, max_jobs,
-            t.jitter_ns)
+            t.jitter_ns, b, None, None)
         hp = (names[:rank], periods[:rank], costs[:rank])
         jit = (t.jitter_ns, jitters[:rank] if has_jitter else ())
         if status is ResponseStatus.BOUNDED:
             out[idx] = ResponseTime(t.name, idx, rank, t.deadline_ns, t.period_ns, t.cost_ns,
-                                    status, worst, q, w, busy, jobs, *hp, *jit)
-            prev_w0, prev_ok = w0, True
+                                    status, worst, q, w, busy, jobs, *hp, *jit,
+                                    blocking_ns=b, blocking_resource=bl.resource,
+                                    blocker=bl.blocker)
+            prev_w0, prev_b, prev_ok = w0, b, True
         else:
             out[idx] = ResponseTime(t.name, idx, rank, t.deadline_ns, t.period_ns, t.cost_ns,
-                                    status, None, None, None, None, None, *hp, *jit)
+                                    status, None, None, None, None, None, *hp, *jit,
+                                    blocking_ns=b, blocking_resource=bl.resource,
+                                    blocker=bl.blocker)
             prev_ok = False
     responses = tuple(r for r in out if r is not None)
     return RtaResult(ts.policy, order, responses)

@@ -261,9 +261,10 @@ def sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None, *,
     :class:`~metah_py.analysis.schedulers.Scheduler`: :func:`fp_sensitivity` or
     :func:`edf_sensitivity`).
 
-    With release jitter: exact, by bisection on the exact jitter-aware verdict
-    (:func:`.jitter_search.jitter_sensitivity`)."""
-    if ts.has_jitter:
+    With release jitter or blocking on shared resources: exact, by bisection on the
+    exact verdict (:func:`.jitter_search.jitter_sensitivity`; critical sections stay as
+    declared, clipped to the wcet tried)."""
+    if ts.has_jitter or ts.has_blocking:
         from metah_py.analysis.jitter_search import jitter_sensitivity
 
         return jitter_sensitivity(ts, tasks)

@@ -32,7 +32,8 @@ from math import gcd
 
 from metah_py.model.policy import Policy, priority_keys
 
-__all__ = ["Policy", "Task", "TaskSet", "exact_ratio_sum", "hyperperiod", "priority_order"]
+__all__ = ["Policy", "Resource", "Task", "TaskSet", "exact_ratio_sum", "hyperperiod",
+           "priority_order"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,6 +149,34 @@ def hyperperiod(tasks: Sequence[Task]) -> int:
 
 
 @dataclass(frozen=True, slots=True)
+class Resource:
+    """A shared resource (the model's ``shared data``) and the tasks that lock it: per
+    accessing task the worst-case length of its critical section (one per job).
+
+    Locked under the priority ceiling or immediate ceiling protocol (fixed priority) or
+    Baker's stack resource policy (EDF); the analyses charge the blocking of
+    :mod:`metah_py.analysis.blocking`. A critical section is part of the task's own
+    execution: it is used as ``min(critical_ns, wcet_ns)``."""
+
+    name: str
+    accesses: tuple[tuple[str, int], ...]
+    """``(task name, critical section ns)``."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.accesses, tuple):
+            object.__setattr__(self, "accesses", tuple(self.accesses))
+        for task, cs in self.accesses:
+            if not isinstance(cs, int) or isinstance(cs, bool) or cs < 0:
+                raise ValueError(f"{self.name}: critical section of {task} must be an "
+                                 f"int >= 0 (ns)")
+
+    def scaled(self, num: int, shift: int) -> Resource:
+        """Every critical section times ``num / 2**shift``, rounded up."""
+        return Resource(self.name, tuple((t, -(-cs * num >> shift))
+                                         for t, cs in self.accesses))
+
+
+@dataclass(frozen=True, slots=True)
 class TaskSet:
     """The tasks of one processor in one mode and the policy that schedules them.
 
@@ -159,13 +188,25 @@ class TaskSet:
     tasks: tuple[Task, ...]
     policy: Policy = Policy.RATE_MONOTONIC
     order: tuple[int, ...] = field(default=())
+    resources: tuple[Resource, ...] = ()
+    """Shared resources (blocking, :mod:`metah_py.analysis.blocking`); every accessing
+    task must be in :attr:`tasks`."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.tasks, tuple):
             object.__setattr__(self, "tasks", tuple(self.tasks))
+        if not isinstance(self.resources, tuple):
+            object.__setattr__(self, "resources", tuple(self.resources))
         names = [t.name for t in self.tasks]
         if len(set(names)) != len(names):
             raise ValueError("task names must be unique")
+        if self.resources:
+            known = set(names)
+            for r in self.resources:
+                users = [n for n, _ in r.accesses]
+                if len(set(users)) != len(users) or not known.issuperset(users):
+                    raise ValueError(f"resource {r.name}: accesses must name distinct tasks "
+                                     f"of the set")
         if not self.order:
             object.__setattr__(self, "order", priority_order(self.tasks, self.policy))
         elif sorted(self.order) != list(range(len(self.tasks))):
@@ -174,15 +215,25 @@ class TaskSet:
     def with_order(self, order: Sequence[int]) -> TaskSet:
         """Same tasks under an explicit fixed-priority order (highest first)."""
         return TaskSet(self.tasks, Policy.FIXED_PRIORITY if not self.policy.is_fixed_priority
-                       else self.policy, tuple(order))
+                       else self.policy, tuple(order), self.resources)
 
     def with_policy(self, policy: Policy) -> TaskSet:
         """Same tasks under another policy (order recomputed)."""
-        return TaskSet(self.tasks, policy)
+        return TaskSet(self.tasks, policy, (), self.resources)
 
     def with_tasks(self, tasks: Sequence[Task]) -> TaskSet:
-        """Other tasks (same length), same policy and the same explicit order."""
-        return TaskSet(tuple(tasks), self.policy, self.order)
+        """Other tasks (same length and names), same policy, order and resources."""
+        return TaskSet(tuple(tasks), self.policy, self.order, self.resources)
+
+    def with_resources(self, resources: Sequence[Resource]) -> TaskSet:
+        """Same tasks, policy and order, other shared resources."""
+        return TaskSet(self.tasks, self.policy, self.order, tuple(resources))
+
+    @property
+    def has_blocking(self) -> bool:
+        """Some resource is locked by two tasks with critical sections (a task can be
+        blocked)."""
+        return any(sum(1 for _, cs in r.accesses if cs > 0) >= 2 for r in self.resources)
 
     @property
     def by_priority(self) -> tuple[Task, ...]:

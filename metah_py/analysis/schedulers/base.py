@@ -15,10 +15,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
+from metah_py.analysis.blocking import NONE as NO_BLOCKING
+from metah_py.analysis.blocking import Blocking
 from metah_py.analysis.breakdown import Breakdown
 from metah_py.analysis.edf_response import EdfResponse
 from metah_py.analysis.explain import Explanation
-from metah_py.analysis.limited import LimitedEdfResult, LimitedFpResult
+from metah_py.analysis.limited import Chunks, LimitedEdfResult, LimitedFpResult
 from metah_py.analysis.report import ResponseKind
 from metah_py.analysis.rta import ResponseTime
 from metah_py.analysis.sensitivity import MAX_EVALUATIONS, Sensitivity
@@ -49,6 +51,8 @@ class Response:
     detail: ResponseTime | EdfResponse
     """The analysis' own explanation of the number (busy window, interference)."""
     kind: ResponseKind
+    blocking: Blocking = NO_BLOCKING
+    """The blocking term included in :attr:`response_ns` and its cause."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -60,7 +64,10 @@ class LimitedOutcome:
     responses: dict[str, tuple[int | None, ResponseKind]]
     """Per task: the response bound (``None``: none proved) and what it is."""
     blocking_ns: dict[str, int]
-    """Per task: the blocking by lower-priority (later-deadline) regions."""
+    """Per task: the blocking by lower-priority (later-deadline) regions or critical
+    sections."""
+    blockers: dict[str, Blocking] | None = None
+    """Per task: the cause of that blocking (``None``: not known)."""
 
 
 @runtime_checkable
@@ -104,10 +111,10 @@ class Scheduler(Protocol):
         """Largest wcet of each task (others unchanged) keeping the set feasible."""
         ...
 
-    def limited(self, ts: TaskSet, chunks: Sequence[Sequence[int]]) -> LimitedOutcome:
+    def limited(self, ts: TaskSet, chunks: Chunks) -> LimitedOutcome:
         """Verdict and responses with preemption only between the chunks of each job."""
         ...
 
-    def limited_breakdown(self, ts: TaskSet, chunks: Sequence[Sequence[int]]) -> Breakdown:
+    def limited_breakdown(self, ts: TaskSet, chunks: Chunks) -> Breakdown:
         """Verified lower bound of the scaling factor with preemption between chunks."""
         ...
