@@ -69,6 +69,14 @@ DUPLICATE_PRIORITY = _c("MH314", "two processes on one processor share a priorit
 PRIORITY_IGNORED = _c("MH320", "priority ignored by the processor's scheduling policy")
 ZERO_EXECUTION_TIME = _c("MH321", "process has a worst-case execution time of zero")
 
+# --- MH34x: shared data, locking protocols, non-preemptive code -------------------------
+SHARED_NO_ACCESS = _c("MH340", "shared data lists no accesses")
+PRIORITY_INVERSION = _c("MH341", "data shared on a processor with protocol => none "
+                                 "(unbounded priority inversion)")
+SHARED_ACROSS_PROCESSORS = _c("MH342", "shared data accessed from two processors")
+CRITICAL_ABOVE_EXEC = _c("MH343", "critical section longer than the process's execution time")
+SHARED_TWICE = _c("MH344", "process listed twice in one shared data's accesses")
+
 # --- MH36x: runtime attributes (implementation, fault policies) ------------------------
 BAD_IMPLEMENTATION = _c("MH360", "implementation is not an importable 'package.module:function'")
 IMPLEMENTATION_WITH_NODES = _c("MH361", "implementation on a process that has nodes")

@@ -35,6 +35,7 @@ from metah_py.model import (
     ExecTime,
     Flow,
     FlowStep,
+    LockProtocol,
     MissPolicy,
     Mode,
     Node,
@@ -46,6 +47,8 @@ from metah_py.model import (
     Process,
     Processor,
     Scheduling,
+    SharedAccess,
+    SharedData,
     Timing,
     TypeDef,
 )
@@ -104,6 +107,7 @@ class Lowered:
     buses: list[Bus] = field(default_factory=list)
     processes: list[Process] = field(default_factory=list)
     applications: list[Application] = field(default_factory=list)
+    shared: list[SharedData] = field(default_factory=list)
 
 
 class _Lowerer:
@@ -198,9 +202,11 @@ class _Lowerer:
                              f"'{name}' is a reserved word and cannot name {article} {kind}; "
                              f"choose another name (e.g. '{name}_')")
 
-    def check_end(self, obj: Any, kind: str) -> None:
-        """``end NAME`` must repeat the name (MH203), which must not be a keyword."""
-        self.reserved(obj, kind, 2 if getattr(obj, "initial", False) else 1)
+    def check_end(self, obj: Any, kind: str, skip: int | None = None) -> None:
+        """``end NAME`` must repeat the name (MH203), which must not be a keyword
+        (``skip``: the words before the name, default 1, 2 after ``initial``)."""
+        self.reserved(obj, kind, skip if skip is not None else
+                      2 if getattr(obj, "initial", False) else 1)
         if obj.end != obj.name:
             self.diags.error(
                 offset_span(obj, self.path, self.text, obj.end),
@@ -337,16 +343,52 @@ class _Lowerer:
     def processor(self, d: Any) -> Processor:
         self.check_end(d, "processor")
         p = self.props(
-            d.props, {"scheduling", "context_switch", "dispatch_overhead"}, "a processor"
+            d.props, {"scheduling", "context_switch", "dispatch_overhead", "protocol"},
+            "a processor"
         )
         return Processor(
             name=d.name,
             scheduling=self.enum(p.get("scheduling"), Scheduling) or Scheduling.RATE_MONOTONIC,
+            protocol=self.enum(p.get("protocol"), LockProtocol) or LockProtocol.NONE,
             context_switch_ns=self.time(p.get("context_switch")) or 0,
             dispatch_overhead_ns=self.time(p.get("dispatch_overhead")) or 0,
             span=self.span(d),
             attr_spans={k: v.span for k, v in p.items()},
         )
+
+    def boolean(self, prop: _Prop | None, default: bool) -> bool:
+        """``true`` or ``false`` (a name), else reported."""
+        if prop is None:
+            return default
+        v = prop.value
+        if _cls(v) == "NameValue" and v.value in ("true", "false"):
+            return v.value == "true"
+        if _cls(v) != "Invalid":
+            self.kind_error(prop, "true or false")
+        return default
+
+    def shared(self, d: Any) -> SharedData:
+        """``shared data NAME is access => (p => 2 ms, ...); end NAME;``."""
+        self.check_end(d, "shared data", 2)
+        p = self.props(d.props, {"access"}, "shared data")
+        accesses: list[SharedAccess] = []
+        prop = p.get("access")
+        if prop is None:
+            self.diags.error(self.span(d), codes.SHARED_NO_ACCESS,
+                             f"shared data '{d.name}' needs 'access => (process => time, "
+                             f"...);': the worst-case critical section of each process")
+        elif _cls(prop.value) != "NodeList":
+            self.kind_error(prop, "a list such as '(p => 2 ms, q => 500 us)'")
+        else:
+            for (name, value, span), raw in zip(
+                    prop.value.items, prop.value.item_props or
+                    tuple(() for _ in prop.value.items), strict=True):
+                if raw:
+                    self.props(list(raw), set(), f"an access to '{d.name}'")
+                t = self.time_value(value, prop)
+                if t is not None:
+                    accesses.append(SharedAccess(name, t, span))
+        return SharedData(d.name, tuple(accesses), self.span(d))
 
     def bus(self, d: Any) -> Bus:
         self.check_end(d, "bus")
@@ -395,7 +437,7 @@ class _Lowerer:
     def process(self, d: Any) -> Process:
         self.check_end(d, "process")
         known = {"period", "deadline", "offset", "jitter", "execution_time", "nodes", "priority",
-                 "criticality", "implementation", "on_overrun", "on_miss"}
+                 "criticality", "implementation", "on_overrun", "on_miss", "preemptible"}
         p = self.props(d.props or [], known, "a process")
         exec_time = None
         if "execution_time" in p:
@@ -421,6 +463,7 @@ class _Lowerer:
             implementation=self.implementation(p.get("implementation")),
             on_overrun=self.enum(p.get("on_overrun"), OverrunPolicy),
             on_miss=self.enum(p.get("on_miss"), MissPolicy),
+            preemptible=self.boolean(p.get("preemptible"), True),
             span=self.span(d),
             attr_spans={k: v.span for k, v in p.items()},
         )
@@ -435,11 +478,13 @@ class _Lowerer:
         for (name, value, span), raw in zip(v.items, raws, strict=True):
             self.reserved_name(name, span, "node")
             t = self.exec_time(value, prop)
-            node_props = self.props(list(raw), {"implementation"}, f"node '{name}'")
+            node_props = self.props(list(raw), {"implementation", "preemptible"},
+                                    f"node '{name}'")
             impl = node_props.get("implementation")
+            preemptible = self.boolean(node_props.get("preemptible"), True)
             if t is not None:
                 out.append(Node(name, t, self.implementation(impl), span,
-                                self.span(impl) if impl is not None else span))
+                                self.span(impl) if impl is not None else span, preemptible))
         return tuple(out)
 
     def implementation(self, prop: _Prop | None) -> str | None:
@@ -572,6 +617,7 @@ def lower(tree: Any, path: str, text: str, diags: Diagnostics) -> Lowered:
         "TypeDecl": lambda d: out.types.append(lw.type_decl(d)),
         "ProcessorDecl": lambda d: out.processors.append(lw.processor(d)),
         "BusDecl": lambda d: out.buses.append(lw.bus(d)),
+        "SharedDecl": lambda d: out.shared.append(lw.shared(d)),
         "ProcessDecl": lambda d: out.processes.append(lw.process(d)),
         "ApplicationDecl": lambda d: out.applications.append(lw.application(d)),
     }

@@ -114,7 +114,8 @@ def _syntax_message(exc: TextXError, found: str) -> str:
         names = sorted({_rule_text(r) for r in expected}, key=_rank)
         if "the end of the file" in names and len(names) > 1:
             # at the top level: something other than a declaration
-            names = ["a declaration (type, processor, bus, process, application)"] + [
+            names = ["a declaration (type, processor, bus, shared data, process, "
+                     "application)"] + [
                 n for n in names if n not in _TOP_LEVEL]
         shown = ", ".join(names[:6]) + (", ..." if len(names) > 6 else "")
         if len(names) > 1:
@@ -123,8 +124,8 @@ def _syntax_message(exc: TextXError, found: str) -> str:
     return "syntax error: " + textx_message(exc)
 
 
-_TOP_LEVEL = {"'import'", "'type'", "'processor'", "'bus'", "'process'", "'application'",
-              "the end of the file"}
+_TOP_LEVEL = {"'import'", "'type'", "'processor'", "'bus'", "'shared'", "'process'",
+              "'application'", "the end of the file"}
 
 
 def _rank(name: str) -> tuple[int, str]:

@@ -66,6 +66,7 @@ from metah_py.model import (
     Connection,
     ExecTime,
     Flow,
+    LockProtocol,
     Mode,
     Node,
     Port,
@@ -73,6 +74,7 @@ from metah_py.model import (
     Process,
     Processor,
     Scheduling,
+    SharedData,
     System,
     Timing,
 )
@@ -166,6 +168,7 @@ def _declarations(system: System, only_path: str | None) -> list[Item]:
     decls = [_leaf(f"type {t.name};", t.span, kind="type") for t in system.types if own(t.span)]
     decls += [_processor(p) for p in system.processors if own(p.span)]
     decls += [_bus(b) for b in system.buses if own(b.span)]
+    decls += [_shared(d) for d in system.shared if own(d.span)]
     decls += [_process(p) for p in system.processes if own(p.span)]
     decls += [_application(a) for a in system.applications if own(a.span)]
     return imports + _ordered(decls)
@@ -232,7 +235,18 @@ def _processor(p: Processor) -> Item:
         attrs.append(_attr("context_switch", format_time(p.context_switch_ns), at))
     if p.dispatch_overhead_ns or "dispatch_overhead" in at:
         attrs.append(_attr("dispatch_overhead", format_time(p.dispatch_overhead_ns), at))
+    if p.protocol is not LockProtocol.NONE or "protocol" in at:
+        attrs.append(_attr("protocol", p.protocol.value, at))
     return _block(f"processor {p.name} is", f"end {p.name};", [p.span], _ordered(attrs))
+
+
+def _shared(d: SharedData) -> Item:
+    items = [_leaf(f"{a.process} => {format_time(a.critical_ns)}", a.span)
+             for a in d.accesses]
+    flat = _wrap("access => (", [i.text for i in items], 1, ");", hang=" " * 11)
+    access = _block("access => (", ");", [d.accesses[0].span if d.accesses else None],
+                    items, flat=flat, sep=",")
+    return _block(f"shared data {d.name} is", f"end {d.name};", [d.span], [access])
 
 
 def _bus(b: Bus) -> Item:
@@ -298,13 +312,18 @@ def _process_attrs(p: Process) -> list[Item]:
         attrs.append(_attr("on_overrun", p.on_overrun.value, at))
     if p.on_miss is not None:
         attrs.append(_attr("on_miss", p.on_miss.value, at))
+    if not p.preemptible or "preemptible" in at:
+        attrs.append(_attr("preemptible", "true" if p.preemptible else "false", at))
     return attrs
 
 
 def _node_props(n: Node) -> str:
-    if n.implementation is None:
-        return ""
-    return f' {{ implementation => "{n.implementation}"; }}'
+    props = []
+    if n.implementation is not None:
+        props.append(f'implementation => "{n.implementation}";')
+    if not n.preemptible:
+        props.append("preemptible => false;")
+    return f" {{ {' '.join(props)} }}" if props else ""
 
 
 def _process(p: Process) -> Item:

@@ -7,7 +7,7 @@ Times are integers in nanoseconds. Spans are excluded from equality, so a model 
 was printed and parsed again compares equal to the original.
 """
 
-from metah_py.model.policy import Policy, Scheduling
+from metah_py.model.policy import LockProtocol, Policy, Scheduling
 from metah_py.model.synth import (
     Attr,
     BinOp,
@@ -43,6 +43,8 @@ from metah_py.model.system import (
     PortKind,
     Process,
     Processor,
+    SharedAccess,
+    SharedData,
     System,
     Timing,
     TypeDef,
@@ -64,6 +66,7 @@ __all__ = [
     "Flow",
     "FlowStep",
     "Harmonic",
+    "LockProtocol",
     "MissPolicy",
     "Mode",
     "Name",
@@ -83,6 +86,8 @@ __all__ = [
     "Process",
     "Processor",
     "Scheduling",
+    "SharedAccess",
+    "SharedData",
     "System",
     "Timing",
     "TypeDef",

@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from enum import StrEnum
 
-__all__ = ["Policy", "Scheduling", "priority_keys"]
+__all__ = ["LockProtocol", "Policy", "Scheduling", "priority_keys"]
 
 
 class Policy(StrEnum):
@@ -60,6 +60,22 @@ _RULE = {Policy.RATE_MONOTONIC: "the shorter period runs first",
          Policy.DEADLINE_MONOTONIC: "the shorter deadline runs first",
          Policy.FIXED_PRIORITY: "the larger priority runs first",
          Policy.EDF: "the earliest absolute deadline runs first"}
+
+class LockProtocol(StrEnum):
+    """How a processor grants the shared data its processes access (``protocol => ...;``,
+    ``docs/language.md``). Under EDF both ceiling protocols mean Baker's stack resource
+    policy (SRP, 1991) with preemption levels by relative deadline."""
+
+    PRIORITY_CEILING = "priority_ceiling"
+    """Sha, Rajkumar & Lehoczky 1990: a job may lock only above the system ceiling; at
+    most one lower-priority critical section blocks a job."""
+    IMMEDIATE_CEILING = "immediate_ceiling"
+    """A job runs at the resource's ceiling while it holds it (ICPP, "highest locker");
+    same worst-case blocking as the priority ceiling protocol."""
+    NONE = "none"
+    """Plain locks: a medium-priority job can preempt the holder while a high-priority job
+    waits (unbounded priority inversion); rejected for data shared on one processor."""
+
 
 def priority_keys(policy: Policy, periods_ns: Sequence[int], deadlines_ns: Sequence[int],
                   priorities: Sequence[int | None]) -> list[tuple[int, int, int]]:

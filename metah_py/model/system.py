@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 
 from metah_py.diagnostics import NO_SPAN, Span
-from metah_py.model.policy import Policy
+from metah_py.model.policy import LockProtocol, Policy
 from metah_py.model.synth import Choice, Constant, Constraint, Harmonic, Parameter, PeriodDomain
 
 
@@ -91,6 +91,9 @@ class Processor:
     context_switch_ns: int = 0
     dispatch_overhead_ns: int = 0
     span: Span = field(default=NO_SPAN, compare=False)
+    protocol: LockProtocol = LockProtocol.NONE
+    """How shared data is locked on this processor (``protocol => ...;``; default
+    ``none``, which validation rejects for data shared between its processes)."""
     # Where each attribute was written (as for Process.attr_spans).
     attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
 
@@ -135,6 +138,9 @@ class Node:
     """``"package.module:function"`` that implements the node (``None``: not given)."""
     span: Span = field(default=NO_SPAN, compare=False)
     implementation_span: Span = field(default=NO_SPAN, compare=False)
+    preemptible: bool = True
+    """``preemptible => false`` in the node's properties: the node runs to its end once
+    started (a non-preemptive region)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -165,6 +171,9 @@ class Process:
     ``metah synthesize`` chooses it."""
     priority_free: bool = False
     """``priority => free;``: ``metah synthesize`` chooses the priority."""
+    preemptible: bool = True
+    """``preemptible => false;``: a job runs to its end once started (one non-preemptive
+    region)."""
 
     @property
     def is_free(self) -> bool:
@@ -321,6 +330,27 @@ class Application:
 
 
 @dataclass(frozen=True, slots=True)
+class SharedAccess:
+    """One process's access to a shared data object: the worst-case length of its
+    critical section (per job)."""
+
+    process: str
+    critical_ns: int
+    span: Span = field(default=NO_SPAN, compare=False)
+
+
+@dataclass(frozen=True, slots=True)
+class SharedData:
+    """``shared data NAME is access => (p => 2 ms, q => 500 us); end NAME;``: a data
+    object (MetaH's monitor) that the listed processes lock, each for at most its
+    critical section per job (``docs/language.md``)."""
+
+    name: str
+    accesses: tuple[SharedAccess, ...] = ()
+    span: Span = field(default=NO_SPAN, compare=False)
+
+
+@dataclass(frozen=True, slots=True)
 class System:
     """Everything one root ``.mh`` file (with its imports) declares."""
 
@@ -330,6 +360,8 @@ class System:
     applications: tuple[Application, ...] = ()
     imports: tuple[str, ...] = ()
     buses: tuple[Bus, ...] = ()
+    shared: tuple[SharedData, ...] = ()
+    """Shared data objects (``shared data NAME is ... end NAME;``)."""
     path: str = field(default="<model>", compare=False)
     import_spans: tuple[Span, ...] = field(default=(), compare=False)
 

@@ -15,6 +15,7 @@ from metah_py.lang.times import format_time
 from metah_py.model import (
     Application,
     Connection,
+    LockProtocol,
     PortDirection,
     PortKind,
     Process,
@@ -47,12 +48,93 @@ def _validate(system: System) -> list[Diagnostic]:
         if bus.bandwidth_bps is None or bus.bandwidth_bps <= 0:
             diags.error(bus.attr_spans.get("bandwidth", bus.span), codes.BUS_BANDWIDTH,
                         f"bus '{bus.name}' needs 'bandwidth => N;' (bit/s, N > 0)")
+    _shared(system, diags)
     for app in system.applications:
+        _shared_app(app, system, diags)
         _application(app, procs, processors, diags)
         _synth_application(app, procs, processors, diags)
         _buses(app, system, diags)
     # a problem found through two applications is reported once
     return list(dict.fromkeys(diags.items))
+
+
+def _shared(system: System, diags: Diagnostics) -> None:
+    """Shared data: every access names a process once, with a critical section no longer
+    than the process's worst-case execution time."""
+    procs = system.process_map()
+    for d in system.shared:
+        seen: dict[str, Span] = {}
+        for a in d.accesses:
+            if a.process in seen:
+                diags.error(a.span, codes.SHARED_TWICE,
+                            f"process '{a.process}' is listed twice in the accesses of "
+                            f"shared data '{d.name}' (first at line {seen[a.process].line}); "
+                            f"give its longest critical section once")
+                continue
+            seen[a.process] = a.span
+            p = procs.get(a.process)
+            if p is None:
+                diags.error(a.span, codes.UNRESOLVED,
+                            f"unknown process '{a.process}' in the accesses of shared data "
+                            f"'{d.name}'{did_you_mean(a.process, procs)}")
+                continue
+            t = p.declared_time()
+            if t is not None and a.critical_ns > t.worst:
+                diags.error(a.span, codes.CRITICAL_ABOVE_EXEC,
+                            f"critical section of '{a.process}' on '{d.name}' "
+                            f"({format_time(a.critical_ns)}) is longer than its worst-case "
+                            f"execution time ({format_time(t.worst)}): the section is part "
+                            f"of the job's execution")
+
+
+def _shared_app(app: Application, system: System, diags: Diagnostics) -> None:
+    """Shared data in one application: its processes are on one processor (no
+    multiprocessor locking protocol is analysed), and that processor bounds the
+    blocking (``protocol => priority_ceiling | immediate_ceiling``)."""
+    members = set(app.members)
+    processors = system.processor_map()
+    known = system.process_map()
+    for d in system.shared:
+        by_cpu: dict[str, list[str]] = {}
+        for a in d.accesses:
+            if a.process in members and a.process in known:
+                cpu = app.processor_of(a.process)
+                if cpu is not None and cpu in processors and \
+                        a.process not in by_cpu.get(cpu, []):
+                    by_cpu.setdefault(cpu, []).append(a.process)
+        if len(by_cpu) > 1:
+            where = ", ".join(f"{', '.join(ps)} on '{c}'" for c, ps in by_cpu.items())
+            diags.error(d.span, codes.SHARED_ACROSS_PROCESSORS,
+                        f"shared data '{d.name}' is locked from two processors in "
+                        f"application '{app.name}' ({where}); no multiprocessor locking "
+                        f"protocol is analysed: put its processes on one processor or "
+                        f"exchange the data through connections")
+            continue
+        for cpu_name, users in by_cpu.items():
+            proc = processors[cpu_name]
+            if len(users) < 2 or proc.protocol is not LockProtocol.NONE:
+                continue
+            holder, waiter = _inversion_pair(users, system, proc.scheduling)
+            diags.error(
+                proc.attr_spans.get("protocol", d.span), codes.PRIORITY_INVERSION,
+                f"shared data '{d.name}' is locked by {', '.join(users)} on processor "
+                f"'{cpu_name}', whose protocol is none: while {holder} holds it, any "
+                f"process that outranks {holder} but not {waiter} can run for as long as "
+                f"it is released, and {waiter} waits all that time (unbounded priority "
+                f"inversion, no bound exists); declare 'protocol => priority_ceiling;' "
+                f"or 'protocol => immediate_ceiling;' on processor '{cpu_name}'")
+
+
+def _inversion_pair(users: list[str], system: System, policy: Scheduling) -> tuple[str, str]:
+    """(lowest, highest) of ``users`` by the processor's priority order (EDF: by
+    deadline), for the message."""
+    procs = system.process_map()
+    ps = [procs[u] for u in users]
+    keys = priority_keys(policy, [p.period_ns or 0 for p in ps],
+                         [p.effective_deadline_ns or 0 for p in ps],
+                         [p.priority for p in ps])
+    order = sorted(range(len(ps)), key=keys.__getitem__)
+    return users[order[-1]], users[order[0]]
 
 
 def _buses(app: Application, system: System, diags: Diagnostics) -> None:
@@ -97,6 +179,7 @@ def _names(system: System, diags: Diagnostics) -> None:
         [("type", t.name, t.span) for t in system.types]
         + [("processor", p.name, p.span) for p in system.processors]
         + [("bus", b.name, b.span) for b in system.buses]
+        + [("shared data", d.name, d.span) for d in system.shared]
         + [("process", p.name, p.span) for p in system.processes]
         + [("application", a.name, a.span) for a in system.applications]
     )
