@@ -133,12 +133,17 @@ def _table(p: ProcessorReport) -> list[str]:
             "max exec", "ok"]
     if p.preemption == "nodes":
         head[8] = "blocking"
+    # shared data with full preemption: a blocking column before the response
+    extra = p.preemption != "nodes" and any(x.blocking_ns for x in p.processes)
+    if extra:
+        head.insert(6, "blocking")
     rows = [head]
     for x in p.processes:
         rows.append([
             x.name, _t(x.period_ns), _t(x.deadline_ns), _t(x.execution_time_ns),
             _t(x.effective_execution_time_ns),
             "-" if x.priority is None else str(x.priority),
+            *([_t(x.blocking_ns)] if extra else []),
             response_cell(x),
             slack_cell(x),
             _t(x.blocking_ns) if p.preemption == "nodes" else max_exec_cell(x),
@@ -158,6 +163,12 @@ def _table(p: ProcessorReport) -> list[str]:
 def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
     out = ["  Why:"]
     v = e.edf.first_violation if e.edf is not None else None
+    sv = e.srp.violation if e.srp is not None else None
+    if sv is not None:
+        out.append(f"    jobs due by t = {_t(sv.t_ns)} need {_t(sv.demand_ns)}, and "
+                   f"{sv.blocker}'s critical section on {sv.resource} (later deadline) can "
+                   f"block them {_t(sv.blocking_ns)}: "
+                   f"{_t(sv.demand_ns + sv.blocking_ns - sv.t_ns)} too much")
     if not p.policy.is_fixed_priority and v is not None:
         jobs = ", ".join(f"{k} x {n}" for n, k in v.jobs)
         out.append(f"    jobs due by t = {_t(v.t_ns)} need {_t(v.demand_ns)} ({jobs}): "
@@ -181,7 +192,9 @@ def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
                    f"{_t(m.lateness_ns)}: worst response {_t(m.response_ns)} "
                    f"(job {m.critical_job} of a busy period of {_t(m.busy_period_ns)}"
                    + (f", released up to {_t(m.jitter_ns)} after its arrival"
-                      if m.jitter_ns else "") + ")")
+                      if m.jitter_ns else "")
+                   + (f", blocked {_t(m.blocking_ns)} by {m.blocker}'s critical section on "
+                      f"{m.blocking_resource}" if m.blocking_ns else "") + ")")
         w = window_ns(e, m.task)
         for i in m.interference:
             out.append(f"      preempted by {i.task}: {i.jobs} x {_t(i.cost_ns)} = "
@@ -209,6 +222,32 @@ def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
     elif not a.edf.feasible:
         out.append("    no scheduling policy can help on one processor (EDF is optimal): "
                    "cut execution time or lengthen periods")
+    return out
+
+
+def blocking_cause(x: ProcessReport) -> str:
+    """``b's critical section on pose`` / ``a node of b``: what blocks ``x``."""
+    if x.blocking_resource is not None:
+        return f"{x.blocker}'s critical section on {x.blocking_resource}"
+    if x.blocker is not None:
+        return f"a non-preemptive region of {x.blocker}"
+    return "a lower-priority process"
+
+
+def _blocking(p: ProcessorReport) -> list[str]:
+    """Who blocks whom, by how much (shared data or non-preemptive regions)."""
+    rows = [x for x in p.processes if x.blocking_ns]
+    if not rows:
+        return []
+    if not any(x.blocking_resource for x in rows):
+        rule = "non-preemptive regions"
+    elif not p.policy.is_fixed_priority:
+        rule = "stack resource policy, preemption levels by deadline"
+    else:
+        rule = f"{p.protocol.value.replace('_', ' ')} protocol"
+    out = [f"  Blocking ({rule}; included in the response):"]
+    for x in rows:
+        out.append(f"    {x.name}: up to {_t(x.blocking_ns)} by {blocking_cause(x)}")
     return out
 
 
@@ -301,6 +340,7 @@ def render_processor(p: ProcessorReport) -> list[str]:
         lines.append(f"  Scaling factor = {float(p.breakdown.scaling_factor):.6f} "
                      f"({p.breakdown.scaling_factor})")
     lines += _bounds(p)
+    lines += _blocking(p)
     if not p.feasible and p.limited is None:
         lines += _explanation(p.explanation, p)
     lines += _connections(p.connections)

@@ -24,7 +24,7 @@ from metah_py.analysis.limited import LimitedEdfResult, LimitedFpResult
 from metah_py.analysis.rta import ResponseTime
 from metah_py.analysis.utilization import UtilizationInfo
 from metah_py.analysis.verdict import Verdict, combine, mode_verdict, verdict_json
-from metah_py.model import Scheduling
+from metah_py.model import LockProtocol, Scheduling
 
 __all__ = ["AppReport", "ModeReport", "ProcessReport", "ProcessorReport", "ResponseKind",
            "SystemReport", "rate_monotonic_order", "to_json"]
@@ -74,7 +74,14 @@ class ProcessReport:
     execution time makes the processor feasible), ``not_computed`` (the search reached
     its work cap) or ``skipped`` (``--no-sensitivity``)."""
     blocking_ns: int = 0
-    """Blocking by lower-priority non-preemptive regions (preemption between nodes only)."""
+    """Blocking ``B_i`` (included in :attr:`response_time_ns`): the longest critical
+    section on shared data of a lower-priority (later-deadline) process that can block,
+    or the longest lower-priority non-preemptive region."""
+    blocking_resource: str | None = None
+    """The shared data of the blocking critical section (``None``: no blocking, or a
+    non-preemptive region)."""
+    blocker: str | None = None
+    """The process whose critical section or non-preemptive region blocks."""
     jitter_ns: int = 0
     """Release jitter (included in :attr:`response_time_ns`, measured from the arrival)."""
 
@@ -105,6 +112,8 @@ class ProcessorReport:
     interpreter, ``metah run --isolation none``)."""
     limited: LimitedFpResult | LimitedEdfResult | None = None
     """The limited-preemptive analysis when ``preemption == "nodes"``."""
+    protocol: LockProtocol = LockProtocol.NONE
+    """The processor's locking protocol for shared data (``protocol => ...;``)."""
 
     def _repr_html_(self) -> str:
         """Jupyter: the processor's table (as in ``metah report``)."""
@@ -218,6 +227,8 @@ def _process(p: ProcessReport) -> dict[str, Any]:
         "schedulable": p.schedulable,
         "max_execution_time_ns": p.max_execution_time_ns,
         "blocking_ns": p.blocking_ns,
+        "blocking_resource": p.blocking_resource,
+        "blocker": p.blocker,
         "max_execution_time_status": p.sensitivity_status,
     }
 
@@ -378,6 +389,7 @@ def _processor(p: ProcessorReport) -> dict[str, Any]:
         "flows": [_flow(f) for f in p.flows],
         "explanation": _explanation(p.explanation),
         "preemption": p.preemption,
+        "protocol": p.protocol.value,
         "limited_preemption": _limited(p),
     }
 

@@ -34,9 +34,10 @@ from __future__ import annotations
 
 import enum
 import heapq
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
+from itertools import pairwise
 from typing import Literal, NamedTuple
 
 from metah_py.analysis.taskset import Policy, TaskSet, hyperperiod
@@ -171,10 +172,68 @@ def default_horizon(ts: TaskSet) -> int:
     return h if o == 0 else o + 2 * h
 
 
+def _layout(ts: TaskSet, nodes: Sequence[Sequence[tuple[int, bool]]] | None
+            ) -> tuple[list[list[tuple[int, int, bool, int]]], list[int], list[int]] | None:
+    """Per task the segments of one job ``(start, end, non-preemptive, resource)`` over
+    ``[0, cost)`` (resource ``-1``: none), the resource ceilings (FP: best rank of the
+    users; EDF: shortest relative deadline), or ``None`` when every job is plain
+    preemptive code. Layout: the overhead first (preemptible), then the nodes in order
+    (``nodes[i]``: ``(length, non-preemptive)``, default one preemptible stretch); the
+    critical sections at the start of the task's own code, one after the other, in the
+    order of ``ts.resources``."""
+    tasks = ts.tasks
+    has_np = nodes is not None and any(np for ns in nodes for _, np in ns)
+    if not has_np and not ts.has_blocking:
+        return None
+    index = {t.name: i for i, t in enumerate(tasks)}
+    rank = [0] * len(tasks)
+    for r, idx in enumerate(ts.order):
+        rank[idx] = r
+    sections: list[list[tuple[int, int]]] = [[] for _ in tasks]  # (resource, length)
+    ceil_rank: list[int] = []
+    ceil_dl: list[int] = []
+    for k, res in enumerate(ts.resources):
+        users = [index[n] for n, cs in res.accesses]
+        ceil_rank.append(min(rank[u] for u in users))
+        ceil_dl.append(min(tasks[u].deadline_ns for u in users))
+        for n, cs in res.accesses:
+            sections[index[n]].append((k, cs))
+    out = []
+    for i, t in enumerate(tasks):
+        ovh = t.overhead_ns
+        cuts = {0, ovh, t.cost_ns}
+        np_spans = []
+        pos = ovh
+        for length, np in (nodes[i] if nodes is not None else [(t.wcet_ns, False)]):
+            if np and length:
+                np_spans.append((pos, pos + length))
+            cuts.add(pos)
+            pos += length
+            cuts.add(min(pos, t.cost_ns))
+        cs_spans = []
+        pos = ovh
+        for k, cs in sections[i]:
+            end = min(pos + cs, t.cost_ns)
+            if end > pos:
+                cs_spans.append((pos, end, k))
+                cuts.update((pos, end))
+            pos = end
+        bounds = sorted(c for c in cuts if 0 <= c <= t.cost_ns)
+        segs = []
+        for a, b in pairwise(bounds):
+            np = any(x <= a and b <= y for x, y in np_spans)
+            res_k = next((k for x, y, k in cs_spans if x <= a and b <= y), -1)
+            segs.append((a, b, np, res_k))
+        out.append(segs)
+    return out, ceil_rank, ceil_dl
+
+
 def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None = None,
              record: bool = True, execution: Literal["wcet", "bcet"] = "wcet",
              job_cost: Callable[[int, int], int] | None = None,
-             release_delay: Callable[[int, int], int] | None = None) -> SimulationResult:
+             release_delay: Callable[[int, int], int] | None = None,
+             nodes: Sequence[Sequence[tuple[int, bool]]] | None = None
+             ) -> SimulationResult:
     """Simulate ``ts`` under its policy (see the module docstring for the exact rules).
 
     ``record=False`` skips slices, events and job records (statistics only; fastest).
@@ -183,6 +242,15 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
     tests draw execution times per job with it.  ``release_delay(task_index, job)`` is how
     long after its arrival job ``job`` is released (clipped to ``[0, jitter_ns]``, and never
     before the previous job of the task): release jitter.
+
+    ``nodes[i]`` (``(length, non-preemptive)`` per node, summing to the task's wcet) and
+    the shared resources of ``ts`` make parts of jobs non-preemptive or critical
+    sections (:func:`_layout`). A running non-preemptive segment is never preempted;
+    shared resources follow the immediate ceiling protocol under fixed priority (a job
+    runs at the highest ceiling of what it holds; the holder keeps the processor on
+    equal priority: the worst-case blocking of the priority ceiling protocol too) and
+    Baker's stack resource policy under EDF (a job starts only when its relative
+    deadline is shorter than the ceiling of every locked resource).
     """
     tasks = ts.tasks
     n = len(tasks)
@@ -220,13 +288,52 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
     heapq.heapify(rel)
     job_idx = [0] * n
     # ready heap entries: [key0, key1, key2, task, release, deadline, remaining, measured,
-    # job, arrival]; FP key (rank, job, 0), EDF key (deadline, rank, job) -- unique per job.
+    # job, arrival, executed]; FP key (rank, job, 0), EDF key (deadline, rank, job) --
+    # unique per job.
     ready: list[list[int]] = []
     cur_task, cur_job, cur_start = -1, -1, 0
     now = 0
     inf = stop + 1
 
     jit = [t.jitter_ns for t in tasks]
+    lay = _layout(ts, nodes)
+    segs_of: list[list[tuple[int, int, bool, int]]] = lay[0] if lay is not None else []
+    ceil_rank: list[int] = lay[1] if lay is not None else []
+    ceil_dl: list[int] = lay[2] if lay is not None else []
+    running: list[int] | None = None  # the entry that ran last (blocking mode)
+
+    def segment(entry: list[int]) -> tuple[int, int, bool, int]:
+        """The segment of the job's next instant of work (clipped to its cost)."""
+        done_ = entry[10]
+        for seg in segs_of[entry[3]]:
+            if seg[0] <= done_ < seg[1]:
+                return seg
+        return (done_, done_ + entry[6], False, -1)
+
+    def inside(entry: list[int]) -> tuple[bool, int]:
+        """(inside a non-preemptive segment, resource held or -1): strictly after the
+        segment's start."""
+        if entry[10] == 0:
+            return False, -1
+        a, _, np, k = segment(entry)
+        if a < entry[10]:
+            return np, k
+        return False, -1
+
+    def choose() -> list[int]:
+        """The job that runs now (blocking mode)."""
+        if running is not None and running[6] > 0 and inside(running)[0]:
+            return running
+        held = [(e, inside(e)[1]) for e in ready]
+        if edf:
+            locked = [ceil_dl[k] for _, k in held if k >= 0]
+            system = min(locked) if locked else None
+            eligible = [e for e, _ in held if e[10] > 0 or system is None
+                        or rel_dl[e[3]] < system]
+            return min(eligible or ready, key=lambda e: (e[5], rank[e[3]], e[8]))
+        return min((e for e, _ in held), key=lambda e: (
+            min(rank[e[3]], ceil_rank[inside(e)[1]]) if inside(e)[1] >= 0 else rank[e[3]],
+            0 if inside(e)[1] >= 0 else 1, rank[e[3]], e[8]))
 
     def delayed(i: int, k: int, arrival: int, prev: int) -> int:
         if release_delay is None:
@@ -269,7 +376,7 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
                 events.append(SimEvent(EventKind.RELEASE, names[i], k, rt))
             entry = [d, rank[i], k] if edf else [rank[i], k, 0]
             cost = costs[i] if job_cost is None else job_cost(i, k)
-            entry += (i, rt, d, cost, 1 if measured else 0, k, at)
+            entry += (i, rt, d, cost, 1 if measured else 0, k, at, 0)
             if measured:
                 n_jobs[i] += 1
                 if cost == 0:
@@ -293,7 +400,7 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
             cur_task = -1
             now = next_rel
             continue
-        top = ready[0]
+        top = ready[0] if lay is None else choose()
         i = top[3]
         if record and (i != cur_task or top[8] != cur_job):
             if cur_task >= 0 and now > cur_start:
@@ -301,14 +408,28 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
             cur_task, cur_job, cur_start = i, top[8], now
         finish = now + top[6]
         limit = next_rel if next_rel < stop else stop
+        if lay is not None:
+            running = top
+            seg_end = now + segment(top)[1] - top[10]
+            if seg_end < finish and seg_end < limit:
+                top[6] -= seg_end - now
+                top[10] += seg_end - now
+                now = seg_end
+                continue
         if finish > limit:
             top[6] -= limit - now
+            top[10] += limit - now
             now = limit
             if limit >= stop:
                 break
             continue
         now = finish
-        heapq.heappop(ready)
+        if lay is None:
+            heapq.heappop(ready)
+        else:
+            ready.remove(top)
+            heapq.heapify(ready)
+            running = None
         top[6] = 0
         if top[7]:
             done(top, now)

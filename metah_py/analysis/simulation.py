@@ -9,7 +9,9 @@ the :class:`ProcessorRun` results. The engine is :func:`metah_py.analysis.simula
 
 The task sets are the analysis' own (:func:`metah_py.analysis.system.mode_tasksets`), so
 the simulated jobs cost exactly what the analysis charges (execution time plus context
-switches, dispatch and transfer overheads) and start at the declared offsets.
+switches, dispatch and transfer overheads) and start at the declared offsets; the
+simulator runs non-preemptive nodes and processes without preemption and locks shared
+data with the processor's protocol (immediate ceiling / SRP).
 
 Cross-check (per processor): every observed worst response is at most the analysed one
 (the analysis is an upper bound; with offsets it ignores the offsets and may be
@@ -19,7 +21,9 @@ Layland 1973) and the level-i busy period from it lies inside the first hyperper
 the utilization is at most 1, so the simulation observes exactly the worst case that the
 response-time analysis (Joseph & Pandya 1986; Lehoczky 1990 for R > T) computes. With
 synchronous release and implicit deadlines, the simulation misses a deadline exactly
-when the analysis says the processor is infeasible, for FP and EDF alike.
+when the analysis says the processor is infeasible, for FP and EDF alike. With blocking
+(shared data, non-preemptive code) only the bound is checked: the synchronous release
+is then not the critical instant (a lower-priority job must start just before it).
 """
 
 from __future__ import annotations
@@ -29,7 +33,13 @@ from dataclasses import dataclass
 
 from metah_py.analysis.report import ModeReport, ProcessorReport, SystemReport
 from metah_py.analysis.simulate import SimulationResult, default_horizon, simulate
-from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system, mode_tasksets
+from metah_py.analysis.system import (
+    DEFAULT_MODE,
+    AnalysisConfig,
+    analyse_system,
+    mode_tasksets,
+    node_layout,
+)
 from metah_py.analysis.taskset import TaskSet
 from metah_py.lang.times import format_time
 from metah_py.model import Application, Mode, Policy, System
@@ -103,11 +113,13 @@ def simulate_mode(system: System, app: Application, mode: Mode, mode_report: Mod
     reports = {p.name: p for p in mode_report.processors}
     procs = system.processor_map()
     runs = []
-    for cpu, (ts, _members) in mode_tasksets(system, app, mode).items():
+    for cpu, (ts, members) in mode_tasksets(system, app, mode).items():
         # with release jitter: every first job released as late as its jitter allows,
         # the later ones at their arrival (one legal pattern; the analysis bounds all)
+        layout = [node_layout(m, mode) for m in members]
         result = simulate(ts, horizon_ns, record=record,
-                          release_delay=_first_job_late(ts) if ts.has_jitter else None)
+                          release_delay=_first_job_late(ts) if ts.has_jitter else None,
+                          nodes=layout if any(np for ns in layout for _, np in ns) else None)
         runs.append(ProcessorRun(app.name, mode.name, cpu, procs[cpu].scheduling, ts, result,
                                  reports[cpu], horizon_ns is None))
     return runs
@@ -119,7 +131,10 @@ def cross_check(run: ProcessorRun) -> CrossCheck:
     analysed = {p.name: p.response_time_ns for p in run.analysis.processes}
     covers_h = res.horizon_ns >= run.taskset.hyperperiod_ns
     fp = run.scheduling.is_fixed_priority
-    exact_case = run.synchronous and run.implicit_deadlines and covers_h
+    # blocking (shared data, non-preemptive code) needs a lower-priority job to start just
+    # before the critical instant: the synchronous release does not show it
+    blocking = run.taskset.has_blocking or any(p.blocking_ns for p in run.analysis.processes)
+    exact_case = run.synchronous and run.implicit_deadlines and covers_h and not blocking
     expect_equal = fp and exact_case
     problems: list[str] = []
     unbounded: list[str] = []

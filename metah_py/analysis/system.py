@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from metah_py.analysis import network
+from metah_py.analysis.blocking import Blocking
 from metah_py.analysis.breakdown import Breakdown, breakdown
 from metah_py.analysis.dataflow import (
     BufferReport,
@@ -30,7 +31,7 @@ from metah_py.analysis.dataflow import (
     analyse_connection,
     analyse_flow,
 )
-from metah_py.analysis.limited import LimitedEdfResult, LimitedFpResult
+from metah_py.analysis.limited import Chunks, LimitedEdfResult, LimitedFpResult, Regions
 from metah_py.analysis.report import (
     AppReport,
     ModeReport,
@@ -41,10 +42,11 @@ from metah_py.analysis.report import (
 from metah_py.analysis.scaling import LimitStatus
 from metah_py.analysis.schedulers import SCHEDULERS
 from metah_py.analysis.sensitivity import MAX_EVALUATIONS, sensitivity
-from metah_py.analysis.taskset import Task, TaskSet
+from metah_py.analysis.taskset import Resource, Task, TaskSet
 from metah_py.model import Application, Connection, Mode, Process, System, Timing
 
-__all__ = ["AnalysisConfig", "analyse_system", "chunks_of", "mode_tasksets"]
+__all__ = ["AnalysisConfig", "analyse_system", "chunks_of", "mode_tasksets", "node_layout",
+           "regions_of"]
 
 @dataclass(frozen=True, slots=True)
 class AnalysisConfig:
@@ -123,7 +125,12 @@ def mode_tasksets(system: System, app: Application, mode: Mode
             tasks.append(Task(p.name, p.period_ns, deadline, m.declared_worst,
                               per_job + m.transfer, min(m.declared_best, m.declared_worst),
                               p.offset_ns, p.priority, p.jitter_ns))
-        out[cpu.name] = (TaskSet(tuple(tasks), proc.scheduling), on_cpu)
+        names = {t.name for t in tasks}
+        resources = tuple(
+            Resource(d.name, tuple((a.process, a.critical_ns) for a in d.accesses
+                                   if a.process in names))
+            for d in system.shared if any(a.process in names for a in d.accesses))
+        out[cpu.name] = (TaskSet(tuple(tasks), proc.scheduling, (), resources), on_cpu)
     return out
 
 
@@ -146,10 +153,48 @@ def chunks_of(member: Member, mode: Mode) -> list[int]:
     happens between nodes only: its active nodes' worst-case times (one region, the whole
     execution time, for a process without nodes)."""
     p = member.process
-    if p.nodes is None:
+    if p.nodes is None or not p.preemptible:
         return [member.declared_worst]
     listed = {n for q, n in mode.nodes if q == p.name}
     return [n.time.worst for n in p.nodes if not listed or n.name in listed]
+
+
+def node_layout(member: Member, mode: Mode) -> list[tuple[int, bool]]:
+    """The stretches of one job of ``member`` in ``mode`` as ``(worst time,
+    non-preemptive)``: its active nodes, or one stretch (``preemptible => false``: one
+    non-preemptive stretch). What the simulator runs (:func:`.simulate.simulate`)."""
+    p = member.process
+    if not p.preemptible:
+        return [(member.declared_worst, True)]
+    if p.nodes is None:
+        return [(member.declared_worst, False)]
+    listed = {n for q, n in mode.nodes if q == p.name}
+    return [(n.time.worst, not n.preemptible) for n in p.nodes
+            if not listed or n.name in listed]
+
+
+def regions_of(members: list[Member], mode: Mode) -> Regions | None:
+    """With full preemption: the non-preemptive regions of each member's jobs
+    (``preemptible => false`` on the process, or on some of its active nodes), ``None``
+    when every member is fully preemptive. A non-preemptive process is one region; a
+    non-preemptive node is one region (preemption is possible at the boundary with the
+    next node)."""
+    longest: list[int] = []
+    last: list[int] = []
+    for m in members:
+        p = m.process
+        if not p.preemptible:
+            longest.append(m.declared_worst)
+            last.append(m.declared_worst)
+            continue
+        listed = {n for q, n in mode.nodes if q == p.name}
+        nodes = [n for n in p.nodes or () if not listed or n.name in listed]
+        np_times = [n.time.worst for n in nodes if not n.preemptible]
+        longest.append(max(np_times, default=0))
+        last.append(nodes[-1].time.worst if nodes and not nodes[-1].preemptible else 0)
+    if not any(longest):
+        return None
+    return Regions(tuple(longest), tuple(last))
 
 
 def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> ModeReport:
@@ -157,7 +202,8 @@ def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> 
     cpu_reports: dict[str, ProcessorReport] = {}
     timing: dict[str, ProcTiming] = {}
     for cpu_name, (ts, members) in sets.items():
-        chunks = [chunks_of(m, mode) for m in members] if cfg.preemption == "nodes" else None
+        chunks: Chunks | None = ([chunks_of(m, mode) for m in members]
+                                 if cfg.preemption == "nodes" else regions_of(members, mode))
         rep = _processor(system, cpu_name, ts, members, cfg, chunks)
         cpu_reports[cpu_name] = rep
         for pr in rep.processes:
@@ -212,7 +258,7 @@ def _connection(c: Connection, procs: dict[str, Process],
 
 
 def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member],
-               cfg: AnalysisConfig, chunks: list[list[int]] | None = None) -> ProcessorReport:
+               cfg: AnalysisConfig, chunks: Chunks | None = None) -> ProcessorReport:
     cpu = system.processor_map()[cpu_name]
     sched = SCHEDULERS[ts.policy]
     if not cfg.breakdown:
@@ -231,15 +277,17 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
                         sensitivities=sens_all)
     responses = sched.responses(ts, why)
     limited: LimitedFpResult | LimitedEdfResult | None = None
-    blocking: dict[str, int] = {}
     feasible = why.schedulable
     if chunks is not None:
         # preemption between nodes only: the limited-preemptive bounds replace the
         # fully preemptive ones (rank and explanation kept)
         lim = sched.limited(ts, chunks)
-        limited, feasible, blocking = lim.result, lim.feasible, lim.blocking_ns
+        limited, feasible = lim.result, lim.feasible
         for name, (bound, kind) in lim.responses.items():
-            responses[name] = replace(responses[name], response_ns=bound, kind=kind)
+            cause = (lim.blockers or {}).get(name, Blocking(lim.blocking_ns[name]))
+            responses[name] = replace(responses[name], response_ns=bound, kind=kind,
+                                      blocking=replace(cause,
+                                                       blocking_ns=lim.blocking_ns[name]))
     processes = []
     for m, task in zip(members, ts.tasks, strict=True):
         p = m.process
@@ -274,7 +322,9 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
             detail=detail,
             response_kind=kind,
             sensitivity_status=sens_status,
-            blocking_ns=blocking.get(task.name, 0),
+            blocking_ns=row.blocking.blocking_ns,
+            blocking_resource=row.blocking.resource,
+            blocker=row.blocking.blocker,
         ))
     return ProcessorReport(
         name=cpu_name,
@@ -288,7 +338,9 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
         connections=(),
         flows=(),
         explanation=why,
-        preemption="nodes" if chunks is not None else "full",
+        preemption="nodes" if chunks is not None and not isinstance(chunks, Regions)
+        else "full",
         limited=limited,
+        protocol=cpu.protocol,
     )
 

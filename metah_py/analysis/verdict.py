@@ -162,8 +162,10 @@ def limited_reason(p: ProcessorReport) -> str:
             return "infeasible even with full preemption (processor demand test)"
         if v is None:
             return "the limited-preemption demand test did not complete (treated as infeasible)"
-        return (f"at t = {_t(v.t_ns)} the jobs due need {_t(v.demand_ns)} and a node of "
-                f"{v.blocker} that started just before can hold the processor "
+        what = (f"{v.blocker}'s critical section on {v.resource}" if v.resource is not None
+                else f"a node of {v.blocker}")
+        return (f"at t = {_t(v.t_ns)} the jobs due need {_t(v.demand_ns)} and {what} "
+                f"that started just before can hold the processor "
                 f"{_t(v.blocking_ns)}: {_t(v.demand_ns + v.blocking_ns - v.t_ns)} too much")
     assert isinstance(lim, LimitedFpResult)
     parts = []
@@ -171,7 +173,9 @@ def limited_reason(p: ProcessorReport) -> str:
         if r.response_ns is None:
             parts.append(f"{r.task}: active period unbounded")
             continue
-        by = f", blocked {_t(r.blocking_ns)} by a node of {r.blocker}" if r.blocker else ""
+        by = (f", blocked {_t(r.blocking_ns)} by {r.blocker}'s critical section on "
+              f"{r.blocking_resource}" if r.blocking_resource else
+              f", blocked {_t(r.blocking_ns)} by a node of {r.blocker}" if r.blocker else "")
         parts.append(f"{r.task} can respond in {_t(r.response_ns)} > deadline "
                      f"{_t(r.deadline_ns)} (job {r.critical_job} of its active period{by})")
     return "; ".join(parts) or "some process can miss its deadline"
@@ -188,6 +192,12 @@ def infeasibility_reason(p: ProcessorReport) -> str:
     u = pct(u_frac)
     if u_frac > 1:
         return f"the processes need {u} of the processor"
+    if not p.policy.is_fixed_priority and e.srp is not None and e.srp.violation is not None:
+        sv = e.srp.violation
+        return (f"at t = {_t(sv.t_ns)} the jobs due need {_t(sv.demand_ns)} and "
+                f"{sv.blocker}'s critical section on {sv.resource} can block them "
+                f"{_t(sv.blocking_ns)}: {_t(sv.demand_ns + sv.blocking_ns - sv.t_ns)} too "
+                f"much (stack resource policy)")
     if not p.policy.is_fixed_priority:
         v = e.edf.first_violation if e.edf is not None else None
         if v is None:
