@@ -22,6 +22,7 @@ from metah_py import codes, exit_status
 from metah_py.commands.common import UsageError, distinct_outputs, load_model, positive_time
 from metah_py.lang.printer import format_system
 from metah_py.output import OutputError, write_outputs
+from metah_py.progress import enabled as progress_enabled
 from metah_py.synth.problem import SynthesisError
 from metah_py.synth.search import Progress
 from metah_py.synth.synthesize import Result, synthesize
@@ -90,21 +91,26 @@ def _weights(items: list[str]) -> dict[str, Fraction]:
 
 
 class _Ticker:
-    """Progress on stderr for searches longer than about a second."""
+    """Progress on stderr for searches longer than about a second and a half: on a
+    terminal (redrawn in place), or wherever ``METAH_PROGRESS=always`` says (one line
+    per update); never in a pipe, a file or a CI log otherwise (``metah_py.progress``)."""
 
     def __init__(self, quiet: bool) -> None:
-        self.quiet = quiet
+        self.quiet = quiet or not progress_enabled(sys.stderr)
         self.start = time.monotonic()
         self.shown = False
         self.tty = sys.stderr.isatty()
         self.last = 0.0
 
     def __call__(self, p: Progress) -> None:
-        if self.quiet or p.elapsed_s < 1.5 or p.elapsed_s - self.last < 1.0:
+        # the command's own clock: the heuristic, the search and each probe of an
+        # explanation report their own elapsed time
+        elapsed = time.monotonic() - self.start
+        if self.quiet or elapsed < 1.5 or elapsed - self.last < 1.0:
             return
-        self.last = p.elapsed_s
+        self.last = elapsed
         line = (f"synthesize: {p.stage}: {p.iterations} proposals, {p.cuts} cuts learnt, "
-                f"{p.elapsed_s:.1f} s")
+                f"{elapsed:.1f} s")
         if self.tty:
             sys.stderr.write("\r" + line + "\x1b[K")
         else:
@@ -135,8 +141,9 @@ def run(args: argparse.Namespace) -> int:
     except SynthesisError as exc:
         ticker.done()
         raise UsageError("synthesize", f"{exc} [{codes.USAGE}]") from None
+    reasons = why_not(result, timeout_s, args.work, ticker) if result.system is not None \
+        else []
     ticker.done()
-    reasons = why_not(result, timeout_s, args.work) if result.system is not None else []
     written = None
     if args.output and result.system is not None:
         text = _header(args, result) + format_system(result.system)
