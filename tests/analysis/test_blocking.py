@@ -269,7 +269,6 @@ def test_product_simulator_locks_as_the_brute_force_one(case: Case) -> None:
     """``metah simulate``'s event-driven engine (immediate ceiling under fixed priority,
     SRP under EDF, critical sections at the start of the job in resource order) gives
     exactly the responses of the independent tick-by-tick simulator on the same layout."""
-    from metah_py.analysis.simulate import simulate
 
     for edf in (False, True):
         _same_as_brute_force(case[0].with_policy(Policy.EDF) if edf else case[0], case[2],

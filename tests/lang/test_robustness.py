@@ -196,7 +196,8 @@ def test_attribute_values_never_crash(attr: str, value: str) -> None:
     ("process p is\n  x : inout data T;\nend p;\n", (2, 7),
      "expected 'in' or 'out', found 'inout'"),
     ("proces p is end p;", (1, 1),
-     "expected a declaration (type, processor, bus, shared data, process, application), found 'proces'"),
+     "expected a declaration (type, processor, bus, shared data, process, application), "
+     "found 'proces'"),
     ("import lib.mh;\n", (1, 8), "expected a string in double quotes, found 'lib'"),
     ("process p is end p", (1, 19), "expected ';', found the end of the file"),
     ("application a is\n  connections\n    p.o -> q;\nend a;\n", (3, 12),
