@@ -54,8 +54,11 @@ class _Counter:
 
 
 def jitter_sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None,
-                       max_verdicts: int = MAX_VERDICTS) -> tuple[Sensitivity, ...]:
-    """Exact largest wcet of each task (all others unchanged), by bisection."""
+                       max_verdicts: int = MAX_VERDICTS, *,
+                       judge: Callable[[TaskSet], bool] = verdict
+                       ) -> tuple[Sensitivity, ...]:
+    """Exact largest wcet of each task (all others unchanged), by bisection on ``judge``
+    (default: the exact verdict of the policy; it must be monotone in every wcet)."""
     spend = _Counter(max_verdicts)
     out: list[Sensitivity] = []
     for k, tk in enumerate(ts.tasks):
@@ -63,7 +66,7 @@ def jitter_sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None,
             continue
 
         def ok(x: int, k: int = k) -> bool:
-            return verdict(ts.with_tasks([t.with_wcet(x) if i == k else t
+            return judge(ts.with_tasks([t.with_wcet(x) if i == k else t
                                           for i, t in enumerate(ts.tasks)]))
 
         hi = tk.deadline_ns - tk.overhead_ns - tk.jitter_ns
@@ -92,14 +95,16 @@ def jitter_sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None,
     return tuple(out)
 
 
-def jitter_breakdown(ts: TaskSet, max_verdicts: int = MAX_VERDICTS) -> Breakdown:
-    """A verified lower bound of the critical scaling factor (bisection, ``2^-16``)."""
+def jitter_breakdown(ts: TaskSet, max_verdicts: int = MAX_VERDICTS, *,
+                     judge: Callable[[TaskSet], bool] = verdict) -> Breakdown:
+    """A verified lower bound of the critical scaling factor (bisection, ``2^-16``, on
+    ``judge``: default the exact verdict of the policy)."""
     uw = exact_ratio_sum([(t.wcet_ns, t.period_ns) for t in ts.tasks])
     uo = exact_ratio_sum([(t.overhead_ns, t.period_ns) for t in ts.tasks])
     spend = _Counter(max_verdicts)
 
     def at(num: int) -> bool:  # alpha = num / 2^_BITS; critical sections scale too
-        return verdict(TaskSet(tuple(t.with_wcet(-(-t.wcet_ns * num >> _BITS))
+        return judge(TaskSet(tuple(t.with_wcet(-(-t.wcet_ns * num >> _BITS))
                                      for t in ts.tasks), ts.policy, ts.order,
                                tuple(r.scaled(num, _BITS) for r in ts.resources)))
 
@@ -114,7 +119,7 @@ def jitter_breakdown(ts: TaskSet, max_verdicts: int = MAX_VERDICTS) -> Breakdown
                          exact=False)
 
     if not any(t.wcet_ns for t in ts.tasks):
-        first = spend(lambda _: verdict(ts), 0)
+        first = spend(lambda _: judge(ts), 0)
         return result(LimitStatus.UNBOUNDED if first else LimitStatus.INFEASIBLE, None)
     base = scaled(Fraction(0))
     if base is None:

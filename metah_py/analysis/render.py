@@ -17,6 +17,7 @@ from __future__ import annotations
 from metah_py.analysis.bus import BusResult
 from metah_py.analysis.dataflow import BufferReport, FlowReport
 from metah_py.analysis.explain import Explanation
+from metah_py.analysis.offsets import OffsetMethod
 from metah_py.analysis.report import (
     ModeReport,
     ProcessorReport,
@@ -174,7 +175,17 @@ def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
         out.append(f"    jobs due by t = {_t(v.t_ns)} need {_t(v.demand_ns)} ({jobs}): "
                    f"{_t(v.excess_ns)} more than the time available")
     kinds = {x.name: x.response_kind for x in p.processes}
-    for m in e.misses:
+    misses = e.misses
+    if p.offsets.method is OffsetMethod.EXACT_SIMULATION:
+        # the exact responses of the offset pattern, not the synchronous ones
+        misses = ()
+        for name, resp, arrival in p.offsets.responses:
+            x = next(q for q in p.processes if q.name == name)
+            if resp > x.deadline_ns:
+                out.append(f"    {name} misses its deadline {_t(x.deadline_ns)} by "
+                           f"{_t(resp - x.deadline_ns)}: worst response {_t(resp)} (the "
+                           f"job arriving at {_t(arrival)} in the offset pattern)")
+    for m in misses:
         if m.response_ns is None:
             if kinds.get(m.task) is ResponseKind.NOT_COMPUTED and \
                     any(x.jitter_ns for x in p.processes):
@@ -223,6 +234,18 @@ def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
         out.append("    no scheduling policy can help on one processor (EDF is optimal): "
                    "cut execution time or lengthen periods")
     return out
+
+
+def offsets_line(p: ProcessorReport) -> str | None:
+    """How the responses treat the offsets (``None`` without offsets)."""
+    o = p.offsets
+    if o.method is OffsetMethod.EXACT_SIMULATION:
+        return (f"Offsets: exact responses, the offset pattern simulated over "
+                f"{_t(o.horizon_ns)} ({o.jobs} jobs; it repeats from then on)")
+    if o.method is OffsetMethod.SYNCHRONOUS_BOUND:
+        return (f"Offsets: ignored, synchronous release assumed (a safe upper bound): "
+                f"{o.reason}")
+    return None
 
 
 def blocking_cause(x: ProcessReport) -> str:
@@ -329,6 +352,9 @@ def render_processor(p: ProcessorReport) -> list[str]:
     if p.preemption == "nodes":
         lines.append("  Preemption between nodes only (one interpreter, metah run "
                      "--isolation none): blocking by lower-priority nodes is charged")
+    off = offsets_line(p)
+    if off is not None:
+        lines.append(f"  {off}")
     lines += [
         "",
     ]

@@ -10,7 +10,7 @@ period is unbounded or its computation reached a cap on an infeasible processor
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from fractions import Fraction
 from itertools import pairwise
 from typing import Any
@@ -21,6 +21,7 @@ from metah_py.analysis.dataflow import BufferReport, FlowReport
 from metah_py.analysis.edf_response import EdfResponse
 from metah_py.analysis.explain import Explanation
 from metah_py.analysis.limited import LimitedEdfResult, LimitedFpResult
+from metah_py.analysis.offsets import OffsetAnalysis, OffsetMethod
 from metah_py.analysis.rta import ResponseTime
 from metah_py.analysis.utilization import UtilizationInfo
 from metah_py.analysis.verdict import Verdict, combine, mode_verdict, verdict_json
@@ -114,6 +115,10 @@ class ProcessorReport:
     """The limited-preemptive analysis when ``preemption == "nodes"``."""
     protocol: LockProtocol = LockProtocol.NONE
     """The processor's locking protocol for shared data (``protocol => ...;``)."""
+    offsets: OffsetAnalysis = field(
+        default_factory=lambda: OffsetAnalysis(OffsetMethod.SYNCHRONOUS))
+    """How the responses treat release offsets: exact by simulating the offset pattern,
+    or the synchronous analysis (exact without offsets, a safe bound with them)."""
 
     def _repr_html_(self) -> str:
         """Jupyter: the processor's table (as in ``metah report``)."""
@@ -390,6 +395,8 @@ def _processor(p: ProcessorReport) -> dict[str, Any]:
         "explanation": _explanation(p.explanation),
         "preemption": p.preemption,
         "protocol": p.protocol.value,
+        "offset_analysis": {"method": p.offsets.method.value, "reason": p.offsets.reason,
+                            "horizon_ns": p.offsets.horizon_ns, "jobs": p.offsets.jobs},
         "limited_preemption": _limited(p),
     }
 

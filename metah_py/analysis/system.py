@@ -31,12 +31,20 @@ from metah_py.analysis.dataflow import (
     analyse_connection,
     analyse_flow,
 )
+from metah_py.analysis.jitter_search import jitter_breakdown, jitter_sensitivity
 from metah_py.analysis.limited import Chunks, LimitedEdfResult, LimitedFpResult, Regions
+from metah_py.analysis.offsets import (
+    ADVISORY_JOBS,
+    OffsetJudge,
+    OffsetMethod,
+    offset_responses,
+)
 from metah_py.analysis.report import (
     AppReport,
     ModeReport,
     ProcessorReport,
     ProcessReport,
+    ResponseKind,
     SystemReport,
 )
 from metah_py.analysis.scaling import LimitStatus
@@ -271,6 +279,24 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
     # nodes only (it would be optimistic there).
     sens_all = (sensitivity(ts, max_evaluations=cfg.sensitivity_evaluations)
                 if cfg.sensitivity and chunks is None else None)
+    # Offsets: the exact responses of the offset pattern where it can be simulated
+    # exactly (fixed priority, fully preemptive, no jitter or shared data), else the
+    # synchronous analysis stands (a safe bound); the report says which. Breakdown and
+    # sensitivity then search the exact offset verdict when the pattern is small, and
+    # are otherwise the synchronous ones (lower bounds).
+    offsets = offset_responses(ts, nonpreemptive=chunks is not None)
+    if offsets.method is OffsetMethod.EXACT_SIMULATION:
+        small = (offsets.jobs or 0) <= ADVISORY_JOBS
+        judge = OffsetJudge()
+        if cfg.breakdown:
+            bd = jitter_breakdown(ts, judge=judge) if small else replace(bd, exact=False)
+        if sens_all is not None:
+            sens_all = (jitter_sensitivity(ts, judge=judge) if small else
+                        tuple(replace(x, exact=False) for x in sens_all))
+            if not judge.exact:
+                sens_all = tuple(replace(x, exact=False) for x in sens_all)
+        if not judge.exact:
+            bd = replace(bd, exact=False)
     sens = {s.task: s for s in sens_all} if sens_all is not None else {}
     why = sched.explain(ts, advice=cfg.advice, cuts=cfg.sensitivity and chunks is None,
                         scaling=bd if chunks is None and cfg.breakdown else None,
@@ -288,6 +314,13 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
             responses[name] = replace(responses[name], response_ns=bound, kind=kind,
                                       blocking=replace(cause,
                                                        blocking_ns=lim.blocking_ns[name]))
+    if offsets.method is OffsetMethod.EXACT_SIMULATION:
+        for name, exact, _ in offsets.responses:
+            responses[name] = replace(responses[name], response_ns=exact,
+                                      kind=ResponseKind.COMPUTED)
+        feasible = all(responses[t.name].response_ns is not None and
+                       responses[t.name].response_ns <= t.deadline_ns  # type: ignore[operator]
+                       for t in ts.tasks)
     processes = []
     for m, task in zip(members, ts.tasks, strict=True):
         p = m.process
@@ -342,5 +375,6 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
         else "full",
         limited=limited,
         protocol=cpu.protocol,
+        offsets=offsets,
     )
 

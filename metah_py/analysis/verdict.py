@@ -192,6 +192,14 @@ def infeasibility_reason(p: ProcessorReport) -> str:
     u = pct(u_frac)
     if u_frac > 1:
         return f"the processes need {u} of the processor"
+    from metah_py.analysis.offsets import OffsetMethod
+
+    if p.offsets.method is OffsetMethod.EXACT_SIMULATION:
+        late = [x.name for x in p.processes if not x.schedulable]
+        n = len(late)
+        return (f"{n} process{'es' if n != 1 else ''} can miss "
+                f"{'their deadlines' if n != 1 else 'its deadline'} with the offsets "
+                f"(exact: the offset pattern simulated)")
     if not p.policy.is_fixed_priority and e.srp is not None and e.srp.violation is not None:
         sv = e.srp.violation
         return (f"at t = {_t(sv.t_ns)} the jobs due need {_t(sv.demand_ns)} and "
