@@ -1,5 +1,6 @@
-"""Breakdown utilization and wcet sensitivity of task sets with release jitter, by search
-on the exact jitter-aware verdict (``docs/analysis.md``, "Release jitter").
+"""Breakdown utilization and wcet sensitivity of task sets with release jitter or blocking
+on shared resources, by search on the exact verdict (``docs/analysis.md``, "Release
+jitter", "Shared data and blocking").
 
 The affine-cost engine of :mod:`.scaling` walks the scheduling points of jitter-free
 sets; with jitter the interference term is ``ceil((t + J_j) / T_j)``, so instead:
@@ -22,11 +23,9 @@ from collections.abc import Callable, Sequence
 from fractions import Fraction
 
 from metah_py.analysis.breakdown import Breakdown
-from metah_py.analysis.edf import edf_demand_test
-from metah_py.analysis.rta import fp_schedulable
 from metah_py.analysis.scaling import LimitStatus
 from metah_py.analysis.sensitivity import Sensitivity
-from metah_py.analysis.taskset import Policy, TaskSet, exact_ratio_sum
+from metah_py.analysis.taskset import TaskSet, exact_ratio_sum
 
 __all__ = ["MAX_VERDICTS", "jitter_breakdown", "jitter_sensitivity", "verdict"]
 
@@ -36,10 +35,11 @@ _BITS = 16
 
 
 def verdict(ts: TaskSet) -> bool:
-    """The exact verdict of ``ts`` under its policy (jitter included)."""
-    if ts.policy is Policy.EDF:
-        return edf_demand_test(ts).feasible
-    return fp_schedulable(ts)
+    """The exact verdict of ``ts`` under its policy (jitter and blocking included: the
+    policy's :class:`~metah_py.analysis.schedulers.Scheduler`)."""
+    from metah_py.analysis.schedulers import SCHEDULERS  # the table imports this module
+
+    return SCHEDULERS[ts.policy].feasible(ts)
 
 
 class _Counter:
@@ -54,8 +54,11 @@ class _Counter:
 
 
 def jitter_sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None,
-                       max_verdicts: int = MAX_VERDICTS) -> tuple[Sensitivity, ...]:
-    """Exact largest wcet of each task (all others unchanged), by bisection."""
+                       max_verdicts: int = MAX_VERDICTS, *,
+                       judge: Callable[[TaskSet], bool] = verdict
+                       ) -> tuple[Sensitivity, ...]:
+    """Exact largest wcet of each task (all others unchanged), by bisection on ``judge``
+    (default: the exact verdict of the policy; it must be monotone in every wcet)."""
     spend = _Counter(max_verdicts)
     out: list[Sensitivity] = []
     for k, tk in enumerate(ts.tasks):
@@ -63,7 +66,7 @@ def jitter_sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None,
             continue
 
         def ok(x: int, k: int = k) -> bool:
-            return verdict(ts.with_tasks([t.with_wcet(x) if i == k else t
+            return judge(ts.with_tasks([t.with_wcet(x) if i == k else t
                                           for i, t in enumerate(ts.tasks)]))
 
         hi = tk.deadline_ns - tk.overhead_ns - tk.jitter_ns
@@ -92,15 +95,18 @@ def jitter_sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None,
     return tuple(out)
 
 
-def jitter_breakdown(ts: TaskSet, max_verdicts: int = MAX_VERDICTS) -> Breakdown:
-    """A verified lower bound of the critical scaling factor (bisection, ``2^-16``)."""
+def jitter_breakdown(ts: TaskSet, max_verdicts: int = MAX_VERDICTS, *,
+                     judge: Callable[[TaskSet], bool] = verdict) -> Breakdown:
+    """A verified lower bound of the critical scaling factor (bisection, ``2^-16``, on
+    ``judge``: default the exact verdict of the policy)."""
     uw = exact_ratio_sum([(t.wcet_ns, t.period_ns) for t in ts.tasks])
     uo = exact_ratio_sum([(t.overhead_ns, t.period_ns) for t in ts.tasks])
     spend = _Counter(max_verdicts)
 
-    def at(num: int) -> bool:  # alpha = num / 2^_BITS
-        return verdict(ts.with_tasks([t.with_wcet(-(-t.wcet_ns * num >> _BITS))
-                                      for t in ts.tasks]))
+    def at(num: int) -> bool:  # alpha = num / 2^_BITS; critical sections scale too
+        return judge(TaskSet(tuple(t.with_wcet(-(-t.wcet_ns * num >> _BITS))
+                                     for t in ts.tasks), ts.policy, ts.order,
+                               tuple(r.scaled(num, _BITS) for r in ts.resources)))
 
     def scaled(alpha: Fraction) -> bool | None:
         num = alpha * (1 << _BITS)
@@ -113,7 +119,7 @@ def jitter_breakdown(ts: TaskSet, max_verdicts: int = MAX_VERDICTS) -> Breakdown
                          exact=False)
 
     if not any(t.wcet_ns for t in ts.tasks):
-        first = spend(lambda _: verdict(ts), 0)
+        first = spend(lambda _: judge(ts), 0)
         return result(LimitStatus.UNBOUNDED if first else LimitStatus.INFEASIBLE, None)
     base = scaled(Fraction(0))
     if base is None:

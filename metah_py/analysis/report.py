@@ -10,7 +10,7 @@ period is unbounded or its computation reached a cap on an infeasible processor
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from fractions import Fraction
 from itertools import pairwise
 from typing import Any
@@ -21,10 +21,11 @@ from metah_py.analysis.dataflow import BufferReport, FlowReport
 from metah_py.analysis.edf_response import EdfResponse
 from metah_py.analysis.explain import Explanation
 from metah_py.analysis.limited import LimitedEdfResult, LimitedFpResult
+from metah_py.analysis.offsets import OffsetAnalysis, OffsetMethod
 from metah_py.analysis.rta import ResponseTime
 from metah_py.analysis.utilization import UtilizationInfo
 from metah_py.analysis.verdict import Verdict, combine, mode_verdict, verdict_json
-from metah_py.model import Scheduling
+from metah_py.model import LockProtocol, Scheduling
 
 __all__ = ["AppReport", "ModeReport", "ProcessReport", "ProcessorReport", "ResponseKind",
            "SystemReport", "rate_monotonic_order", "to_json"]
@@ -74,7 +75,14 @@ class ProcessReport:
     execution time makes the processor feasible), ``not_computed`` (the search reached
     its work cap) or ``skipped`` (``--no-sensitivity``)."""
     blocking_ns: int = 0
-    """Blocking by lower-priority non-preemptive regions (preemption between nodes only)."""
+    """Blocking ``B_i`` (included in :attr:`response_time_ns`): the longest critical
+    section on shared data of a lower-priority (later-deadline) process that can block,
+    or the longest lower-priority non-preemptive region."""
+    blocking_resource: str | None = None
+    """The shared data of the blocking critical section (``None``: no blocking, or a
+    non-preemptive region)."""
+    blocker: str | None = None
+    """The process whose critical section or non-preemptive region blocks."""
     jitter_ns: int = 0
     """Release jitter (included in :attr:`response_time_ns`, measured from the arrival)."""
 
@@ -105,6 +113,12 @@ class ProcessorReport:
     interpreter, ``metah run --isolation none``)."""
     limited: LimitedFpResult | LimitedEdfResult | None = None
     """The limited-preemptive analysis when ``preemption == "nodes"``."""
+    protocol: LockProtocol = LockProtocol.NONE
+    """The processor's locking protocol for shared data (``protocol => ...;``)."""
+    offsets: OffsetAnalysis = field(
+        default_factory=lambda: OffsetAnalysis(OffsetMethod.SYNCHRONOUS))
+    """How the responses treat release offsets: exact by simulating the offset pattern,
+    or the synchronous analysis (exact without offsets, a safe bound with them)."""
 
     def _repr_html_(self) -> str:
         """Jupyter: the processor's table (as in ``metah report``)."""
@@ -218,6 +232,8 @@ def _process(p: ProcessReport) -> dict[str, Any]:
         "schedulable": p.schedulable,
         "max_execution_time_ns": p.max_execution_time_ns,
         "blocking_ns": p.blocking_ns,
+        "blocking_resource": p.blocking_resource,
+        "blocker": p.blocker,
         "max_execution_time_status": p.sensitivity_status,
     }
 
@@ -378,6 +394,9 @@ def _processor(p: ProcessorReport) -> dict[str, Any]:
         "flows": [_flow(f) for f in p.flows],
         "explanation": _explanation(p.explanation),
         "preemption": p.preemption,
+        "protocol": p.protocol.value,
+        "offset_analysis": {"method": p.offsets.method.value, "reason": p.offsets.reason,
+                            "horizon_ns": p.offsets.horizon_ns, "jobs": p.offsets.jobs},
         "limited_preemption": _limited(p),
     }
 
