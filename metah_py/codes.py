@@ -101,6 +101,12 @@ BUS_NO_SIZE = _c("MH430", "connection over a bus has no message size on its sour
 BUS_BANDWIDTH = _c("MH431", "bus has no positive bandwidth")
 BUS_SAME_PROCESSOR = _c("MH432", "bus on a connection within one processor is ignored")
 BUS_ATTRIBUTE_ON_LOCAL = _c("MH433", "message size or frame priority without a bus")
+RELEASED_BY_PORT = _c("MH434", "released_by names no in port of the process")
+RELEASED_BY_SOURCE = _c("MH435", "released_by port is not fed by exactly one connection")
+RELEASED_BY_PERIOD = _c("MH436", "event-triggered process's period differs from its trigger's")
+RELEASED_BY_TIMING = _c("MH437", "connection of an event-triggered process is not sampled")
+RELEASED_BY_OWN_RELEASE = _c("MH438", "event-triggered process declares an offset or jitter")
+RELEASED_BY_NO_HEAD = _c("MH439", "released_by chain has no time-triggered process at its head")
 
 # --- MH5xx: analysis and usage ----------------------------------------------------------
 USAGE = _c("MH501", "command-line usage error")
@@ -112,6 +118,7 @@ IMPORT_IMPLEMENTATION = _c("MH561", "implementation cannot be imported")
 TOO_FEW_CORES = _c("MH562", "more model processors than available cores")
 ISOLATION_NONE_PROCESSORS = _c("MH563", "--isolation none runs one processor only")
 STUBS_EXIST = _c("MH564", "nodes.py exists and is never overwritten")
+RUN_EVENT_TRIGGERED = _c("MH565", "the runtime does not release processes by message arrival")
 
 # --- ML1xx-ML2xx: CDL front end and expansion -------------------------------------------
 CDL_SYNTAX = _c("ML101", "CDL syntax error")

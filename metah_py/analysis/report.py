@@ -26,8 +26,8 @@ from metah_py.analysis.utilization import UtilizationInfo
 from metah_py.analysis.verdict import Verdict, combine, mode_verdict, verdict_json
 from metah_py.model import Scheduling
 
-__all__ = ["AppReport", "ModeReport", "ProcessReport", "ProcessorReport", "ResponseKind",
-           "SystemReport", "rate_monotonic_order", "to_json"]
+__all__ = ["AppReport", "Holistic", "ModeReport", "ProcessReport", "ProcessorReport",
+           "ResponseKind", "SystemReport", "rate_monotonic_order", "to_json"]
 
 
 class ResponseKind(enum.StrEnum):
@@ -114,6 +114,18 @@ class ProcessorReport:
 
 
 @dataclass(frozen=True, slots=True)
+class Holistic:
+    """The holistic fixed point of a mode with event-triggered processes (JSON
+    ``holistic``): steps taken, whether the least fixed point was reached (if not, every
+    response of the mode is reported unbounded), and the release jitter of every
+    event-triggered process at the end (from the arrival of its chain's head)."""
+
+    iterations: int
+    converged: bool
+    jitter_ns: tuple[tuple[str, int], ...]
+
+
+@dataclass(frozen=True, slots=True)
 class ModeReport:
     name: str
     initial: bool
@@ -123,6 +135,8 @@ class ModeReport:
     inactive processes). A stimulus gets no response through them in this mode."""
     buses: tuple[BusResult, ...] = ()
     """Message responses on every bus the mode's connections use (declaration order)."""
+    holistic: Holistic | None = None
+    """The holistic iteration of a mode with event-triggered processes (else ``None``)."""
 
     @property
     def schedulable(self) -> bool:
@@ -424,6 +438,10 @@ def to_json(report: SystemReport) -> dict[str, Any]:
                         "inactive_flows": [{"name": n, "inactive_processes": list(ps)}
                                            for n, ps in m.inactive_flows],
                         "buses": [_bus(b) for b in m.buses],
+                        **({} if m.holistic is None else {"holistic": {
+                            "iterations": m.holistic.iterations,
+                            "converged": m.holistic.converged,
+                            "release_jitter_ns": dict(m.holistic.jitter_ns)}}),
                     }
                     for m in a.modes
                 ],

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from metah_py.analysis import network
+from metah_py.analysis import holistic, network
 from metah_py.analysis.breakdown import Breakdown, breakdown
 from metah_py.analysis.dataflow import (
     BufferReport,
@@ -33,6 +33,7 @@ from metah_py.analysis.dataflow import (
 from metah_py.analysis.limited import LimitedEdfResult, LimitedFpResult
 from metah_py.analysis.report import (
     AppReport,
+    Holistic,
     ModeReport,
     ProcessorReport,
     ProcessReport,
@@ -152,13 +153,63 @@ def chunks_of(member: Member, mode: Mode) -> list[int]:
     return [n.time.worst for n in p.nodes if not listed or n.name in listed]
 
 
+MAX_HOLISTIC_ITERATIONS = 1000
+"""Cap of the holistic fixed-point iteration (each step one analysis of the mode)."""
+JITTER_LIMIT = 64
+"""The iteration stops as diverging when a release jitter passes this many times the
+longest period of the application (the response bounds are reported unbounded)."""
+
+
 def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> ModeReport:
+    """One mode; with event-triggered processes (``released_by``) the holistic fixed point
+    of Tindell & Clark (1994): start with no release jitter, analyse every processor and
+    bus, set each event-triggered process's jitter to the latest delivery of its trigger
+    (measured from the arrival of the chain's time-triggered head), repeat until nothing
+    changes. Jitters only grow, so the iterates rise to the least fixed point, which is a
+    safe bound. If it is not reached (a jitter past :data:`JITTER_LIMIT` periods, an
+    unbounded delivery, or :data:`MAX_HOLISTIC_ITERATIONS`), every response of the mode is
+    reported unbounded: an iterate below the fixed point would be optimistic."""
+    heads = holistic.event_triggered(system, app, mode)
+    if not heads:
+        return _mode_once(system, app, mode, cfg)[0]
+    quick = replace(cfg, sensitivity=False, advice=False, breakdown=False)
+    procs = system.process_map()
+    limit = JITTER_LIMIT * max((procs[n].period_ns or 0) for n in app.processes)
+    jitter = dict.fromkeys(heads, 0)
+    iterations = 0
+    converged = False
+    while iterations < MAX_HOLISTIC_ITERATIONS:
+        iterations += 1
+        _rep, timing, delivery = _mode_once(holistic.with_releases(system, heads, jitter),
+                                            app, mode, quick)
+        new = holistic.next_jitter(app, heads, timing, delivery)
+        if new is None:
+            break
+        new = {k: max(v, jitter[k]) for k, v in new.items()}
+        if new == jitter:
+            converged = True
+            break
+        jitter = new
+        if any(j > limit for j in jitter.values()):
+            break  # diverging: report unbounded
+    final, _t, _d = _mode_once(holistic.with_releases(system, heads, jitter), app, mode, cfg,
+                               unbounded=not converged)
+    return replace(final, holistic=Holistic(iterations, converged,
+                                            tuple(sorted(jitter.items()))))
+
+
+def _mode_once(system: System, app: Application, mode: Mode, cfg: AnalysisConfig,
+               unbounded: bool = False
+               ) -> tuple[ModeReport, dict[str, ProcTiming],
+                          dict[tuple[str, str, str], network.Delivery]]:
     sets = mode_tasksets(system, app, mode)
     cpu_reports: dict[str, ProcessorReport] = {}
     timing: dict[str, ProcTiming] = {}
     for cpu_name, (ts, members) in sets.items():
         chunks = [chunks_of(m, mode) for m in members] if cfg.preemption == "nodes" else None
         rep = _processor(system, cpu_name, ts, members, cfg, chunks)
+        if unbounded:
+            rep = holistic.unbounded(rep)
         cpu_reports[cpu_name] = rep
         for pr in rep.processes:
             timing[pr.name] = ProcTiming(pr.period_ns, pr.deadline_ns, pr.offset_ns,
@@ -198,8 +249,8 @@ def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> 
         replace(r, connections=tuple(buffers[name]), flows=tuple(flows[name]))
         for name, r in cpu_reports.items()
     )
-    return ModeReport(mode.name, mode.initial or not app.modes, final, tuple(inactive),
-                      bus_results)
+    return (ModeReport(mode.name, mode.initial or not app.modes, final, tuple(inactive),
+                       bus_results), timing, delivery)
 
 
 def _connection(c: Connection, procs: dict[str, Process],

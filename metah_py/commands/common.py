@@ -57,6 +57,22 @@ def usage_error(command: str, message: str) -> int:
     return EXIT_USAGE
 
 
+def refuse_event_triggered(system: System, what: str) -> int | None:
+    """``released_by`` processes are analysed (holistic) but not executed yet: one located
+    error per such process and the exit status, or ``None``."""
+    bad = [p for p in system.processes if p.released_by is not None]
+    if not bad:
+        return None
+    diags = Diagnostics()
+    for p in bad:
+        diags.error(p.attr_spans.get("released_by", p.span), codes.RUN_EVENT_TRIGGERED,
+                    f"cannot {what} process '{p.name}': the runtime releases processes on "
+                    "their period only, not by message arrival (released_by); analyse it "
+                    "with metah analyze")
+    print_diagnostics(list(diags))
+    return EXIT_ERRORS
+
+
 def load_model(path: str, purpose: str, *, allow_free: bool = False) -> System | int:
     """The validated model of ``path`` (warnings printed), or the exit status after
     printing its errors. ``purpose`` completes "the model has no application to ...".

@@ -17,7 +17,14 @@ from pathlib import Path
 from typing import Any
 
 from metah_py import codes
-from metah_py.commands.common import EXIT_ERRORS, EXIT_OK, load_model, usage_error, write_files
+from metah_py.commands.common import (
+    EXIT_ERRORS,
+    EXIT_OK,
+    load_model,
+    refuse_event_triggered,
+    usage_error,
+    write_files,
+)
 
 
 def add_target(targets: Any) -> None:
@@ -41,6 +48,9 @@ def run(args: argparse.Namespace) -> int:
     system = load_model(args.file, "generate a runtime for")
     if isinstance(system, int):
         return system
+    refused = refuse_event_triggered(system, "generate a runtime for")
+    if refused is not None:
+        return refused
     try:
         spec = build_application(system, args.app)
     except KeyError as exc:

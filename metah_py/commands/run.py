@@ -37,6 +37,7 @@ from metah_py.commands.common import (
     EXIT_USAGE,
     load_model,
     positive_time,
+    refuse_event_triggered,
     usage_error,
 )
 from metah_py.lang.times import TimeError, parse_time
@@ -302,6 +303,9 @@ def run(args: argparse.Namespace) -> int:
     system = load_model(args.file, "run")
     if isinstance(system, int):
         return system
+    refused = refuse_event_triggered(system, "run")
+    if refused is not None:
+        return refused
     world = None
     if args.world is not None:
         if args.isolation is None and len(system.processors) <= 1:

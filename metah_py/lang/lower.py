@@ -395,7 +395,7 @@ class _Lowerer:
     def process(self, d: Any) -> Process:
         self.check_end(d, "process")
         known = {"period", "deadline", "offset", "jitter", "execution_time", "nodes", "priority",
-                 "criticality", "implementation", "on_overrun", "on_miss"}
+                 "criticality", "implementation", "on_overrun", "on_miss", "released_by"}
         p = self.props(d.props or [], known, "a process")
         exec_time = None
         if "execution_time" in p:
@@ -404,6 +404,10 @@ class _Lowerer:
         if "nodes" in p:
             nodes = self.nodes(p["nodes"])
         period_ns, domain = lower_synth.period(self, p.get("period"))
+        released_by = p.get("released_by")
+        if released_by is not None and _cls(released_by.value) != "NameValue":
+            self.kind_error(released_by, "the name of one of the process's in ports")
+            released_by = None
         free_priority = lower_synth.priority_is_free(p.get("priority"))
         return Process(
             name=d.name,
@@ -423,6 +427,7 @@ class _Lowerer:
             on_miss=self.enum(p.get("on_miss"), MissPolicy),
             span=self.span(d),
             attr_spans={k: v.span for k, v in p.items()},
+            released_by=released_by.value.value if released_by is not None else None,
         )
 
     def nodes(self, prop: Any) -> tuple[Node, ...] | None:

@@ -279,6 +279,8 @@ def _process_attrs(p: Process) -> list[Item]:
         attrs.append(_attr("offset", format_time(p.offset_ns), at))
     if p.jitter_ns or "jitter" in at:
         attrs.append(_attr("jitter", format_time(p.jitter_ns), at))
+    if p.released_by is not None:
+        attrs.append(_attr("released_by", p.released_by, at))
     if p.execution_time is not None:
         attrs.append(_attr("execution_time", _exec(p.execution_time), at))
     if p.nodes is not None:

@@ -165,6 +165,10 @@ class Process:
     ``metah synthesize`` chooses it."""
     priority_free: bool = False
     """``priority => free;``: ``metah synthesize`` chooses the priority."""
+    released_by: str | None = None
+    """``released_by => PORT;``: an event-triggered process, one job released by each
+    message arriving on that in port (``docs/distribution.md``, "Event-triggered
+    chains"); its release jitter is computed by the holistic analysis."""
 
     @property
     def is_free(self) -> bool:

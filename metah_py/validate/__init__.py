@@ -51,8 +51,74 @@ def _validate(system: System) -> list[Diagnostic]:
         _application(app, procs, processors, diags)
         _synth_application(app, procs, processors, diags)
         _buses(app, system, diags)
+        _event_triggered(app, procs, diags)
     # a problem found through two applications is reported once
     return list(dict.fromkeys(diags.items))
+
+
+def _event_triggered(app: Application, procs: Mapping[str, Process],
+                     diags: Diagnostics) -> None:
+    """``released_by => PORT;`` (docs/distribution.md, "Event-triggered chains"): the port
+    is an in port fed by exactly one connection of the application, whose producer has the
+    same period; the process's connections are sampled (its releases are not on a time
+    grid, so LET and immediate do not apply); it declares no offset or jitter of its own
+    (both come from its trigger); following triggers reaches a time-triggered process."""
+    members = set(app.members)
+    trigger: dict[str, str] = {}
+    for name in app.members:
+        p = procs.get(name)
+        if p is None or p.released_by is None:
+            continue
+        at = p.attr_spans.get("released_by", p.span)
+        port = p.port(p.released_by)
+        if port is None or port.direction is not PortDirection.IN:
+            ins = [q.name for q in p.ports if q.direction is PortDirection.IN]
+            diags.error(at, codes.RELEASED_BY_PORT,
+                        f"process '{p.name}' has no in port '{p.released_by}' to be released "
+                        f"by{did_you_mean(p.released_by, ins)}")
+            continue
+        feeds = [c for c in app.connections
+                 if c.dst_process == p.name and c.dst_port == p.released_by]
+        if len(feeds) != 1:
+            diags.error(at, codes.RELEASED_BY_SOURCE,
+                        f"in application '{app.name}', {len(feeds)} connections feed "
+                        f"'{p.name}.{p.released_by}'; an event-triggered process is released "
+                        "by exactly one")
+            continue
+        src = procs.get(feeds[0].src_process)
+        if src is None or src.name not in members:
+            continue
+        trigger[p.name] = src.name
+        if src.period_ns is not None and p.period_ns != src.period_ns:
+            diags.error(p.attr_spans.get("period", at), codes.RELEASED_BY_PERIOD,
+                        f"process '{p.name}' is released by each message of "
+                        f"'{src.name}' (period {format_time(src.period_ns)}): declare "
+                        f"'period => {format_time(src.period_ns)};'")
+        for attr in ("offset", "jitter"):
+            if attr in p.attr_spans:
+                diags.error(p.attr_spans[attr], codes.RELEASED_BY_OWN_RELEASE,
+                            f"process '{p.name}' is event-triggered: its {attr} comes from "
+                            f"'{src.name}' and the holistic analysis; remove '{attr}'")
+        for c in app.connections:
+            if (p.name in (c.src_process, c.dst_process) and c.timing is not Timing.SAMPLED):
+                diags.error(c.attr_spans.get("timing", c.span), codes.RELEASED_BY_TIMING,
+                            f"connection {c.src_process}.{c.src_port} -> "
+                            f"{c.dst_process}.{c.dst_port} touches event-triggered process "
+                            f"'{p.name}': write '{{ timing => sampled; }}' (its jobs read "
+                            "at their start, not on a time grid)")
+    for start in sorted(trigger):
+        seen = [start]
+        cur = start
+        while cur in trigger:
+            cur = trigger[cur]
+            if cur in seen:
+                p = procs[start]
+                diags.error(p.attr_spans.get("released_by", p.span), codes.RELEASED_BY_NO_HEAD,
+                            f"process '{start}' is released through a cycle of "
+                            f"event-triggered processes ({' <- '.join([*seen, cur])}); one "
+                            "of them must be periodic")
+                break
+            seen.append(cur)
 
 
 def _buses(app: Application, system: System, diags: Diagnostics) -> None:
