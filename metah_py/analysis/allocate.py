@@ -4,7 +4,8 @@
 Constraints: every processor schedulable in every mode (the exact analyses of
 :mod:`.system`, jitter and overheads included); processes already bound (``on CPU (p);``)
 stay where they are (pinned); processes joined by an ``immediate`` connection share a
-processor (the language requires it); and the whole allocated model must pass
+processor (the language requires it); processes listed together in an ``apart (...)``
+clause go to pairwise different processors (redundancy); and the whole allocated model must pass
 :func:`.system.analyse_system` -- buses, flow latencies and ages, queues -- so every
 answer is re-proved by the full analysis before it is returned.
 
@@ -155,6 +156,23 @@ def allocate(system: System, app_name: str | None = None, *, optimal: bool = Fal
         if todo:
             units.append((todo, next(iter(homes)) if homes else None))
     units.sort(key=lambda u: (-sum(util[p] for p in u[0]), app.processes.index(u[0][0])))
+    mates: dict[str, set[str]] = {p: set() for p in app.processes}
+    for ap in app.apart:
+        for p in ap.processes:
+            if p in mates:
+                mates[p] |= {q for q in ap.processes if q != p and q in mates}
+    for names, _home in units:
+        inside = [(p, q) for p in names for q in names if q in mates[p]]
+        if inside:
+            return AllocationResult("infeasible", method, objective, (), None, None, None, 0,
+                                    f"processes {inside[0][0]} and {inside[0][1]} must be "
+                                    "apart but are joined by immediate connections")
+    for p, cpu in pinned.items():
+        clash = sorted(q for q in mates[p] if pinned.get(q) == cpu)
+        if clash:
+            return AllocationResult("infeasible", method, objective, (), None, None, None, 0,
+                                    f"processes {p} and {clash[0]} must be apart but are "
+                                    f"pinned to {cpu}")
     chk = _Checker(system, app)
     base: dict[str, set[str]] = {c: set() for c in cpus}
     for p, cpu in pinned.items():
@@ -164,7 +182,7 @@ def allocate(system: System, app_name: str | None = None, *, optimal: bool = Fal
             return AllocationResult("infeasible", method, objective, (), None, None, None, 0,
                                     f"processor {cpu} is infeasible with its pinned "
                                     f"processes alone")
-    search = _Search(system, app, chk, cpus, units, base, util, objective, max_nodes)
+    search = _Search(system, app, chk, cpus, units, base, util, objective, max_nodes, mates)
     if optimal:
         search.branch(0)
     else:
@@ -198,8 +216,10 @@ def _loads(placement: dict[str, str], pinned: dict[str, str], util: dict[str, Fr
 class _Search:
     def __init__(self, system: System, app: Application, chk: _Checker, cpus: list[str],
                  units: list[tuple[list[str], str | None]], base: dict[str, set[str]],
-                 util: dict[str, Fraction], objective: str, max_nodes: int) -> None:
+                 util: dict[str, Fraction], objective: str, max_nodes: int,
+                 mates: dict[str, set[str]]) -> None:
         self.system, self.app, self.chk, self.cpus = system, app, chk, cpus
+        self.mates = mates
         self.units, self.util, self.objective = units, util, objective
         self.max_nodes = max_nodes
         self.on: dict[str, set[str]] = {c: set(ps) for c, ps in base.items()}
@@ -221,6 +241,8 @@ class _Search:
     def place(self, u: int, cpu: str) -> bool:
         names, _ = self.units[u]
         self.nodes += 1
+        if any(self.mates[p] & self.on[cpu] for p in names):
+            return False  # a replica of one of them is there already (apart)
         new = frozenset(self.on[cpu] | set(names))
         if not self.chk.ok(cpu, new):
             return False

@@ -27,6 +27,7 @@ from metah_py.lang.times import (
     spelling_problem,
 )
 from metah_py.model import (
+    Apart,
     Application,
     Binding,
     Bus,
@@ -470,6 +471,7 @@ class _Lowerer:
         spans: dict[str, Span] = {}
         connections: list[Connection] = []
         bindings: list[Binding] = []
+        apart: list[Apart] = []
         modes: list[Mode] = []
         flows: list[Flow] = []
         synth = lower_synth.AppSynth()
@@ -486,6 +488,9 @@ class _Lowerer:
             elif kind == "BindClause":
                 names = tuple(r.name for r in item.names) if item.names else None
                 bindings.append(Binding(item.processor.name, names, self.span(item)))
+            elif kind == "ApartClause":
+                apart.append(Apart(tuple(r.name for r in item.names), self.span(item),
+                                   {r.name: self.span(r) for r in item.names}))
             elif kind == "ModesClause":
                 modes.extend(self.mode(m) for m in item.modes)
             elif kind == "FlowsClause":
@@ -503,6 +508,7 @@ class _Lowerer:
             process_spans=spans,
             **synth.fields(),
             clock_skew_ns=self.time(attrs.get("clock_skew")) or 0,
+            apart=tuple(apart),
             attr_spans={k: v.span for k, v in attrs.items()},
         )
 

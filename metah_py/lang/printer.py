@@ -410,6 +410,7 @@ def _application(a: Application) -> Item:
             items.append(_leaf(f"on {b.processor};", b.span))
         else:
             items.append(_leaf(_wrap(f"on {b.processor} (", b.processes, 1, ");"), b.span))
+    items += [_leaf(_wrap("apart (", ap.processes, 1, ");"), ap.span) for ap in a.apart]
     items += [_mode(m) for m in a.modes]
     items += [_flow(f) for f in a.flows]
     items += [_leaf(printer_synth.harmonic(h), h.span) for h in a.harmonic]

@@ -355,7 +355,8 @@ def completions(text: str, line: int, col: int, files: list[FileIndex]
     if ctx.construct == "ports" and last is not None and last.text == "data":
         return names(sym.TYPE)
     if ctx.application:
-        if ctx.clause == "processes" or (ctx.clause in ("on", "harmonic") and ctx.depth):
+        if ctx.clause == "processes" or (ctx.clause in ("on", "harmonic", "apart")
+                                         and ctx.depth):
             return names(sym.PROCESS)
         if ctx.clause == "on":
             return names(sym.PROCESSOR)

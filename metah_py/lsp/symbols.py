@@ -36,8 +36,9 @@ _TOKEN = re.compile(
 
 # Attribute keys and values by where they are written (lang/lower.py is the judge).
 PROCESSOR_KEYS = ("scheduling", "context_switch", "dispatch_overhead")
-PROCESS_KEYS = ("period", "deadline", "offset", "execution_time", "nodes", "priority",
-                "criticality", "implementation", "on_overrun", "on_miss")
+PROCESS_KEYS = ("period", "deadline", "offset", "jitter", "execution_time", "nodes",
+                "priority", "criticality", "implementation", "on_overrun", "on_miss",
+                "released_by")
 PORT_KEYS = ("queue_size", "overflow")
 CONNECTION_KEYS = ("timing", "queue_size", "overflow", "transfer_time")
 FLOW_KEYS = ("latency", "age")
@@ -260,7 +261,8 @@ class _Scanner:
             return
         in_app = bool(self.app())
         if in_app and ctx.depth == 0 and not ctx.in_braces and w in (
-                "processes", "connections", "on", "modes", "nodes", "flows", "harmonic"):
+                "processes", "connections", "on", "modes", "nodes", "flows", "harmonic",
+                "apart"):
             ctx.clause = w
             self.i += 1
             return
@@ -275,7 +277,7 @@ class _Scanner:
             self.port_decl(t)
             return
         if t.kind == "id" and in_app:
-            if ctx.clause == "processes" or (ctx.clause in ("on", "harmonic")
+            if ctx.clause == "processes" or (ctx.clause in ("on", "harmonic", "apart")
                                              and ctx.depth > 0):
                 self.add(PROCESS, t, "", False)
             elif ctx.clause == "on" and ctx.depth == 0:
@@ -298,7 +300,7 @@ class _Scanner:
             elif t.text == "}" and ctx.in_nodes:
                 ctx.in_braces = ""
         elif t.text == ";" and ctx.depth == 0:
-            if ctx.clause in ("processes", "on", "harmonic", "expression", "nodes"):
+            if ctx.clause in ("processes", "on", "harmonic", "apart", "expression", "nodes"):
                 ctx.clause = ""
             ctx.in_braces = ""
         self.i += 1

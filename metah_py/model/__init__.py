@@ -25,6 +25,7 @@ from metah_py.model.synth import (
     Pow,
 )
 from metah_py.model.system import (
+    Apart,
     Application,
     Binding,
     Bus,
@@ -49,6 +50,7 @@ from metah_py.model.system import (
 )
 
 __all__ = [
+    "Apart",
     "Application",
     "Attr",
     "BinOp",

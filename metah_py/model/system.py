@@ -240,6 +240,16 @@ class Binding:
 
 
 @dataclass(frozen=True, slots=True)
+class Apart:
+    """``apart (p, q, ...);``: these processes run on pairwise different processors
+    (redundancy: replicas must not share a point of failure)."""
+
+    processes: tuple[str, ...]
+    span: Span = field(default=NO_SPAN, compare=False)
+    ref_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
+
+
+@dataclass(frozen=True, slots=True)
 class Mode:
     """A named operating mode: the processes active in it (``None``: all) and, optionally,
     the nodes active in it (``(process, node)`` pairs; a process with none listed runs all
@@ -293,6 +303,8 @@ class Application:
     parameters: tuple[Parameter, ...] = ()
     constraints: tuple[Constraint, ...] = ()
     choices: tuple[Choice, ...] = ()
+    apart: tuple[Apart, ...] = ()
+    """Redundancy constraints (``apart (p, q);``), honoured by ``metah allocate``."""
     clock_skew_ns: int = 0
     """Bound on the difference between any two processors' clocks (``clock_skew => T;``):
     the clocks are assumed synchronised to within it (docs/distribution.md)."""

@@ -52,8 +52,43 @@ def _validate(system: System) -> list[Diagnostic]:
         _synth_application(app, procs, processors, diags)
         _buses(app, system, diags)
         _event_triggered(app, procs, diags)
+        _apart(app, procs, diags)
     # a problem found through two applications is reported once
     return list(dict.fromkeys(diags.items))
+
+
+def _apart(app: Application, procs: Mapping[str, Process], diags: Diagnostics) -> None:
+    """``apart (p, q, ...);``: two or more distinct processes of the application; those
+    already bound sit on pairwise different processors (``metah allocate`` places the
+    others accordingly)."""
+    members = set(app.members)
+    for ap in app.apart:
+        for name in ap.processes:
+            if name not in members:
+                code = codes.UNRESOLVED if name not in procs else codes.NOT_IN_APPLICATION
+                diags.error(ap.ref_spans.get(name, ap.span), code,
+                            f"apart names process '{name}', which is not in application "
+                            f"'{app.name}'{did_you_mean(name, sorted(members))}")
+        distinct = list(dict.fromkeys(ap.processes))
+        if len(distinct) < len(ap.processes):
+            dup = next(n for n in ap.processes if ap.processes.count(n) > 1)
+            diags.error(ap.ref_spans.get(dup, ap.span), codes.APART_TOO_FEW,
+                        f"apart lists '{dup}' twice")
+        elif len(distinct) < 2:
+            diags.error(ap.span, codes.APART_TOO_FEW,
+                        "apart needs two or more distinct processes (replicas to keep on "
+                        "different processors)")
+        seen: dict[str, str] = {}
+        for name in distinct:
+            cpu = app.processor_of(name) if name in members else None
+            if cpu is None:
+                continue
+            if cpu in seen:
+                diags.error(ap.ref_spans.get(name, ap.span), codes.APART_SHARED,
+                            f"processes '{seen[cpu]}' and '{name}' must be apart but are "
+                            f"both bound to processor '{cpu}'")
+            else:
+                seen[cpu] = name
 
 
 def _event_triggered(app: Application, procs: Mapping[str, Process],

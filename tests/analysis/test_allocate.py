@@ -19,7 +19,10 @@ from metah_py.analysis.allocate import allocate, bind
 from metah_py.analysis.system import AnalysisConfig, analyse_system
 from metah_py.analysis.verdict import combine, mode_verdict
 from metah_py.cli import main
+from metah_py.diagnostics import Diagnostics
+from metah_py.lang import load_file
 from metah_py.model import (
+    Apart,
     Application,
     Binding,
     ExecTime,
@@ -28,6 +31,7 @@ from metah_py.model import (
     Scheduling,
     System,
 )
+from metah_py.validate import validate
 
 EXAMPLES = int(os.environ.get("METAH_HYPOTHESIS_EXAMPLES", "40"))
 SETTINGS = settings(max_examples=EXAMPLES, deadline=None,
@@ -50,8 +54,21 @@ def systems(draw: st.DrawFn) -> System:
     pinned = draw(st.lists(st.integers(0, n - 1), max_size=2, unique=True))
     bindings = tuple(Binding(cpus[draw(st.integers(0, n_cpu - 1))].name, (f"p{i}",))
                      for i in pinned)
-    app = Application("app", tuple(p.name for p in procs), bindings=bindings)
+    apart = ()
+    if n >= 2 and draw(st.booleans()):  # replicas: pairwise different processors
+        group = draw(st.lists(st.integers(0, n - 1), min_size=2, max_size=3, unique=True))
+        apart = (Apart(tuple(f"p{i}" for i in group)),)
+    app = Application("app", tuple(p.name for p in procs), bindings=bindings, apart=apart)
     return System(processors=cpus, processes=tuple(procs), applications=(app,))
+
+
+def _apart_ok(system: System, placement: dict[str, str]) -> bool:
+    app = system.applications[0]
+    for ap in app.apart:
+        where = [placement.get(p) or app.processor_of(p) for p in ap.processes]
+        if len(set(where)) < len(where):
+            return False
+    return True
 
 
 def _ok(system: System) -> bool:
@@ -84,7 +101,7 @@ def _brute(system: System, objective: str
     count = 0
     for combo in itertools.product(cpus, repeat=len(free)):
         placement = dict(zip(free, combo, strict=True))
-        if _ok(bind(system, app, placement)):
+        if _apart_ok(system, placement) and _ok(bind(system, app, placement)):
             count += 1
             k = _key(system, placement, objective)
             best = k if best is None or k < best else best
@@ -103,10 +120,11 @@ def test_optimal_equals_brute_force_and_heuristic_is_sound(system: System,
         assert heur.status in ("not_found", "infeasible")
         return
     assert opt.status == "allocated" and opt.system is not None
-    assert _ok(opt.system)
+    assert _ok(opt.system) and _apart_ok(system, dict(opt.placement))
     assert _key(system, dict(opt.placement), objective) == best
     if heur.status == "allocated":
         assert heur.system is not None and _ok(heur.system)
+        assert _apart_ok(system, dict(heur.placement))
         assert _key(system, dict(heur.placement), objective) >= best
     else:
         assert heur.status == "not_found"
@@ -166,6 +184,28 @@ def test_allocate_command_writes_an_analysable_model(tmp_path: Path,
     assert main(["allocate", str(src), "-o", str(out), "--format", "json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["schema"] == "metah-allocate/1" and doc["processors_used"] == 3
+
+
+def test_apart_replicas_go_to_different_processors(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]
+                                                   ) -> None:
+    """Without ``apart`` b and d join e on c3; as replicas of a they may not share its
+    processor, and three replicas need three processors."""
+    src, out = tmp_path / "m.mh", tmp_path / "out.mh"
+    src.write_text(MODEL.replace("  on c3 (e);", "  on c3 (e);\n  apart (b, d, e);"))
+    assert main(["allocate", str(src), "--optimal", "-o", str(out)]) == 0
+    capsys.readouterr()
+    text = out.read_text()
+    assert "apart (b, d, e);" in text
+    diags = Diagnostics()
+    system = load_file(out, diags)
+    assert system is not None and not [d for d in validate(system)
+                                       if d.severity.value == "error"]
+    (app,) = system.applications
+    assert len({app.processor_of(p) for p in ("b", "d", "e")}) == 3
+    src.write_text(MODEL.replace("  on c3 (e);", "  on c3 (e, d);\n  apart (e, d);"))
+    assert main(["check", str(src)]) == 1
+    assert "[MH441]" in capsys.readouterr().out
 
 
 def test_allocate_impossible_and_errors(tmp_path: Path,
