@@ -97,8 +97,8 @@ def _options(p: argparse.ArgumentParser) -> None:
     z.add_argument("--zenoh-config", metavar="FILE.json5",
                    help="a Zenoh configuration file (router mode, TLS ...)")
     z.add_argument("--epoch", metavar="NS", type=int,
-                   help="time 0 of the run as time.monotonic_ns() (runs of one model on "
-                   "one machine share it; --zenoh sets it)")
+                   help="time 0 of the run as time.monotonic_ns() (one machine; default: "
+                   "agreed over Zenoh with the other processors' runtimes)")
     z.add_argument("--epoch-from-stdin", action="store_true", help=argparse.SUPPRESS)
 
 
@@ -181,6 +181,11 @@ READY = "metah-run: ready"
 session is up and its peers are alive; the launcher answers with the epoch on stdin."""
 
 
+STARTED = "metah-run: started, epoch"
+"""What a ``--processor`` runtime writes on stderr when it starts releasing jobs, with its
+epoch as a ``time.monotonic_ns()`` value."""
+
+
 def _rendezvous() -> int:
     sys.stderr.write(READY + "\n")
     sys.stderr.flush()
@@ -208,7 +213,8 @@ def execute(app: Any, args: argparse.Namespace, world: Any = None) -> int:
         from metah_py.runtime.zenoh_link import ZenohOptions
 
         zenoh = ZenohOptions(tuple(args.zenoh_listen), tuple(args.zenoh_connect),
-                             args.zenoh_config)
+                             args.zenoh_config,
+                             clock_skew_ns=getattr(args, "clock_skew_ns", 0))
     ready = _rendezvous if getattr(args, "epoch_from_stdin", False) else None
     opts = RunOptions(duration_ns=duration, mode=args.mode, isolation=args.isolation,
                       processor=args.processor, zenoh=zenoh, epoch_ns=args.epoch,
@@ -218,6 +224,14 @@ def execute(app: Any, args: argparse.Namespace, world: Any = None) -> int:
                       clock=args.clock, spin_ns=_spin(args.spin), wait=args.wait,
                       realtime=not args.no_realtime, share_cores=args.share_cores,
                       progress=progress, trace=args.trace is not None)
+    if args.processor is not None:
+        from dataclasses import replace
+
+        def started(h: Any) -> None:  # the epoch, at once: tools driving runtimes wait on it
+            sys.stderr.write(f"{STARTED} {h.clock.epoch_ns}\n")
+            sys.stderr.flush()
+
+        opts = replace(opts, on_start=started)
     devices: dict[str, object] = {}
     node_config: dict[str, dict[str, object]] = {}
     if world is not None:
@@ -306,6 +320,8 @@ def run(args: argparse.Namespace) -> int:
     refused = refuse_event_triggered(system, "run")
     if refused is not None:
         return refused
+    args.clock_skew_ns = next((a.clock_skew_ns for a in system.applications
+                               if args.app in (None, a.name)), 0)
     world = None
     if args.world is not None:
         if args.isolation is None and len(system.processors) <= 1:

@@ -36,7 +36,13 @@ from metah_py.runtime.monitor import RunStats, fmt_ns, summarise
 from metah_py.runtime.plan import plan_memory
 from metah_py.runtime.records import Flag, JobRecord
 from metah_py.runtime.spec import ApplicationSpec
-from metah_py.runtime.zenoh_link import ZenohLink, ZenohOptions, local_processes
+from metah_py.runtime.zenoh_link import (
+    JOIN_MARGIN_NS,
+    Epoch,
+    ZenohLink,
+    ZenohOptions,
+    local_processes,
+)
 
 __all__ = ["DEFAULT_SPIN_NS", "Progress", "RunError", "RunHandle", "RunOptions", "RunResult",
            "current_run", "measure_overhead", "run"]
@@ -301,6 +307,7 @@ def _run_inline(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFuncti
     procs = (local_processes(app, opts.processor) if opts.processor is not None
              else range(len(app.processes)))
     link = None
+    start_ns = 0
     if opts.processor is not None:
         zo = opts.zenoh or ZenohOptions()
         link = ZenohLink(app, opts.processor, plan, zo)
@@ -313,15 +320,37 @@ def _run_inline(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFuncti
         if opts.ready is not None:
             epoch = opts.ready()
         elif opts.epoch_ns is None:
-            epoch = time.monotonic_ns() + opts.startup_ns
+            leader = app.processors[0].name == opts.processor
+            try:
+                agreed = link.agree_epoch(leader, zo.wait_peers_ns)
+            except TimeoutError as exc:
+                link.close()
+                raise RunError(f"{exc} ({app.processors[0].name}) within "
+                               f"{fmt_ns(zo.wait_peers_ns)}: start it, or give --epoch",
+                               codes.USAGE.code, 2) from None
+            epoch = agreed.monotonic_ns
+            notices.append(_epoch_note(agreed, zo.clock_skew_ns))
+            if (agreed.offset_ns is not None and agreed.uncertainty_ns is not None
+                    and abs(agreed.offset_ns) - agreed.uncertainty_ns > zo.clock_skew_ns):
+                warnings.append(f"clock offset to {agreed.source} is at least "
+                                f"{fmt_ns(abs(agreed.offset_ns) - agreed.uncertainty_ns)}, "
+                                f"more than the model's clock_skew "
+                                f"{fmt_ns(zo.clock_skew_ns)}: the analysed ages do not hold")
+        if opts.ready is not None or opts.epoch_ns is not None:
+            link.announce_epoch(epoch)
         link.epoch_ns = epoch
+        late = time.monotonic_ns() + JOIN_MARGIN_NS - epoch
+        if late > 0:  # the run is in progress (a restart): join at the next releases
+            start_ns = late
+            notices.append(f"joined the run in progress at {fmt_ns(late)} (the jobs "
+                           "released before are not run here)")
     clock: Clock = VirtualClock() if virtual else RealClock(epoch, opts.spin_ns, opts.wait)
     end = hard_end(app, opts.duration_ns, "none")
     slices: list[tuple[int, int, int, int, int]] | None = [] if opts.trace else None
     ex = Executive(app, procs, clock=clock, plan=plan, log=log,
                    impls=impls, devices=devices, node_config=config,
                    options=ExecOptions(opts.duration_ns, end, "none", opts.synthetic,
-                                       opts.seed, slices=slices),
+                                       opts.seed, slices=slices, start_ns=start_ns),
                    sink=records.append,
                    notice=lambda m: notices.append(m) if len(notices) < 20 else None)
     ex.remote = link
@@ -366,6 +395,10 @@ def _run_inline(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFuncti
             if at < opts.duration_ns:
                 warnings.append(f"processor {name} disappeared during the run (its values "
                                 f"went stale, flagged)")
+        for name, at in link.stats.rejoined:
+            if at < opts.duration_ns:
+                notices.append(f"processor {name} rejoined at {fmt_ns(max(0, at))} (its "
+                               "values flow again)")
         lat = sorted(link.stats.latencies_ns)
         note = (f"zenoh ({opts.processor}): {link.stats.sent} values sent, "
                 f"{link.stats.received} received")
@@ -379,6 +412,15 @@ def _run_inline(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFuncti
                          [x for x in app.processors if opts.processor in (None, x.name)],
                          cores, strict=False)),
                      scheduling if not virtual else "virtual", wall, tuple(slices or ()))
+
+
+def _epoch_note(e: Epoch, skew_ns: int) -> str:
+    """The agreed epoch, and the measured clock offset against the model's epsilon."""
+    head = f"epoch {e.wall_ns} ns (CLOCK_REALTIME)"
+    if e.offset_ns is None or e.uncertainty_ns is None:
+        return f"{head} proposed here (leader processor)"
+    return (f"{head} from {e.source}; clock offset to it {fmt_ns(e.offset_ns)} +- "
+            f"{fmt_ns(e.uncertainty_ns)} (model clock_skew {fmt_ns(skew_ns)})")
 
 
 def _local(stats: RunStats, names: set[str]) -> RunStats:

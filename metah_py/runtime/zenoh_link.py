@@ -39,7 +39,7 @@ from typing import Any
 from metah_py.runtime.plan import MemoryPlan
 from metah_py.runtime.spec import ApplicationSpec
 
-__all__ = ["ZenohLink", "ZenohOptions", "key_expr"]
+__all__ = ["Epoch", "ZenohLink", "ZenohOptions", "key_expr", "wall_to_monotonic"]
 
 _HEAD = struct.Struct("<qqqqq")
 
@@ -55,6 +55,51 @@ class ZenohOptions:
     wait_peers_ns: int = 5_000_000_000
     """How long to wait, before the epoch, for the processors this one exchanges data
     with to be alive."""
+    clock_skew_ns: int = 0
+    """The model's ``clock_skew`` (epsilon): the bound the hosts' clocks are assumed to
+    keep; the epoch agreement reports a measured offset that exceeds it."""
+
+
+EPOCH_MARGIN_NS = 500_000_000
+"""From the leader's proposal to the epoch (wall clock): time for every runtime to get
+it."""
+LEADER_ASKS = 3
+"""Queries the leader makes (0.3 s each) before it proposes a new epoch: a peer that
+joined the session a moment ago may not answer the first one."""
+JOIN_MARGIN_NS = 100_000_000
+"""A runtime that gets an epoch already past joins at its first releases this long
+after it got it."""
+_EPOCH = struct.Struct("<qq")  # epoch (CLOCK_REALTIME ns), the answerer's CLOCK_REALTIME now
+
+
+@dataclass(frozen=True)
+class Epoch:
+    """The run's time 0 agreed over Zenoh (``docs/distribution.md``, "Epoch")."""
+
+    monotonic_ns: int
+    """This host's ``time.monotonic_ns()`` at the epoch."""
+    wall_ns: int
+    """The epoch on the shared clock (``CLOCK_REALTIME``, ns since 1970)."""
+    source: str
+    """``proposed`` (this runtime is the leader and nobody had one) or the answer's key."""
+    offset_ns: int | None
+    """Measured: the answerer's clock minus this one's (``None``: proposed here)."""
+    uncertainty_ns: int | None
+    """Half the query's round trip: the offset is known to within it."""
+
+
+def wall_to_monotonic(wall_ns: int) -> int:
+    """A ``CLOCK_REALTIME`` instant as this host's ``time.monotonic_ns()`` (the pair read
+    back to back; the smaller bracket of three tries)."""
+    best: tuple[int, int] | None = None
+    for _ in range(3):
+        m0 = time.monotonic_ns()
+        w = time.time_ns()
+        m1 = time.monotonic_ns()
+        if best is None or m1 - m0 < best[0]:
+            best = (m1 - m0, w - (m0 + m1) // 2)
+    assert best is not None
+    return wall_ns - best[1]
 
 
 def key_expr(app: str, processor: str, process: str, port: str) -> str:
@@ -72,6 +117,8 @@ class LinkStats:
     latency alone is measured by ``bench/bench_zenoh.py``."""
     departed: list[tuple[str, int]] = field(default_factory=list)
     """(processor, run time) of every peer whose liveliness token disappeared."""
+    rejoined: list[tuple[str, int]] = field(default_factory=list)
+    """(processor, run time) of every peer whose token came back after it disappeared."""
 
 
 class ZenohLink:
@@ -136,6 +183,65 @@ class ZenohLink:
             f"{app.name}/*/alive", self._liveliness, history=True)
         self._finished: set[str] = set()
         self._done_sub = self.session.declare_subscriber(f"{app.name}/*/done", self._done)
+        self._epoch_wall: int | None = None
+        self._epoch_q: Any = None
+
+    # --- epoch agreement ---------------------------------------------------------------
+
+    def _serve_epoch(self, query: Any) -> None:
+        if self._epoch_wall is not None:
+            query.reply(f"{self.app.name}/epoch/{self.processor}",
+                        _EPOCH.pack(self._epoch_wall, time.time_ns()))
+
+    def _ask_epoch(self) -> tuple[int, int, int, str] | None:
+        """(epoch, answerer's clock, round trip, key) from any runtime that has one."""
+        t0 = time.time_ns()
+        replies = self.session.get(f"{self.app.name}/epoch/*", timeout=0.3)
+        for r in replies:
+            ok = getattr(r, "ok", None)
+            if ok is None:
+                continue
+            t1 = time.time_ns()
+            epoch, their = _EPOCH.unpack(bytes(ok.payload.to_bytes()))
+            return epoch, their - (t0 + t1) // 2, t1 - t0, str(ok.key_expr)
+        return None
+
+    def agree_epoch(self, leader: bool, timeout_ns: int) -> Epoch:
+        """The run's epoch on the shared wall clock: the one a running peer answers (so a
+        restarted runtime rejoins the run in progress), else -- only the leader, the
+        application's first processor -- a new one ``EPOCH_MARGIN_NS`` ahead. Every
+        runtime then answers ``<app>/epoch/*`` queries itself. ``TimeoutError`` when no
+        epoch came within ``timeout_ns``."""
+        end = time.monotonic_ns() + timeout_ns
+        got: Epoch | None = None
+        asked = 0
+        while got is None:
+            ans = self._ask_epoch()
+            asked += 1
+            if ans is not None:
+                wall, off, rtt, key = ans
+                got = Epoch(wall_to_monotonic(wall), wall, key, off, rtt // 2)
+            elif leader and asked >= LEADER_ASKS:
+                wall = time.time_ns() + EPOCH_MARGIN_NS
+                got = Epoch(wall_to_monotonic(wall), wall, "proposed", None, None)
+            elif time.monotonic_ns() >= end:
+                raise TimeoutError("no epoch from the leader processor")
+            else:
+                time.sleep(0.05)
+        self._announce(got.wall_ns)
+        return got
+
+    def announce_epoch(self, monotonic_ns: int) -> None:
+        """Answer ``<app>/epoch/*`` queries with this epoch (given as this host's
+        ``time.monotonic_ns()``: ``--epoch`` or the launcher's), so a restarted runtime
+        can rejoin."""
+        self._announce(monotonic_ns - wall_to_monotonic(0))
+
+    def _announce(self, wall_ns: int) -> None:
+        self._epoch_wall = wall_ns
+        if self._epoch_q is None:
+            self._epoch_q = self.session.declare_queryable(
+                f"{self.app.name}/epoch/{self.processor}", self._serve_epoch)
 
     def _done(self, sample: Any) -> None:
         with self._lock:
@@ -150,6 +256,8 @@ class ZenohLink:
         with self._lock:
             if sample.kind == zenoh.SampleKind.PUT:
                 self._alive.add(name)
+                if any(n == name for n, _ in self.stats.departed):
+                    self.stats.rejoined.append((name, time.monotonic_ns() - self.epoch_ns))
             else:
                 self._alive.discard(name)
                 if name in self.sources and name not in self._finished:
@@ -220,7 +328,8 @@ class ZenohLink:
     def close(self) -> None:
         self.session.put(f"{self.app.name}/{self.processor}/done", b"")
         time.sleep(0.1)  # let "done" reach the peers before the token goes
-        for s in [*self._subs, self._live_sub, self._done_sub]:
+        for s in [*self._subs, self._live_sub, self._done_sub,
+                  *([self._epoch_q] if self._epoch_q is not None else [])]:
             s.undeclare()
         self._token.undeclare()
         for p in self._pubs.values():

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -16,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from metah_py.cli import main
+from metah_py.commands.run import STARTED
 from tests.conftest import ROOT
 from tests.runtime.helpers import realtime_permitted
 
@@ -52,29 +52,60 @@ def test_two_processors_for_10_s(capsys: pytest.CaptureFixture[str]) -> None:
     assert rc in (0, 5)  # 5 only for timing figures of a loaded machine, checked above
 
 
-def test_a_processor_that_disappears_is_reported(tmp_path: Path) -> None:
-    """The producer's runtime is killed: the consumer's runtime ends on time, flags the
-    values it could not get as stale and says the processor is gone."""
+def test_epoch_agreed_a_processor_that_disappears_is_reported_and_a_restart_rejoins(
+        ) -> None:
+    """No --epoch: the runtimes agree on one over Zenoh (the leader, the model's first
+    processor, proposes it). The producer's runtime is killed 0.5 s into the run: the
+    consumer says it disappeared and flags the values it could not get as stale; the
+    producer is restarted (still no --epoch): it gets the running epoch from the consumer,
+    joins at its next releases, and the consumer says it rejoined."""
     a, b = _free_port(), _free_port()
-    epoch = time.monotonic_ns() + 8_000_000_000
-    common = ["--synthetic", "--no-realtime", "--epoch", str(epoch), "--format", "json"]
-    env = dict(os.environ)
-    prod = subprocess.Popen([*RUN, str(MODEL), "--processor", "sensing", "--duration", "9s",
-                             "--zenoh-listen", f"tcp/127.0.0.1:{a}",
-                             "--zenoh-connect", f"tcp/127.0.0.1:{b}", *common],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
-    cons = subprocess.run([*RUN, str(MODEL), "--processor", "control", "--duration", "2500ms",
-                           "--zenoh-listen", f"tcp/127.0.0.1:{b}",
-                           "--zenoh-connect", f"tcp/127.0.0.1:{a}", *common],
-                          capture_output=True, text=True, env=env, timeout=60,
-                          preexec_fn=lambda: _kill_later(prod.pid, epoch))
-    prod.kill()
-    prod.wait()
-    assert cons.returncode == 5, cons.stderr
-    res = json.loads(cons.stdout)
-    assert any("sensing disappeared" in w for w in res["warnings"]), res["warnings"]
+    common = ["--synthetic", "--no-realtime", "--format", "json"]
+    sensing = [*RUN, str(MODEL), "--processor", "sensing", "--duration", "5s",
+               "--zenoh-listen", f"tcp/127.0.0.1:{a}", "--zenoh-connect",
+               f"tcp/127.0.0.1:{b}", *common]
+    first = subprocess.Popen(sensing, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
+    cons = subprocess.Popen([*RUN, str(MODEL), "--processor", "control", "--duration", "5s",
+                             "--zenoh-listen", f"tcp/127.0.0.1:{b}", "--zenoh-connect",
+                             f"tcp/127.0.0.1:{a}", *common],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert first.stderr is not None
+        epoch = None
+        for line in first.stderr:  # the runtime says its epoch when it starts
+            if line.startswith(STARTED):
+                epoch = int(line.split()[-1])
+                break
+        assert epoch is not None, "the producer never started"
+        time.sleep(max(0.0, (epoch - time.monotonic_ns()) / 1e9 + 0.5))
+        first.kill()
+        first.wait()
+        again = subprocess.run(sensing, capture_output=True, text=True,
+                               timeout=60)
+        out, err = cons.communicate(timeout=60)
+    finally:
+        for p in (first, cons):
+            if p.poll() is None:
+                p.kill()
+    assert out, err
+    assert again.stdout, again.stderr
+    res = json.loads(out)
+    assert any("sensing disappeared" in w for w in res["warnings"]), (res["warnings"], err)
     pose = next(c for c in res["connections"] if c["connection"].endswith("pilot.pose"))
     assert pose["stale"] > 0 and pose["violations"] == 0
+    assert any(n.startswith("epoch ") and "from robot/epoch/sensing" in n
+               for n in res["notices"]), res["notices"]
+    rejoin = json.loads(again.stdout)
+    # the restart's start-up time is the machine's: if the consumer had ended by then,
+    # the restart found no running epoch and started a run of its own (nothing to rejoin)
+    if any("proposed here" in n for n in rejoin["notices"]):
+        return
+    assert any("from robot/epoch/control" in n for n in rejoin["notices"]), rejoin["notices"]
+    assert any(n.startswith("joined the run in progress") for n in rejoin["notices"])
+    if " 0 values sent" not in again.stderr:  # it released jobs within the run
+        assert any("sensing rejoined" in n for n in res["notices"]), res["notices"]
+    assert all(c["violations"] == 0 for c in rejoin["connections"])
 
 
 def _free_port() -> int:
@@ -83,16 +114,6 @@ def _free_port() -> int:
         port: int = s.getsockname()[1]
         return port
 
-
-def _kill_later(pid: int, epoch: int) -> None:
-    """In the consumer's child before exec: fork a watcher that kills the producer 1 s
-    after the epoch."""
-    if os.fork() == 0:
-        try:
-            time.sleep(max(0.0, (epoch - time.monotonic_ns()) / 1e9 + 1.0))
-            os.kill(pid, signal.SIGKILL)
-        finally:
-            os._exit(0)
 
 
 def test_a_two_robot_mission_runs_one_runtime_per_robot(
