@@ -28,6 +28,7 @@ from metah_py.lang.times import (
     spelling_problem,
 )
 from metah_py.model import (
+    Apart,
     Application,
     Binding,
     Bus,
@@ -438,7 +439,8 @@ class _Lowerer:
     def process(self, d: Any) -> Process:
         self.check_end(d, "process")
         known = {"period", "deadline", "offset", "jitter", "execution_time", "nodes", "priority",
-                 "criticality", "implementation", "on_overrun", "on_miss", "preemptible"}
+                 "criticality", "implementation", "on_overrun", "on_miss", "preemptible",
+                 "released_by"}
         p = self.props(d.props or [], known, "a process")
         exec_time = None
         if "execution_time" in p:
@@ -447,6 +449,10 @@ class _Lowerer:
         if "nodes" in p:
             nodes = self.nodes(p["nodes"])
         period_ns, domain = lower_synth.period(self, p.get("period"))
+        released_by = p.get("released_by")
+        if released_by is not None and _cls(released_by.value) != "NameValue":
+            self.kind_error(released_by, "the name of one of the process's in ports")
+            released_by = None
         free_priority = lower_synth.priority_is_free(p.get("priority"))
         return Process(
             name=d.name,
@@ -467,6 +473,7 @@ class _Lowerer:
             preemptible=self.boolean(p.get("preemptible"), True),
             span=self.span(d),
             attr_spans={k: v.span for k, v in p.items()},
+            released_by=released_by.value.value if released_by is not None else None,
         )
 
     def nodes(self, prop: Any) -> tuple[Node, ...] | None:
@@ -528,6 +535,7 @@ class _Lowerer:
             process_spans=spans,
             **synth.fields(),
             clock_skew_ns=self.time(attrs.get("clock_skew")) or 0,
+            apart=tuple(acc.apart),
             attr_spans={k: v.span for k, v in attrs.items()},
         )
 
@@ -627,6 +635,7 @@ class _AppItems:
     spans: dict[str, Span] = field(default_factory=dict)
     connections: list[Connection] = field(default_factory=list)
     bindings: list[Binding] = field(default_factory=list)
+    apart: list[Apart] = field(default_factory=list)
     modes: list[Mode] = field(default_factory=list)
     flows: list[Flow] = field(default_factory=list)
 
@@ -642,6 +651,11 @@ def _app_bind(lw: _Lowerer, item: Any, acc: _AppItems) -> None:
     acc.bindings.append(Binding(item.processor.name, names, lw.span(item)))
 
 
+def _app_apart(lw: _Lowerer, item: Any, acc: _AppItems) -> None:
+    acc.apart.append(Apart(tuple(r.name for r in item.names), lw.span(item),
+                           {r.name: lw.span(r) for r in item.names}))
+
+
 def _app_synth(lw: _Lowerer, item: Any, acc: _AppItems) -> None:
     lower_synth.app_item(lw, item, acc.synth)
 
@@ -652,6 +666,7 @@ _APP_ITEMS: RuleTable[Callable[[_Lowerer, Any, _AppItems], None]] = RuleTable(
         "ConnectionsClause": lambda lw, it, acc: acc.connections.extend(
             lw.connection(c) for c in it.connections),
         "BindClause": _app_bind,
+        "ApartClause": _app_apart,
         "ModesClause": lambda lw, it, acc: acc.modes.extend(lw.mode(m) for m in it.modes),
         "FlowsClause": lambda lw, it, acc: acc.flows.extend(lw.flow(f) for f in it.flows),
         **{kind: _app_synth for kind in lower_synth.SYNTH_ITEMS},

@@ -293,6 +293,8 @@ def _process_attrs(p: Process) -> list[Item]:
         attrs.append(_attr("offset", format_time(p.offset_ns), at))
     if p.jitter_ns or "jitter" in at:
         attrs.append(_attr("jitter", format_time(p.jitter_ns), at))
+    if p.released_by is not None:
+        attrs.append(_attr("released_by", p.released_by, at))
     if p.execution_time is not None:
         attrs.append(_attr("execution_time", _exec(p.execution_time), at))
     if p.nodes is not None:
@@ -427,6 +429,7 @@ def _application(a: Application) -> Item:
             items.append(_leaf(f"on {b.processor};", b.span))
         else:
             items.append(_leaf(_wrap(f"on {b.processor} (", b.processes, 1, ");"), b.span))
+    items += [_leaf(_wrap("apart (", ap.processes, 1, ");"), ap.span) for ap in a.apart]
     items += [_mode(m) for m in a.modes]
     items += [_flow(f) for f in a.flows]
     items += [_leaf(printer_synth.harmonic(h), h.span) for h in a.harmonic]
