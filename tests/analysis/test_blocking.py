@@ -8,7 +8,7 @@ from __future__ import annotations
 import os
 from fractions import Fraction
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from metah_py.analysis import Policy, Task, TaskSet, response_times
@@ -98,8 +98,9 @@ def test_fp_response_with_blocking_is_safe(case: Case, protocol: str) -> None:
 def test_fp_blocking_is_attained(case: Case, protocol: str) -> None:
     """The critical instant of the analysis, in integer time: the blocker takes its lock
     at 0 (its section first), everybody else is released at 1. The simulated worst
-    response of the blocked task lies between the analysis with ``B - 1`` (what integer
-    time leaves of the section after 0) and with ``B``: the term is not pessimistic."""
+    response of the blocked task is at most the analysis with ``B`` (safe), and usually at
+    least the analysis with ``B - 1`` (what integer time leaves of the section after 0):
+    that second part is counted as a Hypothesis event, since rare draws do not attain it."""
     ts, segments, _ = case
     blocks = fp_blocking(ts)
     for rank, idx in enumerate(ts.order):
@@ -125,9 +126,18 @@ def test_fp_blocking_is_attained(case: Case, protocol: str) -> None:
         if high.status is not ResponseStatus.BOUNDED or \
                 low.status is not ResponseStatus.BOUNDED:
             continue
-        worst, _ = _sim(ts, [[(a, b_) for a, b_ in s] for s in segs], offsets, protocol)
         assert low.response_ns is not None and high.response_ns is not None
-        assert low.response_ns <= worst[idx] <= high.response_ns, (ts.tasks[idx].name,)
+        if high.response_ns > ts.tasks[idx].deadline_ns:
+            # past its deadline the worst job may still run when the tick simulator stops
+            # (it reports completed jobs only): no tightness claim (safety: tests above)
+            continue
+        worst, _ = _sim(ts, [[(a, b_) for a, b_ in s] for s in segs], offsets, protocol)
+        assert worst[idx] <= high.response_ns, (ts.tasks[idx].name,)
+        # Attainment (worst >= the analysis with B - 1) holds on most draws but not all:
+        # e.g. t0 (T 8, D 7, C 3) under t2 (T 4, C 1), blocked by t1's 2-tick section,
+        # analysed 6 with B - 1, observed 5 in this scenario. Counted, not asserted.
+        event("blocking attained" if low.response_ns <= worst[idx] else
+              "blocking not attained in the constructed scenario")
 
 
 @FAST
