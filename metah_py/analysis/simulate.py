@@ -174,7 +174,8 @@ def default_horizon(ts: TaskSet) -> int:
 def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None = None,
              record: bool = True, execution: Literal["wcet", "bcet"] = "wcet",
              job_cost: Callable[[int, int], int] | None = None,
-             release_delay: Callable[[int, int], int] | None = None) -> SimulationResult:
+             release_delay: Callable[[int, int], int] | None = None,
+             inter_arrival: Callable[[int, int], int] | None = None) -> SimulationResult:
     """Simulate ``ts`` under its policy (see the module docstring for the exact rules).
 
     ``record=False`` skips slices, events and job records (statistics only; fastest).
@@ -182,7 +183,10 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
     ``ts.tasks[task_index]`` needs (overhead included), overriding ``execution``: property
     tests draw execution times per job with it.  ``release_delay(task_index, job)`` is how
     long after its arrival job ``job`` is released (clipped to ``[0, jitter_ns]``, and never
-    before the previous job of the task): release jitter.
+    before the previous job of the task): release jitter.  ``inter_arrival(task_index,
+    job)`` is the time from job ``job``'s arrival to the next one's, clipped to at least
+    the period: sporadic releases with minimum inter-arrival time ``T`` (default: exactly
+    ``T``, strictly periodic).
     """
     tasks = ts.tasks
     n = len(tasks)
@@ -278,7 +282,9 @@ def simulate(ts: TaskSet, horizon_ns: int | None = None, *, drain_ns: int | None
                     pending += 1
             if cost != 0:
                 heapq.heappush(ready, entry)
-            arrival[i] = nxt_at = at + periods[i]
+            gap = periods[i] if inter_arrival is None else max(periods[i],
+                                                               inter_arrival(i, k))
+            arrival[i] = nxt_at = at + gap
             nxt = delayed(i, k + 1, nxt_at, rt)
             if nxt < stop:
                 heapq.heappush(rel, (nxt, rank[i], i))
