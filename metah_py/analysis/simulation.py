@@ -20,24 +20,42 @@ the utilization is at most 1, so the simulation observes exactly the worst case 
 response-time analysis (Joseph & Pandya 1986; Lehoczky 1990 for R > T) computes. With
 synchronous release and implicit deadlines, the simulation misses a deadline exactly
 when the analysis says the processor is infeasible, for FP and EDF alike.
+
+Options (:class:`SimOptions`, ``metah simulate --exec/--releases/--seed``): execution
+times worst-case (the default), best-case, or drawn per job from ``best .. worst``
+(seeded integers), and releases strictly periodic (the default) or sporadic (seeded
+inter-arrival times ``>= T``). The analysis bounds every such run (fixed priority and EDF
+response-time analyses are sustainable in execution times and inter-arrival times,
+Baruah & Burns 2006), so the cross-check still demands ``observed <= analysed``;
+equality is expected only for the default worst-case periodic run. Flows: the observed
+reaction (latency) and data age of every flow (:mod:`metah_py.analysis.sim_flows`) must
+stay within the analysed bounds; with sporadic releases they are reported but not
+compared (the flow analysis assumes periodic dispatches).
 """
 
 from __future__ import annotations
 
+import random
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
+from typing import Literal
 
+from metah_py.analysis.dataflow import BufferReport
 from metah_py.analysis.report import ModeReport, ProcessorReport, SystemReport
+from metah_py.analysis.sim_flows import FlowObservation, JobTimes, job_times, observe_flow
 from metah_py.analysis.simulate import SimulationResult, default_horizon, simulate
 from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system, mode_tasksets
-from metah_py.analysis.taskset import TaskSet
+from metah_py.analysis.taskset import Task, TaskSet
 from metah_py.lang.times import format_time
-from metah_py.model import Application, Mode, Policy, System
+from metah_py.model import Application, Mode, Policy, System, Timing
 
 __all__ = [
+    "EXEC_CHOICES",
+    "RELEASE_CHOICES",
     "CrossCheck",
     "ModeRuns",
     "ProcessorRun",
+    "SimOptions",
     "all_modes",
     "cross_check",
     "estimated_jobs",
@@ -45,6 +63,83 @@ __all__ = [
     "simulate_mode",
     "simulate_system",
 ]
+
+
+EXEC_CHOICES = ("worst", "best", "random")
+RELEASE_CHOICES = ("periodic", "sporadic")
+
+
+@dataclass(frozen=True, slots=True)
+class SimOptions:
+    """How jobs execute and arrive in a simulation (the default: the analysis' worst case,
+    every job at its worst-case execution time, strictly periodic releases)."""
+
+    execution: Literal["worst", "best", "random"] = "worst"
+    """``best``: every job at its best-case time; ``random``: each job's time drawn
+    uniformly from ``best .. worst`` (integer ns, seeded)."""
+    releases: Literal["periodic", "sporadic"] = "periodic"
+    """``sporadic``: the first job at the offset, then each inter-arrival time exactly
+    the period with probability 1/2, otherwise uniform in ``(T, 2T]`` (seeded)."""
+    seed: int = 0
+
+    @property
+    def is_default(self) -> bool:
+        return self.execution == "worst" and self.releases == "periodic"
+
+    def draws(self, ts: TaskSet, scope: str
+              ) -> tuple[Callable[[int, int], int] | None, Callable[[int, int], int] | None]:
+        """``(job_cost, inter_arrival)`` for :func:`simulate` (``None``: the default).
+
+        Each task draws from its own stream, seeded by ``(seed, scope, task, what)``, so a
+        job's draw does not depend on the order the simulator asks in (jobs of one task
+        are asked in order)."""
+        tasks = ts.tasks
+        cost = None
+        if self.execution == "best":
+            best = [min(t.wcet_ns if t.bcet_ns is None else t.bcet_ns, t.wcet_ns)
+                    + t.overhead_ns for t in tasks]
+            cost = _fixed(best)
+        elif self.execution == "random":
+            cost = _drawn(tasks, self.seed, scope, "exec", lambda t, r: r.randint(
+                min(t.wcet_ns if t.bcet_ns is None else t.bcet_ns, t.wcet_ns),
+                t.wcet_ns) + t.overhead_ns)
+        gap = None
+        if self.releases == "sporadic":
+            gap = _drawn(tasks, self.seed, scope, "gap", lambda t, r: t.period_ns if
+                         r.randrange(2) == 0 else t.period_ns + r.randint(1, t.period_ns))
+        return cost, gap
+
+    def describe(self) -> str:
+        """In words, for the text output (empty for the default)."""
+        if self.is_default:
+            return ""
+        parts = []
+        if self.execution != "worst":
+            parts.append({"best": "best-case execution times",
+                          "random": "execution times drawn from best..worst"}[
+                              self.execution])
+        if self.releases == "sporadic":
+            parts.append("sporadic releases (inter-arrival >= period)")
+        return ", ".join(parts) + f", seed {self.seed}"
+
+
+def _fixed(values: list[int]) -> Callable[[int, int], int]:
+    return lambda i, k: values[i]
+
+
+def _drawn(tasks: Sequence[Task], seed: int, scope: str, what: str,
+           draw: Callable[[Task, random.Random], int]) -> Callable[[int, int], int]:
+    """Per task ``i`` a seeded stream; job ``k``'s value is the ``k``-th draw (cached)."""
+    rngs = [random.Random(f"{seed}/{scope}/{t.name}/{what}") for t in tasks]
+    seen: list[list[int]] = [[] for _ in tasks]
+
+    def value(i: int, k: int) -> int:
+        vals = seen[i]
+        while len(vals) <= k:
+            vals.append(draw(tasks[i], rngs[i]))
+        return vals[k]
+
+    return value
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,6 +167,9 @@ class ProcessorRun:
     result: SimulationResult
     analysis: ProcessorReport
     default_horizon: bool
+    options: SimOptions = field(default_factory=SimOptions)
+    flows: tuple[FlowObservation, ...] = ()
+    """The flows whose last process runs here, as observed (needs recorded jobs)."""
 
     @property
     def synchronous(self) -> bool:
@@ -98,19 +196,72 @@ def _first_job_late(ts: TaskSet) -> Callable[[int, int], int]:
 
 
 def simulate_mode(system: System, app: Application, mode: Mode, mode_report: ModeReport,
-                  horizon_ns: int | None = None, record: bool = True) -> list[ProcessorRun]:
-    """Simulate every processor of ``mode`` (declaration order)."""
+                  horizon_ns: int | None = None, record: bool = True,
+                  options: SimOptions | None = None) -> list[ProcessorRun]:
+    """Simulate every processor of ``mode`` (declaration order); with ``record``, observe
+    the mode's flows too (:attr:`ProcessorRun.flows`)."""
+    opts = options or SimOptions()
     reports = {p.name: p for p in mode_report.processors}
     procs = system.processor_map()
     runs = []
     for cpu, (ts, _members) in mode_tasksets(system, app, mode).items():
         # with release jitter: every first job released as late as its jitter allows,
         # the later ones at their arrival (one legal pattern; the analysis bounds all)
+        cost, gap = opts.draws(ts, f"{app.name}/{mode.name}/{cpu}")
         result = simulate(ts, horizon_ns, record=record,
-                          release_delay=_first_job_late(ts) if ts.has_jitter else None)
+                          release_delay=_first_job_late(ts) if ts.has_jitter else None,
+                          job_cost=cost, inter_arrival=gap)
         runs.append(ProcessorRun(app.name, mode.name, cpu, procs[cpu].scheduling, ts, result,
-                                 reports[cpu], horizon_ns is None))
+                                 reports[cpu], horizon_ns is None, opts))
+    if record:
+        runs = _with_flows(runs, opts)
     return runs
+
+
+def _with_flows(runs: list[ProcessorRun], opts: SimOptions) -> list[ProcessorRun]:
+    """Attach to each run the observation of the flows its processor reports."""
+    if not any(r.analysis.flows for r in runs):
+        return runs
+    jobs: dict[str, dict[int, JobTimes]] = {}
+    horizon = {}
+    cpu_of = {}
+    deadline = {}
+    conns: dict[tuple[str, str, str, str], BufferReport] = {}
+    for r in runs:
+        jobs.update(job_times(r.result))
+        for t in r.taskset.tasks:
+            horizon[t.name] = r.result.horizon_ns
+            cpu_of[t.name] = r.processor
+            deadline[t.name] = t.deadline_ns
+        for br in r.analysis.connections:
+            c = br.connection
+            conns[(c.src_process, c.src_port, c.dst_process, c.dst_port)] = br
+    out = []
+    for r in runs:
+        seen = []
+        for fr in r.analysis.flows:
+            steps = fr.flow.steps
+            names = [steps[0].src_process] + [s.dst_process for s in steps]
+            hops = [conns.get((s.src_process, s.src_port, s.dst_process, s.dst_port))
+                    for s in steps]
+            if any(h is None for h in hops) or any(n not in horizon for n in names):
+                continue
+            crossing = [h for h in hops if h is not None
+                        and cpu_of[h.connection.src_process] != cpu_of[
+                            h.connection.dst_process]
+                        and h.connection.timing is not Timing.DELAYED]
+            compared, note = True, ""
+            if opts.releases == "sporadic":
+                compared, note = False, ("sporadic releases: the flow analysis assumes "
+                                         "periodic dispatches")
+            elif crossing:
+                compared, note = False, ("a non-delayed connection crosses processors: "
+                                         "the network is not simulated")
+            seen.append(observe_flow(fr, r.processor, [h for h in hops if h is not None],
+                                     [deadline[n] for n in names[:-1]], jobs,
+                                     min(horizon[n] for n in names), compared, note))
+        out.append(replace(r, flows=tuple(seen)) if seen else r)
+    return out
 
 
 def cross_check(run: ProcessorRun) -> CrossCheck:
@@ -120,13 +271,21 @@ def cross_check(run: ProcessorRun) -> CrossCheck:
     covers_h = res.horizon_ns >= run.taskset.hyperperiod_ns
     fp = run.scheduling.is_fixed_priority
     exact_case = run.synchronous and run.implicit_deadlines and covers_h
+    # best-case / drawn execution times and sporadic releases: the analysis still bounds
+    # every response, but no longer is it attained, nor does a miss follow infeasibility
+    exact_case = exact_case and run.options.is_default
     expect_equal = fp and exact_case
     problems: list[str] = []
     unbounded: list[str] = []
+    # an analysis exact for the declared offset pattern does not bound releases that
+    # drift from it (sporadic): nothing to compare then
+    offsets = getattr(run.analysis, "offsets", None)
+    method = getattr(getattr(offsets, "method", None), "value", "synchronous")
+    drifted = run.options.releases == "sporadic" and method != "synchronous"
     for st in res.stats:
         r = analysed.get(st.task)
         obs = st.max_response_ns
-        if r is None:
+        if r is None or drifted:
             unbounded.append(st.task)
             continue
         if obs is not None and obs > r:
@@ -147,6 +306,8 @@ def cross_check(run: ProcessorRun) -> CrossCheck:
                 f"the simulation {'misses' if missed else 'meets'} every deadline "
                 f"{'at least once' if missed else ''} but the analysis says the processor is "
                 f"{'feasible' if run.analysis.feasible else 'infeasible'}".replace("  ", " "))
+    for fo in run.flows:
+        problems.extend(fo.problems)
     return CrossCheck(not problems, expect_equal, tuple(problems), tuple(unbounded))
 
 
@@ -187,14 +348,16 @@ def all_modes(system: System, modes: Sequence[str] | None = None
 def simulate_system(system: System, selected: Sequence[tuple[Application, Mode]],
                     horizon_ns: int | None = None, *, record: bool = True,
                     report: SystemReport | None = None,
-                    max_jobs: int | None = None) -> list[ModeRuns]:
+                    max_jobs: int | None = None,
+                    options: SimOptions | None = None) -> list[ModeRuns]:
     """Simulate every processor of the ``selected`` (application, mode) pairs and
     cross-check each against the analysis.
 
     ``report`` is the analysis to check against (default: computed here for the selected
     modes, without sensitivity and advice, which the cross-check does not read). A mode in
     which a processor would release more than ``max_jobs`` jobs is not simulated (its
-    :class:`ModeRuns` has no runs and says how many)."""
+    :class:`ModeRuns` has no runs and says how many). ``options``: execution times and
+    releases (:class:`SimOptions`; default: the worst case, periodic)."""
     if report is None:
         names = tuple(sorted({m.name for _, m in selected}))
         report = analyse_system(system, AnalysisConfig(modes=names, sensitivity=False,
@@ -210,6 +373,7 @@ def simulate_system(system: System, selected: Sequence[tuple[Application, Mode]]
                 continue
         mrep = next(m for m in by_app[app.name].modes if m.name == mode.name)
         out.append(ModeRuns(app.name, mode.name,
-                            tuple(simulate_mode(system, app, mode, mrep, horizon_ns, record)),
+                            tuple(simulate_mode(system, app, mode, mrep, horizon_ns, record,
+                                                options)),
                             None, horizon_ns))
     return out

@@ -4,10 +4,15 @@ of a mode, cross-checked against the analysis.
 ::
 
     metah simulate MODEL [--mode M] [--horizon T] [--format text|json]
+                   [--exec worst|best|random] [--releases periodic|sporadic] [--seed N]
                    [--trace F.json] [--gantt F.svg]
 
 Default mode: each application's initial mode; default horizon: the hyperperiod
 (``O_max + 2H`` with offsets). The task sets are the analysis' own, overheads included.
+Default run: every job at its worst-case execution time, strictly periodic releases;
+``--exec best|random`` and ``--releases sporadic`` (seeded by ``--seed``) vary them, and
+the cross-check then demands only observed <= analysed. Flows are replayed on the
+simulated jobs: observed latency and data age beside the analysed bounds.
 
 Exit status: 0 no deadline missed and the cross-check holds; 3 some deadline missed
 (as the analysis predicts); 4 the cross-check failed -- the simulator saw a response
@@ -29,7 +34,14 @@ from typing import Any
 
 from metah_py import codes, exit_status
 from metah_py.analysis.render import policy_name, response_cell
-from metah_py.analysis.simulation import ProcessorRun, mode_jobs, simulate_system
+from metah_py.analysis.simulation import (
+    EXEC_CHOICES,
+    RELEASE_CHOICES,
+    ProcessorRun,
+    SimOptions,
+    mode_jobs,
+    simulate_system,
+)
 from metah_py.analysis.system import DEFAULT_MODE
 from metah_py.commands.common import (
     EXIT_ERRORS,
@@ -58,6 +70,14 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--horizon", metavar="TIME",
                    help="simulated time, e.g. '2 s' (default: the hyperperiod)")
     p.add_argument("--format", choices=("text", "json"), default="text")
+    p.add_argument("--exec", dest="execution", choices=EXEC_CHOICES, default="worst",
+                   help="execution time of each job: the worst case (default), the best "
+                   "case, or drawn from best..worst (seeded)")
+    p.add_argument("--releases", choices=RELEASE_CHOICES, default="periodic",
+                   help="periodic (default) or sporadic: seeded inter-arrival times of "
+                   "at least the period")
+    p.add_argument("--seed", type=int, default=0, metavar="N",
+                   help="seed of --exec random and --releases sporadic (default 0)")
     view = p.add_mutually_exclusive_group()
     view.add_argument("-q", "--quiet", dest="view", action="store_const", const="quiet",
                       help="text: one line for the whole simulation")
@@ -109,8 +129,11 @@ def run(args: argparse.Namespace) -> int:
     if too_big is not None:
         _err(too_big)
         return EXIT_USAGE
+    options = SimOptions(args.execution, args.releases, args.seed)
+    has_flows = any(app.flows for app, _ in selected)
     runs = [r for m in simulate_system(system, selected, horizon,
-                                       record=bool(args.trace or args.gantt))
+                                       record=bool(args.trace or args.gantt or has_flows),
+                                       options=options)
             for r in m.runs]
     files: dict[Path, str | bytes] = {}
     if args.trace:
@@ -164,7 +187,12 @@ def to_json(path: str, runs: list[ProcessorRun]) -> dict[str, Any]:
                          for (a, m), ps in apps.items()],
         "misses": sum(r.result.misses for r in runs),
         "cross_check_ok": all(r.check.ok for r in runs),
+        "options": _options_json(runs[0].options if runs else SimOptions()),
     }
+
+
+def _options_json(o: SimOptions) -> dict[str, Any]:
+    return {"exec": o.execution, "releases": o.releases, "seed": o.seed}
 
 
 def render_text(runs: list[ProcessorRun]) -> str:
@@ -179,6 +207,8 @@ def render_text(runs: list[ProcessorRun]) -> str:
                      f"({policy_name(r.scheduling)}), {release}")
         lines.append(f"  horizon {hz}, {res.jobs_simulated} jobs simulated, stopped at "
                      f"{format_time(res.end_ns)}")
+        if not r.options.is_default:
+            lines.append(f"  {r.options.describe()}")
         analysed = {p.name: p for p in r.analysis.processes}
         head = ["process", "jobs", "worst response", "mean response", "analysed", "deadline",
                 "misses"]
@@ -199,6 +229,7 @@ def render_text(runs: list[ProcessorRun]) -> str:
             lines.append("    " + "  ".join(cells).rstrip())
             if k == 0:
                 lines.append("    " + "  ".join("-" * w for w in widths))
+        lines.extend(_flow_lines(r))
         verdict = "OK" if r.check.ok else "FAILED"
         if r.check.ok:
             lines.append(f"  Cross-check: {check_summary(r)}: {verdict}")
@@ -206,3 +237,26 @@ def render_text(runs: list[ProcessorRun]) -> str:
             lines.append(f"  Cross-check: {verdict} -- {check_summary(r)}")
         lines.append("")
     return "\n".join(lines).rstrip() + "\n"
+
+
+def _flow_lines(r: ProcessorRun) -> list[str]:
+    """The flows of this processor: observed latency and data age beside the bounds."""
+    if not r.flows:
+        return []
+    head = ["flow", "chains", "latency", "analysed", "data age", "analysed"]
+    rows = [head]
+    for f in r.flows:
+        rows.append([f.name, str(f.chains), format_time_or(f.observed_latency_max_ns, "-"),
+                     format_time_or(f.analysed_latency_ns, "unbounded"),
+                     format_time_or(f.observed_age_max_ns, "-"),
+                     format_time_or(f.analysed_age_ns, "unbounded")])
+    widths = [max(len(x[i]) for x in rows) for i in range(len(head))]
+    out = ["  Flows (observed maximum, analysed bound):"]
+    for k, row in enumerate(rows):
+        cells = [row[0].ljust(widths[0])] + [c.rjust(w) for c, w in
+                                             zip(row[1:], widths[1:], strict=True)]
+        out.append("    " + "  ".join(cells).rstrip())
+        if k == 0:
+            out.append("    " + "  ".join("-" * w for w in widths))
+    out.extend(f"    {f.name}: not compared ({f.note})" for f in r.flows if not f.compared)
+    return out

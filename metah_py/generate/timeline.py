@@ -54,6 +54,10 @@ def check_summary(run: ProcessorRun) -> str:
         text += (f"; {name}: analysed {why}, {seen}"
                  + (f", {unfinished} of {st.jobs} jobs unfinished" if unfinished else "")
                  + f", {st.misses} miss{'es' if st.misses != 1 else ''}")
+    compared = [f for f in run.flows if f.compared]
+    if compared:
+        text += (f"; observed latency and data age <= analysed for {len(compared)} "
+                 f"flow{'s' if len(compared) != 1 else ''}")
     n = res.misses
     text += "; " + ("no deadline missed" if n == 0
                     else f"{n} deadline miss{'es' if n != 1 else ''}")
@@ -105,6 +109,16 @@ def run_json(run: ProcessorRun) -> dict[str, Any]:
         "processes": processes,
         "cross_check": {"ok": chk.ok, "expect_equal": chk.expect_equal,
                         "problems": list(chk.problems)},
+        "flows": [{
+            "name": f.name,
+            "chains": f.chains,
+            "observed_latency_max_ns": f.observed_latency_max_ns,
+            "analysed_latency_ns": f.analysed_latency_ns,
+            "observed_age_max_ns": f.observed_age_max_ns,
+            "analysed_age_ns": f.analysed_age_ns,
+            "compared": f.compared,
+            "note": f.note,
+        } for f in run.flows],
     }
 
 
