@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+from itertools import pairwise
 from pathlib import Path
 
 import pytest
@@ -118,7 +119,7 @@ def test_sporadic_releases_keep_the_minimum_inter_arrival() -> None:
     for name in ("a", "b"):
         arrivals = sorted(j.release_ns for j in res.jobs if j.task == name)
         period = 10 if name == "a" else 15
-        steps = [y - x for x, y in zip(arrivals, arrivals[1:], strict=False)]
+        steps = [y - x for x, y in pairwise(arrivals)]
         assert min(steps) == period and max(steps) > period
     assert res.of("a").jobs < 60
 
