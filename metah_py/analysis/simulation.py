@@ -281,7 +281,7 @@ def cross_check(run: ProcessorRun) -> CrossCheck:
     # drift from it (sporadic): nothing to compare then
     offsets = getattr(run.analysis, "offsets", None)
     method = getattr(getattr(offsets, "method", None), "value", "synchronous")
-    drifted = run.options.releases == "sporadic" and method != "synchronous"
+    drifted = run.options.releases == "sporadic" and method == "exact_simulation"
     for st in res.stats:
         r = analysed.get(st.task)
         obs = st.max_response_ns

@@ -71,6 +71,13 @@ def judge(m: Model, seed: int) -> None:
         flows = 0
         for run in mruns.runs:
             analysed = {p.name: p.response_time_ns for p in run.analysis.processes}
+            # responses exact for the declared offset pattern do not bound releases that
+            # drift from it: the cross-check has nothing to compare there
+            method = getattr(getattr(getattr(run.analysis, "offsets", None), "method",
+                                     None), "value", "synchronous")
+            if opts.releases == "sporadic" and method == "exact_simulation":
+                assert set(run.check.unbounded) == {s.task for s in run.result.stats}
+                continue
             for stat in run.result.stats:
                 bound = analysed[stat.task]
                 assert bound is not None
