@@ -75,10 +75,10 @@ def judge(m: Model, seed: int) -> None:
             # drift from it: the cross-check has nothing to compare there
             method = getattr(getattr(getattr(run.analysis, "offsets", None), "method",
                                      None), "value", "synchronous")
-            if opts.releases == "sporadic" and method == "exact_simulation":
+            drifted = opts.releases == "sporadic" and method == "exact_simulation"
+            if drifted:
                 assert set(run.check.unbounded) == {s.task for s in run.result.stats}
-                continue
-            for stat in run.result.stats:
+            for stat in run.result.stats if not drifted else ():
                 bound = analysed[stat.task]
                 assert bound is not None
                 assert stat.completed == stat.jobs, (opts, stat)
