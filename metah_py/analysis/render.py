@@ -34,8 +34,8 @@ from metah_py.lang.times import format_time_or as _t  # the one optional-time fo
 from metah_py.model import PortKind, Scheduling
 
 __all__ = ["breakdown_cell", "max_exec_cell", "pct", "policy_name", "render_text",
-           "render_verdict", "response_cell", "response_note", "slack_cell", "verdict_sentence",
-           "work_cap_note"]
+           "render_verdict", "response_cell", "response_note", "slack_cell", "text_table",
+           "verdict_sentence", "work_cap_note"]
 
 def policy_name(s: Scheduling) -> str:
     """The policy in prose (``rate monotonic`` ... ``earliest deadline first``)."""
@@ -150,14 +150,20 @@ def _table(p: ProcessorReport) -> list[str]:
             _t(x.blocking_ns) if p.preemption == "nodes" else max_exec_cell(x),
             "yes" if x.schedulable else "MISS",
         ])
-    widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
+    return text_table(rows, "    ")
+
+
+def text_table(rows: list[list[str]], indent: str) -> list[str]:
+    """Aligned text table lines: ``rows[0]`` is the header (followed by a dashed rule);
+    the first column is left-aligned, the others right-aligned (figures)."""
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     out = []
     for k, r in enumerate(rows):
         cells = [r[0].ljust(widths[0])] + [c.rjust(w) for c, w in zip(r[1:], widths[1:],
                                                                       strict=True)]
-        out.append("    " + "  ".join(cells).rstrip())
+        out.append(indent + "  ".join(cells).rstrip())
         if k == 0:
-            out.append("    " + "  ".join("-" * w for w in widths))
+            out.append(indent + "  ".join("-" * w for w in widths))
     return out
 
 

@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from metah_py import codes, exit_status
-from metah_py.analysis.render import policy_name, response_cell
+from metah_py.analysis.render import policy_name, response_cell, text_table
 from metah_py.analysis.simulation import (
     EXEC_CHOICES,
     RELEASE_CHOICES,
@@ -226,13 +226,7 @@ def render_text(runs: list[ProcessorRun]) -> str:
                          response_cell(a),
                          format_time(a.deadline_ns),
                          str(st.misses) if not st.misses else f"{st.misses} MISS"])
-        widths = [max(len(x[i]) for x in rows) for i in range(len(head))]
-        for k, row in enumerate(rows):
-            cells = [row[0].ljust(widths[0])] + [c.rjust(w) for c, w in
-                                                 zip(row[1:], widths[1:], strict=True)]
-            lines.append("    " + "  ".join(cells).rstrip())
-            if k == 0:
-                lines.append("    " + "  ".join("-" * w for w in widths))
+        lines.extend(text_table(rows, "    "))
         lines.extend(_flow_lines(r))
         verdict = "OK" if r.check.ok else "FAILED"
         if r.check.ok:
@@ -254,13 +248,6 @@ def _flow_lines(r: ProcessorRun) -> list[str]:
                      format_time_or(f.analysed_latency_ns, "unbounded"),
                      format_time_or(f.observed_age_max_ns, "-"),
                      format_time_or(f.analysed_age_ns, "unbounded")])
-    widths = [max(len(x[i]) for x in rows) for i in range(len(head))]
-    out = ["  Flows (observed maximum, analysed bound):"]
-    for k, row in enumerate(rows):
-        cells = [row[0].ljust(widths[0])] + [c.rjust(w) for c, w in
-                                             zip(row[1:], widths[1:], strict=True)]
-        out.append("    " + "  ".join(cells).rstrip())
-        if k == 0:
-            out.append("    " + "  ".join("-" * w for w in widths))
+    out = ["  Flows (observed maximum, analysed bound):", *text_table(rows, "    ")]
     out.extend(f"    {f.name}: not compared ({f.note})" for f in r.flows if not f.compared)
     return out

@@ -126,15 +126,9 @@ def _table(ps: tuple[ProcessStats, ...]) -> list[str]:
                      fmt_ns(p.lateness_p50_ns), fmt_ns(p.lateness_p99_ns),
                      fmt_ns(p.lateness_max_ns), fmt_ns(p.response_max_ns), analysed,
                      fmt_ns(p.deadline_ns)])
-    widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
-    out = []
-    for k, row in enumerate(rows):
-        cells = [row[0].ljust(widths[0])] + [c.rjust(w) for c, w in
-                                             zip(row[1:], widths[1:], strict=True)]
-        out.append("  " + "  ".join(cells).rstrip())
-        if k == 0:
-            out.append("  " + "  ".join("-" * w for w in widths))
-    return out
+    from metah_py.analysis.render import text_table
+
+    return text_table(rows, "  ")
 
 
 def render_text(r: RunResult) -> str:
