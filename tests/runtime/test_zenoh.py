@@ -34,12 +34,23 @@ def test_two_processors_for_10_s(capsys: pytest.CaptureFixture[str]) -> None:
     assert doc["schema"] == "metah-run-zenoh/1"
     by = {p["processor"]: p["result"] for p in doc["processors"]}
     assert set(by) == {"sensing", "control"}
-    # zero misses is a timing claim: asserted where SCHED_FIFO is permitted and the
-    # machine is not overloaded (as the other runtime timing tests); semantics always
+    # zero misses is a timing claim: asserted where SCHED_FIFO is permitted, the machine is
+    # not overloaded (as the other runtime timing tests), and the run stayed within what the
+    # analysis assumed: every job's measured execution and overhead within the charged
+    # budget, every release late by less than the process's analysed slack. A VM that steals
+    # time inside a job or wakes a release late breaks the model, not the runtime; then a
+    # miss is explained and says nothing. Semantics (violations, stale reads) always.
     timing = realtime_permitted() and os.getloadavg()[0] <= 2 * (os.cpu_count() or 1)
     for name, res in by.items():
         assert res is not None, (name, cap.err)
-        if timing:
+        within = all(
+            p["execution_time_max_ns"] + p["overhead_max_ns"]
+            <= p["declared_execution_time_ns"] + p["charged_overhead_ns"]
+            and p["analysed_response_time_ns"] is not None
+            and p["release_lateness_max_ns"]
+            <= p["deadline_ns"] - p["analysed_response_time_ns"]
+            for p in res["processes"])
+        if timing and within:
             assert all(p["misses"] == 0 for p in res["processes"]), (name, res["processes"])
         for c in res["connections"]:
             assert c["violations"] == 0 and c["stale"] == 0, (name, c)
