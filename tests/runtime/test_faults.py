@@ -226,9 +226,20 @@ def test_process_isolation_contains_an_overrunning_slow_group() -> None:
     res = run(app, options=RunOptions(duration_ns=600 * MS, isolation="process"))
     by = {p.name: p for p in res.stats.processes}
     assert by["vision"].overruns > 0  # the slow group's node runs 3x its budget ...
+    fast = [r for r in res.records if r.process == 0]
     missed = [(r.job, r.flags, r.seen_ns - r.release_ns, r.end_ns - r.release_ns, r.exec_ns)
-              for r in res.records if r.process == 0 and r.flags & Flag.MISSED]
-    assert by["obstacle"].misses == 0, missed  # ... and the fastest group never misses
+              for r in fast if r.flags & Flag.MISSED]
+    # ... and the fastest group is never delayed by it: once dispatched, each job ends
+    # within its deadline, so a miss can only be a dispatch that came late. A VM stall
+    # (the host deschedules the whole machine; seen once: dispatch 16.9 ms after release,
+    # then 2.3 ms to finish) delays one or two consecutive 10 ms jobs of every group; a
+    # containment failure (the slow group running 3x its budget all along) would delay
+    # the fast group's jobs throughout. So: no job delayed once running, and at most one
+    # short burst of late dispatches.
+    deadline = by["obstacle"].deadline_ns
+    assert all(r.end_ns - r.seen_ns <= deadline for r in fast if r.end_ns), missed
+    late = [r.job for r in fast if r.flags & Flag.MISSED]
+    assert len(late) <= 2 and (len(late) < 2 or late[1] - late[0] == 1), missed
 
 
 def test_one_interpreter_cannot_contain_it() -> None:

@@ -43,17 +43,21 @@ def test_two_processors_for_10_s(capsys: pytest.CaptureFixture[str]) -> None:
     timing = realtime_permitted() and os.getloadavg()[0] <= 2 * (os.cpu_count() or 1)
     for name, res in by.items():
         assert res is not None, (name, cap.err)
-        within = all(
-            p["execution_time_max_ns"] + p["overhead_max_ns"]
-            <= p["declared_execution_time_ns"] + p["charged_overhead_ns"]
-            and p["analysed_response_time_ns"] is not None
-            and p["release_lateness_max_ns"]
-            <= p["deadline_ns"] - p["analysed_response_time_ns"]
-            for p in res["processes"])
+    within = all(
+        p["execution_time_max_ns"] + p["overhead_max_ns"]
+        <= p["declared_execution_time_ns"] + p["charged_overhead_ns"]
+        and p["analysed_response_time_ns"] is not None
+        and p["release_lateness_max_ns"] <= p["deadline_ns"] - p["analysed_response_time_ns"]
+        for res in by.values() for p in res["processes"])
+    for name, res in by.items():
         if timing and within:
             assert all(p["misses"] == 0 for p in res["processes"]), (name, res["processes"])
         for c in res["connections"]:
-            assert c["violations"] == 0 and c["stale"] == 0, (name, c)
+            # a value older than LET allows is flagged stale when its producer published
+            # late (a timing fault the runtime reports); violations are semantic: never
+            assert c["violations"] == 0, (name, c)
+            if timing and within:
+                assert c["stale"] == 0, (name, c)
     remote = {c["connection"]: c for c in by["control"]["connections"]}
     # LET across processors: pilot (40 ms) reads localizer (20 ms) at exactly 20 ms
     pose = remote["localizer.pose -> pilot.pose"]
