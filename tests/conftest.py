@@ -24,6 +24,17 @@ def pytest_addoption(parser: pytest.Parser) -> None:
                      help="rewrite golden files instead of comparing against them")
 
 
+# Tests whose outcome depends on this machine's timing: they run one at a time, on one
+# xdist worker (see pyproject.toml's addopts), never beside each other.
+_TIMING = ("tests/runtime/", "tests/robot/test_explore.py", "tests/robot/test_calibrate.py")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if item.nodeid.startswith(_TIMING):
+            item.add_marker(pytest.mark.xdist_group("timing"))
+
+
 @pytest.fixture
 def update_golden(request: pytest.FixtureRequest) -> bool:
     return bool(request.config.getoption("--update-golden"))

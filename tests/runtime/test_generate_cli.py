@@ -69,7 +69,15 @@ end match;
 '''
 
 
-def test_hostile_names_cannot_inject_code(tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def mypy_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One fresh mypy cache for this module's lint runs: the first run analyses the
+    standard library stubs and the metah_py modules the generated code imports, the next
+    reuses them (a fresh directory, so no stale state from a user's cache)."""
+    return tmp_path_factory.mktemp("mypy-cache")
+
+
+def test_hostile_names_cannot_inject_code(tmp_path: Path, mypy_cache: Path) -> None:
     """Python keywords and builtins as model names, a path with quotes and a newline:
     the generated package compiles, passes ruff and mypy --strict, and round-trips every
     name as data."""
@@ -91,27 +99,27 @@ def test_hostile_names_cannot_inject_code(tmp_path: Path) -> None:
     stubs = (out / "nodes.py").read_text()
     assert "def def_print(ctx: NodeContext)" in stubs and "def True_(ctx" in stubs
     assert "os:system" not in stubs  # an implementation string is data, never code
-    _lint(out, [pkg, "nodes.py"])
+    _lint(out, [pkg, "nodes.py"], mypy_cache)
 
 
-def _lint(folder: Path, targets: list[str]) -> None:
+def _lint(folder: Path, targets: list[str], cache: Path) -> None:
     ruff = subprocess.run([str(BIN / "ruff"), "check", "--no-cache", *targets], cwd=folder,
                           capture_output=True, text=True)
     assert ruff.returncode == 0, ruff.stdout + ruff.stderr
-    mypy = subprocess.run([str(BIN / "mypy"), "--strict", "--no-incremental",
-                           "--cache-dir", os.devnull, *targets], cwd=folder,
+    mypy = subprocess.run([str(BIN / "mypy"), "--strict", "--cache-dir", str(cache),
+                           *targets], cwd=folder,
                           capture_output=True, text=True)
     assert mypy.returncode == 0, mypy.stdout + mypy.stderr
 
 
 def test_gen_runtime_cli_and_stubs_never_overwritten(tmp_path: Path,
-                                                     capsys: pytest.CaptureFixture[str]
-                                                     ) -> None:
+                                                     capsys: pytest.CaptureFixture[str],
+                                                     mypy_cache: Path) -> None:
     out = tmp_path / "gen"
     rc = main(["gen", "runtime", str(MODELS / "goto_xy.mh"), "-o", str(out), "--stubs"])
     assert rc == 0
     assert (out / "goto_xy" / "wiring.py").is_file() and (out / "nodes.py").is_file()
-    _lint(out, ["goto_xy", "nodes.py"])
+    _lint(out, ["goto_xy", "nodes.py"], mypy_cache)
     (out / "nodes.py").write_text("# mine\n")
     rc = main(["gen", "runtime", str(MODELS / "goto_xy.mh"), "-o", str(out), "--stubs"])
     assert rc == 0 and (out / "nodes.py").read_text() == "# mine\n"
