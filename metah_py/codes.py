@@ -103,6 +103,13 @@ IMMEDIATE_PRECEDENCE = _c("MH419", "immediate connection against the processor's
 EMPTY_MODE = _c("MH420", "mode lists nothing, so every process is active in it")
 QUEUE_ON_OUT_PORT = _c("MH421", "queue_size on an out port is ignored")
 DUPLICATE_CONNECTION = _c("MH422", "connection given twice")
+TRANSITION_UNKNOWN_MODE = _c("MH423", "mode transition names an unknown mode")
+TRANSITION_UNKNOWN_PORT = _c("MH424", "mode transition event is not an out port or node")
+TRANSITION_TO_ITSELF = _c("MH425", "mode transition from a mode to itself")
+DUPLICATE_TRANSITION = _c("MH426", "mode transition given twice")
+UNREACHABLE_MODE = _c("MH427", "mode unreachable from the initial mode")
+TRANSITION_EVENT_INACTIVE = _c("MH428", "mode transition event's process is not active "
+                                        "in the source mode")
 
 # --- MH43x: buses and distribution (docs/distribution.md) -------------------------------
 BUS_NO_SIZE = _c("MH430", "connection over a bus has no message size on its source port")

@@ -40,6 +40,7 @@ from metah_py.model import (
     LockProtocol,
     MissPolicy,
     Mode,
+    ModeTransition,
     Node,
     Overflow,
     OverrunPolicy,
@@ -537,6 +538,7 @@ class _Lowerer:
             clock_skew_ns=self.time(attrs.get("clock_skew")) or 0,
             apart=tuple(acc.apart),
             attr_spans={k: v.span for k, v in attrs.items()},
+            transitions=tuple(acc.transitions),
         )
 
     def connection(self, c: Any) -> Connection:
@@ -588,6 +590,17 @@ class _Lowerer:
             ref_spans=refs,
         )
 
+    def transition(self, t: Any) -> ModeTransition:
+        """``mode a -> b when P.PORT;`` (names are checked by validation)."""
+        process, port = _ref(t.event)
+        pos = t._tx_position
+        m = re.compile(r"\bwhen\s+").search(self.text, pos)
+        event_span = self.offset_span(m.end()) if m else self.span(t)
+        return ModeTransition(
+            src=t.src.name, dst=t.dst.name, process=process, port=port, span=self.span(t),
+            ref_spans={"src": self.span(t.src), "dst": self.span(t.dst), "event": event_span},
+        )
+
     def flow(self, f: Any) -> Flow:
         self.reserved(f, "flow")
         p = self.props(f.props or [], {"latency", "age"}, "a flow")
@@ -637,6 +650,7 @@ class _AppItems:
     bindings: list[Binding] = field(default_factory=list)
     apart: list[Apart] = field(default_factory=list)
     modes: list[Mode] = field(default_factory=list)
+    transitions: list[ModeTransition] = field(default_factory=list)
     flows: list[Flow] = field(default_factory=list)
 
 
@@ -656,6 +670,11 @@ def _app_apart(lw: _Lowerer, item: Any, acc: _AppItems) -> None:
                            {r.name: lw.span(r) for r in item.names}))
 
 
+def _app_modes(lw: _Lowerer, item: Any, acc: _AppItems) -> None:
+    acc.modes.extend(lw.mode(m) for m in item.modes)
+    acc.transitions.extend(lw.transition(t) for t in item.transitions)
+
+
 def _app_synth(lw: _Lowerer, item: Any, acc: _AppItems) -> None:
     lower_synth.app_item(lw, item, acc.synth)
 
@@ -667,7 +686,7 @@ _APP_ITEMS: RuleTable[Callable[[_Lowerer, Any, _AppItems], None]] = RuleTable(
             lw.connection(c) for c in it.connections),
         "BindClause": _app_bind,
         "ApartClause": _app_apart,
-        "ModesClause": lambda lw, it, acc: acc.modes.extend(lw.mode(m) for m in it.modes),
+        "ModesClause": _app_modes,
         "FlowsClause": lambda lw, it, acc: acc.flows.extend(lw.flow(f) for f in it.flows),
         **{kind: _app_synth for kind in lower_synth.SYNTH_ITEMS},
     }, rest=("Prop",))

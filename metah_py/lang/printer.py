@@ -68,6 +68,7 @@ from metah_py.model import (
     Flow,
     LockProtocol,
     Mode,
+    ModeTransition,
     Node,
     Port,
     PortKind,
@@ -387,6 +388,10 @@ def _mode(m: Mode) -> Item:
     return _block(head, f"end {m.name};", [m.span], _ordered(items), group="modes")
 
 
+def _transition(t: ModeTransition) -> Item:
+    return _leaf(f"mode {t.src} -> {t.dst} when {t.process}.{t.port};", t.span, group="modes")
+
+
 def _flow(f: Flow) -> Item:
     steps = ", ".join(
         f"{s.src_process}.{s.src_port} -> {s.dst_process}.{s.dst_port}" for s in f.steps
@@ -431,6 +436,7 @@ def _application(a: Application) -> Item:
             items.append(_leaf(_wrap(f"on {b.processor} (", b.processes, 1, ");"), b.span))
     items += [_leaf(_wrap("apart (", ap.processes, 1, ");"), ap.span) for ap in a.apart]
     items += [_mode(m) for m in a.modes]
+    items += [_transition(t) for t in a.transitions]
     items += [_flow(f) for f in a.flows]
     items += [_leaf(printer_synth.harmonic(h), h.span) for h in a.harmonic]
     items += [_leaf(printer_synth.constant(c), c.span) for c in a.constants]

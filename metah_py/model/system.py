@@ -274,6 +274,30 @@ class Mode:
 
 
 @dataclass(frozen=True, slots=True)
+class ModeTransition:
+    """``mode SRC -> DST when PROCESS.PORT;``: a change from mode ``src`` to mode ``dst``,
+    requested when ``process`` signals on ``port`` (an out port of the process, or the
+    name of one of its nodes: the node's output) while ``src`` is the current mode. The
+    change follows the protocol of ``docs/analysis.md`` ("Mode changes")."""
+
+    src: str
+    dst: str
+    process: str
+    port: str
+    span: Span = field(default=NO_SPAN, compare=False)
+    # Where each reference was written: keys "src", "dst", "event".
+    ref_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
+
+    @property
+    def event(self) -> str:
+        return f"{self.process}.{self.port}"
+
+    @property
+    def label(self) -> str:
+        return f"{self.src} -> {self.dst} when {self.event}"
+
+
+@dataclass(frozen=True, slots=True)
 class FlowStep:
     src_process: str
     src_port: str
@@ -318,6 +342,8 @@ class Application:
     """Bound on the difference between any two processors' clocks (``clock_skew => T;``):
     the clocks are assumed synchronised to within it (docs/distribution.md)."""
     attr_spans: dict[str, Span] = field(default_factory=dict, compare=False, hash=False)
+    transitions: tuple[ModeTransition, ...] = ()
+    """Mode transitions (``mode a -> b when P.PORT;`` inside ``modes``)."""
 
     @property
     def members(self) -> tuple[str, ...]:
@@ -336,6 +362,12 @@ class Application:
             elif process in b.processes:
                 return b.processor
         return blanket
+
+    def mode(self, name: str) -> Mode | None:
+        for m in self.modes:
+            if m.name == name:
+                return m
+        return None
 
     @property
     def initial_mode(self) -> Mode | None:

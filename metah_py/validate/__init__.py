@@ -16,6 +16,7 @@ from metah_py.model import (
     Application,
     Connection,
     LockProtocol,
+    ModeTransition,
     PortDirection,
     PortKind,
     Process,
@@ -634,6 +635,90 @@ def _modes(app: Application, member, diags: Diagnostics) -> None:  # type: ignor
     for m in initial[1:]:
         diags.error(m.span, codes.TWO_INITIAL_MODES,
                     f"mode '{m.name}' is initial, but so is '{initial[0].name}'")
+    _transitions(app, member, diags)
+
+
+def _transitions(app: Application, member, diags: Diagnostics) -> None:  # type: ignore[no-untyped-def]
+    """``mode a -> b when P.PORT;``: known modes, an out port or node of a process active
+    in ``a``, no self-loop, one target per (mode, event); modes no chain of transitions
+    reaches from the initial mode are reported (warning)."""
+    if not app.transitions:
+        return
+    modes = {m.name: m for m in app.modes}
+    seen: dict[tuple[str, str], ModeTransition] = {}
+    for t in app.transitions:
+        known = True
+        for key, name in (("src", t.src), ("dst", t.dst)):
+            if name not in modes:
+                known = False
+                diags.error(t.ref_spans.get(key, t.span), codes.TRANSITION_UNKNOWN_MODE,
+                            f"transition {t.label}: application '{app.name}' has no mode "
+                            f"'{name}'{did_you_mean(name, modes)}")
+        if t.src == t.dst:
+            diags.error(t.span, codes.TRANSITION_TO_ITSELF,
+                        f"transition {t.label} leads from mode '{t.src}' to itself")
+        where = t.ref_spans.get("event", t.span)
+        first = seen.get((t.src, t.event))
+        if t.src == t.dst:
+            pass  # reported above; a self-loop does not claim the event
+        elif first is not None:
+            if first.dst == t.dst:
+                msg = f"transition {t.label} given twice (first at {first.span})"
+            else:
+                msg = (f"transition {t.label}: event {t.event} already leads from mode "
+                       f"'{t.src}' to '{first.dst}' (at {first.span}); which target is "
+                       f"taken would be undefined")
+            diags.error(t.span, codes.DUPLICATE_TRANSITION, msg)
+        else:
+            seen[(t.src, t.event)] = t
+        proc = member(t.process, where, f"transition {t.label}")
+        if proc is None:
+            continue
+        port = proc.port(t.port)
+        node = proc.node(t.port)
+        if port is None and node is None:
+            outs = [p.name for p in proc.ports if p.direction is PortDirection.OUT]
+            outs += [n.name for n in proc.nodes or ()]
+            diags.error(where, codes.TRANSITION_UNKNOWN_PORT,
+                        f"transition {t.label}: process '{t.process}' has no out port or node "
+                        f"'{t.port}'{did_you_mean(t.port, outs)}")
+            continue
+        if port is not None and port.direction is not PortDirection.OUT:
+            diags.error(where, codes.TRANSITION_UNKNOWN_PORT,
+                        f"transition {t.label}: '{t.event}' is an in port; the event must "
+                        f"be an out port (or a node) of the process that signals it")
+            continue
+        if not known:
+            continue
+        src = modes[t.src]
+        active = set(src.processes) if src.processes is not None else set(app.members)
+        active_nodes = {n for p, n in src.nodes if p == t.process}
+        if t.process not in active:
+            diags.error(where, codes.TRANSITION_EVENT_INACTIVE,
+                        f"transition {t.label}: process '{t.process}' is not active in mode "
+                        f"'{t.src}', so the event can never happen there")
+        elif port is None and active_nodes and t.port not in active_nodes:
+            diags.error(where, codes.TRANSITION_EVENT_INACTIVE,
+                        f"transition {t.label}: node '{t.event}' is not active in mode "
+                        f"'{t.src}', so the event can never happen there")
+    initial = app.initial_mode
+    if initial is None:
+        return
+    succ: dict[str, set[str]] = {}
+    for t in app.transitions:
+        succ.setdefault(t.src, set()).add(t.dst)
+    reached = {initial.name}
+    todo = [initial.name]
+    while todo:
+        for nxt in sorted(succ.get(todo.pop(), ())):
+            if nxt not in reached:
+                reached.add(nxt)
+                todo.append(nxt)
+    for m in app.modes:
+        if m.name not in reached:
+            diags.warning(m.span, codes.UNREACHABLE_MODE,
+                          f"mode '{m.name}' is unreachable: no chain of transitions leads "
+                          f"to it from the initial mode '{initial.name}'")
 
 
 def _flows(app: Application, diags: Diagnostics) -> None:

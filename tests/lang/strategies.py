@@ -16,6 +16,7 @@ from metah_py.model import (
     FlowStep,
     MissPolicy,
     Mode,
+    ModeTransition,
     Node,
     Overflow,
     OverrunPolicy,
@@ -109,7 +110,12 @@ def applications(draw: st.DrawFn) -> Application:
              draw(st.none() | positive), age_ns=draw(st.none() | positive))
         for _ in range(draw(st.integers(0, 2)))
     )
-    return Application(draw(names), procs, conns, binds, modes, flows)
+    transitions = tuple(
+        ModeTransition(draw(names), draw(names), draw(names), draw(names))
+        for _ in range(draw(st.integers(0, 3)))
+    )
+    return Application(draw(names), procs, conns, binds, modes, flows,
+                       transitions=transitions)
 
 
 @st.composite
