@@ -176,6 +176,10 @@ TRANSLATE_NO_NETWORK = _c("ML406", "mission produced no robot network")
 TRANSLATE_INVALID = _c("ML407", "generated model does not validate")
 TRANSLATE_BAD_OPTION = _c("ML408", "bad command-line value")
 TEAM_PARTIAL = _c("ML409", "team model leaves out per-robot constraints or alternatives")
+FSA_PRODUCT_LIMIT = _c("ML410", "FSA state combinations exceed the limit; one mode per FSA "
+                       "state instead (over-estimated task sets)")
+FSA_TRIGGER_NO_NODE = _c("ML411", "FSA rule trigger is no node of the network; its mode "
+                         "transitions are left out")
 HARDWARE_INVALID = _c("ML330", "hardware file is not valid (TOML, keys, kinds)")
 HARDWARE_EXPRESSION = _c("ML331", "bad quantity, period choice or constraint in the hardware file")
 HARDWARE_NO_PERIOD = _c("ML332", "no period choice meets the hardware constraint")

@@ -12,13 +12,19 @@ then evaluates the current state's rules in their written order: the first true 
 gives the next state. So the new state's behaviour takes effect one cycle later. A state
 without rules is final.
 
-The FSA that ``drives_modes`` (the first top-level FSA of the robot) asks the runtime for
-the mode of its new state (``ctx.request_mode``): only that state's nodes run in it
-(``docs/mlab2mh.md``, Modes). Until the runtime has switched (``ctx.mode`` is the new
-state's mode), the FSA outputs the new behaviour if it is already available and the zero
-vector otherwise, and does not evaluate the new state's rules (their triggers may not run
-yet). Other FSAs (sub-FSAs, a camera FSA) run in every mode of their parent and never
-request modes.
+Product modes (``docs/mlab2mh.md``, Modes): every top-level FSA of the robot has
+``holds`` (mode -> its state index in that mode) and ``switch`` (mode -> target state
+index -> mode). When it moves, it asks the runtime (``ctx.request_mode``) for the mode
+its move leads to from the current mode: only that combination's nodes run in it. Until
+the runtime is in a mode that holds its new state, the FSA outputs the new behaviour if it
+is already available and the zero vector otherwise, and does not evaluate the new state's
+rules (their triggers may not run yet). If the runtime switched to a mode that does not
+hold its state (another FSA's change, requested in the same interval, was taken instead),
+it asks again from that mode, once per mode. Sub-FSAs run in every mode of their parent
+and never request modes.
+
+Per-FSA modes (no ``switch``: the product exceeded its limit): the FSA that
+``drives_modes`` requests its new state's ``mode``, the others never request modes.
 
 When the robot device is present, state changes are reported to it (``states_visited``,
 ``final_state_reached`` in the run's results).
@@ -68,8 +74,16 @@ def fsa(ctx: Ctx) -> None:
         _report(ctx, cfg, act["cur"])
     cur: int = act["cur"]
     state = states[cur]
-    mode = state.get("mode")
-    waiting = drives and mode is not None and ctx.mode is not None and ctx.mode != mode
+    switch, holds = cfg.get("switch"), cfg.get("holds")
+    here = ctx.mode
+    if isinstance(switch, Mapping) and isinstance(holds, Mapping):
+        # product modes: the mode must hold this FSA's state (module doc)
+        waiting = here is not None and here in holds and int(holds[here]) != cur
+        if waiting and here is not None and act.get("asked") != here:
+            _ask(ctx, act, switch, here, cur)  # another FSA's change replaced ours
+    else:
+        mode = state.get("mode")
+        waiting = drives and mode is not None and here is not None and here != mode
     behaviour = _value(ctx, state["behaviour"])
     out: Vec = as_vec(behaviour) if behaviour is not None else ZERO
     publish(ctx, out)
@@ -79,7 +93,21 @@ def fsa(ctx: Ctx) -> None:
         if as_bool(_value(ctx, trigger)):
             act["cur"] = int(to)
             _report(ctx, cfg, int(to))
+            if isinstance(switch, Mapping):
+                if here is not None:
+                    _ask(ctx, act, switch, here, int(to))
+                break
             new_mode = states[int(to)].get("mode")
             if drives and new_mode is not None:
                 ctx.request_mode(new_mode)
             break
+
+
+def _ask(ctx: Ctx, act: dict[str, Any], switch: Mapping[str, Any], here: str,
+         to: int) -> None:
+    """Request the mode this FSA's move to state ``to`` leads to from mode ``here``."""
+    table = switch.get(here)
+    target = table.get(str(to)) if isinstance(table, Mapping) else None
+    act["asked"] = here
+    if isinstance(target, str):
+        ctx.request_mode(target)

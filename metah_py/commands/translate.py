@@ -22,7 +22,7 @@ from metah_py.commands.mlab2mh_common import (
 from metah_py.diagnostics import Diagnostics
 from metah_py.translate import cnl
 from metah_py.translate.cnl import ProcedureIndex
-from metah_py.translate.emit import Options
+from metah_py.translate.emit import Options, Translation
 from metah_py.translate.pipeline import (
     load_deduced_hardware,
     load_networks,
@@ -71,6 +71,22 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
                    help="multi-robot missions: run these robots on these processors of the "
                    "team model (default: one processor per robot)")
     p.set_defaults(run=run)
+
+
+def _mode_detail(tr: Translation) -> str:
+    """`` (6 combinations of 2 FSAs, 10 transitions)`` after the mode count of a summary
+    line (docs/mlab2mh.md, Modes)."""
+    n = len(tr.transitions)
+    moves = f"{n} transition{'s' if n != 1 else ''}"
+    if tr.mode_scheme == "product":
+        k = len({f for parts in tr.mode_states.values() for f, _, _ in parts})
+        if k > 1:
+            c = len(tr.mode_states)
+            return (f" ({c} combination{'s' if c != 1 else ''} of {k} FSAs, {moves})")
+        return f" ({moves})"
+    if tr.mode_scheme == "per-fsa":
+        return f" (one per FSA state, over-estimated: ML410; {moves})"
+    return ""
 
 
 def run(args: argparse.Namespace) -> int:
@@ -136,7 +152,8 @@ def translate(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
                 continue
             modes = sum(len(a.modes) for a in tr.system.applications)
             print(f"{args.output / (stem + '.mh')}: robot {tr.app_name}: {modes} mode"
-                  f"{'s' if modes != 1 else ''}, {len(tr.system.processes)} process"
+                  f"{'s' if modes != 1 else ''}{_mode_detail(tr)}, "
+                  f"{len(tr.system.processes)} process"
                   f"{'es' if len(tr.system.processes) != 1 else ''}", file=out)
         for name in team:
             if name.endswith(".mh"):

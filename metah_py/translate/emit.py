@@ -44,6 +44,15 @@ from metah_py.model import (
     TypeDef,
 )
 from metah_py.translate.cnl import ProcedureIndex
+from metah_py.translate.fsa_modes import (
+    MAX_COMBINATIONS,
+    Machine,
+    TooManyCombinations,
+    Transition,
+    always_true_triggers,
+    machine,
+    reachable_product,
+)
 from metah_py.translate.network import Network
 from metah_py.translate.nodes import node_configs, topo_members
 from metah_py.translate.periods import (
@@ -127,6 +136,27 @@ class Options:
 
 
 @dataclass(frozen=True, slots=True)
+class ModeTransition:
+    """``mode source -> target when process.port;``: FSA ``fsa`` leaves its state because
+    rule ``priority`` of that state fires on ``trigger`` (the MissionLab node), whose value
+    the model carries on out-port ``port`` of ``process`` (``None``: the trigger is no node
+    of the network, so the model has no port for it)."""
+
+    source: str
+    target: str
+    fsa: str
+    trigger: str
+    priority: int
+    process: str | None
+    port: str | None
+
+    def to_json(self) -> dict[str, Any]:
+        return {"from": self.source, "to": self.target, "fsa": self.fsa,
+                "trigger": self.trigger, "priority": self.priority,
+                "process": self.process, "port": self.port}
+
+
+@dataclass(frozen=True, slots=True)
 class Translation:
     """The model of one robot plus what a reader needs to map it back."""
 
@@ -139,6 +169,13 @@ class Translation:
     process_members: dict[str, tuple[str, ...]] = field(default_factory=dict)
     # identifier -> the node's run-time configuration (docs/mlab2mh.md, Running)
     node_config: dict[str, dict[str, Any]] = field(default_factory=dict)
+    # mode -> (fsa node, state, label) of every FSA of its combination (product modes;
+    # per-FSA modes: the one FSA state of mode_origin)
+    mode_states: dict[str, tuple[tuple[str, str, str], ...]] = field(default_factory=dict)
+    transitions: tuple[ModeTransition, ...] = ()
+    # "product" (modes are reachable combinations of the top-level FSAs), "per-fsa" (one
+    # mode per FSA state: the product exceeded its limit) or "none" (no FSA)
+    mode_scheme: str = "none"
 
     def name_map(self) -> dict[str, Any]:
         """The ``.map.json`` document: identifiers -> original MissionLab names."""
@@ -158,9 +195,13 @@ class Translation:
             "nodes": {ident: orig for orig, ident in sorted(self.node_names.items(),
                                                             key=lambda kv: kv[1])},
             "modes": {
-                m: {"fsa": f, "state": s, "label": lab}
+                m: {"fsa": f, "state": s, "label": lab,
+                    "combination": [{"fsa": cf, "state": cs, "label": cl}
+                                    for cf, cs, cl in self.mode_states.get(m, ((f, s, lab),))]}
                 for m, (f, s, lab) in self.mode_origin.items()
             },
+            "mode_scheme": self.mode_scheme,
+            "transitions": [t.to_json() for t in self.transitions],
             "node_config": self.node_config,
         }
 
@@ -253,9 +294,14 @@ def translate_network(
         for member in by_period[per]:
             proc_of[member] = pname
     node_by_name = {n.name: n for n in net.nodes}
+    # 4. modes (before the ports: every transition's trigger gets an out-port)
+    fm = fsa_modes(net, members, node_id, proc_of, diags)
     # 3. connections and ports
     out_ports: dict[str, dict[str, str]] = {p: {} for p in members}  # proc -> port -> type
     in_ports: dict[str, dict[str, str]] = {p: {} for p in members}
+    for trig in sorted(fm.trigger_nodes):
+        out_ports[proc_of[trig]][node_id[trig]] = Namer.base(
+            output_type(net, index, node_by_name[trig].proc))
     conns: set[tuple[str, str, str, str]] = set()
     for lk in net.links:
         src = lk.source.node
@@ -289,32 +335,6 @@ def translate_network(
             pname, ports=ports, period_ns=per, nodes=nodes,
             priority=len(ordered) - rank if fixed_prio else None,
         ))
-    # 4. modes
-    modes: list[Mode] = []
-    mode_origin: dict[str, tuple[str, str, str]] = {}
-    mode_names = Namer()
-    top = top_level_fsas(net)
-    initial_fsa = top[0].node if top else None
-    activation = Activation(net)
-    for fsa in net.fsas:
-        for st in fsa.states:
-            mname = mode_names.fresh(f"{fsa.node}_{st.label or st.name}")
-            active = activation.active(fsa, st)
-            procs_on = [p for p in members if any(n in active for n in members[p])]
-            pairs: list[tuple[str, str]] = []
-            for p in procs_on:
-                if not all(n in active for n in members[p]):
-                    pairs.extend((p, node_id[n]) for n in members[p] if n in active)
-            modes.append(Mode(
-                mname,
-                initial=fsa.node == initial_fsa and st.name.lower() == "start",
-                processes=tuple(procs_on),
-                nodes=tuple(pairs),
-            ))
-            mode_origin[mname] = (fsa.node, st.name, st.label)
-    if modes and not any(m.initial for m in modes):
-        first = modes[0]
-        modes[0] = Mode(first.name, True, first.processes, first.nodes)
     rank_of = {_rate_name(per): i for i, per in enumerate(ordered)}
     app_name = Namer([*members, profile.processor.name, *types])[net.module or "robot"]
     app = Application(
@@ -323,7 +343,7 @@ def translate_network(
         connections=tuple(Connection(*c) for c in sorted(
             conns, key=lambda c: (rank_of[c[0]], c[1], rank_of[c[2]]))),
         bindings=(Binding(profile.processor.name),),
-        modes=tuple(modes),
+        modes=fm.modes,
     )
     cpu = Processor(
         profile.processor.name,
@@ -338,7 +358,143 @@ def translate_network(
         applications=(app,),
         path=net.origin.path,
     )
-    configs = node_configs(net, node_id, proc_of, mode_origin, initial_fsa)
-    return Translation(system, net, periods, app_name, dict(node_id), mode_origin, members,
-                       configs)
+    configs = node_configs(net, node_id, proc_of, fm.origin, fm.drives, fm.trigger_nodes,
+                           fm.switch, fm.states)
+    return Translation(system, net, periods, app_name, dict(node_id), fm.origin, members,
+                       configs, fm.states, fm.transitions, fm.scheme)
+
+
+@dataclass(frozen=True, slots=True)
+class FsaModes:
+    """The modes of one robot and what the map and the node configurations need."""
+
+    modes: tuple[Mode, ...]
+    origin: dict[str, tuple[str, str, str]]
+    states: dict[str, tuple[tuple[str, str, str], ...]]
+    transitions: tuple[ModeTransition, ...]
+    scheme: str
+    drives: str | None
+    trigger_nodes: frozenset[str]
+    # FSA node -> mode -> target state name -> the mode that FSA's move leads to
+    switch: dict[str, dict[str, dict[str, str]]]
+
+
+def _mode_of(members: dict[str, tuple[str, ...]], node_id: dict[str, str], name: str,
+             initial: bool, active: set[str]) -> Mode:
+    procs_on = [p for p in members if any(n in active for n in members[p])]
+    pairs: list[tuple[str, str]] = []
+    for p in procs_on:
+        if not all(n in active for n in members[p]):
+            pairs.extend((p, node_id[n]) for n in members[p] if n in active)
+    return Mode(name, initial=initial, processes=tuple(procs_on), nodes=tuple(pairs))
+
+
+def fsa_modes(net: Network, members: dict[str, tuple[str, ...]], node_id: dict[str, str],
+              proc_of: dict[str, str], diags: Diagnostics,
+              limit: int = MAX_COMBINATIONS) -> FsaModes:
+    """Modes and mode transitions of one robot network (``docs/mlab2mh.md``, Modes).
+
+    The reachable combinations of the top-level FSAs' states (:mod:`.fsa_modes`), each
+    mode the nodes active with every top-level FSA in its state (sub-FSAs follow all
+    their inputs), one transition per live rule of each FSA at each combination. Beyond
+    ``limit`` combinations: one mode per state of every FSA (the per-FSA over-estimate),
+    with warning ML410."""
+    top = top_level_fsas(net)
+    if not top:
+        return FsaModes((), {}, {}, (), "none", None, frozenset(), {})
+    activation = Activation(net)
+    always = always_true_triggers(net)
+    machines = [machine(f, always.__contains__) for f in top]
+    mode_names = Namer()
+    modes: list[Mode] = []
+    origin: dict[str, tuple[str, str, str]] = {}
+    states: dict[str, tuple[tuple[str, str, str], ...]] = {}
+    fsa_at = {f.node: f for f in net.fsas}
+    state_at = {(f.node, st.name): st for f in net.fsas for st in f.states}
+    try:
+        product = reachable_product(machines, limit)
+    except TooManyCombinations as exc:
+        where = located(net.node(top[0].node).span, net.origin)
+        diags.warning(where, codes.FSA_PRODUCT_LIMIT,
+                      f"network '{net.module}': its {len(top)} FSAs reach more than {limit} "
+                      f"combinations of states (stopped at {exc.found}); one mode per FSA "
+                      "state instead, whose task sets are an over-estimate (the other FSAs "
+                      "run all their states' nodes)")
+        return _per_fsa_modes(net, members, node_id, proc_of, activation, machines[0],
+                              diags)
+    index_of = {(f.node, st.name): st.index for f in top for st in f.states}
+    order = sorted(range(len(product.combinations)), key=lambda i: tuple(
+        index_of[(m.fsa, s)] for m, s in zip(machines, product.combinations[i], strict=True)))
+    name_of: dict[int, str] = {}
+    for i in order:
+        combo = product.combinations[i]
+        parts = [(m.fsa, s, state_at[(m.fsa, s)].label) for m, s in zip(machines, combo,
+                                                                       strict=True)]
+        mname = mode_names.fresh("__".join(f"{f}_{lab or s}" for f, s, lab in parts))
+        name_of[i] = mname
+        active = activation.active_in(
+            (fsa_at[f], state_at[(f, s)]) for f, s, _ in parts)
+        modes.append(_mode_of(members, node_id, mname, i == 0, active))
+        origin[mname] = parts[0]
+        states[mname] = tuple(parts)
+    transitions, triggers = _transitions(
+        net, node_id, proc_of,
+        [(name_of[e.source], name_of[e.target], e.transition) for e in product.edges], diags)
+    switch: dict[str, dict[str, dict[str, str]]] = {m.fsa: {} for m in machines}
+    for e in product.edges:
+        t = e.transition
+        switch[t.fsa].setdefault(name_of[e.source], {})[t.target] = name_of[e.target]
+    return FsaModes(tuple(modes), origin, states, transitions, "product", top[0].node,
+                    triggers, switch)
+
+
+def _transitions(net: Network, node_id: dict[str, str], proc_of: dict[str, str],
+                 edges: Iterable[tuple[str, str, Transition]], diags: Diagnostics,
+                 ) -> tuple[tuple[ModeTransition, ...], frozenset[str]]:
+    """One :class:`ModeTransition` per edge; ML411 (once per rule) for a trigger that is
+    no node of the network: its transitions carry no port, so the model leaves them out."""
+    out: list[ModeTransition] = []
+    used: set[str] = set()
+    warned: set[tuple[str, str, str]] = set()
+    for src, dst, t in edges:
+        if t.trigger in proc_of:
+            used.add(t.trigger)
+            out.append(ModeTransition(src, dst, t.fsa, t.trigger, t.priority,
+                                      proc_of[t.trigger], node_id[t.trigger]))
+            continue
+        key = (t.fsa, t.source, t.trigger)
+        if key not in warned:
+            warned.add(key)
+            diags.warning(located(net.node(t.fsa).span, net.origin), codes.FSA_TRIGGER_NO_NODE,
+                          f"network '{net.module}': FSA {t.fsa}, rule {t.priority} of state "
+                          f"{t.source} (to {t.target}) is triggered by '{t.trigger}', which "
+                          "is no node of the network; its mode transitions have no trigger "
+                          "port and are left out of the model")
+        out.append(ModeTransition(src, dst, t.fsa, t.trigger, t.priority, None, None))
+    return tuple(out), frozenset(used)
+
+
+def _per_fsa_modes(net: Network, members: dict[str, tuple[str, ...]],
+                   node_id: dict[str, str], proc_of: dict[str, str], activation: Activation,
+                   first: Machine, diags: Diagnostics) -> FsaModes:
+    """The fallback: one mode per state of every FSA (top-level and nested), the other
+    FSAs unconstrained; transitions only between the first top-level FSA's modes (the
+    one whose states the run follows)."""
+    mode_names = Namer()
+    modes: list[Mode] = []
+    origin: dict[str, tuple[str, str, str]] = {}
+    for fsa in net.fsas:
+        for st in fsa.states:
+            mname = mode_names.fresh(f"{fsa.node}_{st.label or st.name}")
+            initial = fsa.node == first.fsa and st.name == first.start
+            modes.append(_mode_of(members, node_id, mname, initial,
+                                  activation.active(fsa, st)))
+            origin[mname] = (fsa.node, st.name, st.label)
+    of_state = {s: m for m, (f, s, _) in origin.items() if f == first.fsa}
+    edges = [(of_state[t.source], of_state[t.target], t) for t in first.transitions
+             if t.source in of_state and t.target in of_state]
+    transitions, triggers = _transitions(net, node_id, proc_of, edges, diags)
+    # the run follows the first FSA's states through each state's own mode (no switch table)
+    return FsaModes(tuple(modes), origin, {m: (o,) for m, o in origin.items()}, transitions,
+                    "per-fsa", first.fsa, triggers, {})
 

@@ -27,7 +27,7 @@ therefore
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Mapping, Sequence
 from typing import Any
 
 import networkx as nx
@@ -58,7 +58,8 @@ def topo_members(net: Network, members: Sequence[str]) -> tuple[str, ...]:
 
 
 def _fsa_config(fsa: Fsa, ident: dict[str, str], mode_of: dict[tuple[str, str], str],
-                drives: bool) -> dict[str, Any]:
+                drives: bool, switch: dict[str, dict[str, str]] | None = None,
+                holds: dict[str, str] | None = None) -> dict[str, Any]:
     index = {s.name: s.index for s in fsa.states}
     rules: dict[str, list[tuple[int, str, int]]] = {}
     for r in fsa.rules:
@@ -73,15 +74,32 @@ def _fsa_config(fsa: Fsa, ident: dict[str, str], mode_of: dict[tuple[str, str], 
             "mode": mode_of.get((fsa.node, s.name)),
             "rules": [[ident.get(t, t), to] for _, t, to in sorted(rules.get(s.name, []))],
         })
-    return {"start": start, "drives_modes": drives, "states": states}
+    cfg: dict[str, Any] = {"start": start, "drives_modes": drives, "states": states}
+    if switch is not None and holds is not None:
+        # product modes: this FSA's state in every mode, and the mode each of its moves
+        # leads to from each mode (metah_py.behaviors.fsa)
+        cfg["holds"] = {m: index[s] for m, s in sorted(holds.items())}
+        cfg["switch"] = {m: {str(index[t]): to for t, to in sorted(tbl.items(),
+                                                                  key=lambda kv: index[kv[0]])}
+                         for m, tbl in sorted(switch.items())}
+        for st in states:
+            st["mode"] = None  # a state alone names no mode: the combination does
+    return cfg
 
 
 def node_configs(net: Network, ident: dict[str, str], process_of: dict[str, str],
                  mode_origin: dict[str, tuple[str, str, str]], drives_fsa: str | None,
+                 triggers: Collection[str] = (),
+                 switch: Mapping[str, dict[str, dict[str, str]]] | None = None,
+                 mode_states: Mapping[str, tuple[tuple[str, str, str], ...]] | None = None,
                  ) -> dict[str, dict[str, Any]]:
-    """The ``node_config`` of every node, keyed by ``.mh`` identifier (sorted)."""
+    """The ``node_config`` of every node, keyed by ``.mh`` identifier (sorted).
+
+    ``triggers``: nodes whose value a mode transition reads (they publish on their
+    out-port); ``switch`` (FSA -> mode -> target state -> mode) and ``mode_states`` (mode
+    -> every FSA's state): product modes, each FSA of the product requests the modes."""
     generated = {p.name for p in net.procedures}
-    exported: set[str] = set()
+    exported: set[str] = set(triggers)
     for lk in net.links:
         src = lk.source.node
         if src is not None and src in process_of and lk.node in process_of \
@@ -104,7 +122,13 @@ def node_configs(net: Network, ident: dict[str, str], process_of: dict[str, str]
             "port": ident[n.name] if n.name in exported else None,
         }
         if n.name in fsas:
-            cfg["fsa"] = _fsa_config(fsas[n.name], ident, mode_of, n.name == drives_fsa)
+            tbl = switch.get(n.name) if switch else None
+            holds = None
+            if tbl is not None and mode_states is not None:
+                holds = {m: s for m, parts in mode_states.items()
+                         for f, s, _ in parts if f == n.name}
+            cfg["fsa"] = _fsa_config(fsas[n.name], ident, mode_of, n.name == drives_fsa,
+                                     tbl, holds)
         configs[ident[n.name]] = cfg
     return dict(sorted(configs.items()))
 

@@ -204,13 +204,22 @@ class Activation:
     def active(self, fsa: Fsa | None = None, state: FsaState | None = None) -> set[str]:
         """Nodes that may run while ``fsa`` is in ``state`` (every node that feeds a
         consumer-less node when no FSA is constrained)."""
-        preds = self.preds
         if fsa is not None and state is not None:
+            return self.active_in(((fsa, state),))
+        return upstream_closure(self.preds, self.roots)
+
+    def active_in(self, states: Iterable[tuple[Fsa, FsaState]]) -> set[str]:
+        """Nodes that may run while every listed FSA is in its listed state at once (a
+        combination of independent FSAs); FSAs not listed follow all their inputs."""
+        preds = self.preds
+        gated_any = False
+        for fsa, state in states:
+            if not gated_any:
+                preds = dict(preds)
+                gated_any = True
             gated = set(fsa.society) | set(fsa.triggers)
             keep = {state.behaviour, *state.triggers}
-            inputs = preds[fsa.node]
-            preds = dict(preds)
-            preds[fsa.node] = [p for p in inputs if p in keep or p not in gated]
+            preds[fsa.node] = [p for p in self.preds[fsa.node] if p in keep or p not in gated]
         return upstream_closure(preds, self.roots)
 
 

@@ -111,8 +111,8 @@ def test_multi_robot_mission_translates_and_analyses(cdl: str, jsons: list[str])
                for lks in team.connections.values() for lk in lks}
     assert carried == {(lk.src_robot, lk.src_node, lk.dst_robot, lk.dst_node)
                        for lk in team.links}
-    # one mode per FSA state of every robot, one initial
-    assert len(app.modes) == sum(len(f.states) for n in nets for f in n.fsas)
+    # one mode per mode (reachable FSA state combination) of every robot, one initial
+    assert len(app.modes) == sum(len(tr.system.applications[0].modes) for tr in trs)
     if app.modes:
         assert sum(m.initial for m in app.modes) == 1
     # analysed: every mode (the initial one for the largest missions); the bus too

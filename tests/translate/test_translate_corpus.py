@@ -1,6 +1,6 @@
 """Every network MissionLab produced for the shared corpus translates with the
-illustrative profile plus defaults, the .mh parses back equal and validates, and each FSA
-state yields a mode."""
+illustrative profile plus defaults, the .mh parses back equal and validates, and each
+reachable combination of FSA states yields a mode."""
 
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ from metah_py.model import ExecTime
 from metah_py.translate import cnl
 from metah_py.translate.emit import Options
 from metah_py.translate.network import load_network_json
+from metah_py.translate.periods import top_level_fsas
 from metah_py.translate.pipeline import render, translate_all
 from metah_py.translate.profile import Profile, load_profile
 
@@ -23,6 +24,11 @@ _spec = importlib.util.spec_from_file_location(
 assert _spec is not None and _spec.loader is not None
 mlab_paths = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(mlab_paths)
+_spec = importlib.util.spec_from_file_location(
+    "fsa_brute", Path(__file__).with_name("fsa_brute.py"))
+assert _spec is not None and _spec.loader is not None
+fsa_brute = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(fsa_brute)
 
 PROFILE = mlab_paths.ROOT / "models" / "profiles" / "pioneer.toml"
 OPTS = Options(default_period_ns=1_000_000_000, default_exec=ExecTime(50_000))
@@ -51,7 +57,11 @@ def test_expected_network_translates(cdl: str, robot: str, json_path: str,
     text = render(trs[0], d)
     assert text is not None, [x.render() for x in d.errors]
     (app,) = trs[0].system.applications
-    assert len(app.modes) == sum(len(f.states) for f in net.fsas)
+    # one mode per reachable combination of the top-level FSAs' states, counted by the
+    # brute-force exploration (tests/translate/fsa_brute.py)
+    combos, _ = fsa_brute.reachable(top_level_fsas(net), fsa_brute.always_true(net))
+    assert len(app.modes) == (len(combos) if net.fsas else 0)
+    assert trs[0].mode_scheme == ("product" if net.fsas else "none")
     if app.modes:
         assert sum(m.initial for m in app.modes) == 1
     # metah analyze reports every mode (one "default" mode without FSAs)
