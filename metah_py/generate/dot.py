@@ -9,7 +9,7 @@ Three views, each a pure function returning ``{file name: DOT text}``:
   response and deadline in the label (``docs/visualize.md`` has the legend).
 * :func:`dataflow_views` -- a robot :class:`~metah_py.translate.network.Network`, nodes
   coloured by derived period (:func:`metah_py.translate.periods.derive_periods`); one
-  view of the whole network and one per FSA state (the nodes active in that mode).
+  view of the whole network and one per mode (the nodes active in that mode).
 * :func:`behaviour_view` -- FSA states and transitions, the behaviour of each state,
   the CNL nodes behind each behaviour and the process each node runs in (the paper's
   Figures 4 and 7).
@@ -41,7 +41,7 @@ from metah_py.model import Application, Mode, PortKind, Process, System, Timing
 from metah_py.output import file_part
 from metah_py.translate.emit import Translation
 from metah_py.translate.network import Fsa, FsaState, Network
-from metah_py.translate.periods import active_nodes, node_predecessors
+from metah_py.translate.periods import Activation, node_predecessors
 
 __all__ = [
     "PERIOD_COLOURS",
@@ -307,27 +307,34 @@ def _architecture_legend(g: Graph) -> None:
 
 @dataclass(frozen=True, slots=True)
 class ModeView:
-    """One FSA state of a network, as a mode (name from the translation when there is
-    one)."""
+    """One mode of a network: a combination of FSA states (``fsa`` in ``state``, and the
+    ``others`` of a combination of several FSAs), named as the translation names it."""
 
     name: str
     fsa: Fsa
     state: FsaState
+    others: tuple[tuple[Fsa, FsaState], ...] = ()
+
+    def constraints(self) -> tuple[tuple[Fsa, FsaState], ...]:
+        return ((self.fsa, self.state), *self.others)
 
 
 def network_modes(net: Network, translation: Translation | None = None) -> list[ModeView]:
-    """Every (FSA, state) of the network in file order, named as :mod:`mlab2mh
-    <metah_py.translate.emit>` names its modes."""
-    by_origin: dict[tuple[str, str], str] = {}
-    if translation is not None:
-        for mname, (fsa_node, state_name, _label) in translation.mode_origin.items():
-            by_origin.setdefault((fsa_node, state_name), mname)
-    out = []
-    for f in net.fsas:
-        for st in f.states:
-            name = by_origin.get((f.node, st.name)) or f"{f.node}_{st.label or st.name}"
-            out.append(ModeView(name, f, st))
-    return out
+    """The modes of the network as :mod:`mlab2mh <metah_py.translate.emit>` makes them
+    (its reachable combinations of FSA states, with a translation), else every (FSA,
+    state) in file order named ``<fsa node>_<label>``."""
+    fsas = {f.node: f for f in net.fsas}
+    states = {(f.node, st.name): st for f in net.fsas for st in f.states}
+    if translation is not None and translation.mode_states:
+        out = []
+        for mname, parts in translation.mode_states.items():
+            cons = [(fsas[f], states[(f, s)]) for f, s, _ in parts
+                    if f in fsas and (f, s) in states]
+            if cons:
+                out.append(ModeView(mname, cons[0][0], cons[0][1], tuple(cons[1:])))
+        return out
+    return [ModeView(f"{f.node}_{st.label or st.name}", f, st)
+            for f in net.fsas for st in f.states]
 
 
 def _node_label(net: Network, name: str, period: int | None) -> str:
@@ -353,9 +360,9 @@ def dataflow_views(net: Network, periods: dict[str, int] | None = None,
                    ) -> dict[str, str]:
     """``{"<robot>.dataflow.dot": ..., "<robot>.<mode>.dataflow.dot": ...}``.
 
-    ``periods`` (node -> ns) colours the nodes; one extra view per FSA state (only
-    ``modes`` when given) greys out the nodes that do not run in that state
-    (:func:`metah_py.translate.periods.active_nodes`).
+    ``periods`` (node -> ns) colours the nodes; one extra view per mode (only ``modes``
+    when given: :func:`network_modes`) greys out the nodes that do not run in it
+    (:meth:`metah_py.translate.periods.Activation.active_in`).
     """
     base = stem or file_part(net.module)
     wanted = None if modes is None else set(modes)
@@ -364,13 +371,15 @@ def dataflow_views(net: Network, periods: dict[str, int] | None = None,
         out[f"{base}.dataflow.dot"] = render_graph(
             dataflow_graph(net, periods, None, f"robot {net.module}: dataflow network"),
             "dataflow.dot.j2")
+    activation = Activation(net)
     for mv in network_modes(net, translation):
         if wanted is not None and mv.name not in wanted:
             continue
-        active = active_nodes(net, mv.fsa, mv.state)
-        title = (f"robot {net.module}, mode {mv.name}: FSA {mv.fsa.node} in state "
-                 f"{mv.state.label or mv.state.name} ({len(active)} of {len(net.nodes)} "
-                 "nodes run)")
+        active = activation.active_in(mv.constraints())
+        where = ", ".join(f"FSA {f.node} in state {st.label or st.name}"
+                          for f, st in mv.constraints())
+        title = (f"robot {net.module}, mode {mv.name}: {where} ({len(active)} of "
+                 f"{len(net.nodes)} nodes run)")
         out[f"{base}.{file_part(mv.name)}.dataflow.dot"] = render_graph(
             dataflow_graph(net, periods, active, title), "dataflow.dot.j2")
     return out

@@ -108,23 +108,35 @@ def test_simulate_views(capsys: pytest.CaptureFixture[str]) -> None:
                                  "missed; cross-check OK\n")
 
 
-def test_79_mode_robot_reads_in_a_screenful(tmp_path: Path,
-                                           capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_many_mode_robot_reads_in_a_screenful(tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
     mlab = require_mlab()
-    cdl = mlab / "cdl" / "demos" / "ao-fnc_demos" / "sample-type-I-bidder.cdl"
-    argv = ["translate", str(cdl), "--library", str(mlab / "library"), "--profile",
-            str(ROOT / "models" / "profiles" / "pioneer.toml"), "-o", str(tmp_path)]
+    lib = ["--library", str(mlab / "library"), "--profile",
+           str(ROOT / "models" / "profiles" / "pioneer.toml")]
+    # warnings are counted by code in the summary (the bidder's CNP procedures: ML601)
+    bidder = mlab / "cdl" / "demos" / "ao-fnc_demos" / "sample-type-I-bidder.cdl"
+    assert mlab2mh(["translate", str(bidder), *lib, "-o", str(tmp_path / "b"),
+                    "--summary"]) == 0
+    out, err = capsys.readouterr()
+    (line,) = out.splitlines()
+    assert line.endswith(": 5 modes (7 transitions), 4 processes")
+    assert "robot sample_type_I_bidder" in line
+    assert "[ML601]" not in err and "warnings (ML601 x" in err
+    # the corpus's largest product: a 12-state wheels FSA with a 2-state camera FSA
+    cdl = (mlab / "cdl" / "demos" / "mars2020_demos" / "tsrb-parking-archives"
+           / "tsrb-mission-oa.cdl")
+    argv = ["translate", str(cdl), *lib, "-o", str(tmp_path)]
     assert mlab2mh([*argv, "--summary"]) == 0
     out, err = capsys.readouterr()
     (line,) = out.splitlines()
-    assert line.endswith(": 79 modes, 4 processes") and "robot sample_type_I_bidder" in line
-    assert "[ML601]" not in err and "warnings (ML601 x" in err
+    assert line.endswith(": 24 modes (24 combinations of 2 FSAs, 34 transitions), "
+                         "4 processes") and "robot tsrb_mission_oaRobot1" in line
     assert mlab2mh([*argv, "--quiet"]) == 0
     out, err = capsys.readouterr()
     (model,) = out.splitlines()
     assert model.endswith(".mh") and "coverage" not in err and "[ML601]" not in err
     rc, default = _run(capsys, "analyze", "--no-sensitivity", model)
     assert rc == 0 and len(default.splitlines()) < 100
-    assert default.count("pioneer_cpu") == 79
+    assert default.count("pioneer_cpu") == 24
     rc, verbose = _run(capsys, "analyze", "--no-sensitivity", "-v", model)
     assert rc == 0 and len(verbose.splitlines()) > 50 * len(default.splitlines())

@@ -242,7 +242,9 @@ def test_corpus_networks_draw(tmp_path: Path) -> None:
     """Every robot of the MissionLab corpus with at most 130 nodes gets its diagrams; the
     small ones are rendered by Graphviz."""
     from metah_py.translate.network import load_network_json
+    from metah_py.translate.periods import top_level_fsas
     from metah_py.translate.profile import load_profile
+    from tests.translate import fsa_brute
 
     rows = _corpus_rows()
     if not rows:
@@ -263,7 +265,9 @@ def test_corpus_networks_draw(tmp_path: Path) -> None:
         got = network_diagrams(net, prof, 1_000_000_000, d, stem="r")
         assert got is not None, [x.render() for x in d]
         views, modes = got
-        assert len(views) == 2 + len(modes) == 2 + sum(len(f.states) for f in net.fsas)
+        # one view per mode: the reachable combinations of the top-level FSAs' states
+        combos, _ = fsa_brute.reachable(top_level_fsas(net), fsa_brute.always_true(net))
+        assert len(views) == 2 + len(modes) == 2 + (len(combos) if net.fsas else 0)
         drawn += 1
         if len(net.nodes) <= 30:
             for name in ("r.dataflow.dot", "r.behaviour.dot"):

@@ -57,7 +57,11 @@ def test_node_order_config_and_implementations(translated: Callable[[str], list[
     assert fcfg["drives_modes"] is True
     assert [s["label"] for s in fcfg["states"]] == [s.label for s in fsa.states]
     modes = {m.name for m in tr.system.applications[0].modes}
-    assert all(s["mode"] in modes for s in fcfg["states"])
+    # product modes: the FSA's state in every mode, and where each of its moves leads
+    assert set(fcfg["holds"]) == modes
+    assert all(fcfg["states"][fcfg["holds"][m]]["name"] == parts[0][1]
+               for m, parts in tr.mode_states.items())
+    assert all(to in modes for tbl in fcfg["switch"].values() for to in tbl.values())
 
 
 def test_task2_runs_deterministically_and_visits_its_states(
