@@ -76,7 +76,7 @@ def add_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 def _mode_detail(tr: Translation) -> str:
     """`` (6 combinations of 2 FSAs, 10 transitions)`` after the mode count of a summary
     line (docs/mlab2mh.md, Modes)."""
-    n = len(tr.transitions)
+    n = sum(len(a.transitions) for a in tr.system.applications)  # as written in the .mh
     moves = f"{n} transition{'s' if n != 1 else ''}"
     if tr.mode_scheme == "product":
         k = len({f for parts in tr.mode_states.values() for f, _, _ in parts})

@@ -19,8 +19,8 @@ collision-free to ``.mh`` identifiers; :func:`name_map` keeps the originals.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from metah_py import behaviors, codes
@@ -33,6 +33,7 @@ from metah_py.model import (
     Connection,
     ExecTime,
     Mode,
+    ModeTransition,
     Node,
     Port,
     PortDirection,
@@ -136,24 +137,27 @@ class Options:
 
 
 @dataclass(frozen=True, slots=True)
-class ModeTransition:
-    """``mode source -> target when process.port;``: FSA ``fsa`` leaves its state because
-    rule ``priority`` of that state fires on ``trigger`` (the MissionLab node), whose value
-    the model carries on out-port ``port`` of ``process`` (``None``: the trigger is no node
-    of the network, so the model has no port for it)."""
+class FsaTransition:
+    """A mode change ``source -> target`` when ``trigger`` (the MissionLab node) is true:
+    the FSAs ``fsas`` leave their states (one FSA: its rule ``priority`` fires; several: a
+    trigger they share moves them in the same cycle). ``process``/``port`` carry the
+    trigger in the model (``None``: the trigger is no node of the network). ``in_model``:
+    written as ``mode source -> target when process.port;`` (the language allows one
+    target per mode and event, so the single moves on a shared trigger stay in the map)."""
 
     source: str
     target: str
-    fsa: str
+    fsas: tuple[str, ...]
     trigger: str
     priority: int
     process: str | None
     port: str | None
+    in_model: bool = True
 
     def to_json(self) -> dict[str, Any]:
-        return {"from": self.source, "to": self.target, "fsa": self.fsa,
+        return {"from": self.source, "to": self.target, "fsas": list(self.fsas),
                 "trigger": self.trigger, "priority": self.priority,
-                "process": self.process, "port": self.port}
+                "process": self.process, "port": self.port, "in_model": self.in_model}
 
 
 @dataclass(frozen=True, slots=True)
@@ -172,7 +176,7 @@ class Translation:
     # mode -> (fsa node, state, label) of every FSA of its combination (product modes;
     # per-FSA modes: the one FSA state of mode_origin)
     mode_states: dict[str, tuple[tuple[str, str, str], ...]] = field(default_factory=dict)
-    transitions: tuple[ModeTransition, ...] = ()
+    transitions: tuple[FsaTransition, ...] = ()
     # "product" (modes are reachable combinations of the top-level FSAs), "per-fsa" (one
     # mode per FSA state: the product exceeded its limit) or "none" (no FSA)
     mode_scheme: str = "none"
@@ -344,6 +348,9 @@ def translate_network(
             conns, key=lambda c: (rank_of[c[0]], c[1], rank_of[c[2]]))),
         bindings=(Binding(profile.processor.name),),
         modes=fm.modes,
+        transitions=tuple(ModeTransition(t.source, t.target, t.process, t.port)
+                          for t in fm.transitions
+                          if t.in_model and t.process is not None and t.port is not None),
     )
     cpu = Processor(
         profile.processor.name,
@@ -371,7 +378,7 @@ class FsaModes:
     modes: tuple[Mode, ...]
     origin: dict[str, tuple[str, str, str]]
     states: dict[str, tuple[tuple[str, str, str], ...]]
-    transitions: tuple[ModeTransition, ...]
+    transitions: tuple[FsaTransition, ...]
     scheme: str
     drives: str | None
     trigger_nodes: frozenset[str]
@@ -437,9 +444,21 @@ def fsa_modes(net: Network, members: dict[str, tuple[str, ...]], node_id: dict[s
         modes.append(_mode_of(members, node_id, mname, i == 0, active))
         origin[mname] = parts[0]
         states[mname] = tuple(parts)
+    index = {c: i for i, c in enumerate(product.combinations)}
+    slot = {m.fsa: k for k, m in enumerate(machines)}
+    by_name = {v: k for k, v in name_of.items()}
+
+    def joint(src: str, moves: Sequence[Transition]) -> str | None:
+        combo = list(product.combinations[by_name[src]])
+        for t in moves:
+            combo[slot[t.fsa]] = t.target
+        j = index.get(tuple(combo))
+        return name_of[j] if j is not None else None
+
     transitions, triggers = _transitions(
         net, node_id, proc_of,
-        [(name_of[e.source], name_of[e.target], e.transition) for e in product.edges], diags)
+        [(name_of[e.source], name_of[e.target], e.transition) for e in product.edges], diags,
+        joint)
     switch: dict[str, dict[str, dict[str, str]]] = {m.fsa: {} for m in machines}
     for e in product.edges:
         t = e.transition
@@ -449,18 +468,24 @@ def fsa_modes(net: Network, members: dict[str, tuple[str, ...]], node_id: dict[s
 
 
 def _transitions(net: Network, node_id: dict[str, str], proc_of: dict[str, str],
-                 edges: Iterable[tuple[str, str, Transition]], diags: Diagnostics,
-                 ) -> tuple[tuple[ModeTransition, ...], frozenset[str]]:
-    """One :class:`ModeTransition` per edge; ML411 (once per rule) for a trigger that is
-    no node of the network: its transitions carry no port, so the model leaves them out."""
-    out: list[ModeTransition] = []
+                 edges: Sequence[tuple[str, str, Transition]], diags: Diagnostics,
+                 joint: Callable[[str, Sequence[Transition]], str | None] | None = None,
+                 ) -> tuple[tuple[FsaTransition, ...], frozenset[str]]:
+    """One :class:`FsaTransition` per edge (FSA move); ML411 (once per rule) for a trigger
+    that is no node of the network: its transitions carry no port, so the model leaves
+    them out. Several moves from one mode on one trigger (FSAs sharing it) are replaced
+    in the model by the move of all of them, ``joint(mode, moves)``'s target, with warning
+    ML412 once per network."""
+    out: list[FsaTransition] = []
     used: set[str] = set()
     warned: set[tuple[str, str, str]] = set()
+    by_event: dict[tuple[str, str], list[int]] = {}
     for src, dst, t in edges:
         if t.trigger in proc_of:
             used.add(t.trigger)
-            out.append(ModeTransition(src, dst, t.fsa, t.trigger, t.priority,
-                                      proc_of[t.trigger], node_id[t.trigger]))
+            by_event.setdefault((src, t.trigger), []).append(len(out))
+            out.append(FsaTransition(src, dst, (t.fsa,), t.trigger, t.priority,
+                                     proc_of[t.trigger], node_id[t.trigger]))
             continue
         key = (t.fsa, t.source, t.trigger)
         if key not in warned:
@@ -470,7 +495,26 @@ def _transitions(net: Network, node_id: dict[str, str], proc_of: dict[str, str],
                           f"{t.source} (to {t.target}) is triggered by '{t.trigger}', which "
                           "is no node of the network; its mode transitions have no trigger "
                           "port and are left out of the model")
-        out.append(ModeTransition(src, dst, t.fsa, t.trigger, t.priority, None, None))
+        out.append(FsaTransition(src, dst, (t.fsa,), t.trigger, t.priority, None, None,
+                                 in_model=False))
+    shared = [(ev, ix) for ev, ix in by_event.items() if len(ix) > 1]
+    if shared and joint is not None:
+        for (src, trig), ix in shared:
+            moves = [edges[i][2] for i in ix]
+            target = joint(src, moves)
+            for i in ix:
+                out[i] = replace(out[i], in_model=False)
+            if target is not None:
+                out.append(FsaTransition(src, target, tuple(m.fsa for m in moves), trig,
+                                         moves[0].priority, proc_of[trig], node_id[trig]))
+        (src, trig), ix = shared[0]
+        diags.warning(located(net.node(edges[ix[0]][2].fsa).span, net.origin),
+                      codes.FSA_SHARED_TRIGGER,
+                      f"network '{net.module}': {len(shared)} mode(s) have a trigger that "
+                      f"moves several FSAs (e.g. '{trig}' in mode {src}); the model has "
+                      "their move together (the FSAs evaluate it in the same cycle), the "
+                      "single moves (when they evaluate it in different cycles) are only "
+                      "in the .map.json: a mode has one target per event")
     return tuple(out), frozenset(used)
 
 

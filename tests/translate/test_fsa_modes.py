@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics
+from metah_py.lang import load_text
 from metah_py.model import ExecTime, PortDirection
 from metah_py.translate import cnl
 from metah_py.translate.emit import Options, Translation, translate_network
@@ -34,6 +35,7 @@ from metah_py.translate.network import (
 from metah_py.translate.periods import Activation, top_level_fsas
 from metah_py.translate.pipeline import render
 from metah_py.translate.profile import Profile
+from metah_py.validate import validate
 
 
 def _load(name: str) -> Any:
@@ -233,9 +235,9 @@ def test_two_fsas_give_their_reachable_combinations_exactly() -> None:
     assert doc["modes"]["W_Go__C_Track"]["combination"] == [
         {"fsa": "W", "state": "G", "label": "Go"}, {"fsa": "C", "state": "T",
                                                    "label": "Track"}]
-    assert {"from": "W_Go__C_Look", "to": "W_Done__C_Look", "fsa": "W",
+    assert {"from": "W_Go__C_Look", "to": "W_Done__C_Look", "fsas": ["W"],
             "trigger": "at_goal", "priority": 0, "process": "rate_100ms",
-            "port": "at_goal"} in doc["transitions"]
+            "port": "at_goal", "in_model": True} in doc["transitions"]
     json.dumps(doc)
     # the FSA nodes know their state in every mode and where each move leads
     w = tr.node_config["W"]["fsa"]
@@ -243,13 +245,39 @@ def test_two_fsas_give_their_reachable_combinations_exactly() -> None:
     assert w["switch"]["W_Go__C_Track"] == {"2": "W_Done__C_Track"}
     assert tr.node_config["C"]["fsa"]["switch"]["W_Go__C_Track"] == {"0": "W_Go__C_Look"}
     assert tr.node_config["at_goal"]["port"] == "at_goal"
-    assert render(tr, d) is not None, [x.render() for x in d.errors]
+    round_trip(tr)
+
+
+def round_trip(tr: Translation) -> None:
+    """The model's transitions are the in-model ones; printed, parsed back and validated
+    they stay the same (one target per mode and event)."""
+    d = Diagnostics()
+    text = render(tr, d)
+    assert text is not None, [x.render() for x in d.errors]
+    (app,) = tr.system.applications
+    assert [(t.src, t.dst, t.process, t.port) for t in app.transitions] == [
+        (t.source, t.target, t.process, t.port) for t in tr.transitions if t.in_model]
+    back = load_text(text, "<round trip>", d)
+    assert back is not None and not d.errors
+    (app2,) = back.applications
+    assert [(t.src, t.dst, t.event) for t in app2.transitions] == [
+        (t.src, t.dst, t.event) for t in app.transitions]
+    events = [(t.src, t.event) for t in app2.transitions]
+    assert len(events) == len(set(events))
+    assert not [x for x in validate(back) if x.severity.value == "error"]
+
+
+def _mode(tr: Translation, combo: tuple[str, ...]) -> str:
+    return next(m for m, parts in tr.mode_states.items()
+                if tuple(s for _, s, _ in parts) == combo)
 
 
 def checked_ports(tr: Translation) -> None:
     """Every transition's trigger is an out-port of the process that computes it."""
     procs = {p.name: p for p in tr.system.processes}
     for t in tr.transitions:
+        if not t.in_model and t.process is None:
+            continue
         assert t.process is not None and t.port is not None
         assert any(p.name == t.port and p.direction is PortDirection.OUT
                    for p in procs[t.process].ports), t
@@ -266,6 +294,8 @@ def test_a_trigger_that_is_no_node_is_reported_and_left_without_port() -> None:
     assert ghost and all(t.port is None and t.process is None for t in ghost)
     # it still leads somewhere: Go -> Start is a reachable move
     assert ("W_Go__C_Look", "W_Start__C_Look") in {(t.source, t.target) for t in ghost}
+    assert not any(t.in_model for t in ghost)
+    round_trip(tr)
 
 
 def test_beyond_the_limit_per_fsa_modes_with_a_warning() -> None:
@@ -316,8 +346,22 @@ def test_missions_with_several_fsas(cdl: str, robot: str, json_path: str) -> Non
     (app,) = tr.system.applications
     assert len(app.modes) == len(combos) and tr.mode_scheme == "product"
     assert {tuple(s for _, s, _ in parts) for parts in tr.mode_states.values()} == combos
-    assert len(tr.transitions) == len(edges)
+    singles = [t for t in tr.transitions if len(t.fsas) == 1]
+    assert {(t.source, t.target, t.fsas[0], t.trigger) for t in singles} == {
+        (_mode(tr, a), _mode(tr, b), f, trig) for a, b, f, trig in edges}
+    assert len(singles) == len(edges)
+    # a trigger shared by both FSAs: their joint move is in the model instead (ML412)
+    for t in tr.transitions:
+        if len(t.fsas) > 1:
+            a, b = tr.mode_states[t.source], tr.mode_states[t.target]
+            moved = {f for (f, s1, _), (_, s2, _) in zip(a, b, strict=True) if s1 != s2}
+            assert moved == set(t.fsas) and t.in_model
+            assert sum(1 for u in singles if (u.source, u.trigger) == (t.source, t.trigger)
+                       and not u.in_model) == len(t.fsas)
+    assert any(len(t.fsas) > 1 for t in tr.transitions) == any(
+        x.code == codes.FSA_SHARED_TRIGGER.code for x in d.warnings)
     checked_ports(tr)
+    round_trip(tr)
     # exact, and never above the per-FSA modes it replaces
     act = Activation(net)
     by_name = {f.node: {s.name: s for s in f.states} for f in net.fsas}
