@@ -85,7 +85,9 @@ class RobotDevice:
         self._inbox_src = list(sim.cfg.messages)
         self._inbox: list[str] = []
         self.turret_deg = 0.0
-        self.estimate = (0.0, 0.0, 0.0)  # offset of the position estimate (SETXYTHETA)
+        # the position estimate's frame (SETXYTHETA): the true pose at the reset and
+        # the pose the robot was told it had then; None: the estimate is the true pose
+        self.estimate: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
         self.calls = 0
         self.cycle = dict(cycle) if cycle is not None else None
         self._top_seen: set[str] = set()
@@ -117,8 +119,20 @@ class RobotDevice:
     def position(self) -> tuple[float, float, float]:
         with self.lock:
             x, y, h = self.sim.position(self._now())
-            dx, dy, dh = self.estimate
-            return (x + dx, y + dy, (h + dh + 180.0) % 360.0 - 180.0)
+            return self._estimated(x, y, h)
+
+    def _estimated(self, x: float, y: float, h: float) -> tuple[float, float, float]:
+        """The dead-reckoned pose after a reset: the motion since the reset, rotated by
+        the heading correction, added to the pose given at the reset (a rigid transform
+        of the world frame, so the estimated heading and the estimated motion agree)."""
+        if self.estimate is None:
+            return (x, y, h)
+        (tx, ty, th), (nx, ny, nh) = self.estimate
+        rot = math.radians(nh - th)
+        c, s = math.cos(rot), math.sin(rot)
+        ex, ey = x - tx, y - ty
+        return (nx + c * ex - s * ey, ny + s * ex + c * ey,
+                (h + nh - th + 180.0) % 360.0 - 180.0)
 
     def vision(self, max_range: float) -> tuple[SeenObject, ...]:
         with self.lock:
@@ -151,8 +165,7 @@ class RobotDevice:
 
     def set_estimate(self, x: float, y: float, heading_deg: float) -> None:
         with self.lock:
-            tx, ty, th = self.sim.position(self._now())
-            self.estimate = (x - tx, y - ty, heading_deg - th)
+            self.estimate = (self.sim.position(self._now()), (x, y, heading_deg))
             self.sim.event("estimate", x=x, y=y, heading=heading_deg)
 
     # ------------------------------------------------------------------ mission
