@@ -250,7 +250,7 @@ def trajectory_json(wr: WorldRun) -> dict[str, Any]:
 
 
 _TRACE_KINDS = ("state", "collision", "halt", "pickup", "drop", "alert", "message",
-                "start_overlap", "cycle_completed")
+                "start_overlap", "start_marker", "cycle_completed")
 
 
 def robot_trace_events(wr: WorldRun, pid: int) -> list[dict[str, Any]]:

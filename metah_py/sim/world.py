@@ -18,6 +18,14 @@ until the next command.
 Collisions: the robot is a disc. A step that would make it penetrate a solid shape is
 cut short where the robot touches it (bisection), the robot stops, and a collision is
 counted when the contact begins (contact ends once the robot is 1 cm clear).
+
+Start markers: a round shape (an ``OBJECT`` or ``OBSTACLE``) whose disc contains the
+robot's start position cannot be a solid thing (a robot cannot stand inside a rock): it
+is the map's drawing of the start place (the 2000 usability worlds draw ``PP StartPlace
+x y r`` as ``OBJECT x y r Fixed blue``, up to 8 m across). It is left out of the solid
+shapes (no sonar echo, no collision) and stays an object that vision sees. Without
+this, every sonar beam read 0 from inside the disc and obstacle avoidance pinned the
+robot near the marker's centre for thousands of seconds.
 """
 
 from __future__ import annotations
@@ -134,13 +142,17 @@ class Simulator:
                     add(kind, Seg(ax, ay, bx, by, len(shapes)))
         self.shapes = shapes
         self.objects_solid = "objects" in solid
+        x, y, th = start if start is not None else (0.0, 0.0, 0.0)
+        self.markers = frozenset(
+            s.ident for s in shapes
+            if isinstance(s, Circle) and math.hypot(x - s.x, y - s.y) < s.r)
         self.index = GridIndex(
             [s for s in shapes if self.shape_kind[s.ident] != "item"
-             and (self.shape_kind[s.ident] != "object" or self.objects_solid)])
+             and (self.shape_kind[s.ident] != "object" or self.objects_solid)
+             and s.ident not in self.markers])
         self.object_index = GridIndex([s for s in shapes if s.ident in self.objects], cell=4.0)
         b = cfg.base
         self.radius = b.radius
-        x, y, th = start if start is not None else (0.0, 0.0, 0.0)
         self.x, self.y, self.theta = x, y, wrap_angle(th)
         self.t_ns = 0
         self.v = 0.0  # forward speed (differential)
@@ -180,6 +192,9 @@ class Simulator:
             # out of it (a move that does not deepen a penetration is allowed).
             self.in_contact = True
             self.event("start_overlap", what=self.shape_kind[what.ident], ident=what.ident,
+                       x=self.x, y=self.y)
+        for ident in sorted(self.markers):
+            self.event("start_marker", what=self.shape_kind[ident], ident=ident,
                        x=self.x, y=self.y)
         if track_visibility:
             self.visible = self._visible_now()

@@ -80,6 +80,26 @@ def test_movable_objects_are_not_obstacles_but_fixed_ones_are() -> None:
     assert sim.x == pytest.approx(4 - 0.3 - 0.25, abs=1e-3)
 
 
+def test_a_disc_around_the_start_is_a_start_marker_not_an_obstacle() -> None:
+    """The 2000 usability worlds draw their StartPlace as a Fixed blue object of the
+    place's radius (up to 8 m): inside it every beam read 0 and obstacle avoidance held
+    the robot near its centre (sample_coc crawled 3.7 m in 4800 s)."""
+    text = ("CONTROL MEASURES:\nPP StartPlace 0 0 4\nOBJECT 0 0 4 Fixed blue\n"
+            "OBJECT 7 0 0.5 Fixed black\nOBSTACLE 0 6 0.5\n")
+    sim = world(text, base=HOLO, sonar=SonarSpec(count=8, range=5.0, rays=3, noise=0.0))
+    assert [sim.objects[i].colour for i in sorted(sim.markers)] == ["blue"]
+    assert [e.kind for e in sim.events] == ["start_marker"]
+    rets = sim.sonar(0)
+    assert [r.ident for r in rets if r.range is not None] == []  # nothing within 5 m
+    assert [o.colour for o in sim.vision(0, 10.0)] == ["blue", "black"]  # still an object
+    sim.command(0, 0.5, 0.0)
+    sim.advance_to(20 * S)  # out of the marker, on to the rock: its only collision
+    assert sim.collisions == 1
+    assert sim.x == pytest.approx(7 - 0.5 - 0.25, abs=1e-3)
+    near = world("OBJECT 0.4 0 0.3 Fixed black\n", base=HOLO)  # overlapping, centre outside
+    assert not near.markers and [e.kind for e in near.events] == ["start_overlap"]
+
+
 def test_differential_base_turns_in_place_towards_a_command_behind() -> None:
     sim = world(base=BaseSpec(kind="differential", max_turn_rate=math.radians(90),
                               max_turn_accel=math.radians(1000), turn_gain=5.0))
