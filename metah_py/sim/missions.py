@@ -46,8 +46,11 @@ WORLDS: dict[str, str] = {
         "demos/usability_demos-2000/marc.ovl@SentryStartPlace",
     # Georgia Tech's campus (centre of campus)
     "demos/usability_demos-2000/sample_coc.cdl": "demos/usability_demos-2000/gt_campus.ovl",
-    # the Honda missions were written for the marc3f floor plan
-    "demos/honda_demos/sound_demo.cdl": "demos/honda_demos/marc3f.ovl",
+    # sound_demo patrols (10, 11) - (10, 10): in marc3f that is Rm 358, a room without a
+    # door, walled off from the lab where marc3f's StartPlace is, and in ferdinand2 it is
+    # inside the red object; the folder's Empty.ovl is the only world it can patrol in
+    "demos/honda_demos/sound_demo.cdl": "demos/honda_demos/Empty.ovl",
+    # the other Honda missions were written for the marc3f floor plan (the lab)
     "demos/honda_demos/sound_demo2.cdl": "demos/honda_demos/marc3f.ovl",
     "demos/honda_demos/sound_demo_motivated.cdl": "demos/honda_demos/marc3f.ovl",
 }
