@@ -40,6 +40,12 @@ def _row(r: MissionRun) -> str:
             f"{r.time_ns / S:.1f} | {_ms(r.reaction_max_ns)} / {_ms(r.reaction_bound_ns)} |")
 
 
+def _shown(runs: list[MissionRun]) -> MissionRun:
+    """The run a mission's table row shows: the world it completed in, else its own
+    (first) world, the one with the long limit."""
+    return runs[-1] if runs[-1].end in COMPLETE else runs[0]
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--mlab", type=Path, default=ROOT.parent / "shared" / "mlab")
@@ -64,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         got = run_mission(args.mlab, rel, prof, index, int(args.limit_s * S),
                           other_limit_ns=int(args.other_limit_s * S))
         runs.append(got)
-        print(f"# {_row(got[-1])} ({sum(r.wall_s for r in got):.1f} s wall, {len(got)} "
+        print(f"# {_row(_shown(got))} ({sum(r.wall_s for r in got):.1f} s wall, {len(got)} "
               "world(s))", file=sys.stderr, flush=True)
     done = sum(1 for g in runs if g[-1].end in COMPLETE)
     if args.markdown:
@@ -72,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
               "| reaction max / bound |")
         print("|---|---|---|---|---:|---:|---:|---|")
         for g in runs:
-            print(_row(g[-1]))
+            print(_row(_shown(g)))
     else:
         for g in runs:
             for r in g:
