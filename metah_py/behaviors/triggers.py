@@ -27,9 +27,26 @@ from metah_py.behaviors.values import (
 
 
 @primitive("CONSTANT", ("value",), "boolean",
-           doc="A constant truth value (Immediate, FirstTime, Never).")
+           doc="A constant truth value (Immediate, FirstTime, Never). An object-class "
+               "value (Holding / NotHolding: CONSTANT(value = {^ObjectClasses "
+               "%Objects})) is MissionLab's class bit mask: true when it names a class.")
 def constant(a: Args, run: Run) -> object:
-    return as_bool(a["value"])
+    v = a["value"]
+    names = v if isinstance(v, tuple) else (v,) if isinstance(v, str) else ()
+    if names and all(_is_class(str(n), run) for n in names):
+        return True
+    return as_bool(v)
+
+
+def _is_class(name: str, run: Run) -> bool:
+    """Whether ``name`` is an object class (the library's ObjectClasses /
+    OneObjectClass values, or a class of the robot TOML's ``[classes]``)."""
+    from metah_py.sim.config import DEFAULT_CLASSES, MASK_CLASSES
+
+    if name in DEFAULT_CLASSES or name in MASK_CLASSES:
+        return True
+    dev = run.robot_or_none()
+    return dev is not None and name in dev.object_classes()
 
 
 @primitive("NOT", ("a",), "boolean", doc="Logical negation.")

@@ -277,6 +277,17 @@ def test_moved_distance_constant_not_and_equal() -> None:
                 local={"k": "danger"}) is True
 
 
+def test_holding_is_a_constant_of_an_object_class() -> None:
+    """The library's Holding / NotHolding are CONSTANT(value = {^ObjectClasses
+    %Objects}): MissionLab passes the class set as a bit mask, true when it names a
+    class (sample_camp's PickUp -> Holding {Mine} never left the PickUp state)."""
+    assert call(triggers.constant, link("value", "{Mine}")) is True
+    assert call(triggers.constant, link("value", "{Mines|EOD_Areas}")) is True
+    assert call(triggers.constant, link("value", "{false}")) is False
+    assert call(triggers.constant, link("value", "{0}")) is False
+    assert call(triggers.constant, link("value", "{Not_A_Class}")) is False
+
+
 def test_database_reads() -> None:
     robot = FakeRobot(db={"joystick_x": 0.5, "proceed": "true"})
     dev = {"robot": robot}
