@@ -176,6 +176,20 @@ class Demand:
             d += -(-(w + j) // t) * c
         return d
 
+    def next_point(self, w: int, k: int) -> int | None:
+        """The first multiple of one of the first ``k`` periods at or after ``w > 0``: the
+        end of the window ``(w - eps, t]`` over which :meth:`__call__` stays constant
+        (a scheduling point of Lehoczky, Sha & Ding 1989). ``None`` when ``k == 0`` (no
+        release ever changes the demand). Without jitter only."""
+        if self._jit is not None:
+            raise ValueError("next_point: entries with release jitter")
+        if k == 0:
+            return None
+        if self._np_t is not None and k >= _NUMPY_MIN and 0 < w < _LIMIT // 2:
+            t = self._np_t[:k]
+            return int((-((-w) // t) * t).min())
+        return min(-(-w // t) * t for t in self._periods[:k])
+
     def jobs(self, w: int, k: int) -> list[int]:
         """``[ceil((w + J_j) / T_j) for j < k]``: the jobs each entry can release in a
         window of length ``w`` (``w > 0``)."""

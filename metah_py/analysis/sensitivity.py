@@ -5,11 +5,18 @@ an affine family handled exactly by :mod:`metah_py.analysis.scaling`:
 
 * fixed priority: the limit is the minimum over task ``k`` and **every lower-priority
   task** ``i`` (which ``k`` preempts) of the largest wcet keeping that task schedulable;
-  higher-priority tasks are unaffected.  Each is found by binary search over integer ns
-  against the exact busy-period test (Lehoczky 1990), which is exact because the test is
-  monotone in every cost.  (Bini, Di Natale & Buttazzo 2008, "Sensitivity analysis for
-  fixed-priority real-time systems", Real-Time Systems 39, give the closed form; the
-  integer search gives the same integer.)
+  higher-priority tasks are unaffected.  A level that the cheap bounds below do not
+  settle for a second task is tabulated once (:class:`_SlackTable`: its slack at every
+  scheduling point, whose running maximum answers every task above it in
+  ``O(D_r / T_k)``); the others are found by a bisection over integer ns against the
+  exact busy-period test (Lehoczky 1990), which is exact because the test is monotone in
+  every cost, and whose passing probes jump to the end of their window (:func:`_climb`).
+  (Bini, Di Natale & Buttazzo 2008, "Sensitivity analysis for fixed-priority real-time
+  systems", Real-Time Systems 39, give the closed form; the integer search gives the same
+  integer.) ``method="bisect"`` is the plain binary search, kept as the reference the
+  property tests compare against (``tests/analysis/test_sensitivity_table.py``). 1,000
+  rate-monotonic tasks (periods 1 ms - 1 s, U = 0.7): 27.4 s -> 4.5 s CPU, identical
+  results (``bench/bench_sensitivity.py``).
 * EDF: the largest ``x`` keeping ``U <= 1`` and ``dbf(t) <= t`` (Baruah et al. 1990).
 
 The answer is an integer number of nanoseconds ``floor(lam*)`` (feasibility is monotone in
@@ -28,9 +35,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from functools import partial
+from typing import Any, Literal
 
-from metah_py.analysis._kernel import Budget, BudgetExhausted, Demand
-from metah_py.analysis.rta import level_schedulable
+from metah_py.analysis._kernel import _LIMIT, Budget, BudgetExhausted, Demand, _np
+from metah_py.analysis.rta import DEFAULT_MAX_ITERATIONS, level_schedulable
 from metah_py.analysis.scaling import LimitStatus, ParamLimit, edf_limit
 from metah_py.analysis.taskset import Task, TaskSet, exact_ratio_sum
 
@@ -80,12 +88,16 @@ def _make(name: str, wcet: int, res: ParamLimit, limiting: str | None) -> Sensit
 
 def fp_sensitivity(ts: TaskSet, order: Sequence[int] | None = None,
                    tasks: Sequence[str] | None = None,
-                   max_evaluations: int | None = MAX_EVALUATIONS) -> tuple[Sensitivity, ...]:
+                   max_evaluations: int | None = MAX_EVALUATIONS,
+                   method: Literal["climb", "bisect"] = "climb") -> tuple[Sensitivity, ...]:
     """Exact wcet sensitivity of every task (or of ``tasks``) under fixed priorities.
 
-    Binary search over integer ns against the exact per-level test (feasibility is monotone
-    in the wcet), own level first, then every lower-priority level that fails at the
-    current candidate.  Upper bound: ``wcet_k + overhead_k <= D_k`` and total ``U <= 1``.
+    Own level first, then every lower-priority level that fails at the current candidate
+    (feasibility is monotone in the wcet): a level's exact limit comes from its slack
+    table once it has one, else from a search against the exact level test (``method``:
+    ``"climb"``, the bisection whose passing probes jump, or ``"bisect"``, the plain one;
+    both exact, the same result). Upper bound: ``wcet_k + overhead_k <= D_k`` and total
+    ``U <= 1``.
 
     The searches of one call share ``max_evaluations`` demand evaluations (``None``: no
     limit). Deadlines beyond the periods near full utilization make every test walk a
@@ -113,8 +125,21 @@ def fp_sensitivity(ts: TaskSet, order: Sequence[int] | None = None,
             break
         base_w0[r] = prev = w0
     u_total = exact_ratio_sum(list(zip(costs, periods, strict=True)))
+    # per level: deadline, demand at it, unchanged completion, "the cheap bounds apply"
+    # (work, schedulable as given, constrained deadline), "no work"
+    vec: tuple[Any, ...] | None = None
+    if _np is not None and n > 1 and max(max(dem_at_d), max(t.deadline_ns
+                                                            for t in by_prio)) < _LIMIT:
+        vec = (_np.array([t.deadline_ns for t in by_prio], dtype=_np.int64),
+               _np.array(dem_at_d, dtype=_np.int64),
+               _np.array(base_w0, dtype=_np.int64),
+               _np.array([t.cost_ns > 0 and r < first_bad and t.deadline_ns <= t.period_ns
+                          for r, t in enumerate(by_prio)], dtype=bool),
+               _np.array([t.cost_ns == 0 for t in by_prio], dtype=bool))
     wanted = None if tasks is None else set(tasks)
     out: dict[str, Sensitivity] = {}
+    tables: dict[int, _SlackTable | None] = {}
+    checked: dict[int, int] = {}
     for rk, tk in enumerate(by_prio):
         if wanted is not None and tk.name not in wanted:
             continue
@@ -135,18 +160,31 @@ def fp_sensitivity(ts: TaskSet, order: Sequence[int] | None = None,
         #   sufficient  delta <= (D_r - f(D_r)) / ceil(D_r / T_k)
         #   necessary   delta <= (D_r - w_r) / ceil(w_r / T_k)   (w_r: unchanged completion)
         suff: dict[int, int] = {}
-        for r in range(rk + 1, n):
-            ti = by_prio[r]
-            if ti.cost_ns == 0:
-                suff[r] = 1 << 62  # no work: always done at release
-                continue
-            if r >= first_bad or ti.deadline_ns > ti.period_ns:
-                continue
-            suff[r] = (ti.deadline_ns - dem_at_d[r]) // -(-ti.deadline_ns // tk.period_ns)
-            nec = (ti.deadline_ns - base_w0[r]) // -(-base_w0[r] // tk.period_ns)
-            if tk.wcet_ns + nec < hi:
-                hi = tk.wcet_ns + nec
-                limiting = ti.name
+        suff_v: Any = None
+        if vec is not None and rk + 1 < n:
+            # the same bounds for every lower level at once (numpy int64: every operand
+            # was checked to fit)
+            dl, dem, w0s, elig, idle = (a[rk + 1:] for a in vec)
+            suff_v = (dl - dem) // -(-dl // tk.period_ns)
+            nec_v = _np.where(elig, (dl - w0s) // _np.maximum(-(-w0s // tk.period_ns), 1),
+                              _np.int64(_LIMIT))
+            at = int(nec_v.argmin())
+            if elig[at] and tk.wcet_ns + int(nec_v[at]) < hi:
+                hi = tk.wcet_ns + int(nec_v[at])
+                limiting = by_prio[rk + 1 + at].name
+        else:
+            for r in range(rk + 1, n):
+                ti = by_prio[r]
+                if ti.cost_ns == 0:
+                    suff[r] = 1 << 62  # no work: always done at release
+                    continue
+                if r >= first_bad or ti.deadline_ns > ti.period_ns:
+                    continue
+                suff[r] = (ti.deadline_ns - dem_at_d[r]) // -(-ti.deadline_ns // tk.period_ns)
+                nec = (ti.deadline_ns - base_w0[r]) // -(-base_w0[r] // tk.period_ns)
+                if tk.wcet_ns + nec < hi:
+                    hi = tk.wcet_ns + nec
+                    limiting = ti.name
         cache: dict[int, Demand] = {}
 
         def demand_for(x: int, rk: int = rk, tk: Task = tk,
@@ -176,15 +214,77 @@ def fp_sensitivity(ts: TaskSet, order: Sequence[int] | None = None,
                 hints[r] = (x, w0)
             return ok
 
+        def fixed(r: int, x: int, rk: int = rk, tk: Task = tk,
+                  hints: dict[int, tuple[int, int]] = hints) -> int | None:
+            # Least fixed point of level r's first job with task k's wcet at x, or None
+            # past D_r (constrained deadline: the first job decides the level).
+            t = by_prio[r]
+            if r == rk:
+                own, extra = x + tk.overhead_ns, 0
+            else:
+                own, extra = t.cost_ns, x - tk.wcet_ns
+            w = base_w0[r] if x >= tk.wcet_ns and r < first_bad else 0
+            hint = hints.get(r)
+            if hint is not None and hint[0] <= x:
+                w = max(w, hint[1])
+            tkp, limit = tk.period_ns, t.deadline_ns
+            steps = 0
+            try:
+                while True:
+                    steps += 1
+                    if steps > DEFAULT_MAX_ITERATIONS:
+                        raise BudgetExhausted
+                    d = own + base(w, r)
+                    if extra:
+                        d += -(-w // tkp) * extra
+                    if d == w:
+                        break
+                    if d > limit:
+                        return None
+                    w = d
+            finally:
+                if budget is not None:
+                    budget.spend(steps)
+            if hint is None or hint[0] < x:
+                hints[r] = (x, w)
+            return w
+
+        def best_at(r: int, x: int, w: int, rk: int = rk, tk: Task = tk) -> int:
+            # w is level r's fixed point at wcet x; its demand stays constant up to the
+            # next scheduling point t' (or D_r), where the job also fits with the largest
+            # wcet floor((t' - F) / c): F the demand without k's wcet, c its job count.
+            t = by_prio[r]
+            nxt = base.next_point(w, r) if w > 0 else None
+            end = t.deadline_ns if nxt is None else min(nxt, t.deadline_ns)
+            if w == 0:
+                return x
+            if r == rk:
+                return end - tk.overhead_ns - base(w, r)
+            jobs = -(-w // tk.period_ns)
+            return tk.wcet_ns + (end - t.cost_ns - base(w, r)) // jobs
+
+        def search(r: int, good: int, bad: int) -> int:
+            t = by_prio[r]
+            if method == "bisect" or t.deadline_ns > t.period_ns:
+                return _search(partial(level_ok, r), good, bad)
+            return _climb(partial(fixed, r), partial(best_at, r), good, bad)
+
         try:
             x = hi
             floor_ok = tk.wcet_ns if first_bad == n else 0  # known feasible (unchanged set)
             if x >= 0 and not level_ok(rk, x):
-                x = _search(partial(level_ok, rk), min(floor_ok, x - 1), x)
+                x = search(rk, min(floor_ok, x - 1), x)
                 limiting = tk.name
             # lowest priority first: the lowest levels usually bind, after which most
             # higher levels pass the sufficient checks without a search
-            for r in range(n - 1, rk, -1):
+            levels: Sequence[int] = range(n - 1, rk, -1)
+            if suff_v is not None and vec is not None and x >= 0:
+                # a level passing the sufficient check now passes it for every smaller x
+                dl, dem, w0s, elig, idle = (a[rk + 1:] for a in vec)
+                keep = ~idle & ~(elig & (suff_v >= x - tk.wcet_ns))
+                levels = (_np.flatnonzero(keep)[::-1] + (rk + 1)).tolist()
+                suff = {r: int(suff_v[r - rk - 1]) for r in levels if elig[r - rk - 1]}
+            for r in levels:
                 if x < 0:
                     break
                 ti = by_prio[r]
@@ -198,9 +298,23 @@ def fp_sensitivity(ts: TaskSet, order: Sequence[int] | None = None,
                     if t_star >= base_w0[r] > 0 and base(t_star, r) + ti.cost_ns + (
                             x - tk.wcet_ns) * (t_star // tk.period_ns) <= t_star:
                         continue
+                table = tables.get(r)
+                if table is None and r not in tables:
+                    checked[r] = checked.get(r, 0) + 1
+                    if checked[r] == 2 and r < first_bad and \
+                            ti.deadline_ns <= ti.period_ns and method == "climb":
+                        # a level the cheap bounds do not settle for several tasks:
+                        # tabulate it once (exact for every task above it)
+                        table = tables[r] = _SlackTable.build(periods, costs, r,
+                                                              ti.deadline_ns)
+                if table is not None:
+                    x_r = tk.wcet_ns + table.delta(tk.period_ns)
+                    if x_r < x:
+                        x, limiting = x_r, ti.name
+                    continue
                 if not level_ok(r, x):
                     lo = floor_ok if s_r is None else max(floor_ok, tk.wcet_ns + s_r)
-                    x = _search(partial(level_ok, r), min(lo, x - 1), x)
+                    x = search(r, min(lo, x - 1), x)
                     limiting = ti.name
         except BudgetExhausted:
             out[tk.name] = Sensitivity(tk.name, tk.wcet_ns, LimitStatus.CAP, None, None, None,
@@ -213,6 +327,101 @@ def fp_sensitivity(ts: TaskSet, order: Sequence[int] | None = None,
             out[tk.name] = Sensitivity(tk.name, tk.wcet_ns, LimitStatus.BOUNDED, x, limiting,
                                        None)
     return tuple(out[t.name] for t in ts.tasks if t.name in out)
+
+
+TABLE_MAX_POINTS = 2_000_000
+"""Releases one level's slack table (:class:`_SlackTable`) may hold (about 50 MB while
+it is built); a level with more is searched per task instead."""
+
+
+class _SlackTable:
+    """Slack of one fixed-priority level ``r`` (constrained deadline, schedulable as
+    given) at every scheduling point, for the wcet limits of all tasks above it at once.
+
+    With ``W(t) = C_r + sum_{j<r} ceil(t/T_j) C_j`` and ``s(t) = t - W(t)``, level ``r``
+    stays schedulable when task ``k < r`` grows by ``delta`` iff some ``t <= D_r`` has
+    ``s(t) >= delta ceil(t/T_k)`` (Lehoczky, Sha & Ding 1989: only the scheduling points,
+    the multiples of the ``T_j`` and ``D_r``, need testing). On
+    ``((m-1) T_k, m T_k]`` the job count of ``k`` is ``m``, and a point of an earlier
+    window with a non-negative slack is at least as good with its smaller count, so
+    ``delta_max = max_m floor(P(min(m T_k, D_r)) / m)`` where ``P`` is the running
+    maximum of ``s`` over the points (Bini, Di Natale & Buttazzo 2008 state the limit as
+    the maximum over points; the running maximum lets one table answer every ``k``).
+    Negative slacks cannot win: the level is schedulable as given, so some
+    ``s(t) >= 0``. Built with numpy ``int64`` only when every sum provably fits."""
+
+    __slots__ = ("_deadline", "_points", "_prefix")
+
+    def __init__(self, points: Any, prefix: Any, deadline: int) -> None:
+        self._points = points
+        self._prefix = prefix
+        self._deadline = deadline
+
+    @classmethod
+    def build(cls, periods: Sequence[int], costs: Sequence[int], r: int,
+              deadline: int) -> _SlackTable | None:
+        """The table of level ``r`` (priority order), or ``None`` (no numpy, too many
+        releases, or sums that might not fit ``int64``)."""
+        if _np is None or r == 0:
+            return None
+        counts = [-(-deadline // periods[j]) for j in range(r)]
+        total = sum(counts)
+        bound = costs[r] + sum(c * costs[j] for j, c in enumerate(counts))
+        if total > TABLE_MAX_POINTS or max(bound, deadline) >= _LIMIT // 2:
+            return None
+        times = _np.concatenate([_np.arange(c, dtype=_np.int64) * periods[j]
+                                 for j, c in enumerate(counts)])
+        work = _np.repeat(_np.array(costs[:r], dtype=_np.int64),
+                          _np.array(counts, dtype=_np.int64))
+        order = _np.argsort(times, kind="stable")
+        times, work = times[order], work[order]
+        done = _np.concatenate((_np.zeros(1, dtype=_np.int64), _np.cumsum(work)))
+        points = _np.append(times[times > 0], _np.int64(deadline))  # sorted: times < D
+        points = points[_np.concatenate((points[1:] != points[:-1], [True]))]
+        # W(t): the releases strictly before t (a release at t starts after the window)
+        demand = costs[r] + done[_np.searchsorted(times, points, side="left")]
+        prefix = _np.maximum.accumulate(points - demand)
+        return cls(points, prefix, deadline)
+
+    def delta(self, period: int) -> int:
+        """Largest growth of the cost of a higher-priority task of period ``period``
+        that keeps the level schedulable (may be negative: the level is lost)."""
+        jobs = _np.arange(1, -(-self._deadline // period) + 1, dtype=_np.int64)
+        ends = _np.minimum(jobs * period, self._deadline)
+        best = self._prefix[_np.searchsorted(self._points, ends, side="right") - 1]
+        return int((best // jobs).max())
+
+
+def _climb(fixed: Callable[[int], int | None], best_at: Callable[[int, int], int],
+           good: int, bad: int) -> int:
+    """Largest ``x`` in ``[0, bad)`` whose level test passes (``bad`` fails), ``-1`` if
+    none, for a level with a constrained deadline: a bisection whose feasible probes jump.
+
+    ``fixed(x)`` is the first job's least fixed point at wcet ``x`` (``None``: past the
+    deadline); ``best_at(x, w)`` the largest wcet that the window ending at the
+    scheduling point after ``w`` admits (``>= x``, and feasible: that point is a
+    witness). A passing probe therefore raises the feasible end to ``best_at`` instead of
+    the probe itself; the test is exact and monotone in ``x``, so the result is the
+    bisection's. ``good`` (a hint believed feasible) is verified first."""
+    lo = max(good, 0)
+    w = fixed(lo)
+    if w is None:
+        if lo == 0:
+            return -1
+        bad, lo = lo, 0
+        w = fixed(0)
+        if w is None:
+            return -1
+    lo = min(best_at(lo, w), bad - 1)
+    hi = bad
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        w = fixed(mid)
+        if w is None:
+            hi = mid
+        else:
+            lo = min(best_at(mid, w), hi - 1)
+    return lo
 
 
 def _search(ok: Callable[[int], bool], good: int, bad: int) -> int:
