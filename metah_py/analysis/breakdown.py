@@ -107,7 +107,12 @@ def fp_breakdown(ts: TaskSet, order: Sequence[int] | None = None) -> Breakdown:
                                  for p, ai, bi in zip(periods, a, b, strict=True)])
                 prev_w0 = 0
             cost = a[r] * m + b[r] * _DYADIC
-            ok, w0 = level_schedulable(cost, periods[r] * _DYADIC, t.deadline_ns * _DYADIC,
+            d_scaled = t.deadline_ns * _DYADIC
+            if t.deadline_ns <= periods[r] and cost + demand(d_scaled, r) <= d_scaled:
+                # one job (constrained deadline) done by its deadline: the level holds at
+                # the running limit (prev_w0 stays a lower bound for the levels below)
+                continue
+            ok, w0 = level_schedulable(cost, periods[r] * _DYADIC, d_scaled,
                                        demand, r, prev_w0 + cost)
             if ok:
                 prev_w0 = w0

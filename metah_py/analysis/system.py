@@ -94,8 +94,8 @@ class Member:
 
 
 def _active(app: Application, mode: Mode, procs: dict[str, Process]) -> list[Member]:
-    names = mode.processes if mode.processes is not None else app.processes
-    active = [procs[n] for n in app.processes if n in set(names)]
+    names = set(mode.processes if mode.processes is not None else app.processes)
+    active = [procs[n] for n in app.processes if n in names]
     active_names = {p.name for p in active}
     by_proc: dict[str, set[str]] = {}
     for pname, nname in mode.nodes:
