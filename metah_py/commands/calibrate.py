@@ -41,6 +41,7 @@ from metah_py.commands.common import (
 from metah_py.diagnostics import Diagnostics, Span
 from metah_py.model import ExecTime, System
 from metah_py.output import OutputError, write_outputs
+from metah_py.progress import progress
 
 __all__ = ["add_parser", "run"]
 
@@ -171,24 +172,21 @@ def _from_cdl(path: Path, args: argparse.Namespace, diags: Diagnostics) -> list[
 
 
 class _Bar:
-    """A progress bar on a terminal (stderr)."""
+    """Simulated seconds of one calibration run, through the one progress helper
+    (:mod:`metah_py.progress`: a terminal's stderr only, after a second, erased at the
+    end; ``METAH_PROGRESS`` overrides)."""
 
     def __init__(self, label: str) -> None:
-        self.label = label
-        self.tty = sys.stderr.isatty()
+        self.bar = progress(f"calibrating {label} (simulated s)")
 
     def __call__(self, t: int, total: int) -> None:
-        if not self.tty:
-            return
-        k = min(30, 30 * t // max(total, 1))
-        sys.stderr.write(f"\r  {self.label}: [{'#' * k}{'.' * (30 - k)}] {t / 1e9:5.1f} / "
-                         f"{total / 1e9:.0f} s")
-        sys.stderr.flush()
+        self.bar.total = -(-total // 10**9)
+        step = t // 10**9 - self.bar.done
+        if step > 0:
+            self.bar.advance(step)
 
     def done(self) -> None:
-        if self.tty:
-            sys.stderr.write("\r" + " " * (len(self.label) + 52) + "\r")
-            sys.stderr.flush()
+        self.bar.close()
 
 
 def run(args: argparse.Namespace) -> int:

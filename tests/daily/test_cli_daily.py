@@ -126,6 +126,27 @@ def test_progress_only_on_a_terminal(monkeypatch: pytest.MonkeyPatch) -> None:
     assert tty.getvalue() == ""
 
 
+def test_calibration_progress_is_the_one_helper(monkeypatch: pytest.MonkeyPatch,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    # metah calibrate counts simulated seconds through metah_py.progress (it had its own
+    # bar: no delay, no METAH_PROGRESS)
+    from metah_py.commands.calibrate import _Bar
+
+    monkeypatch.setenv("METAH_PROGRESS", "always")
+    bar = _Bar("robot.mh")
+    bar(3 * 10**9, 10 * 10**9)
+    bar(10 * 10**9, 10 * 10**9)
+    bar.done()
+    err = capsys.readouterr().err
+    assert "\rcalibrating robot.mh (simulated s): 3/10" in err
+    assert "\rcalibrating robot.mh (simulated s): 10/10" in err and err.endswith("\r")
+    monkeypatch.setenv("METAH_PROGRESS", "never")
+    bar = _Bar("robot.mh")
+    bar(3 * 10**9, 10 * 10**9)
+    bar.done()
+    assert capsys.readouterr().err == ""
+
+
 def test_analyze_progress_does_not_change_the_result(
         monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     monkeypatch.delenv("METAH_PROGRESS", raising=False)
