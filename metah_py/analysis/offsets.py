@@ -23,8 +23,12 @@ executions).
 Used when it is exact and affordable: fixed priority (EDF ties between equal absolute
 deadlines would make the simulated schedule one of several), no release jitter, no
 shared data and no non-preemptive code (their worst case is not one fixed schedule),
-``U <= 1`` and at most :data:`MAX_JOBS` jobs in the window. Otherwise the synchronous
-analysis stands (safe), and :class:`OffsetAnalysis` says which was used and why.
+``U <= 1`` and at most :data:`MAX_JOBS` jobs in the window. With release jitter, a
+pattern too long to simulate or one that did not repeat, the offset-transaction analysis
+(:mod:`.transactions`, Tindell 1994; Palencia & González Harbour 1998) gives safe bounds
+that are kept when none exceeds the synchronous analysis (else, or under EDF, shared
+data, non-preemptive code or ``U > 1``, the synchronous analysis stands: safe).
+:class:`OffsetAnalysis` says which was used and why.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from dataclasses import dataclass
 
 from metah_py.analysis.simulate import SimulationResult, default_horizon, simulate
 from metah_py.analysis.taskset import TaskSet
+from metah_py.analysis.transactions import Transaction, transaction_responses, transactions_of
 
 __all__ = [
     "ADVISORY_JOBS",
@@ -64,6 +69,9 @@ class OffsetMethod(enum.StrEnum):
     """The offset pattern simulated over ``O_max + 2H``: exact worst-case responses."""
     SYNCHRONOUS_BOUND = "synchronous_bound"
     """Offsets ignored (synchronous release assumed): a safe upper bound."""
+    OFFSET_TRANSACTIONS = "offset_transactions"
+    """Processes of one period grouped into transactions, the offset-based analysis
+    (:mod:`.transactions`): safe upper bounds, at most the synchronous ones."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,14 +80,20 @@ class OffsetAnalysis:
 
     method: OffsetMethod
     reason: str | None = None
-    """Why the synchronous bound was used (``None`` otherwise)."""
+    """Why the synchronous bound or the offset transactions were used, not the exact
+    simulation (``None`` otherwise)."""
     horizon_ns: int | None = None
     """The simulated window ``O_max + 2H`` (exact simulation)."""
     jobs: int | None = None
     """The jobs released in that window (or needed, when too many)."""
     responses: tuple[tuple[str, int, int], ...] = ()
     """Exact simulation: per task ``(name, worst response, arrival of the job attaining
-    it)``, declaration order."""
+    it)``, declaration order. Offset transactions: ``(name, bound, 0)``."""
+    transactions: tuple[Transaction, ...] = ()
+    """Offset transactions: the groups (one per period)."""
+    initiators: tuple[tuple[str, str], ...] = ()
+    """Offset transactions: per task with work, the process of its own transaction whose
+    release (after its largest jitter) starts the worst busy period."""
 
     def response_of(self, name: str) -> int | None:
         for n, r, _ in self.responses:
@@ -140,22 +154,24 @@ def offset_responses(ts: TaskSet, *, max_jobs: int = MAX_JOBS,
 
     if not ts.policy.is_fixed_priority:
         return bound("EDF: equal absolute deadlines may be ordered either way")
-    if ts.has_jitter:
-        return bound("release jitter: the release times are not fixed")
     if ts.has_blocking or nonpreemptive:
         return bound("shared data or non-preemptive code: no single worst schedule")
     if ts.utilization > 1:
         return bound("utilization above 100%")
+    if ts.has_jitter:
+        return _transactions(ts, "release jitter: the release times are not fixed", None)
     horizon = default_horizon(ts)
     jobs = _jobs(ts, horizon)
     if jobs > max_jobs:
-        return bound(f"the offset pattern needs {jobs} jobs (more than {max_jobs})", jobs)
+        return _transactions(ts, f"the offset pattern needs {jobs} jobs (more than "
+                             f"{max_jobs})", jobs)
     res = simulate(ts, horizon, record=True)
     if not res.complete:  # never claim what was not seen
-        return bound("the simulation did not complete every job", jobs)
+        return _transactions(ts, "the simulation did not complete every job", jobs)
     h = ts.hyperperiod_ns
     if _pending(res, horizon - h) != _pending(res, horizon):
-        return bound("the offset pattern did not repeat within O_max + 2H", jobs)
+        return _transactions(ts, "the offset pattern did not repeat within O_max + 2H",
+                             jobs)
     worst: dict[str, tuple[int, int]] = {}
     for j in res.jobs:
         r = j.response_ns
@@ -164,3 +180,29 @@ def offset_responses(ts: TaskSet, *, max_jobs: int = MAX_JOBS,
             worst[j.task] = (r, arrival)
     out = tuple((t.name, *worst.get(t.name, (0, t.offset_ns))) for t in ts.tasks)
     return OffsetAnalysis(OffsetMethod.EXACT_SIMULATION, None, horizon, jobs, out)
+
+
+def _transactions(ts: TaskSet, why: str, jobs: int | None) -> OffsetAnalysis:
+    """The offset-transaction bounds when the exact simulation is not available
+    (``why``), kept only if none exceeds the synchronous analysis (it never should:
+    every term is at most its synchronous one; if one did, the synchronous bound stands
+    and the reason says so)."""
+    from metah_py.analysis.rta import response_times
+
+    bounds = transaction_responses(ts)
+    sync = response_times(ts)
+    for b, s in zip(bounds, sync.responses, strict=True):
+        if s.response_ns is not None and (b.response_ns is None
+                                          or b.response_ns > s.response_ns):
+            return OffsetAnalysis(
+                OffsetMethod.SYNCHRONOUS_BOUND,
+                f"{why}; the offset transactions were not tighter for {b.task}", None, jobs)
+    if any(b.response_ns is None for b in bounds):
+        return OffsetAnalysis(OffsetMethod.SYNCHRONOUS_BOUND,
+                              f"{why}; the offset transactions did not bound every "
+                              f"process", None, jobs)
+    return OffsetAnalysis(
+        OffsetMethod.OFFSET_TRANSACTIONS, why, None, jobs,
+        tuple((b.task, b.response_ns or 0, 0) for b in bounds),
+        transactions_of(ts),
+        tuple((b.task, b.initiator) for b in bounds if b.initiator is not None))

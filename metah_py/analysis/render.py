@@ -191,6 +191,16 @@ def _explanation(e: Explanation, p: ProcessorReport) -> list[str]:
                 out.append(f"    {name} misses its deadline {_t(x.deadline_ns)} by "
                            f"{_t(resp - x.deadline_ns)}: worst response {_t(resp)} (the "
                            f"job arriving at {_t(arrival)} in the offset pattern)")
+    elif p.offsets.method is OffsetMethod.OFFSET_TRANSACTIONS:
+        misses = ()
+        starts = dict(p.offsets.initiators)
+        for name, resp, _ in p.offsets.responses:
+            x = next(q for q in p.processes if q.name == name)
+            if resp > x.deadline_ns:
+                out.append(f"    {name} may miss its deadline {_t(x.deadline_ns)} by up to "
+                           f"{_t(resp - x.deadline_ns)}: response bound {_t(resp)} (offset "
+                           f"transactions, the busy period starting at the release of "
+                           f"{starts.get(name, name)})")
     for m in misses:
         if m.response_ns is None:
             if kinds.get(m.task) is ResponseKind.NOT_COMPUTED and \
@@ -248,6 +258,11 @@ def offsets_line(p: ProcessorReport) -> str | None:
     if o.method is OffsetMethod.EXACT_SIMULATION:
         return (f"Offsets: exact responses, the offset pattern simulated over "
                 f"{_t(o.horizon_ns)} ({o.jobs} jobs; it repeats from then on)")
+    if o.method is OffsetMethod.OFFSET_TRANSACTIONS:
+        groups = "; ".join(f"{_t(g.period_ns)}: {', '.join(g.tasks)}"
+                           for g in o.transactions)
+        return (f"Offsets: offset transactions (safe bounds, tighter than synchronous "
+                f"release), one per period [{groups}]; not simulated exactly: {o.reason}")
     if o.method is OffsetMethod.SYNCHRONOUS_BOUND:
         return (f"Offsets: ignored, synchronous release assumed (a safe upper bound): "
                 f"{o.reason}")

@@ -410,7 +410,10 @@ def _processor(p: ProcessorReport) -> dict[str, Any]:
         "preemption": p.preemption,
         "protocol": p.protocol.value,
         "offset_analysis": {"method": p.offsets.method.value, "reason": p.offsets.reason,
-                            "horizon_ns": p.offsets.horizon_ns, "jobs": p.offsets.jobs},
+                            "horizon_ns": p.offsets.horizon_ns, "jobs": p.offsets.jobs,
+                            "transactions": [
+                                {"period_ns": g.period_ns, "processes": list(g.tasks)}
+                                for g in p.offsets.transactions]},
         "limited_preemption": _limited(p),
     }
 

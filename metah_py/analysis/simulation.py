@@ -292,11 +292,12 @@ def cross_check(run: ProcessorRun) -> CrossCheck:
     expect_equal = fp and exact_case
     problems: list[str] = []
     unbounded: list[str] = []
-    # an analysis exact for the declared offset pattern does not bound releases that
-    # drift from it (sporadic): nothing to compare then
+    # an analysis of the declared offset pattern (exact, or offset transactions) does not
+    # bound releases that drift from it (sporadic): nothing to compare then
     offsets = getattr(run.analysis, "offsets", None)
     method = getattr(getattr(offsets, "method", None), "value", "synchronous")
-    drifted = run.options.releases == "sporadic" and method == "exact_simulation"
+    drifted = run.options.releases == "sporadic" and method in ("exact_simulation",
+                                                                "offset_transactions")
     for st in res.stats:
         r = analysed.get(st.task)
         obs = st.max_response_ns

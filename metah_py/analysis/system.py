@@ -348,6 +348,12 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
                 sens_all = tuple(replace(x, exact=False) for x in sens_all)
         if not judge.exact:
             bd = replace(bd, exact=False)
+    elif offsets.method is OffsetMethod.OFFSET_TRANSACTIONS:
+        # tighter responses than the synchronous ones: the synchronous limits are
+        # lower bounds of the real ones
+        bd = replace(bd, exact=False)
+        if sens_all is not None:
+            sens_all = tuple(replace(x, exact=False) for x in sens_all)
     sens = {s.task: s for s in sens_all} if sens_all is not None else {}
     why = sched.explain(ts, advice=cfg.advice, cuts=cfg.sensitivity and chunks is None,
                         scaling=bd if chunks is None and cfg.breakdown else None,
@@ -365,7 +371,7 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
             responses[name] = replace(responses[name], response_ns=bound, kind=kind,
                                       blocking=replace(cause,
                                                        blocking_ns=lim.blocking_ns[name]))
-    if offsets.method is OffsetMethod.EXACT_SIMULATION:
+    if offsets.method in (OffsetMethod.EXACT_SIMULATION, OffsetMethod.OFFSET_TRANSACTIONS):
         for name, exact, _ in offsets.responses:
             responses[name] = replace(responses[name], response_ns=exact,
                                       kind=ResponseKind.COMPUTED)

@@ -204,6 +204,12 @@ def infeasibility_reason(p: ProcessorReport) -> str:
         return (f"{n} process{'es' if n != 1 else ''} can miss "
                 f"{'their deadlines' if n != 1 else 'its deadline'} with the offsets "
                 f"(exact: the offset pattern simulated)")
+    if p.offsets.method is OffsetMethod.OFFSET_TRANSACTIONS:
+        late = [x.name for x in p.processes if not x.schedulable]
+        n = len(late)
+        return (f"{n} process{'es' if n != 1 else ''} may miss "
+                f"{'their deadlines' if n != 1 else 'its deadline'} with the offsets "
+                f"(offset transactions: a safe bound, not exact)")
     if not p.policy.is_fixed_priority and e.srp is not None and e.srp.violation is not None:
         sv = e.srp.violation
         return (f"at t = {_t(sv.t_ns)} the jobs due need {_t(sv.demand_ns)} and "

@@ -60,5 +60,7 @@ def test_fallbacks_say_why() -> None:
     edf = offset_responses(ts.with_policy(Policy.EDF))
     assert edf.method is OffsetMethod.SYNCHRONOUS_BOUND and "EDF" in (edf.reason or "")
     big = offset_responses(ts, max_jobs=3)
-    assert big.method is OffsetMethod.SYNCHRONOUS_BOUND and big.jobs == 5
+    # too long a pattern: the offset transactions (a and b share the period)
+    assert big.method is OffsetMethod.OFFSET_TRANSACTIONS and big.jobs == 5
     assert "5 jobs" in (big.reason or "")
+    assert [r for _, r, _ in big.responses] == [4, 4]

@@ -75,7 +75,8 @@ def judge(m: Model, seed: int) -> None:
             # drift from it: the cross-check has nothing to compare there
             method = getattr(getattr(getattr(run.analysis, "offsets", None), "method",
                                      None), "value", "synchronous")
-            drifted = opts.releases == "sporadic" and method == "exact_simulation"
+            drifted = opts.releases == "sporadic" and method in ("exact_simulation",
+                                                                  "offset_transactions")
             if drifted:
                 assert set(run.check.unbounded) == {s.task for s in run.result.stats}
             for stat in run.result.stats if not drifted else ():
