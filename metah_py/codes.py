@@ -129,6 +129,8 @@ TOO_FEW_CORES = _c("MH562", "more model processors than available cores")
 ISOLATION_NONE_PROCESSORS = _c("MH563", "--isolation none runs one processor only")
 STUBS_EXIST = _c("MH564", "nodes.py exists and is never overwritten")
 RUN_EVENT_TRIGGERED = _c("MH565", "the runtime does not release processes by message arrival")
+RUN_EDF_PROTOCOLS = _c("MH566", "process isolation on an EDF processor does not run shared "
+                       "data locking or non-preemptive code")
 
 # --- ML1xx-ML2xx: CDL front end and expansion -------------------------------------------
 CDL_SYNTAX = _c("ML101", "CDL syntax error")

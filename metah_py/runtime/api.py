@@ -220,6 +220,15 @@ def _check(app: ApplicationSpec, opts: RunOptions) -> tuple[str, int]:
         raise RunError(f"--isolation none runs one processor; {app.name} has "
                        f"{len(app.processors)} (use --isolation process)",
                        codes.ISOLATION_NONE_PROCESSORS.code, 2)
+    if isolation == "process":
+        for cpu in app.processors:
+            members = [p for p in app.processes if p.processor == cpu.name]
+            if cpu.edf and any(p.locks or not p.preemptible
+                               or not all(x.preemptible for x in p.nodes) for p in members):
+                raise RunError(f"processor {cpu.name} (edf) has shared data or "
+                               f"non-preemptive code, which process isolation cannot run "
+                               f"under EDF (use --isolation none)",
+                               codes.RUN_EDF_PROTOCOLS.code, 2)
     names = [m.name for m in app.modes]
     mode = opts.mode or app.initial_mode.name
     if mode not in names:

@@ -24,6 +24,7 @@ from metah_py.runtime.spec import (
     AnalysedProcess,
     ApplicationSpec,
     ConnectionSpec,
+    LockSpec,
     ModeSpec,
     NodeSpec,
     PortSpec,
@@ -66,8 +67,24 @@ def _nodes(p: Process) -> tuple[NodeSpec, ...]:
         t = p.execution_time
         assert t is not None
         return (NodeSpec(p.name, t.worst, t.best, p.implementation),)
-    return tuple(NodeSpec(n.name, n.time.worst, n.time.best, n.implementation)
+    return tuple(NodeSpec(n.name, n.time.worst, n.time.best, n.implementation,
+                          preemptible=n.preemptible)
                  for n in p.nodes)
+
+
+def _locks(system: System, app: Application, ranks: dict[str, int]
+           ) -> dict[str, tuple[LockSpec, ...]]:
+    """Per process, the shared data it locks with the object's ceiling: the best rank of
+    its users on the same processor (validation keeps one object on one processor)."""
+    out: dict[str, list[LockSpec]] = {}
+    for d in system.shared:
+        users = [a for a in d.accesses if a.process in ranks]
+        for a in users:
+            cpu = app.processor_of(a.process)
+            ceiling = min(ranks[u.process] for u in users
+                          if app.processor_of(u.process) == cpu)
+            out.setdefault(a.process, []).append(LockSpec(d.name, a.critical_ns, ceiling))
+    return {k: tuple(v) for k, v in out.items()}
 
 
 def _analysed(report_modes: tuple[ModeReport, ...], isolation: str) -> list[AnalysedMode]:
@@ -108,8 +125,9 @@ def build_application(system: System, app_name: str | None = None) -> Applicatio
                                    []).append(b)
     cpus_used = {app.processor_of(n) for n in app.processes}
     processors = tuple(ProcessorSpec(c.name, c.scheduling.value, c.context_switch_ns,
-                                     c.dispatch_overhead_ns)
+                                     c.dispatch_overhead_ns, c.protocol.value)
                        for c in system.processors if c.name in cpus_used)
+    locks = _locks(system, app, ranks)
     processes = []
     for name in app.processes:
         p = procs[name]
@@ -124,7 +142,8 @@ def build_application(system: System, app_name: str | None = None) -> Applicatio
                         for x in p.ports),
             has_nodes=p.nodes is not None, overhead_ns=overhead.get(name, 0),
             on_overrun=(p.on_overrun.value if p.on_overrun else "log"),
-            on_miss=(p.on_miss.value if p.on_miss else "log")))
+            on_miss=(p.on_miss.value if p.on_miss else "log"),
+            preemptible=p.preemptible, locks=locks.get(name, ())))
     connections = []
     for c in app.connections:
         src, dst = procs[c.src_process], procs[c.dst_process]

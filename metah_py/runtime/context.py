@@ -9,6 +9,7 @@ others are additions.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from contextlib import AbstractContextManager
 from types import MappingProxyType
 from typing import Any, Protocol
 
@@ -23,6 +24,8 @@ class _Host(Protocol):
     def device(self, name: str, ctx: NodeContext) -> object: ...
 
     def request_mode(self, name: str, ctx: NodeContext) -> object: ...
+
+    def lock(self, name: str, ctx: NodeContext) -> AbstractContextManager[None]: ...
 
 
 class JobFrame:
@@ -143,6 +146,13 @@ class NodeContext:
     def device(self, name: str) -> object:
         """The device called ``name`` (``KeyError`` naming it if the host has none)."""
         return self._host.device(name, self)
+
+    def lock(self, name: str) -> AbstractContextManager[None]:
+        """Hold the shared data object ``name`` (``shared data``) for a ``with`` block:
+        the node runs at the object's ceiling until the block ends (immediate ceiling,
+        ``docs/runtime.md``); released at the end of the node at the latest. ``KeyError``
+        if the process is not among the object's declared users."""
+        return self._host.lock(name, self)
 
     def __repr__(self) -> str:
         f = self._frame

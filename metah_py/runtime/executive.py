@@ -23,12 +23,13 @@ overwritten inputs, queue overflows and exceptions are recorded per job
 
 from __future__ import annotations
 
+import contextlib
 import heapq
 import pickle
 import signal
 import threading
 import traceback
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any, Protocol
@@ -39,6 +40,7 @@ from metah_py.runtime.context import JobFrame, NodeContext
 from metah_py.runtime.devices import DeviceCall, LocalDevice
 from metah_py.runtime.loader import NodeFunction
 from metah_py.runtime.plan import DataInput, EventInput, EventOutput, MemoryPlan, OutPort
+from metah_py.runtime.protocols import keeps_processor, running_rank, synthetic_sections
 from metah_py.runtime.records import Flag, JobRecord
 from metah_py.runtime.spec import ApplicationSpec, ProcessSpec
 from metah_py.runtime.synthetic import burn_ns, draw_ns, tolerance_ns
@@ -98,6 +100,10 @@ class ExecOptions:
     on_restart: Callable[[], None] | None = None
     """Process isolation: replaces the in-process reset by a real restart of the OS
     process (called after the aborted job is recorded; does not return)."""
+    boost: Callable[[int], None] | None = None
+    """Process isolation (fixed priority): ``boost(rank)`` runs the group at the
+    priority of ``rank`` (0 = the processor's highest) from now on: non-preemptive code
+    and held shared data (:mod:`.protocols`)."""
 
 
 def switch_instant(app: ApplicationSpec, entries: list[tuple[int, int]], target: int,
@@ -249,6 +255,14 @@ class Executive:
         self._node_cpu0 = 0
         self._stop = False
         self._last_seen = -1
+        self._held: list[str] = []
+        """Shared objects the running node holds (immediate ceiling)."""
+        self._rank_now: int | None = None
+        """The rank last applied through ``opts.boost`` (``None``: the group's own)."""
+        self._keep: _Job | None = None
+        """A started non-preemptive job that keeps the processor (isolation none)."""
+        self._current_job: _Job | None = None
+        """The job whose node is running (either clock)."""
         self._active: dict[tuple[int, int], tuple[int, ...] | None] = {}
         self.remote: RemoteLink | None = None
         """Set by a runtime that runs one processor of several (``--processor``)."""
@@ -269,6 +283,8 @@ class Executive:
             p.synthetic = options.synthetic is not None or all(f is None for f in p.fns)
             self._fresh_contexts(p)
             self.procs.append(p)
+        if len(self.procs) == 1:  # a rate group (process isolation) starts at its rank
+            self._rank_now = self.procs[0].rank
         self._use_timer = (options.budget_timer and not clock.virtual
                            and threading.current_thread() is threading.main_thread()
                            and hasattr(signal, "setitimer"))
@@ -312,6 +328,37 @@ class Executive:
         if not_before is not None:
             earliest = max(earliest, not_before)
         return request_switch(self.app, self.log, name, earliest, self.mode_writer)
+
+    def lock(self, name: str, ctx: NodeContext) -> contextlib.AbstractContextManager[None]:
+        """``ctx.lock(name)``: hold shared object ``name`` (immediate ceiling, at node
+        granularity: :mod:`.protocols`)."""
+        job = self._current_job
+        spec = self.app.process(ctx.process)
+        if not any(lk.name == name for lk in spec.locks):
+            users = ", ".join(lk.name for lk in spec.locks) or "none"
+            raise KeyError(f"{ctx.process} does not lock shared data {name!r} (declared: "
+                           f"{users})")
+        return self._holding(name, spec, job)
+
+    @contextlib.contextmanager
+    def _holding(self, name: str, spec: ProcessSpec, job: _Job | None) -> Iterator[None]:
+        node = None if job is None or job.pos >= len(job.nodes) else job.nodes[job.pos]
+        self._held.append(name)
+        self._apply_rank(running_rank(spec, node, self._held))
+        try:
+            yield
+        finally:
+            with contextlib.suppress(ValueError):
+                self._held.remove(name)
+            self._apply_rank(running_rank(spec, node, self._held))
+
+    def _apply_rank(self, rank: int) -> None:
+        """Run at ``rank`` (process isolation; not while demoted: over budget, the group
+        stays in the background)."""
+        if self.opts.boost is None or self._demoted or rank == self._rank_now:
+            return
+        self._rank_now = rank
+        self.opts.boost(rank)
 
     def stop(self) -> None:
         """Release no more jobs (those running or ready still complete)."""
@@ -541,6 +588,45 @@ class Executive:
         return node.worst_ns
 
     def _run_node(self, job: _Job) -> bool:
+        """Run the job's next node at the rank the protocols give it (:mod:`.protocols`:
+        the top of the processor for non-preemptive code, a ceiling while holding shared
+        data); ``True`` if the job is over (completed or aborted)."""
+        spec = job.proc.spec
+        if job.pos == 0 and self._demoted and self.opts.demote is not None:
+            self._demoted = False
+            self.opts.demote(False)  # back at the group's own priority
+            self._rank_now = spec.rank
+        self._current_job = job
+        self._apply_rank(running_rank(spec, job.nodes[job.pos]))
+        try:
+            over = self._node(job)
+        finally:
+            self._held.clear()
+            self._current_job = None
+        self._apply_rank(spec.rank if over else running_rank(spec, None))
+        return over
+
+    def _burn(self, p: _Proc, job: _Job, n: int, cost: int, c0: int | None) -> None:
+        """Synthetic load of node ``n``: ``cost`` of CPU time from ``c0`` (``None``: the
+        virtual clock advances instead), holding the process's shared objects for their
+        critical sections first where :func:`.protocols.synthetic_sections` places them."""
+        at, locks = synthetic_sections(p.spec, job.nodes)
+        spent = 0
+        if at == n:
+            for lk in locks:
+                cs = min(lk.critical_ns, cost - spent)
+                with self._holding(lk.name, p.spec, job):
+                    if c0 is None:
+                        self.clock.advance(cs)
+                    else:
+                        burn_ns(cs)
+                spent += cs
+        if c0 is None:
+            self.clock.advance(cost - spent)
+        else:
+            burn_ns(cost, c0)
+
+    def _node(self, job: _Job) -> bool:
         """Run the job's next node; ``True`` if the job is over (completed or aborted).
 
         Everything this call does besides the node itself (the job's start, its inputs,
@@ -556,9 +642,6 @@ class Executive:
                 job.ovh += clock.cpu() - entry - took
 
         if job.pos == 0:
-            if self._demoted and self.opts.demote is not None:
-                self._demoted = False
-                self.opts.demote(False)
             if self.opts.on_job_start is not None:
                 self.opts.on_job_start(job.release, job.deadline)
             job.start = clock.now()
@@ -587,7 +670,9 @@ class Executive:
                     self._fault(job, self._trace(p, n, job))
                     ctx._frame = None
                     return True
-            clock.advance(cost)
+                clock.advance(cost)
+            else:
+                self._burn(p, job, n, cost, None)
             took = cost
         else:
             used = job.exec
@@ -600,7 +685,7 @@ class Executive:
                 signal.setitimer(signal.ITIMER_REAL, max(left, 1_000) / 1e9)
             try:
                 if fn is None or self.opts.synthetic is not None:
-                    burn_ns(cost, c0)
+                    self._burn(p, job, n, cost, c0)
                 else:
                     fn(ctx)
             except _Abort:
@@ -750,9 +835,17 @@ class Executive:
                         self._finish(job, completed=False)
                     ready.clear()
                     break
-                job = ready[0][2]
+                # a started non-preemptive job keeps the processor at node boundaries
+                job = self._keep if self._keep is not None else ready[0][2]
                 if self._run_node(job):
-                    heapq.heappop(ready)
+                    self._keep = None
+                    if ready[0][2] is job:
+                        heapq.heappop(ready)
+                    else:
+                        ready = [e for e in ready if e[2] is not job]
+                        heapq.heapify(ready)
+                elif keeps_processor(job.proc.spec, job.pos > 0):
+                    self._keep = job
                 now = clock.now()
                 continue
             if not releases:

@@ -516,6 +516,12 @@ def _work(app: ApplicationSpec, grp: _Group, shared: Shared, lock: Any,
     def job_end() -> None:
         shared.set_status(g, St.DEADLINE, -1)
 
+    def boost(rank: int) -> None:
+        # non-preemptive code / a held shared object (fixed priority): the priority of
+        # ``rank`` on this processor (docs/runtime.md, "Shared data and non-preemptive
+        # code")
+        realtime.set_fifo(prio + spec.rank - rank)
+
     def restart() -> None:
         os._exit(EXIT_RESTART)
 
@@ -532,7 +538,11 @@ def _work(app: ApplicationSpec, grp: _Group, shared: Shared, lock: Any,
                                        opts.seed, demote=demote,
                                        mode_guard_ns=MODE_GUARD_NS, start_ns=start,
                                        on_job_start=job_start, on_job_end=job_end,
-                                       on_restart=restart),
+                                       on_restart=restart,
+                                       boost=boost if fifo_ok and not cpu.edf and (
+                                           spec.locks or not spec.preemptible
+                                           or not all(x.preemptible for x in spec.nodes))
+                                       else None),
                    sink=ring.push, notice=notice, mode_writer=write_mode)
     if incarnation:
         # record the releases the restart swallowed, then resume on the grid

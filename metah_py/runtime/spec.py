@@ -20,6 +20,7 @@ __all__ = [
     "AnalysedProcess",
     "ApplicationSpec",
     "ConnectionSpec",
+    "LockSpec",
     "ModeSpec",
     "NodeSpec",
     "PortSpec",
@@ -35,6 +36,9 @@ class ProcessorSpec:
     """``rate_monotonic`` | ``deadline_monotonic`` | ``fixed_priority`` | ``edf``."""
     context_switch_ns: int = 0
     dispatch_overhead_ns: int = 0
+    protocol: str = "none"
+    """``priority_ceiling`` | ``immediate_ceiling`` | ``none``: both ceilings run as the
+    immediate ceiling protocol at node granularity."""
 
     @property
     def edf(self) -> bool:
@@ -50,6 +54,20 @@ class NodeSpec:
     worst_ns: int
     best_ns: int | None = None
     implementation: str | None = None
+    preemptible: bool = True
+    """``preemptible => false`` on the node: once started it runs to its end (with
+    process isolation: at the top priority of its processor)."""
+
+
+@dataclass(frozen=True, slots=True)
+class LockSpec:
+    """A shared data object a process locks (``shared data``): its declared worst-case
+    critical section per job and the object's ceiling, the rank of its highest-priority
+    user on the processor (immediate ceiling: a node holding it runs at that rank)."""
+
+    name: str
+    critical_ns: int
+    ceiling_rank: int
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,6 +105,12 @@ class ProcessSpec:
     transfer times)."""
     on_overrun: str = "log"
     on_miss: str = "log"
+    preemptible: bool = True
+    """``preemptible => false`` on the process: a started job is not preempted at node
+    boundaries (with process isolation: it runs at the top priority of its processor)."""
+    locks: tuple[LockSpec, ...] = ()
+    """The shared data objects it locks (``docs/runtime.md``, "Shared data and
+    non-preemptive code")."""
 
     def port(self, name: str) -> PortSpec | None:
         for p in self.ports:
