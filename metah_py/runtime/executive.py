@@ -263,6 +263,8 @@ class Executive:
         """A started non-preemptive job that keeps the processor (isolation none)."""
         self._current_job: _Job | None = None
         """The job whose node is running (either clock)."""
+        self._long_sections: set[tuple[str, str]] = set()
+        """``(process, object)`` pairs already reported holding longer than declared."""
         self._active: dict[tuple[int, int], tuple[int, ...] | None] = {}
         self.remote: RemoteLink | None = None
         """Set by a runtime that runs one processor of several (``--processor``)."""
@@ -345,12 +347,21 @@ class Executive:
         node = None if job is None or job.pos >= len(job.nodes) else job.nodes[job.pos]
         self._held.append(name)
         self._apply_rank(running_rank(spec, node, self._held))
+        t0 = self.clock.cpu() if not self.clock.virtual else self.clock.now()
         try:
             yield
         finally:
             with contextlib.suppress(ValueError):
                 self._held.remove(name)
             self._apply_rank(running_rank(spec, node, self._held))
+            held = (self.clock.cpu() if not self.clock.virtual else self.clock.now()) - t0
+            declared = next(lk.critical_ns for lk in spec.locks if lk.name == name)
+            if held > declared + tolerance_ns(declared) and \
+                    (spec.name, name) not in self._long_sections:
+                self._long_sections.add((spec.name, name))
+                self.notice(f"{spec.name} held shared data {name} for {held} ns, more than "
+                            f"its declared critical section {declared} ns: the analysed "
+                            f"blocking is optimistic (declare the longer section)")
 
     def _apply_rank(self, rank: int) -> None:
         """Run at ``rank`` (process isolation; not while demoted: over budget, the group

@@ -126,6 +126,10 @@ def lnodes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> object:
         "def locking(ctx):\n"
         "    with ctx.lock('pose'):\n"
         "        seen.append((ctx.process, ctx.job))\n"
+        "def long(ctx):\n"
+        "    from metah_py.runtime.synthetic import burn_ns\n"
+        "    with ctx.lock('pose'):\n"
+        "        burn_ns(2_000_000)\n"
         "def wrong(ctx):\n"
         "    with ctx.lock('map'):\n"
         "        pass\n"))
@@ -144,6 +148,21 @@ def test_nodes_lock_shared_data(lnodes: object) -> None:
     lo = [r for r in res.records if r.process == res.app.index("lo")]
     assert lo and all(r.flags & Flag.EXCEPTION for r in lo)
     assert any("does not lock shared data 'map'" in n for n in res.notices)
+
+
+def test_a_section_longer_than_declared_is_reported(lnodes: object) -> None:
+    """hi declares 500 us on pose and holds it 2 ms of CPU time: the run says the
+    analysed blocking is optimistic (real clock: CPU time is what a section costs)."""
+    text = MODEL.replace("PREEMPTIBLE", "").replace(
+        "execution_time => 1 ms;", 'execution_time => 3 ms; implementation => '
+        '"lnodes:long";').replace(
+        "nodes => (n0 => 3 ms, n1 => 3 ms);",
+        'nodes => (n0 => 3 ms { implementation => "metah_py.runtime.synthetic:burn"; }, '
+        'n1 => 3 ms { implementation => "metah_py.runtime.synthetic:burn"; });')
+    res = run(spec_of(text), options=RunOptions(duration_ns=20 * MS, isolation="none",
+                                                realtime=False))
+    assert any("held shared data pose" in n and "optimistic" in n for n in res.notices), (
+        res.notices)
 
 
 def test_process_isolation_refuses_edf_with_protocols() -> None:
