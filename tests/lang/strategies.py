@@ -31,10 +31,25 @@ from metah_py.model import (
     TypeDef,
 )
 
-implementations = st.none() | st.from_regex(
-    r"\A[a-z_][a-z0-9_]{0,6}(\.[a-z_][a-z0-9_]{0,6}){0,2}:[a-z_][a-z0-9_]{0,6}\Z").filter(
+# Identifiers drawn from character sets, not `st.from_regex` (same language, the regex
+# strategy cost about half of each round-trip example's time).
+_FIRST = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz_"
+_REST = _FIRST + "0123456789"
+_LOWER_FIRST = "abcdefghijklmnopqrstuvwxyz_"
+_LOWER_REST = _LOWER_FIRST + "0123456789"
+
+
+def _ident(first: str, rest: str, max_rest: int) -> st.SearchStrategy[str]:
+    return st.builds(lambda a, b: a + b, st.sampled_from(first),
+                     st.text(alphabet=rest, max_size=max_rest))
+
+
+_dotted = st.builds(lambda a, b: ".".join([a, *b]), _ident(_LOWER_FIRST, _LOWER_REST, 6),
+                    st.lists(_ident(_LOWER_FIRST, _LOWER_REST, 6), max_size=2))
+implementations = st.none() | st.builds(
+    lambda m, f: f"{m}:{f}", _dotted, _ident(_LOWER_FIRST, _LOWER_REST, 6)).filter(
     lambda s: not any(keyword.iskeyword(p) for p in s.replace(":", ".").split(".")))
-names = st.from_regex(r"\A[A-Za-z_][A-Za-z0-9_]{0,10}\Z").filter(lambda s: s not in keywords())
+names = _ident(_FIRST, _REST, 10).filter(lambda s: s not in keywords())
 times = st.integers(min_value=0, max_value=10**13)
 positive = st.integers(min_value=1, max_value=10**13)
 
