@@ -17,6 +17,7 @@ from __future__ import annotations
 from metah_py.analysis.bus import BusResult
 from metah_py.analysis.dataflow import BufferReport, FlowReport
 from metah_py.analysis.explain import Explanation
+from metah_py.analysis.mode_changes import ChangeStatus, ModeChangeReport, transient_rows
 from metah_py.analysis.offsets import OffsetMethod
 from metah_py.analysis.report import (
     ModeReport,
@@ -424,11 +425,42 @@ def _multi(report: SystemReport) -> bool:
         for a in report.applications)
 
 
+def render_changes(app: str, changes: tuple[ModeChangeReport, ...]) -> list[str]:
+    """The mode changes of one application: per transition and processor the verdict in
+    words, the offset, the latency and every process's worst transient response."""
+    if not changes:
+        return []
+    lines = [f"== {app}, mode changes (asynchronous protocol with periodicity: unchanged "
+             f"processes keep their releases, old ones finish the jobs already released, "
+             f"new ones start at the request + an offset)"]
+    for c in changes:
+        lat = c.latency_ns
+        head = {ChangeStatus.FEASIBLE: f"feasible, latency {_t(lat)}",
+                ChangeStatus.INFEASIBLE: "INFEASIBLE",
+                ChangeStatus.NOT_ANALYSED: "not analysed"}[c.status]
+        lines.append(f"Mode change {c.transition.label}: {head}")
+        for p in c.processors:
+            lines.append(f"  {p.reason}")
+            rows = [["process", "role", "deadline", "transient response", "ok"]]
+            for r in transient_rows(p):
+                rows.append([r.task.process, r.task.role.value,
+                             format_time(r.task.deadline_ns),
+                             f"> {format_time(r.task.deadline_ns)}" if r.response_ns is None
+                             else format_time(r.response_ns),
+                             "yes" if r.meets else "NO"])
+            if len(rows) > 1:
+                lines += text_table(rows, "    ")
+        lines.append("")
+    return lines
+
+
 def render_text(report: SystemReport) -> str:
-    """The verdict with its reasons first, then every mode and processor."""
+    """The verdict with its reasons first, then every mode and processor, then the mode
+    changes."""
     lines = [*render_verdict(report), ""]
     multi = _multi(report)
     for a in report.applications:
         for m in a.modes:
             lines += render_mode(a.name, m, multi)
+        lines += render_changes(a.name, a.mode_changes)
     return "\n".join(lines).rstrip() + "\n"

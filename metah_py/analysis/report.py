@@ -21,10 +21,17 @@ from metah_py.analysis.dataflow import BufferReport, FlowReport
 from metah_py.analysis.edf_response import EdfResponse
 from metah_py.analysis.explain import Explanation
 from metah_py.analysis.limited import LimitedEdfResult, LimitedFpResult
+from metah_py.analysis.mode_changes import ModeChangeReport, change_json
 from metah_py.analysis.offsets import OffsetAnalysis, OffsetMethod
 from metah_py.analysis.rta import ResponseTime
 from metah_py.analysis.utilization import UtilizationInfo
-from metah_py.analysis.verdict import Verdict, combine, mode_verdict, verdict_json
+from metah_py.analysis.verdict import (
+    Verdict,
+    change_verdict,
+    combine,
+    mode_verdict,
+    verdict_json,
+)
 from metah_py.model import LockProtocol, Scheduling
 
 __all__ = ["AppReport", "Holistic", "ModeReport", "ProcessReport", "ProcessorReport",
@@ -172,10 +179,13 @@ class ModeReport:
 class AppReport:
     name: str
     modes: tuple[ModeReport, ...]
+    mode_changes: tuple[ModeChangeReport, ...] = ()
+    """Every analysed ``mode a -> b when P.PORT;`` transition (:mod:`.mode_changes`)."""
 
     @property
     def verdict(self) -> Verdict:
-        return combine([mode_verdict(self.name, m) for m in self.modes])
+        return combine([mode_verdict(self.name, m) for m in self.modes]
+                       + [change_verdict(self.name, self.modes, self.mode_changes)])
 
 
 @dataclass(frozen=True, slots=True)
@@ -464,6 +474,7 @@ def to_json(report: SystemReport) -> dict[str, Any]:
                     }
                     for m in a.modes
                 ],
+                "mode_changes": [change_json(c) for c in a.mode_changes],
             }
             for a in report.applications
         ],

@@ -33,6 +33,7 @@ from metah_py.analysis.dataflow import (
 )
 from metah_py.analysis.jitter_search import jitter_breakdown, jitter_sensitivity
 from metah_py.analysis.limited import Chunks, LimitedEdfResult, LimitedFpResult, Regions
+from metah_py.analysis.mode_changes import analyse_mode_changes
 from metah_py.analysis.offsets import (
     ADVISORY_JOBS,
     OffsetJudge,
@@ -153,7 +154,9 @@ def analyse_system(system: System, config: AnalysisConfig | None = None) -> Syst
             for m in modes
             if cfg.modes is None or m.name in cfg.modes
         ]
-        apps.append(AppReport(app.name, tuple(reports)))
+        analysed = tuple(r.name for r in reports)
+        changes = analyse_mode_changes(system, app, cfg.preemption, analysed)
+        apps.append(AppReport(app.name, tuple(reports), changes))
     return SystemReport(tuple(apps))
 
 

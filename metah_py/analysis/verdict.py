@@ -34,6 +34,7 @@ from metah_py.model import Overflow, Scheduling
 if TYPE_CHECKING:
     from metah_py.analysis.bus import BusResult
     from metah_py.analysis.dataflow import BufferReport, FlowReport
+    from metah_py.analysis.mode_changes import ModeChangeReport, ProcessorChange
     from metah_py.analysis.report import ModeReport, ProcessorReport
 
 __all__ = ["Finding", "Kind", "Verdict", "combine", "describe", "infeasibility_reason",
@@ -57,6 +58,10 @@ class Kind(enum.StrEnum):
     """A warning: the queue loses events, as its declared policy allows."""
     BUS_INFEASIBLE = "bus_infeasible"
     """A bus is overloaded: some message delay is unbounded (docs/distribution.md)."""
+    MODE_CHANGE_INFEASIBLE = "mode_change_infeasible"
+    """A deadline can be missed during a mode change, whatever the offset."""
+    MODE_CHANGE_NOT_ANALYSED = "mode_change_not_analysed"
+    """A warning: a transition on a processor the transient analysis does not cover."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,6 +78,7 @@ class Finding:
     flow: FlowReport | None = None
     connection: BufferReport | None = None
     bus: BusResult | None = None
+    change: ProcessorChange | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -112,6 +118,31 @@ def mode_verdict(app: str, mode: ModeReport) -> Verdict:
         if not bus.feasible and mode.processors:
             reasons.append(Finding(Kind.BUS_INFEASIBLE, app, mode.name, bus.name, bus.name,
                                    mode.processors[0], bus=bus))
+    return Verdict(tuple(reasons), tuple(warnings))
+
+
+def change_verdict(app: str, modes: tuple[ModeReport, ...],
+                   changes: tuple[ModeChangeReport, ...]) -> Verdict:
+    """A transient that can miss a deadline is a reason; a processor whose transient is
+    not analysed (EDF, jitter, shared data, non-preemptive code) a warning."""
+    from metah_py.analysis.mode_changes import ChangeStatus
+
+    reasons: list[Finding] = []
+    warnings: list[Finding] = []
+    by_name = {m.name: m for m in modes}
+    for c in changes:
+        t = c.transition
+        for p in c.processors:
+            if p.status is ChangeStatus.FEASIBLE:
+                continue
+            rep = next((x for m in (by_name.get(t.src), by_name.get(t.dst)) if m
+                        for x in m.processors if x.name == p.processor), None)
+            if rep is None:
+                continue
+            f = Finding(Kind.MODE_CHANGE_INFEASIBLE if p.status is ChangeStatus.INFEASIBLE
+                        else Kind.MODE_CHANGE_NOT_ANALYSED, app, f"{t.src} -> {t.dst}",
+                        p.processor, t.label, rep, change=p)
+            (reasons if p.status is ChangeStatus.INFEASIBLE else warnings).append(f)
     return Verdict(tuple(reasons), tuple(warnings))
 
 
@@ -238,6 +269,8 @@ def infeasibility_reason(p: ProcessorReport) -> str:
 
 def describe(f: Finding) -> str:
     """One sentence for a finding (without the application/mode prefix)."""
+    if f.change is not None:
+        return f.change.reason
     if f.kind is Kind.PROCESSOR_INFEASIBLE:
         p = f.processor_report
         misses = [x for x in p.processes if not x.schedulable]

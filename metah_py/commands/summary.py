@@ -99,6 +99,7 @@ def analyse_with_progress(system: System, config: AnalysisConfig,
     progress line on a terminal (:mod:`metah_py.progress`); the same report."""
     from dataclasses import replace
 
+    from metah_py.analysis.mode_changes import analyse_mode_changes
     from metah_py.analysis.system import DEFAULT_MODE, analyse_system
     from metah_py.progress import enabled, progress
 
@@ -117,7 +118,9 @@ def analyse_with_progress(system: System, config: AnalysisConfig,
                     modes += analyse_system(one, replace(config, modes=(m.name,))
                                             ).applications[0].modes
                     bar.advance(1)
-            apps.append(AppReport(app.name, tuple(modes)))
+            changes = analyse_mode_changes(system, app, config.preemption,
+                                           tuple(m.name for m in modes))
+            apps.append(AppReport(app.name, tuple(modes), changes))
     return SystemReport(tuple(apps))
 
 
