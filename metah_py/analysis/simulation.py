@@ -180,6 +180,9 @@ class ProcessorRun:
     options: SimOptions = field(default_factory=SimOptions)
     flows: tuple[FlowObservation, ...] = ()
     """The flows whose last process runs here, as observed (needs recorded jobs)."""
+    marks: tuple[tuple[int, str], ...] = ()
+    """Instants drawn across the processor's tracks (``metah simulate --modes``: the
+    mode-change requests, the new processes' first release, the change's completion)."""
 
     @property
     def synchronous(self) -> bool:

@@ -6,6 +6,8 @@ of a mode, cross-checked against the analysis.
     metah simulate MODEL [--mode M] [--horizon T] [--format text|json]
                    [--exec worst|best|random] [--releases periodic|sporadic] [--seed N]
                    [--trace F.json] [--gantt F.svg]
+    metah simulate MODEL --modes A,B,... --at T1,... | --mode-events F.json
+                   [--horizon T] [--format text|json] [--trace F.json] [--gantt F.svg]
 
 Default mode: each application's initial mode; default horizon: the hyperperiod
 (``O_max + 2H`` with offsets). The task sets are the analysis' own, overheads included.
@@ -86,6 +88,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--trace", metavar="F.json", type=Path,
                    help="write a Chrome trace (opens in Perfetto / chrome://tracing)")
     p.add_argument("--gantt", metavar="F.svg", type=Path, help="write a Gantt chart (SVG)")
+    from metah_py.commands.simulate_modes import add_arguments
+
+    add_arguments(p)
     p.set_defaults(run=run)
 
 
@@ -118,9 +123,18 @@ def select_modes(system: System, modes: list[str] | None
 def run(args: argparse.Namespace) -> int:
     horizon = positive_time("simulate", "--horizon", args.horizon)
     distinct_outputs("simulate", {"--trace": args.trace, "--gantt": args.gantt}, (args.file,))
+    from metah_py.commands.simulate_modes import check_exclusive, parse_sequence, run_sequence
+
+    sequence = parse_sequence(args)
+    if sequence is not None:
+        bad_combination = check_exclusive(args)
+        if bad_combination is not None:
+            return bad_combination
     system = load_model(args.file, "simulate")
     if isinstance(system, int):
         return system
+    if sequence is not None:
+        return run_sequence(args, system, *sequence)
     selected = select_modes(system, args.modes)
     if isinstance(selected, str):
         _err(selected)

@@ -15,7 +15,7 @@ from typing import Any
 from metah_py.analysis.render import policy_name
 from metah_py.analysis.simulate import EventKind
 from metah_py.analysis.simulation import ProcessorRun
-from metah_py.generate.chrome import instant, slice_event, tracks
+from metah_py.generate.chrome import instant, slice_event, tracks, us
 from metah_py.lang.times import format_time
 
 __all__ = [
@@ -144,6 +144,9 @@ def chrome_trace(runs: Sequence[ProcessorRun]) -> dict[str, Any]:
             events.append(instant(pid, tid_of[e.task],
                                   "miss" if e.kind is EventKind.MISS else "release",
                                   e.task, e.job, e.time_ns))
+        for t, text in run.marks:  # mode changes: process-wide instants
+            events.append({"name": text, "cat": "mode_change", "ph": "i", "s": "p",
+                           "pid": pid, "tid": 0, "ts": us(t), "args": {"time_ns": t}})
     return {"traceEvents": events, "displayTimeUnit": "ns",
             "otherData": {"generator": "metah simulate", "time_unit": "us"}}
 
@@ -257,6 +260,11 @@ def _panel(ax: Any, run: ProcessorRun) -> None:
     ax.set_yticklabels(list(reversed(names)))
     ax.set_ylim(-0.7, len(names) - 0.3)
     ax.set_xlim(0, end / size)
+    for k, (t, text) in enumerate(run.marks):  # mode changes: labelled vertical lines
+        if t <= end:
+            ax.axvline(t / size, color="#9467bd", linestyle="--", linewidth=1)
+            ax.text(t / size, len(names) - 0.45 - 0.3 * (k % 3), f" {text}",
+                    color="#9467bd", fontsize=7, va="bottom")
     ax.set_xlabel(f"time ({unit})")
     ax.grid(axis="x", color="#dddddd", linewidth=0.6)
     ax.set_axisbelow(True)

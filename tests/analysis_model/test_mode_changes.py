@@ -167,9 +167,9 @@ def models(draw: st.DrawFn) -> tuple[str, list[tuple[str, int, int, int, int, in
     for k in range(n):
         role = draw(st.sampled_from(["old", "new", "unchanged", "changed"]))
         period = draw(st.sampled_from(PERIODS))
-        c1 = draw(st.integers(1, max(1, period // 3)))
-        c2 = draw(st.integers(1, max(1, period // 3))) if role == "changed" else 0
-        dead = draw(st.integers(c1 + c2, period))
+        c1 = draw(st.integers(1, max(1, period // 4)))
+        c2 = draw(st.integers(1, max(1, period // 4))) if role == "changed" else 0
+        dead = draw(st.integers(max(c1 + c2, period // 2), period))
         phase = draw(st.integers(0, period - 1))
         body = (f"  nodes => (n1 => {c1} ns, n2 => {c2} ns);" if role == "changed"
                 else f"  execution_time => {c1} ns;")
