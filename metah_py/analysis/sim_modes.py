@@ -105,7 +105,7 @@ def _key(t: Task) -> tuple[str, int, int, int, int, int | None]:
 def _idle_after(jobs: list[JobRecord], t0: int) -> int | None:
     """The first instant ``>= t0`` at which every job released before it has completed
     (``None``: not within the run)."""
-    spans = sorted((j.release_ns, j.completion_ns) for j in jobs)
+    spans = sorted(((j.release_ns, j.completion_ns) for j in jobs), key=lambda s: s[0])
     t = t0
     changed = True
     while changed:
