@@ -23,7 +23,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from metah_py.analysis.transient import (  # noqa: E402
+from metah_py.analysis.transient import (
     ChangeTask,
     Role,
     minimal_offset,
