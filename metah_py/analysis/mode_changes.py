@@ -9,9 +9,12 @@ active in both modes with the same cost, period, deadline, offset and priority i
 transfers), is *old* (and, if it is in the new mode too, also *new*). Priorities are those
 of the processor's policy over the union (the order of each mode's own analysis).
 
-Not analysed (said in the report, never a silent pass): EDF processors, release jitter
-(``jitter =>`` or ``released_by``), shared data, non-preemptive code, and preemption
-between nodes only (``--isolation none``).
+Fixed priority: the busy-window bound of :func:`.transient.minimal_offset` (per process
+worst transient responses). EDF: the processor-demand test of
+:func:`.transient.edf_minimal_offset` (a feasible change meets every deadline, so the
+responses are bounded by the deadlines). Not analysed (said in the report, never a
+silent pass): release jitter (``jitter =>`` or ``released_by``), shared data,
+non-preemptive code, and preemption between nodes only (``--isolation none``).
 """
 
 from __future__ import annotations
@@ -95,9 +98,6 @@ def _unanalysable(system: System, app: Application, modes: tuple[Mode, Mode], cp
                   sets: list[TaskSet], preemption: str) -> str | None:
     from metah_py.analysis.system import mode_tasksets, regions_of
 
-    if not sets[0].policy.is_fixed_priority:
-        return ("is not analysed: the transient analysis is for fixed-priority processors "
-                "and this one is EDF, so no claim is made about the change")
     if preemption != "full":
         return "is not analysed with preemption between nodes only (--isolation none)"
     for ts in sets:
@@ -168,16 +168,20 @@ def _miss_reason(t: Transient, label: str, cpu: str, fixable: bool) -> str:
 
 def _steady_misses(sets: tuple[tuple[str, TaskSet | None], ...]) -> str:
     """Which of the two modes misses deadlines on its own (words; empty: neither)."""
-    from metah_py.analysis.transient import transient
+    from metah_py.analysis.transient import edf_transient, transient
 
     out = []
     for name, ts in sets:
         if ts is None:
             continue
         rank = {ts.tasks[i].name: r for r, i in enumerate(ts.order)}
-        alone = transient([ChangeTask(t.name, t.name, Role.UNCHANGED, t.cost_ns, t.period_ns,
-                                      t.deadline_ns, rank[t.name]) for t in ts.tasks], 0)
-        bad = [r.task.name for r in alone.tasks if not r.meets]
+        tasks = [ChangeTask(t.name, t.name, Role.UNCHANGED, t.cost_ns, t.period_ns,
+                            t.deadline_ns, rank[t.name]) for t in ts.tasks]
+        if ts.policy.is_fixed_priority:
+            bad = [r.task.name for r in transient(tasks, 0).tasks if not r.meets]
+        else:
+            bad = [] if edf_transient(tasks, 0).feasible is not False else \
+                [t.name for t in ts.tasks]
         if bad:
             what = "its deadline" if len(bad) == 1 else "their deadlines"
             out.append(f"in mode '{name}' alone, released in the worst phasing, "
@@ -211,6 +215,9 @@ def analyse_change(system: System, app: Application, tr: ModeTransition,
                                         f"change {tr.label} on {cpu}: {steady}, so no "
                                         f"change between them can be safe"))
             continue
+        if not present[0].policy.is_fixed_priority:
+            rows.append(_edf_change(tasks, tr, cpu))
+            continue
         t, ok = minimal_offset(tasks)
         if ok:
             reason = (f"change {tr.label} on {cpu}: every deadline is met with new "
@@ -224,6 +231,37 @@ def analyse_change(system: System, app: Application, tr: ModeTransition,
             rows.append(ProcessorChange(cpu, ChangeStatus.INFEASIBLE,
                                         _miss_reason(t, tr.label, cpu, False), t, None))
     return ModeChangeReport(tr, tuple(rows))
+
+
+def _edf_change(tasks: list[ChangeTask], tr: ModeTransition, cpu: str) -> ProcessorChange:
+    """EDF: the processor-demand test of the transient (:func:`edf_minimal_offset`); a
+    feasible change meets every deadline, so each transient response is bounded by the
+    deadline."""
+    from metah_py.analysis.transient import edf_minimal_offset
+
+    e = edf_minimal_offset(tasks)
+    if e.feasible is None:
+        return ProcessorChange(cpu, ChangeStatus.NOT_ANALYSED,
+                               f"change {tr.label} on {cpu} is not analysed: the EDF "
+                               f"demand test passed its work cap (or a mode's utilization "
+                               f"is exactly 100%)")
+    rows = tuple(TaskTransient(t, t.deadline_ns if e.feasible else None, None)
+                 for t in tasks)
+    t = Transient(e.delta_ns, rows, True)
+    if e.feasible:
+        return ProcessorChange(cpu, ChangeStatus.FEASIBLE,
+                               f"change {tr.label} on {cpu}: every deadline is met under "
+                               f"EDF (processor-demand test of the transient) with new "
+                               f"processes released {_fmt(e.delta_ns)} after the request; "
+                               f"the change completes within {_fmt(t.latency_ns)} (old "
+                               f"jobs finish by their deadlines)", t, e.delta_ns)
+    return ProcessorChange(cpu, ChangeStatus.INFEASIBLE,
+                           f"change {tr.label} on {cpu}: under EDF the jobs due in a "
+                           f"window of {_fmt(e.window_ns)} (starting "
+                           f"{_fmt(e.request_offset_ns)} before the request) need "
+                           f"{_fmt(e.demand_ns)} even with new processes delayed past the "
+                           f"old mode's busy period, so no offset makes the change safe",
+                           t, None)
 
 
 def analyse_mode_changes(system: System, app: Application, preemption: str = "full",

@@ -56,8 +56,9 @@ import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-__all__ = ["MAX_JOBS", "MAX_STEPS", "ChangeTask", "Role", "TaskTransient", "Transient",
-           "minimal_offset", "transient"]
+__all__ = ["MAX_JOBS", "MAX_STEPS", "ChangeTask", "EdfTransient", "Role", "TaskTransient",
+           "Transient", "edf_minimal_offset", "edf_transient", "minimal_offset",
+           "transient"]
 
 MAX_STEPS = 2_000_000
 """Fixed-point steps allowed for one analysis at one offset (deterministic work cap)."""
@@ -297,3 +298,128 @@ def minimal_offset(tasks: Sequence[ChangeTask], max_steps: int = MAX_STEPS
         else:
             lo = mid
     return best, True
+
+
+# --------------------------------------------------------------------------- EDF
+
+def _edf_demand(tasks: Sequence[ChangeTask], x: int | None, delta: int, length: int) -> int:
+    """Upper bound on the work of the jobs released in ``[t1, t1 + length)`` with their
+    deadlines in it, ``x = Y - t1`` (``None``: a steady state, every task periodic)."""
+    total = 0
+    for j in tasks:
+        span = length - j.deadline_ns  # a release r must satisfy r - t1 <= span
+        if span < 0:
+            continue
+        if x is None or j.role is Role.UNCHANGED:
+            n = span // j.period_ns + 1
+        elif j.role is Role.OLD:
+            a = min(x - 1, span)  # released before Y
+            n = a // j.period_ns + 1 if a >= 0 else 0
+        else:
+            b = span - max(0, x + delta)  # released from Y + delta
+            n = b // j.period_ns + 1 if b >= 0 else 0
+        total += n * j.cost_ns
+    return total
+
+
+def _edf_points(tasks: Sequence[ChangeTask], x: int | None, delta: int, limit: int
+                ) -> list[int]:
+    """The window lengths at which the demand bound steps up (up to ``limit``)."""
+    pts: set[int] = set()
+    for j in tasks:
+        first = j.deadline_ns
+        if x is not None and j.role is Role.NEW:
+            first += max(0, x + delta)
+        if x is not None and j.role is Role.OLD and x < 1:
+            continue
+        pts.update(range(first, limit + 1, j.period_ns))
+    return sorted(pts)
+
+
+@dataclass(frozen=True, slots=True)
+class EdfTransient:
+    """The EDF transient at one offset: ``feasible`` (``None``: not decided within the
+    work cap), the first window found whose demand exceeds its length."""
+
+    delta_ns: int
+    feasible: bool | None
+    window_ns: int | None = None
+    request_offset_ns: int | None = None
+    demand_ns: int | None = None
+    tasks: tuple[ChangeTask, ...] = ()
+
+    @property
+    def latency_ns(self) -> int | None:
+        """Old jobs finish by their deadlines: ``max(delta, max D_old - 1)``."""
+        if not self.feasible:
+            return None
+        return max([self.delta_ns] + [t.deadline_ns - 1 for t in self.tasks
+                                       if t.role is Role.OLD])
+
+
+def edf_transient(tasks: Sequence[ChangeTask], delta_ns: int, max_steps: int = MAX_STEPS
+                  ) -> EdfTransient:
+    """Processor-demand test of the transient under preemptive EDF (a job set is
+    EDF-feasible iff no window's demand exceeds its length: Baruah, Rosier & Howell
+    1990), with the demand of a window bounded per role as in :func:`_edf_demand`, for
+    every position ``x`` of the request: the steady states, and the points ``m T_j + 1``
+    of the old tasks (the bound is constant in between except for the new tasks' part,
+    which falls as ``x`` grows). Window lengths up to ``L* = sum C / (1 - max(U_old,
+    U_new))``, past which no window can be overloaded."""
+    olds = [t for t in tasks if t.role is not Role.NEW]
+    news = [t for t in tasks if t.role is not Role.OLD]
+    from fractions import Fraction
+
+    u = max(sum((Fraction(t.cost_ns, t.period_ns) for t in s), Fraction(0))
+            for s in (olds, news))
+    if u >= 1:
+        return EdfTransient(delta_ns, None if u == 1 else False, tasks=tuple(tasks))
+    total = sum(t.cost_ns for t in tasks)
+    limit = int(Fraction(total) / (1 - u)) + max(t.deadline_ns for t in tasks) + 1
+    steps = 0
+    xs: list[int | None] = [None, -delta_ns]
+    cand = {1}
+    for j in olds:
+        if j.role is Role.OLD:
+            cand.update(range(j.period_ns + 1, limit + 1, j.period_ns))
+    xs += sorted(cand)
+    for x in xs:
+        for length in _edf_points(tasks if x is not None else olds, x, delta_ns, limit):
+            steps += 1
+            if steps > max_steps:
+                return EdfTransient(delta_ns, None, tasks=tuple(tasks))
+            d = _edf_demand(tasks if x is not None else olds, x, delta_ns, length)
+            if d > length:
+                return EdfTransient(delta_ns, False, length, x, d, tuple(tasks))
+    return EdfTransient(delta_ns, True, tasks=tuple(tasks))
+
+
+def edf_minimal_offset(tasks: Sequence[ChangeTask], max_steps: int = MAX_STEPS
+                       ) -> EdfTransient:
+    """The EDF transient at the smallest offset it proves (bisection; the demand bound
+    only falls as the offset grows); at the largest offset tried when none is proven."""
+    first = edf_transient(tasks, 0, max_steps)
+    if first.feasible or first.feasible is None or not any(
+            t.role is Role.NEW for t in tasks):
+        return first
+    from fractions import Fraction
+
+    u = max(sum((Fraction(t.cost_ns, t.period_ns) for t in tasks if t.role is not r),
+                Fraction(0)) for r in (Role.NEW, Role.OLD))
+    # past this offset no checked window holds a new job: only the steady states remain
+    hi = int(Fraction(sum(t.cost_ns for t in tasks)) / (1 - u)) + \
+        max(t.deadline_ns for t in tasks) + 2
+    top = edf_transient(tasks, hi, max_steps)
+    if not top.feasible:
+        return top
+    lo, best = 0, top
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        t = edf_transient(tasks, mid, max_steps)
+        if t.feasible is None:
+            return t
+        if t.feasible:
+            hi, best = mid, t
+        else:
+            lo = mid
+    return best

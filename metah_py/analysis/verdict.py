@@ -124,7 +124,7 @@ def mode_verdict(app: str, mode: ModeReport) -> Verdict:
 def change_verdict(app: str, modes: tuple[ModeReport, ...],
                    changes: tuple[ModeChangeReport, ...]) -> Verdict:
     """A transient that can miss a deadline is a reason; a processor whose transient is
-    not analysed (EDF, jitter, shared data, non-preemptive code) a warning."""
+    not analysed (jitter, shared data, non-preemptive code) a warning."""
     from metah_py.analysis.mode_changes import ChangeStatus
 
     reasons: list[Finding] = []

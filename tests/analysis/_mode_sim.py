@@ -37,8 +37,10 @@ class SimResult:
 
 
 def run(tasks: Sequence[SimTask], request: int, delta: int, stop: int,
-        exec_of: Callable[[int, int], int] | None = None, drain: int | None = None
-        ) -> SimResult:
+        exec_of: Callable[[int, int], int] | None = None, drain: int | None = None,
+        edf: bool = False) -> SimResult:
+    """``edf``: the ready job with the earliest absolute deadline runs (ties: rank, then
+    release), instead of the highest priority."""
     releases: list[tuple[int, int, int]] = []  # (time, task, job)
     for i, t in enumerate(tasks):
         if t.role == "new":
@@ -70,7 +72,10 @@ def run(tasks: Sequence[SimTask], request: int, delta: int, stop: int,
         if not pending and idx >= len(releases):
             break
         if pending:
-            pending.sort()
+            if edf:
+                pending.sort(key=lambda j: (j[1] + tasks[j[3]].deadline, j[0], j[1], j[2]))
+            else:
+                pending.sort()
             job = pending[0]
             job[4] -= 1
             if job[4] <= 0:

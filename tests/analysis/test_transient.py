@@ -174,3 +174,93 @@ def test_minimal_offset_is_tight() -> None:
     assert _brute_worst(tasks, 3) == ([2, 2, 4], 3)
     assert _brute_worst(tasks, 2)[0] == [2, 2, 6]
     assert not transient(tasks, 2).feasible
+
+
+# --- EDF ---------------------------------------------------------------------------------
+
+
+def _check_edf(tasks: list[ChangeTask], phases: list[int], delta: int, draw_exec: bool,
+               seed: int) -> bool:
+    from metah_py.analysis.transient import edf_transient
+
+    tr = edf_transient(tasks, delta)
+    if not tr.feasible:
+        return False
+    old = [t for t in tasks if t.role is not Role.NEW] or tasks
+    h_old = lcm(*(t.period_ns for t in old))
+    h_all = lcm(*(t.period_ns for t in tasks))
+    sim = [SimTask(t.role.value, t.cost_ns, t.period_ns, t.deadline_ns, t.rank, ph)
+           for t, ph in zip(tasks, phases, strict=True)]
+    lat = tr.latency_ns
+    assert lat is not None
+    for y in range(0, 2 * h_old):
+        stop = y + delta + 2 * h_all + max(t.period_ns for t in tasks)
+
+        def ex(i: int, k: int, y: int = y) -> int:
+            return 1 + (i * 7 + k * 13 + y + seed) % tasks[i].cost_ns if draw_exec \
+                else tasks[i].cost_ns
+
+        res = run(sim, y, delta, stop, ex, drain=4 * h_all + sum(t.cost_ns for t in tasks),
+                  edf=True)
+        assert not any(res.missed), (tasks, y, res)
+        assert res.latency is not None and res.latency <= lat, (y, res.latency, lat)
+    return True
+
+
+@FAST
+@given(change_sets(), st.integers(0, 12), st.booleans(), st.integers(0, 99))
+def test_edf_transient_feasible_means_no_simulated_miss(
+        data: tuple[list[ChangeTask], list[int]], delta: int, draw_exec: bool,
+        seed: int) -> None:
+    tasks, phases = data
+    _check_edf(tasks, phases, delta, draw_exec, seed)
+
+
+@FAST
+@given(change_sets())
+def test_edf_minimal_offset_is_safe(data: tuple[list[ChangeTask], list[int]]) -> None:
+    from metah_py.analysis.transient import edf_minimal_offset, edf_transient
+
+    tasks, phases = data
+    tr = edf_minimal_offset(tasks)
+    if not tr.feasible:
+        return
+    assert _check_edf(tasks, phases, tr.delta_ns, False, 0)
+    if tr.delta_ns > 0:
+        assert not edf_transient(tasks, tr.delta_ns - 1).feasible
+
+
+def test_edf_minimal_offset_hand_worked() -> None:
+    """The FP example of ``test_minimal_offset_is_tight`` under EDF: ``c`` (D 4) is
+    released just before the request with an old ``a`` job (D 10); EDF runs ``c``
+    first, so the new ``b`` can start at once (offset 0): every phasing and request
+    instant is simulated; the latency is an old job's deadline minus 1 ns."""
+    from metah_py.analysis.transient import edf_minimal_offset
+
+    tasks = [ChangeTask("b", "b", Role.NEW, 2, 10, 10, 0),
+             ChangeTask("a", "a", Role.OLD, 2, 10, 10, 1),
+             ChangeTask("c", "c", Role.UNCHANGED, 2, 20, 4, 2)]
+    tr = edf_minimal_offset(tasks)
+    assert tr.feasible and tr.delta_ns == 0 and tr.latency_ns == 9
+    assert _check_edf(tasks, [0, 0, 0], 0, False, 0)
+
+
+def test_edf_old_jobs_before_the_request_then_the_new_release() -> None:
+    """Under EDF: old ``j`` (1 every 3, D 3), new ``n`` (2, D 3), unchanged ``i`` (6 every
+    20, D 10). With ``j`` released at 0, 3, 6, the request at 7 and ``n`` at once, the
+    window [0, 10) holds 3 + 2 + 6 = 11 > 10: ``i`` misses (brute force shows it), though
+    each steady state (9 and 8 in that window) and a request right after 0 (9) fit. The
+    analysis finds it and delays ``n``."""
+    from metah_py.analysis.transient import edf_minimal_offset, edf_transient
+
+    tasks = [ChangeTask("j", "j", Role.OLD, 1, 3, 3, 0),
+             ChangeTask("n", "n", Role.NEW, 2, 20, 3, 1),
+             ChangeTask("i", "i", Role.UNCHANGED, 6, 20, 10, 2)]
+    at0 = edf_transient(tasks, 0)
+    assert at0.feasible is False and at0.window_ns == 10 and at0.demand_ns == 11
+    sim = [SimTask(t.role.value, t.cost_ns, t.period_ns, t.deadline_ns, t.rank)
+           for t in tasks]
+    assert run(sim, 7, 0, 60, edf=True).missed[2]
+    best = edf_minimal_offset(tasks)
+    assert best.feasible and best.delta_ns > 0
+    assert _check_edf(tasks, [0, 0, 0], best.delta_ns, False, 0)

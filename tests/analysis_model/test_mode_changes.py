@@ -131,14 +131,30 @@ def test_infeasible_mode_makes_the_change_infeasible(capsys: pytest.CaptureFixtu
     assert "Mode change cruise -> dock when a.go: INFEASIBLE" in out
 
 
-def test_edf_is_not_analysed_and_says_so(capsys: pytest.CaptureFixture[str],
-                                         tmp_path: Path) -> None:
+def test_edf_transient_by_processor_demand(capsys: pytest.CaptureFixture[str],
+                                          tmp_path: Path) -> None:
     text = MODEL.replace("SCHED", "edf").replace("CDEAD", "4 ms")
+    rc, out = _analyze(capsys, tmp_path, text, "--format", "json")
+    assert rc == 0
+    (change,) = json.loads(out)["applications"][0]["mode_changes"]
+    assert change["verdict"] == "feasible"
+    (cpu,) = change["processors"]
+    assert "EDF" in cpu["reason"] and cpu["offset_ns"] == 0
+    # old jobs finish by their deadlines: a's 9 ms deadline bounds the latency
+    assert change["latency_ns"] == 9_000_000 - 1
+    assert {p["name"]: p["transient_response_ns"] for p in cpu["processes"]} == {
+        "a": 9_000_000, "c": 4_000_000, "b": 10_000_000}
+
+
+def test_jitter_is_not_analysed_and_says_so(capsys: pytest.CaptureFixture[str],
+                                            tmp_path: Path) -> None:
+    text = MODEL.replace("SCHED", "rate_monotonic").replace("CDEAD", "4 ms").replace(
+        "  deadline => 9 ms;\n", "  deadline => 9 ms;\n  jitter => 1 ms;\n")
     rc, out = _analyze(capsys, tmp_path, text, "--format", "json")
     doc = json.loads(out)
     (change,) = doc["applications"][0]["mode_changes"]
     assert change["verdict"] == "not_analysed" and change["latency_ns"] is None
-    assert "EDF" in change["processors"][0]["reason"]
+    assert "release jitter on a" in change["processors"][0]["reason"]
     assert [w["kind"] for w in doc["verdict"]["warnings"]] == ["mode_change_not_analysed"]
     rc, out = _analyze(capsys, tmp_path, text)
     assert rc == 0 and "Mode change cruise -> dock when a.go: not analysed" in out
@@ -156,7 +172,8 @@ PERIODS = (4, 5, 6, 8, 10, 12)
 
 
 @st.composite
-def models(draw: st.DrawFn) -> tuple[str, list[tuple[str, int, int, int, int, int, int]]]:
+def models(draw: st.DrawFn, edf: bool = False
+           ) -> tuple[str, list[tuple[str, int, int, int, int, int, int]]]:
     """A model text and per process (role, old cost, new cost, period, deadline,
     priority, phase); role ``changed`` is a process with nodes whose second node is not
     active in the new mode."""
@@ -186,7 +203,8 @@ def models(draw: st.DrawFn) -> tuple[str, list[tuple[str, int, int, int, int, in
         specs[0] = ("unchanged", *specs[0][1:]) if specs[0][0] == "old" else specs[0]
     old_nodes = [f"p{k}.n1, p{k}.n2" for k, s in enumerate(specs) if s[0] == "changed"]
     new_nodes = [f"p{k}.n1" for k, s in enumerate(specs) if s[0] == "changed"]
-    text = ("type T;\nprocessor cpu is\n  scheduling => fixed_priority;\nend cpu;\n"
+    sched = "edf" if edf else "fixed_priority"
+    text = (f"type T;\nprocessor cpu is\n  scheduling => {sched};\nend cpu;\n"
             "process trig is\n  go : out data T;\nattributes\n  period => 120 ns;\n"
             "  execution_time => 1 ns;\n  priority => 0;\nend trig;\n"
             + "".join(procs)
@@ -203,10 +221,10 @@ def models(draw: st.DrawFn) -> tuple[str, list[tuple[str, int, int, int, int, in
 
 @settings(max_examples=EXAMPLES, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-@given(models())
-def test_model_transient_bounds_simulation(data: tuple[str, list[tuple[
-        str, int, int, int, int, int, int]]]) -> None:
-    text, specs = data
+@given(st.booleans().flatmap(lambda e: st.tuples(st.just(e), models(edf=e))))
+def test_model_transient_bounds_simulation(arg: tuple[bool, tuple[str, list[tuple[
+        str, int, int, int, int, int, int]]]]) -> None:
+    edf, (text, specs) = arg
     diags = Diagnostics()
     system = load_text(text, "<gen>", diags)
     assert system is not None and not diags.has_errors, (text, diags.items)
@@ -216,7 +234,8 @@ def test_model_transient_bounds_simulation(data: tuple[str, list[tuple[
     (change,) = report.applications[0].mode_changes
     (cpu,) = change.processors
     tr = cpu.transient
-    assert tr is not None or cpu.status.value == "infeasible"
+    # EDF at exactly 100% utilization (or past the work cap) is "not analysed"
+    assert tr is not None or cpu.status.value in ("infeasible", "not_analysed")
     if cpu.status.value != "feasible":
         return
     assert tr is not None
@@ -236,7 +255,7 @@ def test_model_transient_bounds_simulation(data: tuple[str, list[tuple[
     h_old = lcm(*(t.period for t in sim if t.role != "new"))
     h_all = lcm(*(t.period for t in sim))
     for y in range(0, h_old, max(1, h_old // 60)):
-        res = run(sim, y, tr.delta_ns, y + tr.delta_ns + 2 * h_all)
+        res = run(sim, y, tr.delta_ns, y + tr.delta_ns + 2 * h_all, edf=edf)
         for name, seen, miss in zip(names, res.worst, res.missed, strict=True):
             bound = analysed[name]
             assert not miss and bound is not None and seen is not None, (text, name, y)

@@ -135,9 +135,11 @@ def test_usage_errors(capsys: pytest.CaptureFixture[str], model: Path, args: lis
 
 @settings(max_examples=EXAMPLES, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-@given(models(), st.lists(st.integers(0, 200), min_size=1, max_size=3))
+@given(st.booleans().flatmap(models), st.lists(st.integers(0, 200), min_size=1,
+                                              max_size=3))
 def test_product_simulator_within_transient_bounds(data: tuple[str, list[object]],
                                                    gaps: list[int]) -> None:
+    """Fixed priority and EDF processors."""
     text, _specs = data
     text = text.replace("    mode m1 -> m2 when trig.go;\n",
                         "    mode m1 -> m2 when trig.go;\n    mode m2 -> m1 when trig.go;\n")
