@@ -20,7 +20,7 @@ non-preemptive code, and preemption between nodes only (``--isolation none``).
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from metah_py.analysis.taskset import Task, TaskSet, priority_order
@@ -267,9 +267,23 @@ def _edf_change(tasks: list[ChangeTask], tr: ModeTransition, cpu: str) -> Proces
 def analyse_mode_changes(system: System, app: Application, preemption: str = "full",
                          modes: tuple[str, ...] | None = None
                          ) -> tuple[ModeChangeReport, ...]:
-    """Every transition of ``app`` (both modes among ``modes`` when given)."""
-    return tuple(analyse_change(system, app, t, preemption) for t in app.transitions
-                 if modes is None or (t.src in modes and t.dst in modes))
+    """Every transition of ``app`` (both modes among ``modes`` when given); transitions
+    between the same two modes (other events) share one analysis."""
+    done: dict[tuple[str, str], ModeChangeReport] = {}
+    out = []
+    for t in app.transitions:
+        if modes is not None and not (t.src in modes and t.dst in modes):
+            continue
+        first = done.get((t.src, t.dst))
+        if first is None:
+            first = done[(t.src, t.dst)] = analyse_change(system, app, t, preemption)
+            out.append(first)
+        else:
+            label = first.transition.label
+            out.append(ModeChangeReport(t, tuple(
+                replace(p, reason=p.reason.replace(label, t.label, 1))
+                for p in first.processors)))
+    return tuple(out)
 
 
 def transient_rows(p: ProcessorChange) -> tuple[TaskTransient, ...]:

@@ -640,12 +640,13 @@ def _modes(app: Application, member, diags: Diagnostics) -> None:  # type: ignor
 
 def _transitions(app: Application, member, diags: Diagnostics) -> None:  # type: ignore[no-untyped-def]
     """``mode a -> b when P.PORT;``: known modes, an out port or node of a process active
-    in ``a``, no self-loop, one target per (mode, event); modes no chain of transitions
-    reaches from the initial mode are reported (warning)."""
+    in ``a``, no self-loop, no transition twice (one event may lead to several targets:
+    either may happen); modes no chain of transitions reaches from the initial mode are
+    reported (warning)."""
     if not app.transitions:
         return
     modes = {m.name: m for m in app.modes}
-    seen: dict[tuple[str, str], ModeTransition] = {}
+    seen: dict[tuple[str, str, str], ModeTransition] = {}
     for t in app.transitions:
         known = True
         for key, name in (("src", t.src), ("dst", t.dst)):
@@ -658,19 +659,14 @@ def _transitions(app: Application, member, diags: Diagnostics) -> None:  # type:
             diags.error(t.span, codes.TRANSITION_TO_ITSELF,
                         f"transition {t.label} leads from mode '{t.src}' to itself")
         where = t.ref_spans.get("event", t.span)
-        first = seen.get((t.src, t.event))
-        if t.src == t.dst:
-            pass  # reported above; a self-loop does not claim the event
-        elif first is not None:
-            if first.dst == t.dst:
-                msg = f"transition {t.label} given twice (first at {first.span})"
-            else:
-                msg = (f"transition {t.label}: event {t.event} already leads from mode "
-                       f"'{t.src}' to '{first.dst}' (at {first.span}); which target is "
-                       f"taken would be undefined")
-            diags.error(t.span, codes.DUPLICATE_TRANSITION, msg)
-        else:
-            seen[(t.src, t.event)] = t
+        first = seen.get((t.src, t.dst, t.event))
+        if first is not None:
+            # one event may lead to several targets (a nondeterministic choice, e.g. two
+            # FSAs fed by one trigger): only the exact same transition twice is an error
+            diags.error(t.span, codes.DUPLICATE_TRANSITION,
+                        f"transition {t.label} given twice (first at {first.span})")
+        elif t.src != t.dst:
+            seen[(t.src, t.dst, t.event)] = t
         proc = member(t.process, where, f"transition {t.label}")
         if proc is None:
             continue

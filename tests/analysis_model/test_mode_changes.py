@@ -160,6 +160,20 @@ def test_jitter_is_not_analysed_and_says_so(capsys: pytest.CaptureFixture[str],
     assert rc == 0 and "Mode change cruise -> dock when a.go: not analysed" in out
 
 
+def test_one_event_two_targets(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    """``mode a -> b when P.Q;`` and ``mode a -> c when P.Q;``: either may happen; each
+    transition is analysed (and reported) on its own."""
+    text = MODEL.replace("SCHED", "rate_monotonic").replace("CDEAD", "4 ms").replace(
+        "    mode cruise -> dock when a.go;\n",
+        "    mode cruise -> dock when a.go;\n    mode cruise -> idle when a.go;\n"
+        "    mode idle is\n      processes c;\n    end idle;\n")
+    rc, out = _analyze(capsys, tmp_path, text, "--format", "json")
+    assert rc == 0, out
+    changes = json.loads(out)["applications"][0]["mode_changes"]
+    assert [(c["from"], c["to"], c["when"], c["verdict"]) for c in changes] == [
+        ("cruise", "dock", "a.go", "feasible"), ("cruise", "idle", "a.go", "feasible")]
+
+
 def test_no_transitions_no_mode_changes(capsys: pytest.CaptureFixture[str]) -> None:
     rc = main(["analyze", "models/multimode_robot.mh", "--format", "json"])
     doc = json.loads(capsys.readouterr().out)
