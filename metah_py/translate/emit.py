@@ -398,7 +398,7 @@ def _mode_of(members: dict[str, tuple[str, ...]], node_id: dict[str, str], name:
 
 def fsa_modes(net: Network, members: dict[str, tuple[str, ...]], node_id: dict[str, str],
               proc_of: dict[str, str], diags: Diagnostics,
-              limit: int = MAX_COMBINATIONS) -> FsaModes:
+              limit: int | None = None) -> FsaModes:
     """Modes and mode transitions of one robot network (``docs/mlab2mh.md``, Modes).
 
     The reachable combinations of the top-level FSAs' states (:mod:`.fsa_modes`), each
@@ -406,6 +406,8 @@ def fsa_modes(net: Network, members: dict[str, tuple[str, ...]], node_id: dict[s
     their inputs), one transition per live rule of each FSA at each combination. Beyond
     ``limit`` combinations: one mode per state of every FSA (the per-FSA over-estimate),
     with warning ML410."""
+    if limit is None:
+        limit = MAX_COMBINATIONS  # read at each call (tests lower it)
     top = top_level_fsas(net)
     if not top:
         return FsaModes((), {}, {}, (), "none", None, frozenset(), {})

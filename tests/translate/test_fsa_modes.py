@@ -298,7 +298,7 @@ def test_a_trigger_that_is_no_node_is_reported_and_left_without_port() -> None:
     round_trip(tr)
 
 
-def test_beyond_the_limit_per_fsa_modes_with_a_warning() -> None:
+def test_beyond_the_limit_per_fsa_modes_with_a_warning(monkeypatch: pytest.MonkeyPatch) -> None:
     from metah_py.translate import emit
 
     net = two_fsa_robot()
@@ -314,6 +314,20 @@ def test_beyond_the_limit_per_fsa_modes_with_a_warning() -> None:
     assert fm.scheme == "per-fsa"
     assert [m.name for m in fm.modes] == ["W_Start", "W_Go", "W_Done", "C_Look", "C_Track"]
     assert [m.initial for m in fm.modes] == [True, False, False, False, False]
+    # the whole translation falls back the same way, and its model is valid: the first
+    # FSA's transitions between its states' modes, the runtime tables of the old scheme
+    monkeypatch.setattr(emit, "MAX_COMBINATIONS", 5)
+    d = Diagnostics()
+    tr = _translate(net, d)
+    assert [w.code for w in d.warnings] == [codes.FSA_PRODUCT_LIMIT.code]
+    assert tr.mode_scheme == "per-fsa" and tr.name_map()["mode_scheme"] == "per-fsa"
+    assert {(t.source, t.target, t.port) for t in tr.transitions} == {
+        ("W_Start", "W_Go", "imm"), ("W_Go", "W_Done", "at_goal")}
+    w = tr.node_config["W"]["fsa"]
+    assert "switch" not in w and [s["mode"] for s in w["states"]] == [
+        "W_Start", "W_Go", "W_Done"]
+    checked_ports(tr)
+    round_trip(tr)
 
 
 # ------------------------------------------------------------- the shared missions
