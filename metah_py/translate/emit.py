@@ -9,8 +9,11 @@ Steps (``docs/mlab2mh.md``):
 3. connections: one per (producer node, consumer process) for every link that crosses
    processes, from out-port ``<node>`` of the producer's process to in-port ``<node>`` of
    the consumer's process, typed with the producer procedure's output type;
-4. modes: one per state of every recovered FSA (:func:`.periods.active_nodes`); the
-   ``Start`` state of the first top-level FSA is initial.
+   every node that triggers an FSA rule also gets an out-port (its mode transitions'
+   event);
+4. modes: one per reachable combination of the top-level FSAs' states
+   (:mod:`.fsa_modes`, :meth:`.periods.Activation.active_in`), the combination of
+   ``Start`` states initial, and one mode transition per FSA move (:func:`fsa_modes`).
 
 MissionLab names contain ``$ * - .``: :class:`Namer` maps them deterministically and
 collision-free to ``.mh`` identifiers; :func:`name_map` keeps the originals.

@@ -18,11 +18,12 @@ error listing them.
 
 Activation rule (FORMATS.md §6): a node runs in a cycle only if it has no consumer (an
 actuator or a dead end) or a running consumer requires its output; an FSA in state S
-requires only ``society[S]`` and the triggers of S's rules. A mode "FSA F in state S" is
-the upstream closure from every consumer-less node, following at F only S's behaviour
-and triggers and at every other FSA all inputs (all their states). It over-approximates
-every global state in which F is in S, so an analysis of the modes never under-estimates
-the load.
+requires only ``society[S]`` and the triggers of S's rules. The nodes of a combination
+of FSA states (:meth:`Activation.active_in`, the modes of :mod:`.fsa_modes`) are the
+upstream closure from every consumer-less node, following at each listed FSA only its
+state's behaviour and triggers and at every other FSA (sub-FSAs) all inputs (all their
+states). It over-approximates every global state with those FSAs in those states, so an
+analysis of the modes never under-estimates the load.
 """
 
 from __future__ import annotations
