@@ -22,7 +22,7 @@ collision-free to ``.mh`` identifiers; :func:`name_map` keeps the originals.
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -142,15 +142,15 @@ class Options:
 @dataclass(frozen=True, slots=True)
 class FsaTransition:
     """A mode change ``source -> target`` when ``trigger`` (the MissionLab node) is true:
-    the FSAs ``fsas`` leave their states (one FSA: its rule ``priority`` fires; several: a
-    trigger they share moves them in the same cycle). ``process``/``port`` carry the
+    FSA ``fsa`` leaves its state by its rule ``priority``. ``process``/``port`` carry the
     trigger in the model (``None``: the trigger is no node of the network). ``in_model``:
     written as ``mode source -> target when process.port;`` (the language allows one
-    target per mode and event, so the single moves on a shared trigger stay in the map)."""
+    target per mode and event: of several FSAs' moves on one shared trigger, the model
+    has the first FSA's, the others stay in the map)."""
 
     source: str
     target: str
-    fsas: tuple[str, ...]
+    fsa: str
     trigger: str
     priority: int
     process: str | None
@@ -158,7 +158,7 @@ class FsaTransition:
     in_model: bool = True
 
     def to_json(self) -> dict[str, Any]:
-        return {"from": self.source, "to": self.target, "fsas": list(self.fsas),
+        return {"from": self.source, "to": self.target, "fsa": self.fsa,
                 "trigger": self.trigger, "priority": self.priority,
                 "process": self.process, "port": self.port, "in_model": self.in_model}
 
@@ -302,7 +302,7 @@ def translate_network(
             proc_of[member] = pname
     node_by_name = {n.name: n for n in net.nodes}
     # 4. modes (before the ports: every transition's trigger gets an out-port)
-    fm = fsa_modes(net, members, node_id, proc_of, diags)
+    fm = fsa_modes(net, members, node_id, proc_of, diags, period_of=periods.periods)
     # 3. connections and ports
     out_ports: dict[str, dict[str, str]] = {p: {} for p in members}  # proc -> port -> type
     in_ports: dict[str, dict[str, str]] = {p: {} for p in members}
@@ -401,7 +401,8 @@ def _mode_of(members: dict[str, tuple[str, ...]], node_id: dict[str, str], name:
 
 def fsa_modes(net: Network, members: dict[str, tuple[str, ...]], node_id: dict[str, str],
               proc_of: dict[str, str], diags: Diagnostics,
-              limit: int | None = None) -> FsaModes:
+              limit: int | None = None, period_of: Mapping[str, int] | None = None,
+              ) -> FsaModes:
     """Modes and mode transitions of one robot network (``docs/mlab2mh.md``, Modes).
 
     The reachable combinations of the top-level FSAs' states (:mod:`.fsa_modes`), each
@@ -449,21 +450,12 @@ def fsa_modes(net: Network, members: dict[str, tuple[str, ...]], node_id: dict[s
         modes.append(_mode_of(members, node_id, mname, i == 0, active))
         origin[mname] = parts[0]
         states[mname] = tuple(parts)
-    index = {c: i for i, c in enumerate(product.combinations)}
-    slot = {m.fsa: k for k, m in enumerate(machines)}
-    by_name = {v: k for k, v in name_of.items()}
-
-    def joint(src: str, moves: Sequence[Transition]) -> str | None:
-        combo = list(product.combinations[by_name[src]])
-        for t in moves:
-            combo[slot[t.fsa]] = t.target
-        j = index.get(tuple(combo))
-        return name_of[j] if j is not None else None
-
+    rank = {m.fsa: (period_of.get(m.fsa, 0) if period_of else 0, k)
+            for k, m in enumerate(machines)}
     transitions, triggers = _transitions(
         net, node_id, proc_of,
         [(name_of[e.source], name_of[e.target], e.transition) for e in product.edges], diags,
-        joint)
+        rank.__getitem__)
     switch: dict[str, dict[str, dict[str, str]]] = {m.fsa: {} for m in machines}
     for e in product.edges:
         t = e.transition
@@ -474,13 +466,14 @@ def fsa_modes(net: Network, members: dict[str, tuple[str, ...]], node_id: dict[s
 
 def _transitions(net: Network, node_id: dict[str, str], proc_of: dict[str, str],
                  edges: Sequence[tuple[str, str, Transition]], diags: Diagnostics,
-                 joint: Callable[[str, Sequence[Transition]], str | None] | None = None,
+                 rank: Callable[[str], tuple[int, int]] | None = None,
                  ) -> tuple[tuple[FsaTransition, ...], frozenset[str]]:
     """One :class:`FsaTransition` per edge (FSA move); ML411 (once per rule) for a trigger
     that is no node of the network: its transitions carry no port, so the model leaves
-    them out. Several moves from one mode on one trigger (FSAs sharing it) are replaced
-    in the model by the move of all of them, ``joint(mode, moves)``'s target, with warning
-    ML412 once per network."""
+    them out. Several moves from one mode on one trigger (FSAs sharing it): the model has
+    the move of the FSA that evaluates it first, the lowest ``rank(fsa)`` (its period,
+    then the FSA order), and the others' moves follow from the mode it leads to; the
+    single moves left out stay in the map, with warning ML412 once per network."""
     out: list[FsaTransition] = []
     used: set[str] = set()
     warned: set[tuple[str, str, str]] = set()
@@ -489,7 +482,7 @@ def _transitions(net: Network, node_id: dict[str, str], proc_of: dict[str, str],
         if t.trigger in proc_of:
             used.add(t.trigger)
             by_event.setdefault((src, t.trigger), []).append(len(out))
-            out.append(FsaTransition(src, dst, (t.fsa,), t.trigger, t.priority,
+            out.append(FsaTransition(src, dst, t.fsa, t.trigger, t.priority,
                                      proc_of[t.trigger], node_id[t.trigger]))
             continue
         key = (t.fsa, t.source, t.trigger)
@@ -500,26 +493,25 @@ def _transitions(net: Network, node_id: dict[str, str], proc_of: dict[str, str],
                           f"{t.source} (to {t.target}) is triggered by '{t.trigger}', which "
                           "is no node of the network; its mode transitions have no trigger "
                           "port and are left out of the model")
-        out.append(FsaTransition(src, dst, (t.fsa,), t.trigger, t.priority, None, None,
+        out.append(FsaTransition(src, dst, t.fsa, t.trigger, t.priority, None, None,
                                  in_model=False))
     shared = [(ev, ix) for ev, ix in by_event.items() if len(ix) > 1]
-    if shared and joint is not None:
-        for (src, trig), ix in shared:
-            moves = [edges[i][2] for i in ix]
-            target = joint(src, moves)
-            for i in ix:
+    if not shared:
+        return tuple(out), frozenset(used)
+    key_of = rank or (lambda _f: (0, 0))
+    for _, ix in shared:
+        first = min(ix, key=lambda i: (key_of(out[i].fsa), i))
+        for i in ix:
+            if i != first:
                 out[i] = replace(out[i], in_model=False)
-            if target is not None:
-                out.append(FsaTransition(src, target, tuple(m.fsa for m in moves), trig,
-                                         moves[0].priority, proc_of[trig], node_id[trig]))
-        (src, trig), ix = shared[0]
-        diags.warning(located(net.node(edges[ix[0]][2].fsa).span, net.origin),
-                      codes.FSA_SHARED_TRIGGER,
-                      f"network '{net.module}': {len(shared)} mode(s) have a trigger that "
-                      f"moves several FSAs (e.g. '{trig}' in mode {src}); the model has "
-                      "their move together (the FSAs evaluate it in the same cycle), the "
-                      "single moves (when they evaluate it in different cycles) are only "
-                      "in the .map.json: a mode has one target per event")
+    (src, trig), ix = shared[0]
+    diags.warning(located(net.node(edges[ix[0]][2].fsa).span, net.origin),
+                  codes.FSA_SHARED_TRIGGER,
+                  f"network '{net.module}': in {len(shared)} mode(s) a trigger moves several "
+                  f"FSAs (e.g. '{trig}' in mode {src}); a mode has one target per event, so "
+                  "the model has the move of the FSA that evaluates it first (the fastest), "
+                  "the others' moves follow from the mode it leads to; the moves left out "
+                  "are in the .map.json (in_model false)")
     return tuple(out), frozenset(used)
 
 

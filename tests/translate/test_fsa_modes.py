@@ -124,7 +124,7 @@ def _link(node: str, inp: str, src: str | None = None, const: str | None = None
     return {"node": node, "input": inp, "source": {"node": src, "const": const}}
 
 
-def two_fsa_robot(ghost: bool = False) -> Network:
+def two_fsa_robot(ghost: bool = False, shared: bool = False) -> Network:
     """Wheels FSA W (Start -Immediate-> Go -at_goal-> Done) and camera FSA C (Look
     -seen-> Track -lost-> Look), each with its own sensors; the actuators consume them."""
     nodes = [("imm", "CONSTANT"), ("loc", "GET_LOCATION"), ("at_goal", "IS_AT_GOAL"),
@@ -148,6 +148,9 @@ def two_fsa_robot(ghost: bool = False) -> Network:
     if ghost:
         w_rules.append({"from": "G", "to": "Start", "trigger": "nowhere", "trigger_index": 2,
                         "priority": 1})
+    if shared:  # the camera's Start rule on the wheels' Immediate node too
+        links = [lk if lk != _link("C", "triggers", "seen") else _link("C", "triggers", "imm")
+                 for lk in links]
     data = {
         "module": "rover",
         "procedures": [{"name": "W_proc", "output": "Vector"},
@@ -235,7 +238,7 @@ def test_two_fsas_give_their_reachable_combinations_exactly() -> None:
     assert doc["modes"]["W_Go__C_Track"]["combination"] == [
         {"fsa": "W", "state": "G", "label": "Go"}, {"fsa": "C", "state": "T",
                                                    "label": "Track"}]
-    assert {"from": "W_Go__C_Look", "to": "W_Done__C_Look", "fsas": ["W"],
+    assert {"from": "W_Go__C_Look", "to": "W_Done__C_Look", "fsa": "W",
             "trigger": "at_goal", "priority": 0, "process": "rate_100ms",
             "port": "at_goal", "in_model": True} in doc["transitions"]
     json.dumps(doc)
@@ -270,6 +273,32 @@ def round_trip(tr: Translation) -> None:
 def _mode(tr: Translation, combo: tuple[str, ...]) -> str:
     return next(m for m, parts in tr.mode_states.items()
                 if tuple(s for _, s, _ in parts) == combo)
+
+
+def test_a_shared_trigger_keeps_the_faster_fsas_move_in_the_model() -> None:
+    net = two_fsa_robot(shared=True)
+    data = net.to_json()
+    c = data["fsas"][1]
+    c["triggers"] = ["imm", "lost"]
+    c["states"][0]["triggers"] = ["imm"]
+    c["rules"][0]["trigger"] = "imm"
+    net = network_from_json(data)
+    d = Diagnostics()
+    tr = _translate(net, d, {"cam": 50 * MS})
+    (w,) = d.warnings
+    assert w.code == codes.FSA_SHARED_TRIGGER.code and "'imm'" in w.message
+    # C runs every 50 ms (its camera), W every 100 ms: C evaluates Immediate first
+    assert tr.periods.periods["C"] < tr.periods.periods["W"]
+    start = [t for t in tr.transitions if t.source == "W_Start__C_Look"]
+    assert {(t.fsa, t.target, t.in_model) for t in start} == {
+        ("C", "W_Start__C_Track", True), ("W", "W_Go__C_Look", False)}
+    # W's move follows from the mode C's leads to: every mode stays reachable in the model
+    (app,) = tr.system.applications
+    assert ("W_Start__C_Track", "W_Go__C_Track") in {(t.src, t.dst) for t in app.transitions}
+    round_trip(tr)
+    back = load_text(render(tr, Diagnostics()) or "", "<shared>", Diagnostics())
+    assert back is not None
+    assert not [x for x in validate(back) if x.code == "MH427"]
 
 
 def checked_ports(tr: Translation) -> None:
@@ -360,20 +389,23 @@ def test_missions_with_several_fsas(cdl: str, robot: str, json_path: str) -> Non
     (app,) = tr.system.applications
     assert len(app.modes) == len(combos) and tr.mode_scheme == "product"
     assert {tuple(s for _, s, _ in parts) for parts in tr.mode_states.values()} == combos
-    singles = [t for t in tr.transitions if len(t.fsas) == 1]
-    assert {(t.source, t.target, t.fsas[0], t.trigger) for t in singles} == {
+    assert {(t.source, t.target, t.fsa, t.trigger) for t in tr.transitions} == {
         (_mode(tr, a), _mode(tr, b), f, trig) for a, b, f, trig in edges}
-    assert len(singles) == len(edges)
-    # a trigger shared by both FSAs: their joint move is in the model instead (ML412)
+    assert len(tr.transitions) == len(edges)
+    # a trigger shared by both FSAs: one move per (mode, trigger) in the model, that of
+    # the FSA with the shortest period (the first to evaluate it), ML412
+    period = {f.node: tr.periods.periods[f.node] for f in top}
+    order = [f.node for f in top]
+    by_event: dict[tuple[str, str], list[Any]] = {}
     for t in tr.transitions:
-        if len(t.fsas) > 1:
-            a, b = tr.mode_states[t.source], tr.mode_states[t.target]
-            moved = {f for (f, s1, _), (_, s2, _) in zip(a, b, strict=True) if s1 != s2}
-            assert moved == set(t.fsas) and t.in_model
-            assert sum(1 for u in singles if (u.source, u.trigger) == (t.source, t.trigger)
-                       and not u.in_model) == len(t.fsas)
-    assert any(len(t.fsas) > 1 for t in tr.transitions) == any(
-        x.code == codes.FSA_SHARED_TRIGGER.code for x in d.warnings)
+        if t.process is not None:
+            by_event.setdefault((t.source, t.trigger), []).append(t)
+    for moves in by_event.values():
+        (kept,) = [t for t in moves if t.in_model]
+        assert kept.fsa == min((t.fsa for t in moves),
+                               key=lambda f: (period[f], order.index(f)))
+    shared = any(len(v) > 1 for v in by_event.values())
+    assert shared == any(x.code == codes.FSA_SHARED_TRIGGER.code for x in d.warnings)
     checked_ports(tr)
     round_trip(tr)
     # exact, and never above the per-FSA modes it replaces
