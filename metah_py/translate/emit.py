@@ -73,6 +73,10 @@ from metah_py.translate.profile import Profile, format_time
 KEYWORDS = keywords() | frozenset(UNIT_NS)
 FALLBACK_TYPE = "cnl_value"
 
+# The language's rule MH426 (one target per mode and event): of several FSAs' moves on one
+# shared trigger from one mode, only the first FSA's is written into the model (ML412).
+ONE_TARGET_PER_EVENT = True
+
 # Types whose CDL name differs from the CNL one (FORMATS.md §3).
 CDL_TO_CNL_TYPE = {"boolean": "bool", "location": "Vector", "string": "CNLString_t"}
 
@@ -496,7 +500,7 @@ def _transitions(net: Network, node_id: dict[str, str], proc_of: dict[str, str],
         out.append(FsaTransition(src, dst, t.fsa, t.trigger, t.priority, None, None,
                                  in_model=False))
     shared = [(ev, ix) for ev, ix in by_event.items() if len(ix) > 1]
-    if not shared:
+    if not shared or not ONE_TARGET_PER_EVENT:
         return tuple(out), frozenset(used)
     key_of = rank or (lambda _f: (0, 0))
     for _, ix in shared:

@@ -301,6 +301,28 @@ def test_a_shared_trigger_keeps_the_faster_fsas_move_in_the_model() -> None:
     assert not [x for x in validate(back) if x.code == "MH427"]
 
 
+def test_every_move_is_written_when_the_language_allows_several_targets(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from metah_py.translate import emit
+
+    monkeypatch.setattr(emit, "ONE_TARGET_PER_EVENT", False)
+    data = two_fsa_robot().to_json()
+    c = data["fsas"][1]
+    c["triggers"] = ["imm", "lost"]
+    c["states"][0]["triggers"] = ["imm"]
+    c["rules"][0]["trigger"] = "imm"
+    for lk in data["links"]:
+        if lk["node"] == "C" and lk["source"].get("node") == "seen":
+            lk["source"]["node"] = "imm"
+    d = Diagnostics()
+    tr = _translate(network_from_json(data), d, {"cam": 50 * MS})
+    assert not d.warnings
+    (app,) = tr.system.applications
+    assert all(t.in_model for t in tr.transitions)
+    assert {("W_Start__C_Look", "W_Go__C_Look"), ("W_Start__C_Look", "W_Start__C_Track")} <= {
+        (t.src, t.dst) for t in app.transitions}
+
+
 def checked_ports(tr: Translation) -> None:
     """Every transition's trigger is an out-port of the process that computes it."""
     procs = {p.name: p for p in tr.system.processes}
