@@ -146,10 +146,14 @@ def mode_tasksets(system: System, app: Application, mode: Mode
 def analyse_system(system: System, config: AnalysisConfig | None = None) -> SystemReport:
     cfg = config or AnalysisConfig()
     apps = []
+    # Modes that share a processor's task set share its analysis, and connections whose
+    # two ends keep their timing share theirs (a translated robot's FSA states often
+    # differ in a few nodes only): every entry is a pure function of its key.
+    memo: Memo = {}
     for app in system.applications:
         modes = app.modes or (DEFAULT_MODE,)
         reports = [
-            _mode(system, app, m, cfg)
+            _mode(system, app, m, cfg, memo)
             for m in modes
             if cfg.modes is None or m.name in cfg.modes
         ]
@@ -213,7 +217,13 @@ JITTER_LIMIT = 64
 longest period of the application (the response bounds are reported unbounded)."""
 
 
-def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> ModeReport:
+Memo = dict[tuple[object, ...], "ProcessorReport | BufferReport"]
+"""Results shared between the modes of one :func:`analyse_system` call, keyed by
+everything they depend on."""
+
+
+def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig,
+          memo: Memo | None = None) -> ModeReport:
     """One mode; with event-triggered processes (``released_by``) the holistic fixed point
     of Tindell & Clark (1994): start with no release jitter, analyse every processor and
     bus, set each event-triggered process's jitter to the latest delivery of its trigger
@@ -224,7 +234,7 @@ def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> 
     reported unbounded: an iterate below the fixed point would be optimistic."""
     heads = holistic.event_triggered(system, app, mode)
     if not heads:
-        return _mode_once(system, app, mode, cfg)[0]
+        return _mode_once(system, app, mode, cfg, memo=memo)[0]
     quick = replace(cfg, sensitivity=False, advice=False, breakdown=False)
     procs = system.process_map()
     limit = JITTER_LIMIT * max((procs[n].period_ns or 0) for n in app.processes)
@@ -252,7 +262,7 @@ def _mode(system: System, app: Application, mode: Mode, cfg: AnalysisConfig) -> 
 
 
 def _mode_once(system: System, app: Application, mode: Mode, cfg: AnalysisConfig,
-               unbounded: bool = False
+               unbounded: bool = False, memo: Memo | None = None
                ) -> tuple[ModeReport, dict[str, ProcTiming],
                           dict[tuple[str, str, str], network.Delivery]]:
     sets = mode_tasksets(system, app, mode)
@@ -261,7 +271,15 @@ def _mode_once(system: System, app: Application, mode: Mode, cfg: AnalysisConfig
     for cpu_name, (ts, members) in sets.items():
         chunks: Chunks | None = ([chunks_of(m, mode) for m in members]
                                  if cfg.preemption == "nodes" else regions_of(members, mode))
-        rep = _processor(system, cpu_name, ts, members, cfg, chunks)
+        # the report depends on the task set only (names and priorities come with it)
+        key = ("processor", cpu_name, ts) if chunks is None and memo is not None else None
+        hit = memo.get(key) if key is not None and memo is not None else None
+        if isinstance(hit, ProcessorReport):
+            rep = hit
+        else:
+            rep = _processor(system, cpu_name, ts, members, cfg, chunks)
+            if key is not None and memo is not None:
+                memo[key] = rep
         if unbounded:
             rep = holistic.unbounded(rep)
         cpu_reports[cpu_name] = rep
@@ -276,7 +294,14 @@ def _mode_once(system: System, app: Application, mode: Mode, cfg: AnalysisConfig
         if c.src_process not in timing or c.dst_process not in timing:
             continue
         seen = network.producer_timing(app, c, timing, delivery)
-        br = _connection(c, procs, seen)
+        ckey = ("connection", c, seen[c.src_process], seen[c.dst_process])
+        got = memo.get(ckey) if memo is not None else None
+        if isinstance(got, BufferReport):
+            br = got
+        else:
+            br = _connection(c, procs, seen)
+            if memo is not None:
+                memo[ckey] = br
         if c.timing is Timing.DELAYED and seen[c.src_process].deadline_ns != \
                 timing[c.src_process].deadline_ns:
             br = replace(br, publication_ns=seen[c.src_process].deadline_ns)
