@@ -14,7 +14,8 @@ from importlib import resources
 from typing import Any
 
 NAMES = ("metah-analyze/1", "metah-simulate/1", "metah-synthesize/1", "metah-run/1",
-         "mlab2mh-network/1")
+         "mlab2mh-network/1", "metah-check/1", "metah-allocate/1", "metah-calibrate/1",
+         "mlab2mh-coverage/1", "metah-run-zenoh/1")
 
 
 def file_name(schema: str) -> str:

@@ -83,3 +83,30 @@ def test_mlab2mh_network_json(capsys: pytest.CaptureFixture[str]) -> None:
     cdl = mlab / "cdl" / "demos" / "ao-fnc_demos" / "sample-type-I-intercept.cdl"
     _valid(_json(capsys, mlab2mh, ["network", str(cdl), "--library", str(mlab / "library")]),
            "mlab2mh-network/1")
+
+
+def test_check_json(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    bad = tmp_path / "bad.mh"
+    bad.write_text("process p is\nattributes\n  period => 10 qs;\nend p;\n", encoding="utf-8")
+    capsys.readouterr()
+    main(["check", str(MODELS / "figure8.mh"), str(bad), "--format", "json"])
+    doc: dict[str, Any] = json.loads(capsys.readouterr().out)
+    assert doc["errors"] >= 1  # a document with diagnostics, not only an empty one
+    _valid(doc, "metah-check/1")
+
+
+def test_allocate_json(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    from tests.analysis.test_allocate import MODEL
+
+    src = tmp_path / "m.mh"
+    src.write_text(MODEL, encoding="utf-8")
+    _valid(_json(capsys, main, ["allocate", str(src), "-o", str(tmp_path / "out.mh"),
+                                "--format", "json"]), "metah-allocate/1")
+
+
+def test_mlab2mh_coverage_json(capsys: pytest.CaptureFixture[str]) -> None:
+    mlab = require_mlab()
+    cdl = mlab / "cdl" / "demos" / "ao-fnc_demos" / "sample-type-I-intercept.cdl"
+    _valid(_json(capsys, mlab2mh, ["coverage", str(cdl), "--library", str(mlab / "library"),
+                                   "--format", "json"]), "mlab2mh-coverage/1")
+

@@ -68,6 +68,11 @@ def test_calibrate_writes_a_profile_that_reads_back_equal(
         calibrated: tuple[Path, dict[str, object]]) -> None:
     out, doc = calibrated
     assert doc["schema"] == "metah-calibrate/1"
+    import jsonschema
+
+    from metah_py import schemas
+
+    jsonschema.Draft202012Validator(schemas.load("metah-calibrate/1")).validate(doc)
     d = Diagnostics()
     prof = load_profile(out, d)
     assert prof is not None and not d.has_errors

@@ -12,8 +12,10 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import jsonschema
 import pytest
 
+from metah_py import schemas
 from metah_py.cli import main
 from metah_py.commands.run import STARTED
 from tests.conftest import ROOT
@@ -32,6 +34,9 @@ def test_two_processors_for_10_s(capsys: pytest.CaptureFixture[str]) -> None:
     cap = capsys.readouterr()
     doc = json.loads(cap.out)
     assert doc["schema"] == "metah-run-zenoh/1"
+    jsonschema.validate(doc, schemas.load("metah-run-zenoh/1"))
+    for p in doc["processors"]:
+        jsonschema.validate(p["result"], schemas.load("metah-run/1"))
     by = {p["processor"]: p["result"] for p in doc["processors"]}
     assert set(by) == {"sensing", "control"}
     # zero misses is a timing claim: asserted where SCHED_FIFO is permitted, the machine is
