@@ -89,7 +89,9 @@ def _make(name: str, wcet: int, res: ParamLimit, limiting: str | None) -> Sensit
 def fp_sensitivity(ts: TaskSet, order: Sequence[int] | None = None,
                    tasks: Sequence[str] | None = None,
                    max_evaluations: int | None = MAX_EVALUATIONS,
-                   method: Literal["climb", "bisect"] = "climb") -> tuple[Sensitivity, ...]:
+                   method: Literal["climb", "bisect"] = "climb",
+                   on_task: Callable[[int, int], None] | None = None
+                   ) -> tuple[Sensitivity, ...]:
     """Exact wcet sensitivity of every task (or of ``tasks``) under fixed priorities.
 
     Own level first, then every lower-priority level that fails at the current candidate
@@ -98,6 +100,9 @@ def fp_sensitivity(ts: TaskSet, order: Sequence[int] | None = None,
     ``"climb"``, the bisection whose passing probes jump, or ``"bisect"``, the plain one;
     both exact, the same result). Upper bound: ``wcet_k + overhead_k <= D_k`` and total
     ``U <= 1``.
+
+    ``on_task(done, total)`` is called as each task's limit is settled (progress lines
+    only; it never changes a result).
 
     The searches of one call share ``max_evaluations`` demand evaluations (``None``: no
     limit). Deadlines beyond the periods near full utilization make every test walk a
@@ -140,9 +145,12 @@ def fp_sensitivity(ts: TaskSet, order: Sequence[int] | None = None,
     out: dict[str, Sensitivity] = {}
     tables: dict[int, _SlackTable | None] = {}
     checked: dict[int, int] = {}
+    total = n if wanted is None else sum(1 for t in by_prio if t.name in wanted)
     for rk, tk in enumerate(by_prio):
         if wanted is not None and tk.name not in wanted:
             continue
+        if on_task is not None:
+            on_task(len(out), total)
         if first_bad < rk:
             # no wcet of a lower-priority task can repair a higher-priority miss
             out[tk.name] = Sensitivity(tk.name, tk.wcet_ns, LimitStatus.INFEASIBLE, None,
@@ -444,9 +452,11 @@ def _search(ok: Callable[[int], bool], good: int, bad: int) -> int:
     return lo
 
 
-def edf_sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None
+def edf_sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None,
+                    on_task: Callable[[int, int], None] | None = None
                     ) -> tuple[Sensitivity, ...]:
-    """Exact wcet sensitivity of every task (or of ``tasks``) under EDF."""
+    """Exact wcet sensitivity of every task (or of ``tasks``) under EDF (``on_task`` as
+    in :func:`fp_sensitivity`)."""
     periods = [t.period_ns for t in ts.tasks]
     deadlines = [t.deadline_ns for t in ts.tasks]
     costs = [t.cost_ns for t in ts.tasks]
@@ -455,6 +465,8 @@ def edf_sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None
     for k, tk in enumerate(ts.tasks):
         if tasks is not None and tk.name not in tasks:
             continue
+        if on_task is not None:
+            on_task(len(out), n if tasks is None else len(set(tasks)))
         a = [0] * n
         a[k] = 1
         b = list(costs)
@@ -465,7 +477,9 @@ def edf_sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None
 
 
 def sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None, *,
-                max_evaluations: int | None = MAX_EVALUATIONS) -> tuple[Sensitivity, ...]:
+                max_evaluations: int | None = MAX_EVALUATIONS,
+                on_task: Callable[[int, int], None] | None = None
+                ) -> tuple[Sensitivity, ...]:
     """The wcet sensitivity of ``ts`` under its policy (the policy's
     :class:`~metah_py.analysis.schedulers.Scheduler`: :func:`fp_sensitivity` or
     :func:`edf_sensitivity`).
@@ -479,4 +493,5 @@ def sensitivity(ts: TaskSet, tasks: Sequence[str] | None = None, *,
         return jitter_sensitivity(ts, tasks)
     from metah_py.analysis.schedulers import SCHEDULERS  # the table imports this module
 
-    return SCHEDULERS[ts.policy].sensitivity(ts, tasks, max_evaluations=max_evaluations)
+    return SCHEDULERS[ts.policy].sensitivity(ts, tasks, max_evaluations=max_evaluations,
+                                             on_task=on_task)

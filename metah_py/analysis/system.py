@@ -19,7 +19,8 @@ sensitivity scale ``C`` only; the overheads stay fixed.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 
 from metah_py.analysis import holistic, network
 from metah_py.analysis.blocking import Blocking
@@ -77,6 +78,13 @@ class AnalysisConfig:
     """Work cap of the fixed-priority sensitivity search per processor (demand
     evaluations; deterministic). Past it the remaining processes' max exec is "not
     computed"."""
+    on_mode: Callable[[str], None] | None = field(default=None, compare=False)
+    """Called with ``"app/mode"`` as each mode's analysis starts (progress lines only:
+    never part of a result)."""
+    on_sensitivity: Callable[[str, int, int], None] | None = field(default=None,
+                                                                   compare=False)
+    """Called with ``(processor, done, total)`` as the sensitivity of each process is
+    settled (the longest part of a big processor's analysis)."""
 
 
 DEFAULT_MODE = Mode("default", initial=True)
@@ -152,11 +160,12 @@ def analyse_system(system: System, config: AnalysisConfig | None = None) -> Syst
     memo: Memo = {}
     for app in system.applications:
         modes = app.modes or (DEFAULT_MODE,)
-        reports = [
-            _mode(system, app, m, cfg, memo)
-            for m in modes
-            if cfg.modes is None or m.name in cfg.modes
-        ]
+        reports = []
+        for m in modes:
+            if cfg.modes is None or m.name in cfg.modes:
+                if cfg.on_mode is not None:
+                    cfg.on_mode(f"{app.name}/{m.name}")
+                reports.append(_mode(system, app, m, cfg, memo))
         apps.append(AppReport(app.name, tuple(reports)))
     return SystemReport(tuple(apps))
 
@@ -353,7 +362,15 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
         bd = breakdown(ts) if chunks is None else sched.limited_breakdown(ts, chunks)
     # Sensitivity is a fully preemptive search: not computed with preemption between
     # nodes only (it would be optimistic there).
-    sens_all = (sensitivity(ts, max_evaluations=cfg.sensitivity_evaluations)
+    on_task = None
+    if cfg.on_sensitivity is not None:
+        report_to = cfg.on_sensitivity
+
+        def on_task(done: int, total: int) -> None:
+            report_to(cpu_name, done, total)
+
+    sens_all = (sensitivity(ts, max_evaluations=cfg.sensitivity_evaluations,
+                            on_task=on_task)
                 if cfg.sensitivity and chunks is None else None)
     # Offsets: the exact responses of the offset pattern where it can be simulated
     # exactly (fixed priority, fully preemptive, no jitter or shared data), else the

@@ -16,7 +16,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from metah_py.analysis.render import policy_name, render_mode, render_text, render_verdict
-from metah_py.analysis.report import AppReport, ModeReport, SystemReport
+from metah_py.analysis.report import ModeReport, SystemReport
 from metah_py.analysis.system import AnalysisConfig
 from metah_py.analysis.verdict import mode_verdict, pct
 from metah_py.lang.times import format_time
@@ -95,30 +95,42 @@ def render(report: SystemReport, view: str = "default") -> str:
 
 def analyse_with_progress(system: System, config: AnalysisConfig,
                           label: str = "analysing") -> SystemReport:
-    """:func:`~metah_py.analysis.system.analyse_system`, one mode at a time with a
-    progress line on a terminal (:mod:`metah_py.progress`); the same report."""
+    """:func:`~metah_py.analysis.system.analyse_system` with a progress line on a
+    terminal (:mod:`metah_py.progress`): the mode being analysed and, on a big processor,
+    how many processes have their sensitivity settled. One call, so modes that share a
+    task set still share its analysis; the same report."""
     from dataclasses import replace
 
     from metah_py.analysis.system import DEFAULT_MODE, analyse_system
     from metah_py.progress import enabled, progress
 
+    if not enabled(sys.stderr):
+        return analyse_system(system, config)
     todo = [(app, m) for app in system.applications for m in (app.modes or (DEFAULT_MODE,))
             if config.modes is None or m.name in config.modes]
-    if len(todo) <= 1 or not enabled(sys.stderr):
-        return analyse_system(system, config)
-    apps: list[AppReport] = []
     with progress(label, len(todo)) as bar:
-        for app in system.applications:
-            one = replace(system, applications=(app,))
-            modes: list[ModeReport] = []
-            for a, m in todo:
-                if a is app:
-                    bar.advance(0, f"{app.name}/{m.name}")
-                    modes += analyse_system(one, replace(config, modes=(m.name,))
-                                            ).applications[0].modes
-                    bar.advance(1)
-            apps.append(AppReport(app.name, tuple(modes)))
-    return SystemReport(tuple(apps))
+        current: list[str] = []
+
+        def on_mode(name: str) -> None:
+            if current:
+                bar.advance(1)
+            current[:] = [name]
+            bar.advance(0, name)
+
+        def on_sensitivity(cpu: str, done: int, total: int) -> None:
+            if total >= SENSITIVITY_PROGRESS_MIN:
+                bar.advance(0, f"{current[0] if current else ''} {cpu}: sensitivity "
+                               f"{done}/{total}")
+
+        report = analyse_system(system, replace(config, on_mode=on_mode,
+                                                on_sensitivity=on_sensitivity))
+        if current:
+            bar.advance(1)
+    return report
+
+
+SENSITIVITY_PROGRESS_MIN = 100
+"""Processors with at least this many processes show their sensitivity count."""
 
 
 def simulate_lines(runs: list[ProcessorRun], view: str) -> str:

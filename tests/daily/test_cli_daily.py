@@ -164,6 +164,55 @@ def test_analyze_progress_does_not_change_the_result(
     assert capsys.readouterr().out == j1
 
 
+def _many_processes(n: int) -> str:
+    procs = "".join(f"process p{i} is\nattributes\n  period => {10 + i} ms;\n"
+                    f"  execution_time => 50 us;\nend p{i};\n" for i in range(n))
+    names = ", ".join(f"p{i}" for i in range(n))
+    return (f"processor cpu is\n  scheduling => rate_monotonic;\nend cpu;\n{procs}"
+            f"application big is\n  processes {names};\n  on cpu;\nend big;\n")
+
+
+def test_sensitivity_of_a_big_processor_shows_progress(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+        tmp_path: Path) -> None:
+    # one mode, 120 processes: the line counts the processes whose sensitivity is settled
+    model = tmp_path / "big.mh"
+    model.write_text(_many_processes(120), encoding="utf-8")
+    monkeypatch.setenv("METAH_PROGRESS", "never")
+    rc = main(["analyze", str(model)])
+    plain = capsys.readouterr()
+    monkeypatch.setenv("METAH_PROGRESS", "always")
+    import metah_py.progress as progress_module
+
+    def every_update(label: str, total: int | None = None, **_: object) -> Progress:
+        return Progress(label, total, delay=0.0, interval=0.0)  # no wall-clock throttle
+
+    monkeypatch.setattr(progress_module, "progress", every_update)
+    assert main(["analyze", str(model)]) == rc
+    shown = capsys.readouterr()
+    assert shown.out == plain.out and plain.err == ""
+    for done in (0, 60, 119):
+        assert f"\ranalysing: 0/1 big/default cpu: sensitivity {done}/120" in shown.err
+    assert "\ranalysing: 1/1" in shown.err
+
+
+def test_progress_hooks_never_change_the_analysis() -> None:
+    from metah_py.analysis.system import AnalysisConfig, analyse_system
+    from metah_py.diagnostics import Diagnostics
+    from metah_py.lang import load_file
+
+    system = load_file(MULTIMODE, Diagnostics())
+    assert system is not None
+    seen: list[tuple[str, ...]] = []
+    hooked = AnalysisConfig(on_mode=lambda m: seen.append((m,)),
+                            on_sensitivity=lambda c, d, t: seen.append((c, str(d), str(t))))
+    assert analyse_system(system, hooked) == analyse_system(system, AnalysisConfig())
+    modes = [s[0] for s in seen if len(s) == 1]
+    assert modes == [f"patrol/{m.name}" for m in system.applications[0].modes]
+    # every processor of every mode counts its processes up from 0
+    assert any(s[1:] == ("0", s[2]) for s in seen if len(s) == 3)
+
+
 def test_simulate_progress_per_mode_does_not_change_the_result(
         monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     monkeypatch.setenv("METAH_PROGRESS", "never")

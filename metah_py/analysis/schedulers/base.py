@@ -11,7 +11,7 @@ analysis modules (``rta``, ``edf``, ``edf_response``, ``breakdown``, ``sensitivi
 from __future__ import annotations
 
 import enum
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -106,7 +106,8 @@ class Scheduler(Protocol):
         ...
 
     def sensitivity(self, ts: TaskSet, tasks: Sequence[str] | None = None, *,
-                    max_evaluations: int | None = MAX_EVALUATIONS
+                    max_evaluations: int | None = MAX_EVALUATIONS,
+                    on_task: Callable[[int, int], None] | None = None
                     ) -> tuple[Sensitivity, ...]:
         """Largest wcet of each task (others unchanged) keeping the set feasible."""
         ...

@@ -12,7 +12,7 @@ test (:mod:`..breakdown`, :mod:`..sensitivity`). Preemption between nodes only: 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from metah_py.analysis.blocking import srp_blockers, srp_blocking
@@ -97,9 +97,10 @@ class Edf:
         return edf_breakdown(ts)
 
     def sensitivity(self, ts: TaskSet, tasks: Sequence[str] | None = None, *,
-                    max_evaluations: int | None = MAX_EVALUATIONS
+                    max_evaluations: int | None = MAX_EVALUATIONS,
+                    on_task: Callable[[int, int], None] | None = None
                     ) -> tuple[Sensitivity, ...]:
-        return edf_sensitivity(ts, tasks)
+        return edf_sensitivity(ts, tasks, on_task)
 
     def limited(self, ts: TaskSet, chunks: Chunks) -> LimitedOutcome:
         res = limited_edf_test(ts, chunks)

@@ -13,7 +13,7 @@ derives from the policy.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from metah_py.analysis.audsley import audsley
@@ -90,9 +90,11 @@ class FixedPriority:
         return fp_breakdown(ts)
 
     def sensitivity(self, ts: TaskSet, tasks: Sequence[str] | None = None, *,
-                    max_evaluations: int | None = MAX_EVALUATIONS
+                    max_evaluations: int | None = MAX_EVALUATIONS,
+                    on_task: Callable[[int, int], None] | None = None
                     ) -> tuple[Sensitivity, ...]:
-        return fp_sensitivity(ts, tasks=tasks, max_evaluations=max_evaluations)
+        return fp_sensitivity(ts, tasks=tasks, max_evaluations=max_evaluations,
+                              on_task=on_task)
 
     def limited(self, ts: TaskSet, chunks: Chunks) -> LimitedOutcome:
         lim = limited_fp_response_times(ts, chunks)
