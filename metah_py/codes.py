@@ -103,6 +103,13 @@ IMMEDIATE_PRECEDENCE = _c("MH419", "immediate connection against the processor's
 EMPTY_MODE = _c("MH420", "mode lists nothing, so every process is active in it")
 QUEUE_ON_OUT_PORT = _c("MH421", "queue_size on an out port is ignored")
 DUPLICATE_CONNECTION = _c("MH422", "connection given twice")
+TRANSITION_UNKNOWN_MODE = _c("MH423", "mode transition names an unknown mode")
+TRANSITION_UNKNOWN_PORT = _c("MH424", "mode transition event is not an out port or node")
+TRANSITION_TO_ITSELF = _c("MH425", "mode transition from a mode to itself")
+DUPLICATE_TRANSITION = _c("MH426", "mode transition given twice")
+UNREACHABLE_MODE = _c("MH427", "mode unreachable from the initial mode")
+TRANSITION_EVENT_INACTIVE = _c("MH428", "mode transition event's process is not active "
+                                        "in the source mode")
 
 # --- MH43x: buses and distribution (docs/distribution.md) -------------------------------
 BUS_NO_SIZE = _c("MH430", "connection over a bus has no message size on its source port")
@@ -129,6 +136,8 @@ TOO_FEW_CORES = _c("MH562", "more model processors than available cores")
 ISOLATION_NONE_PROCESSORS = _c("MH563", "--isolation none runs one processor only")
 STUBS_EXIST = _c("MH564", "nodes.py exists and is never overwritten")
 RUN_EVENT_TRIGGERED = _c("MH565", "the runtime does not release processes by message arrival")
+RUN_EDF_PROTOCOLS = _c("MH566", "process isolation on an EDF processor does not run shared "
+                       "data locking or non-preemptive code")
 
 # --- ML1xx-ML2xx: CDL front end and expansion -------------------------------------------
 CDL_SYNTAX = _c("ML101", "CDL syntax error")
@@ -176,6 +185,12 @@ TRANSLATE_NO_NETWORK = _c("ML406", "mission produced no robot network")
 TRANSLATE_INVALID = _c("ML407", "generated model does not validate")
 TRANSLATE_BAD_OPTION = _c("ML408", "bad command-line value")
 TEAM_PARTIAL = _c("ML409", "team model leaves out per-robot constraints or alternatives")
+FSA_PRODUCT_LIMIT = _c("ML410", "FSA state combinations exceed the limit; one mode per FSA "
+                       "state instead (over-estimated task sets)")
+FSA_TRIGGER_NO_NODE = _c("ML411", "FSA rule trigger is no node of the network; its mode "
+                         "transitions are left out")
+FSA_SHARED_TRIGGER = _c("ML412", "a trigger moves several FSAs from one mode; the model has "
+                        "their joint move, the single moves are in the map only")
 HARDWARE_INVALID = _c("ML330", "hardware file is not valid (TOML, keys, kinds)")
 HARDWARE_EXPRESSION = _c("ML331", "bad quantity, period choice or constraint in the hardware file")
 HARDWARE_NO_PERIOD = _c("ML332", "no period choice meets the hardware constraint")
