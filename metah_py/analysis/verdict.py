@@ -249,12 +249,16 @@ def describe(f: Finding) -> str:
         misses = [x for x in p.processes if not x.schedulable]
         if p.utilization.utilization > 1 or not p.policy.is_fixed_priority or not misses:
             return f"processor {f.processor} is infeasible: {infeasibility_reason(p)}"
+        from metah_py.analysis.offsets import OffsetMethod
         from metah_py.analysis.report import ResponseKind
 
+        # offset transactions give a safe bound, not a response known to be attained
+        what = ("response bound" if p.offsets.method is OffsetMethod.OFFSET_TRANSACTIONS
+                else "worst response")
         shown = [f"{x.name} can miss its deadline {_t(x.deadline_ns)} ("
                  + ("response not computed: treated as a miss"
                     if x.response_kind is ResponseKind.NOT_COMPUTED else
-                    f"worst response {_t(x.response_time_ns)}") + ")" for x in misses[:3]]
+                    f"{what} {_t(x.response_time_ns)}") + ")" for x in misses[:3]]
         if len(misses) > 3:
             shown.append(f"and {len(misses) - 3} more")
         return f"processor {f.processor} is infeasible: " + "; ".join(shown)

@@ -80,3 +80,4 @@ def test_a_transaction_miss_is_explained(capsys: pytest.CaptureFixture[str],
     assert code == 3
     assert "b may miss its deadline 4 ms by up to 1 ms: response bound 5 ms" in out
     assert "release of b" in out
+    assert "b can miss its deadline 4 ms (response bound 5 ms)" in out
