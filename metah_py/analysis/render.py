@@ -262,7 +262,7 @@ def offsets_line(p: ProcessorReport) -> str | None:
         groups = "; ".join(f"{_t(g.period_ns)}: {', '.join(g.tasks)}"
                            for g in o.transactions)
         return (f"Offsets: offset transactions (safe bounds, tighter than synchronous "
-                f"release), one per period [{groups}]; not simulated exactly: {o.reason}")
+                f"release) [{groups}]; not simulated exactly: {o.reason}")
     if o.method is OffsetMethod.SYNCHRONOUS_BOUND:
         return (f"Offsets: ignored, synchronous release assumed (a safe upper bound): "
                 f"{o.reason}")

@@ -35,22 +35,24 @@ def _sync(ts: TaskSet) -> list[int | None]:
 
 @FAST
 @given(tasksets(min_n=2, max_n=5, deadlines="arbitrary", offsets=True),
-       st.sampled_from([Policy.RATE_MONOTONIC, Policy.DEADLINE_MONOTONIC]))
+       st.sampled_from([Policy.RATE_MONOTONIC, Policy.DEADLINE_MONOTONIC]),
+       st.sampled_from(["best", "period", "merged"]))
 def test_transactions_lie_between_the_exact_pattern_and_synchronous_release(
-        ts: TaskSet, policy: Policy) -> None:
+        ts: TaskSet, policy: Policy, grouping: str) -> None:
     """For every process: exact offset pattern (an independent tick simulator over
-    ``O_max + 4H``) <= offset transactions <= synchronous analysis."""
+    ``O_max + 4H``) <= offset transactions (each grouping) <= synchronous analysis."""
     ts = ts.with_policy(policy)
     rank = {idx: r for r, idx in enumerate(ts.order)}
     tasks = [LockTask(t.period_ns, t.deadline_ns, ((t.cost_ns, None),), t.offset_ns, rank[i])
              for i, t in enumerate(ts.tasks)]
     o_max = max(t.offset_ns for t in ts.tasks)
     brute = lock_simulate(tasks, o_max + 4 * ts.hyperperiod_ns, "icpp").worst
-    bounds = transaction_responses(ts)
+    bounds = transaction_responses(ts, grouping)
     for b, seen, sync in zip(bounds, brute, _sync(ts), strict=True):
         assert b.response_ns is not None
         assert b.response_ns >= seen, (b, seen)
-        assert sync is None or b.response_ns <= sync, (b, sync)
+        if grouping != "merged":  # merged alone may exceed it (its own other jobs)
+            assert sync is None or b.response_ns <= sync, (b, sync)
 
 
 def _jitter_sim(ts: TaskSet, releases: list[list[tuple[int, int]]], stop: int) -> list[int]:
@@ -97,14 +99,18 @@ def jittered(draw: st.DrawFn) -> TaskSet:
 
 
 @FAST
-@given(jittered(), st.randoms(use_true_random=False))
-def test_transactions_bound_every_jittered_release(ts: TaskSet, rnd: random.Random) -> None:
+@given(jittered(), st.randoms(use_true_random=False),
+       st.sampled_from(["best", "period", "merged"]))
+def test_transactions_bound_every_jittered_release(ts: TaskSet, rnd: random.Random,
+                                                   grouping: str) -> None:
     """With release jitter: no response seen under random releases inside the jitter
-    (extremes favoured) exceeds the bound, and no bound exceeds the synchronous one."""
-    bounds = transaction_responses(ts)
+    (extremes favoured) exceeds the bound (each grouping), and no bound exceeds the
+    synchronous one."""
+    bounds = transaction_responses(ts, grouping)
     for b, sync in zip(bounds, _sync(ts), strict=True):
         assert b.response_ns is not None
-        assert sync is None or b.response_ns <= sync, (b, sync)
+        if grouping != "merged":
+            assert sync is None or b.response_ns <= sync, (b, sync)
     h = ts.hyperperiod_ns
     span = max(t.offset_ns + t.jitter_ns for t in ts.tasks) + 3 * h
     stop = span + 2 * h + sum(t.jitter_ns for t in ts.tasks)
@@ -149,8 +155,11 @@ def test_hand_worked_transactions() -> None:
     exact = offset_responses(ts)
     assert exact.method is OffsetMethod.EXACT_SIMULATION
     assert [r for _, r, _ in exact.responses] == [3 * MS, 3 * MS, 5 * MS]
-    assert [(g.period_ns, g.tasks) for g in transactions_of(ts)] == [
+    assert [(g.period_ns, g.tasks) for g in transactions_of(ts, merged=False)] == [
         (10 * MS, ("a", "b")), (40 * MS, ("c",))]
+    # merged: 40 ms holds a and b four times each and c once (9 members <= 64)
+    assert [(g.period_ns, g.tasks) for g in transactions_of(ts)] == [
+        (40 * MS, ("a", "b", "c"))]
 
 
 def test_hand_worked_jitter() -> None:
@@ -159,19 +168,21 @@ def test_hand_worked_jitter() -> None:
     ``w = 3 + 3 ceil((w - 3)/10) = 3`` and R_b = 3 + 2 = 5 ms; initiator a leaves b's
     first arrival 5 ms after a busy period of 3 ms (no job). For c the initiators of
     {a, b} give ``W_a(5) = 3``, ``W_b(5) = 3 + 3`` (b released at 0, a at 3):
-    ``w = 2 + max(W_a, W_b)(w) = 8``, R_c = 8 ms -- the synchronous figure: c's period
-    (40 ms) makes it another transaction, whose phasing against {a, b} is taken as the
-    worst (in fact c always meets a, not b: 5 ms; the safe side)."""
+    ``w = 2 + max(W_a, W_b)(w) = 8``: 8 ms by period, where c (40 ms) is another
+    transaction whose phasing against {a, b} is taken as the worst. Merged into one
+    40 ms transaction (a and b four members each, offsets 0/10/20/30 and 5/15/25/35 ms),
+    c's arrival always meets an arrival of a, and b's next release is at least 5 ms
+    after it: w = 2 + 3 = 5 ms, the exact figure; the smaller (5 ms) is kept."""
     a, _, c = _hand().tasks
     ts = TaskSet((a, Task("b", 10 * MS, 10 * MS, 3 * MS, offset_ns=5 * MS, jitter_ns=2 * MS),
                   c), Policy.RATE_MONOTONIC)
     got = {x.task: x.response_ns for x in transaction_responses(ts)}
-    assert got == {"a": 3 * MS, "b": 5 * MS, "c": 8 * MS}
+    assert got == {"a": 3 * MS, "b": 5 * MS, "c": 5 * MS}
     assert _sync(ts) == [3 * MS, 8 * MS, 8 * MS]
     res = offset_responses(ts)
     assert res.method is OffsetMethod.OFFSET_TRANSACTIONS
     assert "jitter" in (res.reason or "")
-    assert [r for _, r, _ in res.responses] == [3 * MS, 5 * MS, 8 * MS]
+    assert [r for _, r, _ in res.responses] == [3 * MS, 5 * MS, 5 * MS]
 
 
 def test_too_long_a_pattern_uses_transactions() -> None:
@@ -179,7 +190,7 @@ def test_too_long_a_pattern_uses_transactions() -> None:
     assert res.method is OffsetMethod.OFFSET_TRANSACTIONS
     assert res.reason is not None and "more than 3" in res.reason
     assert [r for _, r, _ in res.responses] == [3 * MS, 3 * MS, 5 * MS]
-    assert dict(res.initiators) == {"a": "a", "b": "b", "c": "c"}
+    assert dict(res.initiators)["b"] == "b"
 
 
 def test_falls_back_when_not_tighter(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -64,14 +64,13 @@ def test_jitter_with_offsets_uses_transactions(capsys: pytest.CaptureFixture[str
     oa = cpu["offset_analysis"]
     assert oa["method"] == "offset_transactions"
     assert "jitter" in oa["reason"]
-    assert oa["transactions"] == [{"period_ns": 10 * MS, "processes": ["a", "b"]},
-                                  {"period_ns": 40 * MS, "processes": ["c"]}]
+    assert oa["transactions"] == [{"period_ns": 40 * MS, "processes": ["a", "b", "c"]}]
     got = {p["name"]: p["response_time_ns"] for p in cpu["processes"]}
-    assert got == {"a": 3 * MS, "b": 5 * MS, "c": 8 * MS}
+    assert got == {"a": 3 * MS, "b": 5 * MS, "c": 5 * MS}
     assert cpu["feasible"] is True
     code, out = _analyze(capsys, tmp_path, MODEL.replace("BDL", "10 ms"))
     assert code == 0
-    assert "Offsets: offset transactions" in out and "10 ms: a, b" in out
+    assert "Offsets: offset transactions" in out and "40 ms: a, b, c" in out
 
 
 def test_a_transaction_miss_is_explained(capsys: pytest.CaptureFixture[str],
