@@ -198,23 +198,54 @@ def to_json(path: str, modes: list[str],
             "requests": [{"from": c.src, "to": c.dst, "when": c.when,
                           "requested_ns": c.requested_ns, "effective_ns": c.effective_ns,
                           "processors": _request_rows(c)} for c in changes],
-            "processors": [{
-                "name": r.processor,
-                "policy": r.taskset.policy.value,
-                "jobs_simulated": r.result.jobs_simulated,
-                "horizon_ns": r.result.horizon_ns,
-                "processes": [{"name": v.task, "process": v.process, "modes": list(v.modes),
-                               "jobs": v.jobs, "max_response_ns": v.observed_ns,
-                               "analysed_transient_response_ns": v.analysed_ns,
-                               "deadline_ns": v.deadline_ns, "misses": v.misses}
-                              for v in r.rows],
-                "cross_check": {"ok": r.ok, "problems": list(r.problems),
-                                "not_compared": list(r.not_compared)},
-            } for r in runs],
+            "processors": [_processor_json(r) for r in runs],
         } for app, runs, changes in results],
         "misses": sum(r.result.misses for r in all_runs),
         "cross_check_ok": all(r.ok for r in all_runs),
         "options": {"exec": "worst", "releases": "periodic", "seed": 0},
+    }
+
+
+def _processor_json(r: SequenceRun) -> dict[str, Any]:
+    """One processor of a sequence run: the keys of ``metah-simulate/1`` (the analysed
+    response is the transient bound) plus each version's ``process`` and ``modes``."""
+    from metah_py.generate.timeline import _round
+
+    res = r.result
+    stats = {s.task: s for s in res.stats}
+    tasks = {t.name: t for t in r.taskset.tasks}
+    processes = []
+    for v in r.rows:
+        st = stats[v.task]
+        mean = st.mean_response_ns
+        processes.append({
+            "name": v.task, "process": v.process, "modes": list(v.modes),
+            "jobs": v.jobs, "completed": st.completed, "misses": v.misses,
+            "max_response_time_ns": v.observed_ns,
+            "mean_response_time_ns": None if mean is None else _round(mean),
+            "mean_response_time_exact": None if mean is None else str(mean),
+            "analysed_response_time_ns": v.analysed_ns,
+            "analysed_transient_response_ns": v.analysed_ns,
+            "deadline_ns": v.deadline_ns,
+            "period_ns": tasks[v.task].period_ns,
+            "offset_ns": tasks[v.task].offset_ns,
+        })
+    return {
+        "name": r.processor,
+        "policy": r.taskset.policy.value,
+        "release": "mode_changes",
+        "horizon_ns": res.horizon_ns,
+        "horizon_is_default": False,
+        "hyperperiod_ns": r.taskset.hyperperiod_ns,
+        "end_ns": res.end_ns,
+        "complete": res.complete,
+        "jobs_simulated": res.jobs_simulated,
+        "misses": res.misses,
+        "analysis_feasible": not r.not_compared,
+        "processes": processes,
+        "cross_check": {"ok": r.ok, "expect_equal": False, "problems": list(r.problems),
+                        "not_compared": list(r.not_compared)},
+        "flows": [],
     }
 
 

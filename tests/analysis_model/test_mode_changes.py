@@ -89,6 +89,11 @@ def test_json_contract_and_minimal_offset(capsys: pytest.CaptureFixture[str],
     assert rows == {"a": ("old", 2_000_000), "c": ("unchanged", 4_000_000),
                     "b": ("new", 2_000_000)}
     assert doc["verdict"]["ok"] is True
+    import jsonschema
+
+    from metah_py import schemas
+
+    jsonschema.Draft202012Validator(schemas.load("metah-analyze/1")).validate(doc)
 
 
 def test_text_names_offset_latency_and_roles(capsys: pytest.CaptureFixture[str],

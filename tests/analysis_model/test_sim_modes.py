@@ -100,6 +100,11 @@ def test_json_trace_and_gantt(capsys: pytest.CaptureFixture[str], model: Path,
     doc = json.loads(capsys.readouterr().out)
     assert rc == 0
     assert doc["schema"] == "metah-simulate/1" and doc["cross_check_ok"] is True
+    import jsonschema
+
+    from metah_py import schemas
+
+    jsonschema.Draft202012Validator(schemas.load("metah-simulate/1")).validate(doc)
     assert doc["mode_sequence"] == ["cruise", "dock", "cruise"]
     (app,) = doc["applications"]
     req = app["requests"]
@@ -110,7 +115,7 @@ def test_json_trace_and_gantt(capsys: pytest.CaptureFixture[str], model: Path,
     assert cpu["observed_latency_ns"] <= cpu["analysed_latency_ns"] == 3_999_999
     procs = {p["name"]: p for p in app["processors"][0]["processes"]}
     for p in procs.values():
-        assert p["max_response_ns"] <= p["analysed_transient_response_ns"]
+        assert p["max_response_time_ns"] <= p["analysed_transient_response_ns"]
     marks = [e for e in json.loads(trace.read_text())["traceEvents"]
              if e.get("cat") == "mode_change"]
     assert [m["name"] for m in marks][:2] == ["request cruise->dock", "dock: new released"]
