@@ -264,3 +264,26 @@ def test_edf_old_jobs_before_the_request_then_the_new_release() -> None:
     best = edf_minimal_offset(tasks)
     assert best.feasible and best.delta_ns > 0
     assert _check_edf(tasks, [0, 0, 0], best.delta_ns, False, 0)
+
+
+@st.composite
+def staircase_sets(draw: st.DrawFn) -> tuple[list[ChangeTask], list[int]]:
+    """The shape where the request instant matters most: a short-period old task on
+    top (several of its jobs before the request), a new task below it, an unchanged task
+    with a long deadline at the bottom."""
+    t_old = draw(st.integers(2, 5))
+    old = ChangeTask("o", "o", Role.OLD, 1, t_old, t_old, 0)
+    c_new = draw(st.integers(1, 4))
+    new = ChangeTask("n", "n", Role.NEW, c_new, 40, draw(st.integers(c_new, 40)), 1)
+    c_u = draw(st.integers(1, 12))
+    unch = ChangeTask("u", "u", Role.UNCHANGED, c_u, 40, draw(st.integers(c_u, 40)), 2)
+    return [old, new, unch], [0, 0, draw(st.integers(0, 39))]
+
+
+@FAST
+@given(staircase_sets(), st.integers(0, 4))
+def test_transient_bounds_staircase(data: tuple[list[ChangeTask], list[int]],
+                                    delta: int) -> None:
+    tasks, phases = data
+    _check(tasks, phases, delta, False, 0)
+    _check_edf(tasks, phases, delta, False, 0)
