@@ -189,8 +189,6 @@ FSA_PRODUCT_LIMIT = _c("ML410", "FSA state combinations exceed the limit; one mo
                        "state instead (over-estimated task sets)")
 FSA_TRIGGER_NO_NODE = _c("ML411", "FSA rule trigger is no node of the network; its mode "
                          "transitions are left out")
-FSA_SHARED_TRIGGER = _c("ML412", "a trigger moves several FSAs from one mode; the model has "
-                        "the first FSA's move, the others' are in the map only")
 HARDWARE_INVALID = _c("ML330", "hardware file is not valid (TOML, keys, kinds)")
 HARDWARE_EXPRESSION = _c("ML331", "bad quantity, period choice or constraint in the hardware file")
 HARDWARE_NO_PERIOD = _c("ML332", "no period choice meets the hardware constraint")

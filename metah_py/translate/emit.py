@@ -22,8 +22,8 @@ collision-free to ``.mh`` identifiers; :func:`name_map` keeps the originals.
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 from metah_py import behaviors, codes
@@ -72,10 +72,6 @@ from metah_py.translate.profile import Profile, format_time
 # not be one.
 KEYWORDS = keywords() | frozenset(UNIT_NS)
 FALLBACK_TYPE = "cnl_value"
-
-# The language's rule MH426 (one target per mode and event): of several FSAs' moves on one
-# shared trigger from one mode, only the first FSA's is written into the model (ML412).
-ONE_TARGET_PER_EVENT = True
 
 # Types whose CDL name differs from the CNL one (FORMATS.md §3).
 CDL_TO_CNL_TYPE = {"boolean": "bool", "location": "Vector", "string": "CNLString_t"}
@@ -148,9 +144,8 @@ class FsaTransition:
     """A mode change ``source -> target`` when ``trigger`` (the MissionLab node) is true:
     FSA ``fsa`` leaves its state by its rule ``priority``. ``process``/``port`` carry the
     trigger in the model (``None``: the trigger is no node of the network). ``in_model``:
-    written as ``mode source -> target when process.port;`` (the language allows one
-    target per mode and event: of several FSAs' moves on one shared trigger, the model
-    has the first FSA's, the others stay in the map)."""
+    written as ``mode source -> target when process.port;`` (every move whose trigger
+    has a port)."""
 
     source: str
     target: str
@@ -306,7 +301,7 @@ def translate_network(
             proc_of[member] = pname
     node_by_name = {n.name: n for n in net.nodes}
     # 4. modes (before the ports: every transition's trigger gets an out-port)
-    fm = fsa_modes(net, members, node_id, proc_of, diags, period_of=periods.periods)
+    fm = fsa_modes(net, members, node_id, proc_of, diags)
     # 3. connections and ports
     out_ports: dict[str, dict[str, str]] = {p: {} for p in members}  # proc -> port -> type
     in_ports: dict[str, dict[str, str]] = {p: {} for p in members}
@@ -405,8 +400,7 @@ def _mode_of(members: dict[str, tuple[str, ...]], node_id: dict[str, str], name:
 
 def fsa_modes(net: Network, members: dict[str, tuple[str, ...]], node_id: dict[str, str],
               proc_of: dict[str, str], diags: Diagnostics,
-              limit: int | None = None, period_of: Mapping[str, int] | None = None,
-              ) -> FsaModes:
+              limit: int | None = None) -> FsaModes:
     """Modes and mode transitions of one robot network (``docs/mlab2mh.md``, Modes).
 
     The reachable combinations of the top-level FSAs' states (:mod:`.fsa_modes`), each
@@ -454,12 +448,9 @@ def fsa_modes(net: Network, members: dict[str, tuple[str, ...]], node_id: dict[s
         modes.append(_mode_of(members, node_id, mname, i == 0, active))
         origin[mname] = parts[0]
         states[mname] = tuple(parts)
-    rank = {m.fsa: (period_of.get(m.fsa, 0) if period_of else 0, k)
-            for k, m in enumerate(machines)}
     transitions, triggers = _transitions(
         net, node_id, proc_of,
-        [(name_of[e.source], name_of[e.target], e.transition) for e in product.edges], diags,
-        rank.__getitem__)
+        [(name_of[e.source], name_of[e.target], e.transition) for e in product.edges], diags)
     switch: dict[str, dict[str, dict[str, str]]] = {m.fsa: {} for m in machines}
     for e in product.edges:
         t = e.transition
@@ -470,22 +461,18 @@ def fsa_modes(net: Network, members: dict[str, tuple[str, ...]], node_id: dict[s
 
 def _transitions(net: Network, node_id: dict[str, str], proc_of: dict[str, str],
                  edges: Sequence[tuple[str, str, Transition]], diags: Diagnostics,
-                 rank: Callable[[str], tuple[int, int]] | None = None,
                  ) -> tuple[tuple[FsaTransition, ...], frozenset[str]]:
     """One :class:`FsaTransition` per edge (FSA move); ML411 (once per rule) for a trigger
     that is no node of the network: its transitions carry no port, so the model leaves
-    them out. Several moves from one mode on one trigger (FSAs sharing it): the model has
-    the move of the FSA that evaluates it first, the lowest ``rank(fsa)`` (its period,
-    then the FSA order), and the others' moves follow from the mode it leads to; the
-    single moves left out stay in the map, with warning ML412 once per network."""
+    them out. A trigger shared by several FSAs gives one mode several targets for one
+    event (either FSA may move first: they read it in their own jobs), which the
+    language accepts."""
     out: list[FsaTransition] = []
     used: set[str] = set()
     warned: set[tuple[str, str, str]] = set()
-    by_event: dict[tuple[str, str], list[int]] = {}
     for src, dst, t in edges:
         if t.trigger in proc_of:
             used.add(t.trigger)
-            by_event.setdefault((src, t.trigger), []).append(len(out))
             out.append(FsaTransition(src, dst, t.fsa, t.trigger, t.priority,
                                      proc_of[t.trigger], node_id[t.trigger]))
             continue
@@ -499,23 +486,6 @@ def _transitions(net: Network, node_id: dict[str, str], proc_of: dict[str, str],
                           "port and are left out of the model")
         out.append(FsaTransition(src, dst, t.fsa, t.trigger, t.priority, None, None,
                                  in_model=False))
-    shared = [(ev, ix) for ev, ix in by_event.items() if len(ix) > 1]
-    if not shared or not ONE_TARGET_PER_EVENT:
-        return tuple(out), frozenset(used)
-    key_of = rank or (lambda _f: (0, 0))
-    for _, ix in shared:
-        first = min(ix, key=lambda i: (key_of(out[i].fsa), i))
-        for i in ix:
-            if i != first:
-                out[i] = replace(out[i], in_model=False)
-    (src, trig), ix = shared[0]
-    diags.warning(located(net.node(edges[ix[0]][2].fsa).span, net.origin),
-                  codes.FSA_SHARED_TRIGGER,
-                  f"network '{net.module}': in {len(shared)} mode(s) a trigger moves several "
-                  f"FSAs (e.g. '{trig}' in mode {src}); a mode has one target per event, so "
-                  "the model has the move of the FSA that evaluates it first (the fastest), "
-                  "the others' moves follow from the mode it leads to; the moves left out "
-                  "are in the .map.json (in_model false)")
     return tuple(out), frozenset(used)
 
 

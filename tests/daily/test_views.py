@@ -129,7 +129,7 @@ def test_a_many_mode_robot_reads_in_a_screenful(tmp_path: Path,
     assert mlab2mh([*argv, "--summary"]) == 0
     out, err = capsys.readouterr()
     (line,) = out.splitlines()
-    assert line.endswith(": 24 modes (24 combinations of 2 FSAs, 33 transitions), "
+    assert line.endswith(": 24 modes (24 combinations of 2 FSAs, 34 transitions), "
                          "4 processes") and "robot tsrb_mission_oaRobot1" in line
     assert mlab2mh([*argv, "--quiet"]) == 0
     out, err = capsys.readouterr()

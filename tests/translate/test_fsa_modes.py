@@ -124,7 +124,7 @@ def _link(node: str, inp: str, src: str | None = None, const: str | None = None
     return {"node": node, "input": inp, "source": {"node": src, "const": const}}
 
 
-def two_fsa_robot(ghost: bool = False, shared: bool = False) -> Network:
+def two_fsa_robot(ghost: bool = False) -> Network:
     """Wheels FSA W (Start -Immediate-> Go -at_goal-> Done) and camera FSA C (Look
     -seen-> Track -lost-> Look), each with its own sensors; the actuators consume them."""
     nodes = [("imm", "CONSTANT"), ("loc", "GET_LOCATION"), ("at_goal", "IS_AT_GOAL"),
@@ -148,9 +148,6 @@ def two_fsa_robot(ghost: bool = False, shared: bool = False) -> Network:
     if ghost:
         w_rules.append({"from": "G", "to": "Start", "trigger": "nowhere", "trigger_index": 2,
                         "priority": 1})
-    if shared:  # the camera's Start rule on the wheels' Immediate node too
-        links = [lk if lk != _link("C", "triggers", "seen") else _link("C", "triggers", "imm")
-                 for lk in links]
     data = {
         "module": "rover",
         "procedures": [{"name": "W_proc", "output": "Vector"},
@@ -265,9 +262,12 @@ def round_trip(tr: Translation) -> None:
     (app2,) = back.applications
     assert [(t.src, t.dst, t.event) for t in app2.transitions] == [
         (t.src, t.dst, t.event) for t in app.transitions]
-    events = [(t.src, t.event) for t in app2.transitions]
-    assert len(events) == len(set(events))
-    assert not [x for x in validate(back) if x.severity.value == "error"]
+    same = [(t.src, t.dst, t.event) for t in app2.transitions]
+    assert len(same) == len(set(same))
+    problems = validate(back)
+    assert not [x for x in problems if x.severity.value == "error"]
+    if tr.mode_scheme == "product" and all(t.in_model for t in tr.transitions):
+        assert not [x for x in problems if x.code == "MH427"]  # every mode reachable
 
 
 def _mode(tr: Translation, combo: tuple[str, ...]) -> str:
@@ -275,37 +275,10 @@ def _mode(tr: Translation, combo: tuple[str, ...]) -> str:
                 if tuple(s for _, s, _ in parts) == combo)
 
 
-def test_a_shared_trigger_keeps_the_faster_fsas_move_in_the_model() -> None:
-    net = two_fsa_robot(shared=True)
-    data = net.to_json()
-    c = data["fsas"][1]
-    c["triggers"] = ["imm", "lost"]
-    c["states"][0]["triggers"] = ["imm"]
-    c["rules"][0]["trigger"] = "imm"
-    net = network_from_json(data)
-    d = Diagnostics()
-    tr = _translate(net, d, {"cam": 50 * MS})
-    (w,) = d.warnings
-    assert w.code == codes.FSA_SHARED_TRIGGER.code and "'imm'" in w.message
-    # C runs every 50 ms (its camera), W every 100 ms: C evaluates Immediate first
-    assert tr.periods.periods["C"] < tr.periods.periods["W"]
-    start = [t for t in tr.transitions if t.source == "W_Start__C_Look"]
-    assert {(t.fsa, t.target, t.in_model) for t in start} == {
-        ("C", "W_Start__C_Track", True), ("W", "W_Go__C_Look", False)}
-    # W's move follows from the mode C's leads to: every mode stays reachable in the model
-    (app,) = tr.system.applications
-    assert ("W_Start__C_Track", "W_Go__C_Track") in {(t.src, t.dst) for t in app.transitions}
-    round_trip(tr)
-    back = load_text(render(tr, Diagnostics()) or "", "<shared>", Diagnostics())
-    assert back is not None
-    assert not [x for x in validate(back) if x.code == "MH427"]
-
-
-def test_every_move_is_written_when_the_language_allows_several_targets(
-        monkeypatch: pytest.MonkeyPatch) -> None:
-    from metah_py.translate import emit
-
-    monkeypatch.setattr(emit, "ONE_TARGET_PER_EVENT", False)
+def test_a_shared_trigger_gives_one_mode_both_moves_on_one_event() -> None:
+    """The camera's Start rule on the wheels' Immediate node too: either FSA may move
+    first (they read it in their own jobs), so the start mode has two targets for the
+    one event, both in the model, which validates and keeps every mode reachable."""
     data = two_fsa_robot().to_json()
     c = data["fsas"][1]
     c["triggers"] = ["imm", "lost"]
@@ -316,11 +289,15 @@ def test_every_move_is_written_when_the_language_allows_several_targets(
             lk["source"]["node"] = "imm"
     d = Diagnostics()
     tr = _translate(network_from_json(data), d, {"cam": 50 * MS})
-    assert not d.warnings
+    assert not d.warnings, [x.render() for x in d]
     (app,) = tr.system.applications
     assert all(t.in_model for t in tr.transitions)
-    assert {("W_Start__C_Look", "W_Go__C_Look"), ("W_Start__C_Look", "W_Start__C_Track")} <= {
-        (t.src, t.dst) for t in app.transitions}
+    start = {(t.dst, t.event) for t in app.transitions if t.src == "W_Start__C_Look"}
+    assert start == {("W_Go__C_Look", "rate_100ms.imm"), ("W_Start__C_Track", "rate_100ms.imm")}
+    round_trip(tr)
+    back = load_text(render(tr, Diagnostics()) or "", "<shared>", Diagnostics())
+    assert back is not None
+    assert not [x for x in validate(back) if x.code == "MH427"]
 
 
 def checked_ports(tr: Translation) -> None:
@@ -414,20 +391,10 @@ def test_missions_with_several_fsas(cdl: str, robot: str, json_path: str) -> Non
     assert {(t.source, t.target, t.fsa, t.trigger) for t in tr.transitions} == {
         (_mode(tr, a), _mode(tr, b), f, trig) for a, b, f, trig in edges}
     assert len(tr.transitions) == len(edges)
-    # a trigger shared by both FSAs: one move per (mode, trigger) in the model, that of
-    # the FSA with the shortest period (the first to evaluate it), ML412
-    period = {f.node: tr.periods.periods[f.node] for f in top}
-    order = [f.node for f in top]
-    by_event: dict[tuple[str, str], list[Any]] = {}
-    for t in tr.transitions:
-        if t.process is not None:
-            by_event.setdefault((t.source, t.trigger), []).append(t)
-    for moves in by_event.values():
-        (kept,) = [t for t in moves if t.in_model]
-        assert kept.fsa == min((t.fsa for t in moves),
-                               key=lambda f: (period[f], order.index(f)))
-    shared = any(len(v) > 1 for v in by_event.values())
-    assert shared == any(x.code == codes.FSA_SHARED_TRIGGER.code for x in d.warnings)
+    # every move is in the model (a shared trigger gives one mode several targets), so
+    # every mode is reachable through the model's transitions
+    assert all(t.in_model for t in tr.transitions)
+    assert not d.warnings, [x.render() for x in d]
     checked_ports(tr)
     round_trip(tr)
     # exact, and never above the per-FSA modes it replaces
