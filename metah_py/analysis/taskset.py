@@ -28,6 +28,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
+from functools import lru_cache
 from math import gcd
 
 from metah_py.model.policy import Policy, priority_keys
@@ -114,8 +115,16 @@ def exact_ratio_sum(pairs: list[tuple[int, int]]) -> Fraction:
     """``sum a/b`` over ``(a, b)`` pairs, exactly, with one normalisation at the end.
 
     Summing ``Fraction`` objects one by one re-normalises (a gcd of ever larger numbers)
-    at every step; this builds the common denominator ``lcm(b)`` once instead.
+    at every step; this builds the common denominator ``lcm(b)`` once instead. The sum of
+    the same pairs is remembered (a pure function of them): one processor's analysis asks
+    for its utilization several times, and with thousands of disharmonic periods the
+    denominator has thousands of digits (5,000 processes: 22,000 bits, 0.16 s a sum).
     """
+    return _ratio_sum(tuple(pairs))
+
+
+@lru_cache(maxsize=64)
+def _ratio_sum(pairs: tuple[tuple[int, int], ...]) -> Fraction:
     den = 1
     for _, b in pairs:
         den = den * b // gcd(den, b)
