@@ -56,7 +56,7 @@ class Demand:
     """Request-bound function of a priority-ordered list of ``(period, cost)`` pairs."""
 
     __slots__ = ("_c_max", "_costs", "_j_max", "_jit", "_np_c", "_np_j", "_np_t", "_pairs",
-                 "_periods", "_t_min", "_u_hi", "_u_lo")
+                 "_periods", "_prefix", "_t_min", "_u_hi", "_u_lo")
 
     def __init__(self, pairs: Sequence[tuple[int, int]],
                  jitters: Sequence[int] | None = None) -> None:
@@ -75,6 +75,7 @@ class Demand:
         self._np_c: Any = None
         self._u_lo: list[int] | None = None
         self._u_hi: list[int] | None = None
+        self._prefix: list[int] | None = None
         if _np is not None and len(self._pairs) >= _NUMPY_MIN and \
                 self._t_min > 0 and max(self._periods) < _LIMIT and self._c_max < _LIMIT:
             self._np_t = _np.array(self._periods, dtype=_np.int64)
@@ -99,6 +100,7 @@ class Demand:
         new._costs[k] = cost
         new._t_min = self._t_min
         new._u_lo = new._u_hi = None
+        new._prefix = None
         new._c_max = max(self._c_max, cost)
         new._jit = self._jit
         new._j_max = self._j_max
@@ -153,8 +155,14 @@ class Demand:
         return self._pairs[:k]
 
     def cost_sum(self, k: int) -> int:
-        """``sum_{j<k} C_j``."""
-        return sum(self._costs[:k])
+        """``sum_{j<k} C_j`` (prefix sums built on first use: every priority level asks)."""
+        if self._prefix is None:
+            acc = [0]
+            for c in self._costs:
+                acc.append(acc[-1] + c)
+            self._prefix = acc
+        n = len(self._costs)
+        return self._prefix[min(k if k >= 0 else max(n + k, 0), n)]  # as costs[:k]
 
     def _fits(self, w: int, k: int) -> bool:
         return k * ((w + self._j_max) // self._t_min + 1) * self._c_max < _LIMIT
