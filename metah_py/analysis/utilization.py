@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from fractions import Fraction
+from functools import lru_cache
 
 from metah_py.analysis.taskset import Task, TaskSet, exact_ratio_sum
 
@@ -26,8 +27,11 @@ def total_utilization(tasks: tuple[Task, ...] | list[Task]) -> Fraction:
     return exact_ratio_sum([(t.cost_ns, t.period_ns) for t in tasks])
 
 
+@lru_cache(maxsize=32)
 def _root2_bracket(n: int, bits: int = 48) -> tuple[Fraction, Fraction]:
-    """Dyadic ``lo < 2^(1/n) <= hi`` with ``hi - lo = 2^-bits`` (bisection, exact)."""
+    """Dyadic ``lo < 2^(1/n) <= hi`` with ``hi - lo = 2^-bits`` (bisection, exact).
+    Remembered: the test and the displayed bound ask for the same ``n``, and at 5,000
+    processes each bisection raises 240,000-bit numbers to the 5,000th power 48 times."""
     lo_num, hi_num = 1 << bits, 2 << bits  # in units of 2^-bits
     two = 2 << (bits * n)  # 2 * (2^bits)^n
     while hi_num - lo_num > 1:
