@@ -103,6 +103,13 @@ IMMEDIATE_PRECEDENCE = _c("MH419", "immediate connection against the processor's
 EMPTY_MODE = _c("MH420", "mode lists nothing, so every process is active in it")
 QUEUE_ON_OUT_PORT = _c("MH421", "queue_size on an out port is ignored")
 DUPLICATE_CONNECTION = _c("MH422", "connection given twice")
+TRANSITION_UNKNOWN_MODE = _c("MH423", "mode transition names an unknown mode")
+TRANSITION_UNKNOWN_PORT = _c("MH424", "mode transition event is not an out port or node")
+TRANSITION_TO_ITSELF = _c("MH425", "mode transition from a mode to itself")
+DUPLICATE_TRANSITION = _c("MH426", "mode transition given twice")
+UNREACHABLE_MODE = _c("MH427", "mode unreachable from the initial mode")
+TRANSITION_EVENT_INACTIVE = _c("MH428", "mode transition event's process is not active "
+                                        "in the source mode")
 
 # --- MH43x: buses and distribution (docs/distribution.md) -------------------------------
 BUS_NO_SIZE = _c("MH430", "connection over a bus has no message size on its source port")
@@ -178,6 +185,12 @@ TRANSLATE_NO_NETWORK = _c("ML406", "mission produced no robot network")
 TRANSLATE_INVALID = _c("ML407", "generated model does not validate")
 TRANSLATE_BAD_OPTION = _c("ML408", "bad command-line value")
 TEAM_PARTIAL = _c("ML409", "team model leaves out per-robot constraints or alternatives")
+FSA_PRODUCT_LIMIT = _c("ML410", "FSA state combinations exceed the limit; one mode per FSA "
+                       "state instead (over-estimated task sets)")
+FSA_TRIGGER_NO_NODE = _c("ML411", "FSA rule trigger is no node of the network; its mode "
+                         "transitions are left out")
+FSA_SHARED_TRIGGER = _c("ML412", "a trigger moves several FSAs from one mode; the model has "
+                        "their joint move, the single moves are in the map only")
 HARDWARE_INVALID = _c("ML330", "hardware file is not valid (TOML, keys, kinds)")
 HARDWARE_EXPRESSION = _c("ML331", "bad quantity, period choice or constraint in the hardware file")
 HARDWARE_NO_PERIOD = _c("ML332", "no period choice meets the hardware constraint")
