@@ -28,19 +28,10 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_analysis import uunifast  # noqa: E402  (one implementation for every bench)
 
 ENTRY = "import sys; from metah_py.cli import main; sys.exit(main(sys.argv[1:]))"
-
-
-def uunifast(n: int, u: float, rng: random.Random) -> list[float]:
-    """Bini & Buttazzo (2005)."""
-    out, s = [], u
-    for i in range(1, n):
-        nxt = s * rng.random() ** (1.0 / (n - i))
-        out.append(s - nxt)
-        s = nxt
-    out.append(s)
-    return out
 
 
 def generate(n: int, u: float = 0.7, seed: int = 1) -> str:

@@ -22,6 +22,8 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_analysis import uunifast  # one implementation for every bench
 
 from metah_py.analysis.transient import (
     ChangeTask,
@@ -29,17 +31,6 @@ from metah_py.analysis.transient import (
     minimal_offset,
     transient,
 )
-
-
-def uunifast(n: int, u: float, rng: random.Random) -> list[float]:
-    out: list[float] = []
-    s = u
-    for i in range(1, n):
-        nxt = s * rng.random() ** (1.0 / (n - i))
-        out.append(s - nxt)
-        s = nxt
-    out.append(s)
-    return out
 
 
 def make(n: int, rng: random.Random) -> list[ChangeTask]:
