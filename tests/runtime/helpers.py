@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 import pytest
@@ -11,6 +12,7 @@ from metah_py.diagnostics import Diagnostics
 from metah_py.lang import load_text
 from metah_py.runtime import RunOptions, RunResult, run
 from metah_py.runtime.build import build_application
+from metah_py.runtime.records import JobRecord
 from metah_py.runtime.spec import ApplicationSpec
 from metah_py.validate import validate
 
@@ -71,3 +73,20 @@ def node_module(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, name: str,
     monkeypatch.syspath_prepend(str(tmp_path))
     sys.modules.pop(name, None)
     return importlib.import_module(name)
+
+
+def stolen_ns(records: Sequence[JobRecord], job: JobRecord) -> int:
+    """Wall time between the runtime seeing ``job``'s release and its completion in which
+    no job of the run was executing or doing its runtime work (the job is pending all that
+    time, so a work-conserving processor is never idle there): the span minus the CPU
+    time of the jobs that ran in it. A job that started before the span counts with all
+    of its CPU time up to its wall overlap with the span (the strict reading)."""
+    lo, hi = job.seen_ns, job.end_ns
+    cpu = 0
+    for r in records:
+        if r.end_ns < 0 or r.start_ns < 0 or r.end_ns <= lo or r.start_ns >= hi:
+            continue
+        own = r.exec_ns + r.overhead_ns
+        cpu += own if r.start_ns >= lo and r.end_ns <= hi else min(
+            own, min(r.end_ns, hi) - max(r.start_ns, lo))
+    return max(0, hi - lo - cpu)

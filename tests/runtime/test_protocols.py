@@ -18,7 +18,13 @@ from hypothesis import strategies as st
 from metah_py.runtime import RunError, RunOptions, run
 from metah_py.runtime.protocols import keeps_processor, running_rank, synthetic_sections
 from metah_py.runtime.records import Flag
-from tests.runtime.helpers import node_module, realtime_permitted, spec_of, virtual
+from tests.runtime.helpers import (
+    node_module,
+    realtime_permitted,
+    spec_of,
+    stolen_ns,
+    virtual,
+)
 
 MS = 1_000_000
 US = 1_000
@@ -314,28 +320,10 @@ def test_real_clock_run_stays_within_the_analysis(isolation: str) -> None:
             assert a is not None and p.response_max_ns is not None
             for r in res.records:
                 if r.process == index[p.name] and r.end_ns >= 0:
-                    response = r.end_ns - r.release_ns - _stolen(res.records, r)
+                    response = r.end_ns - r.release_ns - stolen_ns(res.records, r)
                     assert response <= a + late, (p.name, r, a, late)
 
 
-def _stolen(records: object, job: object) -> int:
-    """Wall time between the runtime seeing ``job``'s release and its completion in which
-    no job of the run was executing or doing its runtime work (the job is pending all that
-    time, so a work-conserving processor is never idle there): the span minus the CPU
-    time of the jobs that ran in it. A job that started before the span counts with all
-    of its CPU time up to its wall overlap with the span (the strict reading)."""
-    from metah_py.runtime.records import JobRecord
-
-    assert isinstance(job, JobRecord)
-    lo, hi = job.seen_ns, job.end_ns
-    cpu = 0
-    for r in records:  # type: ignore[attr-defined]
-        if r.end_ns < 0 or r.start_ns < 0 or r.end_ns <= lo or r.start_ns >= hi:
-            continue
-        own = r.exec_ns + r.overhead_ns
-        cpu += own if r.start_ns >= lo and r.end_ns <= hi else min(
-            own, min(r.end_ns, hi) - max(r.start_ns, lo))
-    return max(0, hi - lo - cpu)
 
 
 def _group_ranks(app: object, name: str, duration_ns: int) -> list[tuple[int, int]]:
