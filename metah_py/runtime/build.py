@@ -15,6 +15,7 @@ from __future__ import annotations
 from math import gcd
 
 from metah_py.analysis.dataflow import BufferReport
+from metah_py.analysis.mode_changes import ModeChangeReport, transient_rows
 from metah_py.analysis.report import ModeReport
 from metah_py.analysis.system import DEFAULT_MODE, AnalysisConfig, analyse_system
 from metah_py.analysis.taskset import Task, priority_order
@@ -23,6 +24,8 @@ from metah_py.runtime.spec import (
     AnalysedMode,
     AnalysedProcess,
     ApplicationSpec,
+    ChangeProcess,
+    ChangeProcessor,
     ConnectionSpec,
     LockSpec,
     ModeSpec,
@@ -30,6 +33,7 @@ from metah_py.runtime.spec import (
     PortSpec,
     ProcessorSpec,
     ProcessSpec,
+    TransitionSpec,
 )
 
 __all__ = ["build_application", "find_application"]
@@ -100,6 +104,40 @@ def _analysed(report_modes: tuple[ModeReport, ...], isolation: str) -> list[Anal
                                              pr.schedulable))
         out.append(AnalysedMode(m.name, isolation, tuple(cpus), tuple(procs)))
     return out
+
+
+def _changes(reports: tuple[ModeChangeReport, ...], isolation: str
+             ) -> list[tuple[ModeChangeReport, tuple[ChangeProcessor, ...]]]:
+    out = []
+    for c in reports:
+        rows = tuple(
+            ChangeProcessor(p.processor, isolation, p.status.value, p.offset_ns,
+                            p.latency_ns,
+                            tuple(ChangeProcess(r.task.process, r.task.role.value,
+                                                r.response_ns)
+                                  for r in transient_rows(p)),
+                            p.reason)
+            for p in c.processors)
+        out.append((c, rows))
+    return out
+
+
+def _transitions(full: tuple[ModeChangeReport, ...], limited: tuple[ModeChangeReport, ...]
+                 ) -> tuple[TransitionSpec, ...]:
+    """Every declared transition (model order) with its analysis for both ways of
+    running it: ``process`` (fully preemptive) and ``none`` (preemption between nodes)."""
+    lim = {id_of(c): rows for c, rows in _changes(limited, "none")}
+    out = []
+    for c, rows in _changes(full, "process"):
+        t = c.transition
+        out.append(TransitionSpec(t.src, t.dst, t.process, t.port, t.span.line,
+                                  t.span.col, rows + lim.get(id_of(c), ())))
+    return tuple(out)
+
+
+def id_of(c: ModeChangeReport) -> tuple[str, str, str, str, int, int]:
+    t = c.transition
+    return (t.src, t.dst, t.process, t.port, t.span.line, t.span.col)
 
 
 def build_application(system: System, app_name: str | None = None) -> ApplicationSpec:
@@ -180,4 +218,5 @@ def build_application(system: System, app_name: str | None = None) -> Applicatio
                   for m in (app.modes or (DEFAULT_MODE,)))
     analysis = tuple(_analysed(rep_full.modes, "process") + _analysed(rep_lim.modes, "none"))
     return ApplicationSpec(app.name, system.path, processors, tuple(processes),
-                           tuple(connections), modes, analysis)
+                           tuple(connections), modes, analysis,
+                           _transitions(rep_full.mode_changes, rep_lim.mode_changes))

@@ -19,6 +19,8 @@ __all__ = [
     "AnalysedMode",
     "AnalysedProcess",
     "ApplicationSpec",
+    "ChangeProcess",
+    "ChangeProcessor",
     "ConnectionSpec",
     "LockSpec",
     "ModeSpec",
@@ -26,6 +28,7 @@ __all__ = [
     "PortSpec",
     "ProcessSpec",
     "ProcessorSpec",
+    "TransitionSpec",
 ]
 
 
@@ -210,6 +213,81 @@ class AnalysedMode:
 
 
 @dataclass(frozen=True, slots=True)
+class ChangeProcess:
+    """One process of an analysed mode change on one processor: its role
+    (``unchanged`` | ``old`` | ``new``; a process whose cost differs appears twice, as
+    ``old`` and as ``new``) and its analysed worst transient response."""
+
+    process: str
+    role: str
+    response_ns: int | None
+
+
+@dataclass(frozen=True, slots=True)
+class ChangeProcessor:
+    """The analysis of one transition on one processor for one way of running it
+    (``docs/analysis.md``, "Mode changes"): verdict, the offset after the request at
+    which new processes are first released, the latency, the roles."""
+
+    processor: str
+    isolation: str
+    verdict: str
+    """``feasible`` | ``infeasible`` | ``not_analysed``."""
+    offset_ns: int | None
+    latency_ns: int | None
+    processes: tuple[ChangeProcess, ...] = ()
+    reason: str = ""
+
+    def role(self, process: str) -> str | None:
+        """``unchanged`` | ``old`` | ``new`` | ``changed`` (old and new) | ``None``."""
+        roles = {x.role for x in self.processes if x.process == process}
+        if not roles:
+            return None
+        if roles == {"old", "new"}:
+            return "changed"
+        return next(iter(roles))
+
+
+@dataclass(frozen=True, slots=True)
+class TransitionSpec:
+    """A declared ``mode SRC -> DST when PROCESS.PORT;`` with its analysis per processor
+    and isolation, and where the model declares it (for located diagnostics)."""
+
+    src: str
+    dst: str
+    process: str
+    port: str
+    line: int = 0
+    col: int = 0
+    analysis: tuple[ChangeProcessor, ...] = ()
+
+    @property
+    def label(self) -> str:
+        return f"{self.src} -> {self.dst} when {self.process}.{self.port}"
+
+    def on(self, processor: str, isolation: str) -> ChangeProcessor | None:
+        for c in self.analysis:
+            if c.processor == processor and c.isolation == isolation:
+                return c
+        return None
+
+    def verdict(self, isolation: str) -> str:
+        """``feasible`` only when every processor's change is feasible."""
+        vs = {c.verdict for c in self.analysis if c.isolation == isolation}
+        if "infeasible" in vs:
+            return "infeasible"
+        if "not_analysed" in vs or not vs:
+            return "not_analysed"
+        return "feasible"
+
+    def latency_ns(self, isolation: str) -> int | None:
+        if self.verdict(isolation) != "feasible":
+            return None
+        return max((c.latency_ns or 0 for c in self.analysis if c.isolation == isolation),
+                   default=0)
+
+
+@dataclass(frozen=True, slots=True)
 class ApplicationSpec:
     name: str
     model: str
@@ -219,6 +297,8 @@ class ApplicationSpec:
     connections: tuple[ConnectionSpec, ...] = ()
     modes: tuple[ModeSpec, ...] = ()
     analysis: tuple[AnalysedMode, ...] = ()
+    transitions: tuple[TransitionSpec, ...] = ()
+    """Declared transitions (empty: a model without ``mode a -> b when P.PORT;``)."""
     _index: dict[str, int] = field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -248,6 +328,13 @@ class ApplicationSpec:
             if m.initial:
                 return m
         return self.modes[0]
+
+    def transition(self, src: str, dst: str) -> int | None:
+        """Index of the first declared transition ``src -> dst`` (``None``: none)."""
+        for i, t in enumerate(self.transitions):
+            if t.src == src and t.dst == dst:
+                return i
+        return None
 
     def analysed(self, mode: str, isolation: str) -> AnalysedMode | None:
         for a in self.analysis:
