@@ -138,6 +138,8 @@ STUBS_EXIST = _c("MH564", "nodes.py exists and is never overwritten")
 RUN_EVENT_TRIGGERED = _c("MH565", "the runtime does not release processes by message arrival")
 RUN_EDF_PROTOCOLS = _c("MH566", "process isolation on an EDF processor does not run shared "
                        "data locking or non-preemptive code")
+RUN_UNPROVEN_CHANGE = _c("MH567", "a declared mode transition is not proven for this way of "
+                         "running")
 
 # --- ML1xx-ML2xx: CDL front end and expansion -------------------------------------------
 CDL_SYNTAX = _c("ML101", "CDL syntax error")

@@ -20,8 +20,11 @@ the runtime is in a mode that holds its new state, the FSA outputs the new behav
 is already available and the zero vector otherwise, and does not evaluate the new state's
 rules (their triggers may not run yet). If the runtime switched to a mode that does not
 hold its state (another FSA's change, requested in the same interval, was taken instead),
-it asks again from that mode, once per mode. Sub-FSAs run in every mode of their parent
-and never request modes.
+it asks again from that mode, once per mode. When the runtime switched by itself (it
+fires a declared transition when the trigger publishes ``True``, ``docs/runtime.md``
+"Modes") to a mode that holds the target of one of the current state's rules while this
+FSA had not moved, the FSA follows: that state becomes current. Sub-FSAs run in every
+mode of their parent and never request modes.
 
 Per-FSA modes (no ``switch``: the product exceeded its limit): the FSA that
 ``drives_modes`` requests its new state's ``mode``, the others never request modes.
@@ -79,11 +82,32 @@ def fsa(ctx: Ctx) -> None:
     if isinstance(switch, Mapping) and isinstance(holds, Mapping):
         # product modes: the mode must hold this FSA's state (module doc)
         waiting = here is not None and here in holds and int(holds[here]) != cur
+        if waiting and here is not None and not act.get("moved"):
+            # the runtime took one of this state's moves on its trigger by itself
+            # (``mode a -> b when P.PORT;``, docs/runtime.md "Modes"): follow it
+            took = _taken(state, int(holds[here]))
+            if took is not None:
+                cur = act["cur"] = took
+                state = states[cur]
+                _report(ctx, cfg, cur)
+                waiting = False
         if waiting and here is not None and act.get("asked") != here:
             _ask(ctx, act, switch, here, cur)  # another FSA's change replaced ours
+        if not waiting:
+            act["moved"] = False
     else:
         mode = state.get("mode")
         waiting = drives and mode is not None and here is not None and here != mode
+        if waiting and not act.get("moved"):
+            took = next((int(to) for _, to in state.get("rules", ())
+                         if states[int(to)].get("mode") == here), None)
+            if took is not None:
+                cur = act["cur"] = took
+                state = states[cur]
+                _report(ctx, cfg, cur)
+                waiting = False
+        if not waiting:
+            act["moved"] = False
     behaviour = _value(ctx, state["behaviour"])
     out: Vec = as_vec(behaviour) if behaviour is not None else ZERO
     publish(ctx, out)
@@ -92,6 +116,7 @@ def fsa(ctx: Ctx) -> None:
     for trigger, to in state.get("rules", ()):
         if as_bool(_value(ctx, trigger)):
             act["cur"] = int(to)
+            act["moved"] = True
             _report(ctx, cfg, int(to))
             if isinstance(switch, Mapping):
                 if here is not None:
@@ -101,6 +126,11 @@ def fsa(ctx: Ctx) -> None:
             if drives and new_mode is not None:
                 ctx.request_mode(new_mode)
             break
+
+
+def _taken(state: Mapping[str, Any], held: int) -> int | None:
+    """``held`` if one of ``state``'s rules leads there (the move the runtime took)."""
+    return held if any(int(to) == held for _, to in state.get("rules", ())) else None
 
 
 def _ask(ctx: Ctx, act: dict[str, Any], switch: Mapping[str, Any], here: str,

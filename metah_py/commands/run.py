@@ -78,7 +78,11 @@ def _options(p: argparse.ArgumentParser) -> None:
                    help="how the dispatcher waits for a release (see docs/runtime.md)")
     p.add_argument("--clock", choices=("real", "virtual"), default="real",
                    help="virtual: time advances by the declared execution times "
-                   "(--isolation none; deterministic and instant)")
+                   "(one processor; deterministic and instant; with --isolation process "
+                   "fully preemptive)")
+    p.add_argument("--unproven-changes", action="store_true",
+                   help="run although a declared mode transition is not proven for this "
+                   "way of running (each executed one is a finding; default: MH567)")
     p.add_argument("--share-cores", action="store_true",
                    help="run even when the model has more processors than cores")
     p.add_argument("--no-realtime", action="store_true",
@@ -223,6 +227,7 @@ def execute(app: Any, args: argparse.Namespace, world: Any = None) -> int:
                       synthetic=args.draw if args.synthetic else None, seed=args.seed,
                       impl=args.impl,
                       clock=args.clock, spin_ns=_spin(args.spin), wait=args.wait,
+                      unproven_changes=getattr(args, "unproven_changes", False),
                       realtime=not args.no_realtime, share_cores=args.share_cores,
                       progress=progress, trace=args.trace is not None)
     if args.processor is not None:
@@ -262,7 +267,11 @@ def execute(app: Any, args: argparse.Namespace, world: Any = None) -> int:
     except RunError as exc:
         if progress is not None:
             progress.done()
-        _err(f"{exc} [{exc.code}]")
+        if exc.located:
+            for line in exc.located:
+                sys.stderr.write(line + "\n")
+        else:
+            _err(f"{exc} [{exc.code}]")
         return exc.exit_status
     if progress is not None:
         progress.done()
@@ -331,7 +340,9 @@ def run(args: argparse.Namespace) -> int:
             # The simulator stands in for the robot's drivers, which a node calls
             # directly: in one interpreter a call costs what calibration measured; across
             # OS processes each one would be a round trip to the host (docs/robot.md).
-            args.isolation = "none"
+            # On the virtual clock one interpreter runs fully preemptive as well, the
+            # semantics whose mode changes the analysis proves (docs/runtime.md).
+            args.isolation = "process" if args.clock == "virtual" else "none"
         from metah_py.commands.common import print_diagnostics
         from metah_py.diagnostics import Diagnostics
         from metah_py.sim.drive import WorldRun

@@ -22,6 +22,7 @@ from typing import Any
 
 from metah_py import codes, exit_status
 from metah_py.runtime import realtime
+from metah_py.runtime.changes import ChangeRun, measure_changes
 from metah_py.runtime.clock import (
     WAITS,
     Clock,
@@ -30,9 +31,10 @@ from metah_py.runtime.clock import (
     latency_qos,
     new_event_loop,
 )
-from metah_py.runtime.executive import ExecOptions, Executive, ModeRequestError
+from metah_py.runtime.executive import ExecOptions, Executive
 from metah_py.runtime.loader import ImplementationError, NodeFunction, resolve
-from metah_py.runtime.monitor import RunStats, fmt_ns, summarise
+from metah_py.runtime.modes import ModeRequestError
+from metah_py.runtime.monitor import Finding, RunStats, fmt_ns, summarise
 from metah_py.runtime.plan import plan_memory
 from metah_py.runtime.records import Flag, JobRecord
 from metah_py.runtime.spec import ApplicationSpec
@@ -56,10 +58,13 @@ class RunError(Exception):
     """A run that cannot start: unknown mode, missing implementation, too few cores...
     ``exit_status`` is what ``metah run`` returns (1 input, 2 usage)."""
 
-    def __init__(self, message: str, code: str, exit_status: int = 1) -> None:
+    def __init__(self, message: str, code: str, exit_status: int = 1,
+                 located: tuple[str, ...] = ()) -> None:
         super().__init__(message)
         self.code = code
         self.exit_status = exit_status
+        self.located = located
+        """Complete ``path:line:col: error: message [CODE]`` lines, one per problem."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -97,8 +102,14 @@ class RunOptions:
     """``processor`` runs: called once the Zenoh session is up and the peers are alive;
     returns the epoch (a launcher's rendezvous, ``metah run --zenoh``)."""
     clock: str = "real"
-    """``real``, or ``virtual`` (isolation none only): time advances by the declared
-    execution times, instantly and deterministically."""
+    """``real``, or ``virtual``: time advances by the declared execution times,
+    instantly and deterministically (one processor; with ``isolation="process"`` the
+    jobs are fully preemptive, as the kernel runs rate groups, else preempted between
+    nodes only)."""
+    unproven_changes: bool = False
+    """Run a model whose declared mode transitions are not all proven (verdict other
+    than feasible for the way of running chosen); every such change that executes is a
+    finding. Default: refused at the start (``MH567``)."""
     spin_ns: int = DEFAULT_SPIN_NS
     wait: str = "sleep"
     """How the dispatcher waits for a release: ``sleep`` (clock_nanosleep), ``select``
@@ -145,6 +156,8 @@ class RunResult:
     """With ``trace``: ``(process, job, node, start, end)`` per node run (isolation none)."""
     extra: dict[str, Any] = field(default_factory=dict)
     """Further JSON members (e.g. the robot simulator's results)."""
+    changes: tuple[ChangeRun, ...] = ()
+    """Every executed mode change, measured against its analysis (:mod:`.changes`)."""
 
     @property
     def exit_status(self) -> int:
@@ -198,16 +211,22 @@ def current_run() -> RunHandle | None:
 def _check(app: ApplicationSpec, opts: RunOptions) -> tuple[str, int]:
     if opts.duration_ns <= 0:
         raise RunError("the duration must be positive", codes.USAGE.code, 2)
-    isolation = opts.isolation or ("process" if len(app.processes) > 1 else "none")
+    isolation = opts.isolation or ("process" if len(app.processes) > 1
+                                   and opts.clock != "virtual" else "none")
     if isolation not in ("process", "none"):
         raise RunError(f"unknown isolation {isolation!r}", codes.USAGE.code, 2)
     if opts.wait not in WAITS:
         raise RunError(f"unknown wait {opts.wait!r} ({', '.join(WAITS)})", codes.USAGE.code, 2)
     if opts.clock not in ("real", "virtual"):
         raise RunError(f"unknown clock {opts.clock!r}", codes.USAGE.code, 2)
-    if opts.clock == "virtual" and isolation != "none":
-        raise RunError("the virtual clock runs with --isolation none only",
-                       codes.USAGE.code, 2)
+    if opts.clock == "virtual" and isolation == "process":
+        if len(app.processors) > 1:
+            raise RunError("the virtual clock runs one processor; "
+                           f"{app.name} has {len(app.processors)}", codes.USAGE.code, 2)
+        if any(p.locks for p in app.processes):
+            raise RunError("the virtual clock does not run shared data locking with "
+                           "--isolation process (use --isolation none)",
+                           codes.USAGE.code, 2)
     if opts.processor is not None:
         if opts.processor not in [p.name for p in app.processors]:
             raise RunError(f"no processor {opts.processor} in {app.name} (processors: "
@@ -229,12 +248,42 @@ def _check(app: ApplicationSpec, opts: RunOptions) -> tuple[str, int]:
                                f"non-preemptive code, which process isolation cannot run "
                                f"under EDF (use --isolation none)",
                                codes.RUN_EDF_PROTOCOLS.code, 2)
+    # a synthetic run without a host hook cannot change modes (no node code asks, and
+    # synthetic outputs never fire an event): nothing unproven can execute
+    _proven(app, isolation, opts.unproven_changes or (
+        opts.synthetic is not None and opts.on_start is None and opts.until is None
+        and opts.progress is None))
     names = [m.name for m in app.modes]
     mode = opts.mode or app.initial_mode.name
     if mode not in names:
         raise RunError(f"no mode {mode} in {app.name} (modes: {', '.join(names)})",
                        codes.UNKNOWN_MODE.code, 2)
     return isolation, names.index(mode)
+
+
+def _proven(app: ApplicationSpec, isolation: str, allowed: bool) -> None:
+    """Refuse (``MH567``) a run whose declared transitions are not all proven for
+    ``isolation`` (the run would execute a change nothing guarantees), unless
+    ``allowed``: then each executed one is a finding (:mod:`.changes`)."""
+    if allowed:
+        return
+    lines = []
+    for t in app.transitions:
+        verdict = t.verdict(isolation)
+        if verdict == "feasible":
+            continue
+        why = next((c.reason for c in t.analysis
+                    if c.isolation == isolation and c.verdict != "feasible"), "")
+        lines.append(f"{app.model}:{t.line}:{t.col}: error: mode transition {t.label} is "
+                     f"{verdict.replace('_', ' ')} for --isolation {isolation}"
+                     + (f" ({why})" if why else "")
+                     + f"; run it anyway with --unproven-changes "
+                     f"[{codes.RUN_UNPROVEN_CHANGE.code}]")
+    if lines:
+        raise RunError(f"{len(lines)} declared mode transition"
+                       f"{'s are' if len(lines) != 1 else ' is'} not proven for "
+                       f"--isolation {isolation}", codes.RUN_UNPROVEN_CHANGE.code, 2,
+                       tuple(lines))
 
 
 def hard_end(app: ApplicationSpec, duration: int, isolation: str) -> int:
@@ -274,21 +323,22 @@ def run(app: ApplicationSpec | str, devices: Mapping[str, object] | None = None,
         raise RunError(str(exc), exc.code, 1) from None
     devs = dict(devices or {})
     config = {k: dict(v) for k, v in (node_config or {}).items()}
-    if isolation == "process":
+    if isolation == "process" and opts.clock != "virtual":
         from metah_py.runtime.isolation import run_isolated
 
         return run_isolated(app, impls, devs, config, opts, mode)
-    return _run_inline(app, impls, devs, config, opts, mode)
+    return _run_inline(app, impls, devs, config, opts, mode, isolation)
 
 
 def _run_inline(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFunction | None],
                 devices: dict[str, object], config: dict[str, dict[str, object]],
-                opts: RunOptions, mode: int) -> RunResult:
-    """``--isolation none``: one executive, one event loop, this thread."""
+                opts: RunOptions, mode: int, isolation: str = "none") -> RunResult:
+    """``--isolation none``: one executive, one event loop, this thread; also the virtual
+    clock's ``--isolation process`` (fully preemptive, :attr:`ExecOptions.preempt`)."""
     warnings: list[str] = []
     notices: list[str] = []
     records: list[JobRecord] = []
-    plan = plan_memory(app, "none", opts.message_bytes)
+    plan = plan_memory(app, isolation, opts.message_bytes)
     mem = memoryview(bytearray(plan.size))
     log = plan.bind(mem)
     plan.clear(log, mode)
@@ -354,12 +404,14 @@ def _run_inline(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFuncti
             notices.append(f"joined the run in progress at {fmt_ns(late)} (the jobs "
                            "released before are not run here)")
     clock: Clock = VirtualClock() if virtual else RealClock(epoch, opts.spin_ns, opts.wait)
-    end = hard_end(app, opts.duration_ns, "none")
+    end = hard_end(app, opts.duration_ns, isolation)
     slices: list[tuple[int, int, int, int, int]] | None = [] if opts.trace else None
     ex = Executive(app, procs, clock=clock, plan=plan, log=log,
                    impls=impls, devices=devices, node_config=config,
-                   options=ExecOptions(opts.duration_ns, end, "none", opts.synthetic,
-                                       opts.seed, slices=slices, start_ns=start_ns),
+                   options=ExecOptions(opts.duration_ns, end, isolation, opts.synthetic,
+                                       opts.seed, slices=slices, start_ns=start_ns,
+                                       preempt=virtual and isolation == "process",
+                                       analysis_isolation=isolation),
                    sink=records.append,
                    notice=lambda m: notices.append(m) if len(notices) < 20 else None)
     ex.remote = link
@@ -396,8 +448,11 @@ def _run_inline(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFuncti
     wall = time.monotonic_ns() - t0
     changes = tuple((t, app.modes[m].name) for t, m in log.entries()[1:])
     modes_run = sorted({mode} | {m for _, m in log.entries()[1:]})
-    stats = summarise(app, records, "none", modes_run,
-                      synthetic=frozenset(p.spec.name for p in ex.procs if p.synthetic))
+    measured = measure_changes(app, records, log.raw(), isolation)
+    stats = summarise(app, records, isolation, modes_run,
+                      synthetic=frozenset(p.spec.name for p in ex.procs if p.synthetic),
+                      transient=measured.transient,
+                      extra=[Finding(*f) for f in measured.findings])
     if link is not None:
         stats = _local(stats, {p.spec.name for p in ex.procs})
         for name, at in link.stats.departed:
@@ -415,12 +470,13 @@ def _run_inline(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFuncti
             note += (f"; from publication to use p50 {fmt_ns(lat[len(lat) // 2])}, max "
                      f"{fmt_ns(lat[-1])}")
         notices.append(note)
-    return RunResult(app, "none", opts.clock, app.modes[mode].name, opts.duration_ns,
+    return RunResult(app, isolation, opts.clock, app.modes[mode].name, opts.duration_ns,
                      opts.synthetic, tuple(records), stats, tuple(warnings), tuple(notices),
                      changes, tuple((p.name, c) for p, c in zip(
                          [x for x in app.processors if opts.processor in (None, x.name)],
                          cores, strict=False)),
-                     scheduling if not virtual else "virtual", wall, tuple(slices or ()))
+                     scheduling if not virtual else "virtual", wall, tuple(slices or ()),
+                     changes=measured.changes)
 
 
 def _epoch_note(e: Epoch, skew_ns: int) -> str:

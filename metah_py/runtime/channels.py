@@ -260,10 +260,17 @@ class EventQueue:
 
 
 class ModeLog:
-    """Mode switches ``(t_ns, mode)`` in time order, with a sequence lock. Entry 0 is the
-    initial mode at time ``-inf``; :meth:`mode_at` is what every dispatcher asks."""
+    """Mode switches in time order, with a sequence lock. Entry 0 is the initial mode at
+    time ``-inf``; :meth:`mode_at` is what every dispatcher asks.
 
-    _ENTRY = struct.Struct("<qq")
+    Each raw entry is ``(t_ns, mode, tag)``: a switch (``mode >= 0``) at its request
+    instant ``t_ns`` following declared transition ``tag`` (the asynchronous protocol
+    with periodicity, ``docs/runtime.md`` "Modes"), or ``tag == -1``: a synchronous
+    switch at ``t_ns`` (a model without declared transitions). ``mode < 0`` records a
+    refused request (``-1 - target``; ``tag``: the mode it was asked from), which no
+    dispatcher sees: it is reported."""
+
+    _ENTRY = struct.Struct("<qqq")
     MAX = 256
 
     def __init__(self, mem: memoryview, base: int) -> None:
@@ -271,6 +278,7 @@ class ModeLog:
         self.base = base
         self._seq = -1
         self._cache: list[tuple[int, int]] = []
+        self._raw: list[tuple[int, int, int]] = []
 
     @classmethod
     def size(cls) -> int:
@@ -279,10 +287,21 @@ class ModeLog:
     def clear(self, initial: int) -> None:
         _SEQ.pack_into(self.mem, self.base, 0)
         _Q.pack_into(self.mem, self.base + 8, 1)
-        self._ENTRY.pack_into(self.mem, self.base + 16, -(1 << 62), initial)
+        self._ENTRY.pack_into(self.mem, self.base + 16, -(1 << 62), initial, -1)
+
+    def version(self) -> int:
+        """Changes whenever a writer adds an entry."""
+        (s0,) = _SEQ.unpack_from(self.mem, self.base)
+        return int(s0)
+
+    def raw(self) -> list[tuple[int, int, int]]:
+        """Every entry ``(t_ns, mode, tag)``, refused requests included."""
+        self.entries()
+        return self._raw
 
     def entries(self) -> list[tuple[int, int]]:
-        """The switches, oldest first (cached until a writer changes the log)."""
+        """The switches ``(t_ns, mode)``, oldest first (cached until a writer changes the
+        log)."""
         (s0,) = _SEQ.unpack_from(self.mem, self.base)
         if s0 == self._seq:
             return self._cache
@@ -295,19 +314,27 @@ class ModeLog:
                    for k in range(min(n, self.MAX))]
             (s2,) = _SEQ.unpack_from(self.mem, self.base)
             if s1 == s2:
-                self._cache = [(int(t), int(m)) for t, m in out]
+                self._raw = [(int(t), int(m), int(g)) for t, m, g in out]
+                self._cache = [(t, m) for t, m, _ in self._raw if m >= 0]
                 self._seq = s1
                 return self._cache
         raise RuntimeError("mode log kept changing while read")
 
-    def append(self, t_ns: int, mode: int) -> bool:
-        """Add a switch (``t_ns`` not before the last one); ``False`` if the log is full."""
+    def switches(self) -> list[tuple[int, int, int]]:
+        """The switches ``(t_ns, mode, tag)`` (no refused requests)."""
+        self.entries()
+        return [e for e in self._raw if e[1] >= 0]
+
+    def append(self, t_ns: int, mode: int, tag: int = -1) -> bool:
+        """Add an entry (a switch: ``t_ns`` not before the last one); ``False`` if the log
+        is full."""
         (n,) = _Q.unpack_from(self.mem, self.base + 8)
         if n >= self.MAX:
             return False
         (seq,) = _SEQ.unpack_from(self.mem, self.base)
         _SEQ.pack_into(self.mem, self.base, seq + 1)
-        self._ENTRY.pack_into(self.mem, self.base + 16 + n * self._ENTRY.size, t_ns, mode)
+        self._ENTRY.pack_into(self.mem, self.base + 16 + n * self._ENTRY.size, t_ns, mode,
+                              tag)
         _Q.pack_into(self.mem, self.base + 8, n + 1)
         _SEQ.pack_into(self.mem, self.base, seq + 2)
         return True

@@ -39,14 +39,23 @@ from metah_py.runtime.clock import Clock
 from metah_py.runtime.context import JobFrame, NodeContext
 from metah_py.runtime.devices import DeviceCall, LocalDevice
 from metah_py.runtime.loader import NodeFunction
+from metah_py.runtime.modes import (
+    ModeRequestError,
+    Outcome,
+    Segment,
+    job_index,
+    last_release,
+    next_release,
+    request_switch,
+    segments,
+)
 from metah_py.runtime.plan import DataInput, EventInput, EventOutput, MemoryPlan, OutPort
 from metah_py.runtime.protocols import keeps_processor, running_rank, synthetic_sections
 from metah_py.runtime.records import Flag, JobRecord
 from metah_py.runtime.spec import ApplicationSpec, ProcessSpec
 from metah_py.runtime.synthetic import burn_ns, draw_ns, tolerance_ns
 
-__all__ = ["ExecOptions", "Executive", "ModeRequestError", "request_switch",
-           "switch_instant"]
+__all__ = ["ExecOptions", "Executive", "ModeRequestError", "request_instant"]
 
 _NONE = pickle.dumps(None)
 
@@ -63,10 +72,6 @@ def enforcement_grace_ns(budget_ns: int) -> int:
 
 class _Abort(BaseException):
     """Raised into a running node by the budget timer (restart policy)."""
-
-
-class ModeRequestError(ValueError):
-    """A mode request names no mode of the application."""
 
 
 @dataclass(frozen=True)
@@ -100,45 +105,35 @@ class ExecOptions:
     on_restart: Callable[[], None] | None = None
     """Process isolation: replaces the in-process reset by a real restart of the OS
     process (called after the aborted job is recorded; does not return)."""
+    preempt: bool = False
+    """Virtual clock only: full preemption at every release instant (the fully
+    preemptive semantics of ``--isolation process``, simulated deterministically);
+    otherwise preemption happens between nodes only."""
+    mode_poll_ns: int = 0
+    """Process isolation with several modes: wake at least this often to see switches
+    other groups wrote (a new process must be released at its instant)."""
+    analysis_isolation: str = "none"
+    """Which analysis the run follows (roles and offsets of mode changes)."""
     boost: Callable[[int], None] | None = None
     """Process isolation (fixed priority): ``boost(rank)`` runs the group at the
     priority of ``rank`` (0 = the processor's highest) from now on: non-preemptive code
     and held shared data (:mod:`.protocols`)."""
 
 
-def switch_instant(app: ApplicationSpec, entries: list[tuple[int, int]], target: int,
-                   earliest: int) -> int | None:
-    """When a switch to mode ``target`` requested now takes effect: the first multiple
-    of the hyperperiod of the processes of the old and the new mode at or after
-    ``earliest`` (and after the last scheduled switch); ``None`` if already there."""
-    last_t, old = entries[-1]
-    if old == target:
-        return None
-    involved = set(app.modes[old].processes) | set(app.modes[target].processes)
-    h = app.hyperperiod(involved)
-    earliest = max(earliest, last_t + 1)
-    return -(-earliest // h) * h
-
-
-def request_switch(app: ApplicationSpec, log: ModeLog, name: str, earliest: int,
-                   writer: Callable[[int, int], bool]) -> int:
-    """Validate ``name``, compute the switch instant and write it to the mode log."""
-    names = [m.name for m in app.modes]
-    if name not in names:
-        raise ModeRequestError(f"no mode {name!r} (modes: {', '.join(names)})")
-    target = names.index(name)
-    entries = log.entries()
-    t_s = switch_instant(app, entries, target, earliest)
-    if t_s is None:
-        return entries[-1][0]
-    if not writer(t_s, target):
-        raise ModeRequestError("too many mode changes in one run (mode log full)")
-    return t_s
+def request_instant(now: int, guard: int, last_seen: int, deadline: int | None) -> int:
+    """The instant a mode request takes as its request instant ``Y`` (``docs/runtime.md``,
+    "Modes"): the requesting job's deadline (its LET visibility instant, when its outputs
+    become visible too); never before ``now + guard`` (process isolation: the time the
+    other groups need to see it; a job past its deadline requests at ``now + guard``)
+    nor at or before the last release already handled. The host (no job) requests at
+    ``now + guard``."""
+    y = max(now + guard, last_seen + 1)
+    return y if deadline is None else max(y, deadline)
 
 
 class _Proc:
-    __slots__ = ("contexts", "data_in", "ev_in", "ev_out", "ev_ports", "fns", "index", "k",
-                 "last", "lost", "out_ports", "outs", "rank", "restarts", "seen", "skip_next",
+    __slots__ = ("after", "contexts", "data_in", "ev_in", "ev_out", "ev_ports", "fns", "index",
+                 "k", "last", "lost", "out_ports", "outs", "rank", "restarts", "seen", "skip_next",
                  "spec", "synthetic", "unconnected")
 
     def __init__(self, spec: ProcessSpec, index: int) -> None:
@@ -160,6 +155,8 @@ class _Proc:
         self.lost: list[int] = []
         self.skip_next = False
         self.k = 0
+        self.after = -1
+        """The last release handled (``-1``: none yet)."""
         self.restarts = 0
         self.synthetic = False
         """Every node of this process is synthetic load (measured with a tolerance)."""
@@ -184,6 +181,7 @@ class _Job:
         "pos",
         "proc",
         "release",
+        "rem",
         "seen",
         "stale",
         "start",
@@ -198,6 +196,8 @@ class _Job:
         self.mode = mode
         self.nodes = nodes
         self.pos = 0
+        self.rem = -1
+        """Virtual preemptive: work left of the running node (``-1``: not started)."""
         self.seen = seen
         self.start = -1
         self.exec = 0
@@ -236,7 +236,8 @@ class Executive:
                  devices: Callable[[str, NodeContext], object] | Mapping[str, object],
                  node_config: Mapping[str, Mapping[str, object]], options: ExecOptions,
                  sink: Callable[[JobRecord], None], notice: Callable[[str], None],
-                 mode_writer: Callable[[int, int], bool] | None = None) -> None:
+                 mode_writer: Callable[[int, int, int], bool] | None = None,
+                 mode_lock: contextlib.AbstractContextManager[Any] | None = None) -> None:
         self.app = app
         self.clock = clock
         self.log = log
@@ -244,6 +245,14 @@ class Executive:
         self.sink = sink
         self.notice = notice
         self.mode_writer = mode_writer or log.append
+        self._mode_lock = mode_lock if mode_lock is not None else contextlib.nullcontext()
+        """Held while a request is decided and written (process isolation: the lock all
+        groups and the host share)."""
+        self._segs: dict[int, list[Segment]] = {}
+        self._segs_version = -1
+        self._refused: set[tuple[int, int]] = set()
+        self.outcomes: list[Outcome] = []
+        """What became of the requests made here (in order)."""
         self.impls = impls
         self.node_config = node_config
         self.procs: list[_Proc] = []
@@ -323,13 +332,68 @@ class Executive:
 
     def request_mode(self, name: str, ctx: NodeContext | None = None,
                      not_before: int | None = None) -> int:
-        """Schedule a switch to mode ``name``; returns the switch instant."""
-        earliest = max(self._last_seen + 1, self.clock.now() + self.opts.mode_guard_ns)
+        """A request for mode ``name`` (by the job of ``ctx``, or the host); returns the
+        instant the switch is scheduled at (``-1``: not scheduled: already there,
+        coalesced with a change already scheduled, or refused)."""
+        deadline = source = None
         if ctx is not None:
-            earliest = max(earliest, ctx.deadline_ns)
+            deadline = ctx.deadline_ns
+            source = self._mode_index(ctx.mode)
         if not_before is not None:
-            earliest = max(earliest, not_before)
-        return request_switch(self.app, self.log, name, earliest, self.mode_writer)
+            deadline = not_before if deadline is None else max(deadline, not_before)
+        return self._request(name, deadline, source)
+
+    def _mode_index(self, name: str | None) -> int | None:
+        for i, m in enumerate(self.app.modes):
+            if m.name == name:
+                return i
+        return None
+
+    def _request(self, name: str, deadline: int | None, source: int | None) -> int:
+        y = request_instant(self.clock.now(), self.opts.mode_guard_ns, self._last_seen,
+                            deadline)
+
+        def write(t: int, mode: int, tag: int) -> bool:
+            if mode < 0:  # a refused request: recorded once per (from, to)
+                if (tag, mode) in self._refused:
+                    return True
+                self._refused.add((tag, mode))
+            return self.mode_writer(t, mode, tag)
+
+        with self._mode_lock:
+            out = request_switch(self.app, self.log.switches(), name, y, source,
+                                 self.opts.analysis_isolation, write)
+        self.outcomes.append(out)
+        if out.kind == "full":
+            raise ModeRequestError("too many mode changes in one run (mode log full)")
+        if out.kind == "undeclared":
+            cur = self.app.modes[self.log.switches()[-1][1]].name
+            key = (-2, self._mode_index(name) or 0)
+            if key not in self._refused:
+                self._refused.add(key)
+                self.notice(f"mode request {cur} -> {name} refused: the model declares no "
+                            f"transition {cur} -> {name} (not executed)")
+            return -1
+        if out.kind != "scheduled" or out.at_ns is None:
+            return -1
+        if out.deferred:
+            self.notice(f"mode change to {name} requested for {out.asked_ns} ns was "
+                        f"deferred to {out.at_ns} ns: the previous change was still in "
+                        "progress")
+        return out.at_ns
+
+    def _segments(self, index: int) -> list[Segment]:
+        """The release segments of process ``index`` (:mod:`.modes`) under the current
+        mode log."""
+        v = self.log.version()
+        if v != self._segs_version:
+            self._segs = {}
+            self._segs_version = v
+        segs = self._segs.get(index)
+        if segs is None:
+            segs = self._segs[index] = segments(self.app, index, self.log.switches(),
+                                                self.opts.analysis_isolation)
+        return segs
 
     def lock(self, name: str, ctx: NodeContext) -> contextlib.AbstractContextManager[None]:
         """``ctx.lock(name)``: hold shared object ``name`` (immediate ceiling, at node
@@ -417,28 +481,15 @@ class Executive:
 
     def _expected(self, prod: ProcessSpec, a: int, delayed: bool,
                   entries: list[tuple[int, int]], publish: int | None = None) -> int | None:
-        """Index of the producer job whose value must be visible at ``a`` (latest job
-        with release (+ deadline, or ``publish`` across a network, if delayed) <= a that
-        ran in its mode), ``None`` if no job qualifies yet."""
+        """Index of the producer job whose value must be visible at ``a`` (its latest
+        release, + deadline, or ``publish`` across a network, if delayed, ``<= a``, under
+        the mode log's release pattern), ``None`` if no job qualifies yet."""
         lag = (prod.deadline_ns if publish is None else publish) if delayed else 0
-        base = a - prod.offset_ns - lag
+        base = a - lag
         if base < 0:
             return None
-        j = base // prod.period_ns
-        while j >= 0:
-            r = prod.offset_ns + j * prod.period_ns
-            seg_start, mode = entries[0]
-            for t, m in entries:
-                if t <= r:
-                    seg_start, mode = t, m
-                else:
-                    break
-            if prod.name in self.app.modes[mode].processes:
-                return j
-            if seg_start <= prod.offset_ns:
-                return None
-            j = (seg_start - 1 - prod.offset_ns) // prod.period_ns
-        return None
+        r = last_release(self._segments(self.app.index(prod.name)), prod.period_ns, base)
+        return None if r is None else r[1]
 
     def _resolve(self, job: _Job) -> JobFrame:
         if self.remote is not None:
@@ -571,6 +622,29 @@ class Executive:
                         else job.release + q.connection.publish_ns
                     if not queue.push(job.k, job.release, shown, payload):
                         job.flags |= Flag.LOST_EVENTS
+        if self.app.transitions:
+            self._fire(job, f)
+
+    def _fire(self, job: _Job, f: JobFrame) -> None:
+        """The declared transitions whose event this job fired (``docs/runtime.md``,
+        "Modes"): ``mode A -> B when P.PORT;`` fires when a job of ``P`` that ran in mode
+        ``A`` publishes ``True`` on ``PORT`` (a data port it assigned, or an event), or,
+        for a node name, when that node left ``True`` in ``ctx.local``. The runtime then
+        requests ``B`` itself, with this job's deadline as the request instant; the first
+        transition that fires wins (later ones are coalesced)."""
+        mode = self.app.modes[job.mode].name
+        name = job.proc.spec.name
+        for tr in self.app.transitions:
+            if tr.process != name or tr.src != mode:
+                continue
+            if tr.port in f.outputs:
+                fired = f.outputs[tr.port] is True
+            elif tr.port in f.events:
+                fired = any(e is True for e in f.events[tr.port])
+            else:
+                fired = f.local.get(tr.port) is True
+            if fired:
+                self._request(tr.dst, job.deadline, job.mode)
 
     # --- running -------------------------------------------------------------------------
 
@@ -598,7 +672,7 @@ class Executive:
                            node.worst_ns)
         return node.worst_ns
 
-    def _run_node(self, job: _Job) -> bool:
+    def _run_node(self, job: _Job, limit: int | None = None) -> bool:
         """Run the job's next node at the rank the protocols give it (:mod:`.protocols`:
         the top of the processor for non-preemptive code, a ceiling while holding shared
         data); ``True`` if the job is over (completed or aborted)."""
@@ -610,7 +684,7 @@ class Executive:
         self._current_job = job
         self._apply_rank(running_rank(spec, job.nodes[job.pos]))
         try:
-            over = self._node(job)
+            over = self._node(job, limit)
         finally:
             self._held.clear()
             self._current_job = None
@@ -637,8 +711,10 @@ class Executive:
         else:
             burn_ns(cost, c0)
 
-    def _node(self, job: _Job) -> bool:
+    def _node(self, job: _Job, limit: int | None = None) -> bool:
         """Run the job's next node; ``True`` if the job is over (completed or aborted).
+        Virtual preemptive (``limit``: the next release): the node's work stops at
+        ``limit`` and resumes when the job runs again (``False``, same node).
 
         Everything this call does besides the node itself (the job's start, its inputs,
         the node's wrapper and budget timer, its outputs and record) is charged to the
@@ -652,7 +728,7 @@ class Executive:
             if not clock.virtual:
                 job.ovh += clock.cpu() - entry - took
 
-        if job.pos == 0:
+        if job.pos == 0 and job.rem < 0 and job.frame is None:
             if self.opts.on_job_start is not None:
                 self.opts.on_job_start(job.release, job.deadline)
             job.start = clock.now()
@@ -663,7 +739,7 @@ class Executive:
                 self._fault(job, f"inputs of {p.spec.name} job {job.k}: "
                             f"{type(exc).__name__}: {exc}")
                 return True
-            if clock.virtual:
+            if clock.virtual and not self.opts.preempt:
                 clock.advance(p.spec.overhead_ns)
         n = job.nodes[job.pos]
         ctx = p.contexts[n]
@@ -673,7 +749,29 @@ class Executive:
         cost = self._cost(p, n, job.k)
         aborted = False
         started = clock.now() if self.opts.slices is not None else 0
-        if clock.virtual:
+        if clock.virtual and self.opts.preempt:
+            if job.rem < 0:  # the node starts: its function runs at its start instant
+                if fn is not None and self.opts.synthetic is None:
+                    try:
+                        fn(ctx)
+                    except Exception:
+                        self._fault(job, self._trace(p, n, job))
+                        ctx._frame = None
+                        return True
+                job.rem = cost + (p.spec.overhead_ns if job.pos == 0 else 0)
+            if not p.spec.preemptible or not p.spec.nodes[n].preemptible:
+                limit = None
+            step = job.rem if limit is None else max(0, min(job.rem, limit - clock.now()))
+            clock.advance(step)
+            job.rem -= step
+            if job.rem > 0:  # preempted by a release: the same node resumes later
+                if self.opts.slices is not None:
+                    self.opts.slices.append((p.index, job.k, n, started, clock.now()))
+                ctx._frame = None
+                return False
+            job.rem = -1
+            took = cost
+        elif clock.virtual:
             if fn is not None and self.opts.synthetic is None:
                 try:
                     fn(ctx)
@@ -802,27 +900,39 @@ class Executive:
     async def _run(self, idle: Callable[[int], None] | None) -> None:
         clock = self.clock
         opts = self.opts
+        for p in self.procs:
+            p.after = max(p.after, opts.start_ns - 1)
         releases: list[tuple[int, int, int]] = []
-        for i, p in enumerate(self.procs):
-            sp = p.spec
-            k0 = max(0, -(-(opts.start_ns - sp.offset_ns) // sp.period_ns))
-            p.k = max(p.k, k0)
-            releases.append((sp.offset_ns + p.k * sp.period_ns, p.rank, i))
-        heapq.heapify(releases)
+        version = -1
+
+        def schedule(i: int) -> None:
+            p = self.procs[i]
+            t = next_release(self._segments(p.index), p.spec.period_ns, p.after)
+            if t is not None:
+                heapq.heappush(releases, (t, p.rank, i))
+
         ready: list[tuple[tuple[int, ...], int, _Job]] = []
         seq = 0
         now = clock.now()
         while True:
             if self._stop:
                 releases = []
+            elif self.log.version() != version:
+                # a switch was written: the release pattern after it follows the protocol
+                # (old processes stop, new ones start at the request + offset)
+                version = self.log.version()
+                releases = []
+                for i in range(len(self.procs)):
+                    schedule(i)
             while releases and releases[0][0] <= now:
                 t, rank, i = heapq.heappop(releases)
                 p = self.procs[i]
+                p.after = t
+                schedule(i)
                 if t >= opts.duration_ns:
                     continue
-                k = p.k
+                k = job_index(self._segments(p.index), p.spec, t)
                 p.k = k + 1
-                heapq.heappush(releases, (t + p.spec.period_ns, rank, i))
                 self._last_seen = max(self._last_seen, t)
                 mode = self.log.mode_at(t)
                 nodes = self._nodes(p, mode)
@@ -848,25 +958,30 @@ class Executive:
                     break
                 # a started non-preemptive job keeps the processor at node boundaries
                 job = self._keep if self._keep is not None else ready[0][2]
-                if self._run_node(job):
+                limit = releases[0][0] if opts.preempt and releases else None
+                if self._run_node(job, limit):
                     self._keep = None
                     if ready[0][2] is job:
                         heapq.heappop(ready)
                     else:
                         ready = [e for e in ready if e[2] is not job]
                         heapq.heapify(ready)
-                elif keeps_processor(job.proc.spec, job.pos > 0):
+                elif keeps_processor(job.proc.spec, job.pos > 0 or job.rem >= 0):
                     self._keep = job
                 now = clock.now()
                 continue
-            if not releases:
+            polling = opts.mode_poll_ns > 0 and now < opts.duration_ns
+            if not releases and not polling:
                 break
-            nxt = releases[0][0]
-            if nxt >= opts.duration_ns and all(r[0] >= opts.duration_ns for r in releases):
+            nxt = releases[0][0] if releases else opts.duration_ns
+            if nxt >= opts.duration_ns and all(r[0] >= opts.duration_ns for r in releases) \
+                    and not polling:
                 break
             if idle is not None:
                 idle(now)
                 if self._stop:
                     continue
+            if polling:
+                nxt = min(nxt, now + opts.mode_poll_ns)
             await clock.sleep_until(nxt)
             now = clock.now()

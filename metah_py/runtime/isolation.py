@@ -51,12 +51,14 @@ from metah_py.runtime.api import (
     _runs,
     hard_end,
 )
+from metah_py.runtime.changes import measure_changes
 from metah_py.runtime.clock import RealClock, latency_qos, new_event_loop
 from metah_py.runtime.context import NodeContext
 from metah_py.runtime.devices import DeviceCall, RemoteDevice, serve_call
-from metah_py.runtime.executive import ExecOptions, Executive, ModeRequestError, request_switch
+from metah_py.runtime.executive import ExecOptions, Executive, request_instant
 from metah_py.runtime.loader import NodeFunction
-from metah_py.runtime.monitor import summarise
+from metah_py.runtime.modes import ModeRequestError, request_switch
+from metah_py.runtime.monitor import Finding, summarise
 from metah_py.runtime.ranker import ranker
 from metah_py.runtime.records import Flag, JobRecord, RecordRing
 from metah_py.runtime.shared import (
@@ -222,7 +224,9 @@ def run_isolated(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFunct
     synthetic = frozenset(p.name for p in app.processes
                           if opts.synthetic is not None
                           or all(impls[(p.name, n.name)] is None for n in p.nodes))
-    stats = summarise(app, records, "process", modes_run, lost, restarts, synthetic)
+    measured = measure_changes(app, records, log.raw(), "process")
+    stats = summarise(app, records, "process", modes_run, lost, restarts, synthetic,
+                      measured.transient, [Finding(*f) for f in measured.findings])
     warnings += host.warnings
     with contextlib.suppress(BufferError):
         mem.release()
@@ -233,7 +237,8 @@ def run_isolated(app: ApplicationSpec, impls: Mapping[tuple[str, str], NodeFunct
                      tuple(host.notices), changes,
                      tuple((c.name, cores[k]) for k, c in enumerate(app.processors)
                            if cores),
-                     "SCHED_FIFO" if fifo_ok else "SCHED_OTHER", wall)
+                     "SCHED_FIFO" if fifo_ok else "SCHED_OTHER", wall,
+                     changes=measured.changes)
 
 
 # --- host -------------------------------------------------------------------------------
@@ -260,18 +265,27 @@ class _Host:
         self._last_progress = 0
         self.mode = mode
 
-    def _write_mode(self, t_s: int, target: int) -> bool:
-        with self.lock:
-            ok = self.shared.log.append(t_s, target)
-        if ok and self.clock.now() >= t_s:
+    def _write_mode(self, t_s: int, target: int, tag: int) -> bool:
+        ok = self.shared.log.append(t_s, target, tag)
+        if ok and target >= 0 and self.clock.now() >= t_s:
             self.notices.append(f"mode change to {self.app.modes[target].name} was written "
                                 f"after its switch instant {t_s} ns (some groups may have "
                                 "switched late)")
         return ok
 
     def request_mode(self, name: str) -> int:
-        return request_switch(self.app, self.shared.log, name,
-                              self.clock.now() + MODE_GUARD_NS, self._write_mode)
+        """A host request: from the last scheduled mode, at now + the guard (decided and
+        written under the mode log's lock, like the groups' requests)."""
+        y = request_instant(self.clock.now(), MODE_GUARD_NS, -1, None)
+        with self.lock:
+            out = request_switch(self.app, self.shared.log.switches(), name, y, None,
+                                 "process", self._write_mode)
+        if out.kind == "full":
+            raise ModeRequestError("too many mode changes in one run (mode log full)")
+        if out.kind == "undeclared":
+            self.notices.append(f"mode request -> {name} refused: no declared transition "
+                                "from the current mode (not executed)")
+        return out.at_ns if out.kind == "scheduled" and out.at_ns is not None else -1
 
     def _on_message(self, g: int) -> None:
         sock = self.socks[g]
@@ -478,10 +492,9 @@ def _work(app: ApplicationSpec, grp: _Group, shared: Shared, lock: Any,
         with contextlib.suppress(OSError):
             grp.sock.send(pickle.dumps(("notice", 0, text)), socket.MSG_DONTWAIT)
 
-    def write_mode(t_s: int, target: int) -> bool:
-        with lock:
-            ok = shared.log.append(t_s, target)
-        if ok and clock.now() >= t_s:
+    def write_mode(t_s: int, target: int, tag: int) -> bool:
+        ok = shared.log.append(t_s, target, tag)  # under the lock (Executive.mode_lock)
+        if ok and target >= 0 and clock.now() >= t_s:
             notice(f"mode change to {app.modes[target].name} was written after its switch "
                    "instant (some groups may have switched late)")
         return ok
@@ -537,13 +550,16 @@ def _work(app: ApplicationSpec, grp: _Group, shared: Shared, lock: Any,
                    options=ExecOptions(opts.duration_ns, end, "process", opts.synthetic,
                                        opts.seed, demote=demote,
                                        mode_guard_ns=MODE_GUARD_NS, start_ns=start,
+                                       mode_poll_ns=(MODE_GUARD_NS // 2
+                                                     if len(app.modes) > 1 else 0),
+                                       analysis_isolation="process",
                                        on_job_start=job_start, on_job_end=job_end,
                                        on_restart=restart,
                                        boost=boost if fifo_ok and not cpu.edf and (
                                            spec.locks or not spec.preemptible
                                            or not all(x.preemptible for x in spec.nodes))
                                        else None),
-                   sink=ring.push, notice=notice, mode_writer=write_mode)
+                   sink=ring.push, notice=notice, mode_writer=write_mode, mode_lock=lock)
     if incarnation:
         # record the releases the restart swallowed, then resume on the grid
         p = ex.procs[0]

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import bisect
 import itertools
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -145,10 +145,16 @@ class RunStats:
 def summarise(app: ApplicationSpec, records: Sequence[JobRecord], isolation: str,
               modes_run: Sequence[int], lost_records: int = 0,
               restarts: Sequence[int] | None = None,
-              synthetic: frozenset[str] = frozenset()) -> RunStats:
+              synthetic: frozenset[str] = frozenset(),
+              transient: Mapping[int, int] | None = None,
+              extra: Sequence[Finding] = ()) -> RunStats:
     """Statistics and findings of one run (see the module docstring). ``synthetic``:
     processes whose nodes were synthetic load (their execution figures are compared with
-    :func:`~metah_py.runtime.synthetic.tolerance_ns`)."""
+    :func:`~metah_py.runtime.synthetic.tolerance_ns`). ``transient``: process index ->
+    the largest analysed transient response of the mode changes it took part in: its
+    analysed figure is at least that (a transient bound covers both modes' steady
+    states; the per-change comparison is :mod:`.changes`, whose findings come in
+    ``extra``)."""
     by_proc: list[list[JobRecord]] = [[] for _ in app.processes]
     for r in records:
         by_proc[r.process].append(r)
@@ -178,6 +184,8 @@ def summarise(app: ApplicationSpec, records: Sequence[JobRecord], isolation: str
             declared = sum(n.worst_ns for n in spec.nodes)
         execs = sorted(r.exec_ns for r in done)
         late = sorted(r.lateness_ns for r in run)
+        if transient and i in transient and known and analysed is not None:
+            analysed = max(analysed, transient[i])
         resp = sorted(r.end_ns - r.release_ns for r in done)
         ovh = sorted(r.overhead_ns for r in done)
         nodes = []
@@ -205,6 +213,7 @@ def summarise(app: ApplicationSpec, records: Sequence[JobRecord], isolation: str
         stats.append(ps)
         findings += _process_findings(ps, proc.context_switch_ns + proc.dispatch_overhead_ns
                                       > 0, notes, run, spec.name in synthetic)
+    findings += extra
     conns = _connections(app, by_proc, findings)
     if lost_records:
         findings.append(Finding("records", "run", f"{lost_records} job records were lost "
@@ -303,10 +312,13 @@ def _connections(app: ApplicationSpec, by_proc: list[list[JobRecord]],
         i = bisect.bisect_right(changes, a)
         return i < len(changes) and changes[i] <= b
 
+    releases = {(r.process, r.job): r.release_ns for rs in by_proc for r in rs}
     for c in app.connections:
         ci = app.index(c.dst_process)
         key = c.dst_process
         prod = app.process(c.src_process)
+        pi = app.index(c.src_process)
+        cons = app.processes[ci]
         if c.is_event:
             k = event_idx.get(key, 0)
             event_idx[key] = k + 1
@@ -335,9 +347,16 @@ def _connections(app: ApplicationSpec, by_proc: list[list[JobRecord]],
             j = r.inputs[k]
             if j < 0:
                 continue
-            age = r.release_ns - (prod.offset_ns + j * prod.period_ns)
+            grid = prod.offset_ns + j * prod.period_ns
+            released = releases.get((pi, j), grid)
+            age = r.release_ns - released
             ages.append(age)
             if c.timing == "sampled":
+                continue
+            if released != grid or r.release_ns != cons.offset_ns + r.job * cons.period_ns:
+                # released off the grid after an asynchronous mode change: the new phase
+                # is not the declared offsets the ages were analysed for
+                violations += age < 0
                 continue
             if c.timing == "immediate":
                 bad = age != 0

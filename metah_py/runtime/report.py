@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from metah_py.runtime.changes import ChangeRun
 from metah_py.runtime.monitor import ConnectionStats, ProcessStats, fmt_ns
 
 if TYPE_CHECKING:
@@ -66,6 +67,33 @@ def _connection(c: ConnectionStats) -> dict[str, Any]:
     }
 
 
+def _change(t: int, mode: str, c: ChangeRun | None) -> dict[str, Any]:
+    """One executed switch: its instant and mode, and (``docs/runtime.md`` "The report")
+    the measured change against the analysed one."""
+    out: dict[str, Any] = {"time_ns": t, "mode": mode}
+    if c is None:
+        return out
+    out.update({
+        "from": c.src,
+        "request_ns": c.request_ns,
+        "protocol": c.protocol,
+        "transition": c.transition,
+        "verdict": c.verdict,
+        "latency_ns": c.latency_ns,
+        "analysed_latency_ns": c.analysed_latency_ns,
+        "processors": [{"name": p.processor, "offset_ns": p.offset_ns,
+                        "latency_ns": p.latency_ns,
+                        "analysed_latency_ns": p.analysed_latency_ns, "verdict": p.verdict}
+                       for p in c.processors],
+        "processes": [{"name": x.process, "processor": x.processor, "role": x.role,
+                       "jobs": x.jobs, "unfinished": x.unfinished,
+                       "transient_response_max_ns": x.response_max_ns,
+                       "analysed_transient_response_ns": x.analysed_ns}
+                      for x in c.processes],
+    })
+    return out
+
+
 def result_json(r: RunResult) -> dict[str, Any]:
     s = r.stats
     return {
@@ -80,7 +108,9 @@ def result_json(r: RunResult) -> dict[str, Any]:
         "duration_ns": r.duration_ns,
         "wall_time_ns": r.wall_ns,
         "cores": [{"processor": p, "core": c} for p, c in r.cores],
-        "mode_changes": [{"time_ns": t, "mode": m} for t, m in r.mode_changes],
+        "mode_changes": [_change(t, m, c) for (t, m), c in zip(
+            r.mode_changes, list(r.changes) + [None] * (len(r.mode_changes) - len(r.changes)),
+            strict=True)],
         "processes": [_process(p) for p in s.processes],
         "connections": [_connection(c) for c in s.connections],
         "findings": [{"kind": f.kind, "subject": f.subject, "message": f.message,
@@ -96,7 +126,9 @@ def result_json(r: RunResult) -> dict[str, Any]:
 
 
 def _how(r: RunResult) -> str:
-    if r.isolation == "process":
+    if r.isolation == "process" and r.clock == "virtual":
+        how = "fully preemptive, virtual clock"
+    elif r.isolation == "process":
         how = f"one OS process per rate group, {r.scheduling}"
     else:
         how = "one interpreter, preemption between nodes"
@@ -131,6 +163,22 @@ def _table(ps: tuple[ProcessStats, ...]) -> list[str]:
     return text_table(rows, "  ")
 
 
+def _change_text(t: int, mode: str, c: ChangeRun | None) -> list[str]:
+    if c is None or c.protocol == "synchronous":
+        return [f"  mode change to {mode} at {fmt_ns(t)}"]
+    lat = ("not complete within the run" if c.latency_ns is None
+           else f"latency {fmt_ns(c.latency_ns)}")
+    head = (f"  mode change {c.transition} requested at {fmt_ns(c.request_ns)}: {lat} "
+            f"(analysed {fmt_ns(c.analysed_latency_ns)}, {(c.verdict or '').replace('_', ' ')})")
+    offs = ", ".join(f"{p.processor} +{fmt_ns(p.offset_ns)}" for p in c.processors)
+    out = [head, f"    new processes released at the request {offs}"]
+    rows = [f"{x.process} ({x.role}) {fmt_ns(x.response_max_ns)} / {fmt_ns(x.analysed_ns)}"
+            for x in c.processes]
+    if rows:
+        out.append("    transient responses (measured / analysed): " + ", ".join(rows))
+    return out
+
+
 def render_text(r: RunResult) -> str:
     s = r.stats
     lines = [f"metah run: {_how(r)}"]
@@ -142,8 +190,9 @@ def render_text(r: RunResult) -> str:
         pol = r.app.processor(cpu).scheduling.replace("_", " ")
         lines.append(f"Processor {cpu} ({pol})")
         lines += _table(tuple(sorted(ps, key=lambda p: (p.priority or 0, p.name))))
-    for t, m in r.mode_changes:
-        lines.append(f"  mode change to {m} at {fmt_ns(t)}")
+    changes = list(r.changes) + [None] * (len(r.mode_changes) - len(r.changes))
+    for (t, m), ch in zip(r.mode_changes, changes, strict=True):
+        lines += _change_text(t, m, ch)
     conn = [c for c in s.connections if c.reads or c.dropped or c.violations]
     if conn:
         lines.append("Connections (measured ages vs analysed):")

@@ -26,7 +26,7 @@ from tests.translate.mlab_paths import ROOT, require_mlab
 GOTO = ROOT / "models" / "missions" / "goto_xy.cdl"
 WORLD = "demos/usability_demos-1997/Task0/World_A.ovl"
 GOAL = (15.0, 10.0)
-VIRTUAL = ["--clock", "virtual", "--isolation", "none"]
+VIRTUAL = ["--clock", "virtual", "--isolation", "process"]
 
 
 def test_budget_is_max_times_margin_and_speed_rounded_up_to_a_microsecond() -> None:

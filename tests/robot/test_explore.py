@@ -31,7 +31,7 @@ from tests.translate.mlab_paths import ROOT, require_mlab
 MISSIONS = ROOT / "models" / "missions"
 WORLD = ROOT / "models" / "worlds" / "explore.ovl"
 VARIANTS = ("explore_near_moveto", "explore_detect_goto")
-VIRTUAL = ["--clock", "virtual", "--isolation", "none"]
+VIRTUAL = ["--clock", "virtual", "--isolation", "process"]
 
 
 def _quiet(argv: list[str], tool: object = main) -> tuple[int, str]:
@@ -113,8 +113,9 @@ def test_near_moveto_is_infeasible_where_detect_goto_is_feasible(
     assert main(["analyze", str(near)]) == 3  # infeasible
     assert main(["analyze", str(detect)]) == 0  # feasible
     capsys.readouterr()
+    # its modes are infeasible, so its mode changes are not proven: run it anyway
     assert main(["run", str(near), "--world", str(WORLD), *VIRTUAL, "--until", "final",
-                 "--duration", "90s", "--format", "json"]) == 5
+                 "--duration", "90s", "--format", "json", "--unproven-changes"]) == 5
     run = json.loads(capsys.readouterr().out)
     assert sum(p["misses"] for p in run["processes"]) > 0
     assert main(["run", str(detect), "--world", str(WORLD), *VIRTUAL, "--until", "final",

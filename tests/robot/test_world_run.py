@@ -18,7 +18,7 @@ from tests.robot.conftest import PIONEER
 from tests.translate.mlab_paths import require_mlab
 
 TASK2 = "demos/usability_demos-1997/Task2"
-VIRTUAL = ["--clock", "virtual", "--isolation", "none"]
+VIRTUAL = ["--clock", "virtual", "--isolation", "process"]
 
 
 def translate(tmp: Path, mission: str) -> Path:
@@ -139,4 +139,7 @@ def test_world_run_defaults_to_one_interpreter(task2: Path,
     world = require_mlab() / "overlays" / TASK2 / "World_A.ovl"
     assert main(["run", str(task2), "--world", str(world), "--duration", "2s",
                  "--clock", "virtual", "--format", "json"]) == 0
-    assert json.loads(capsys.readouterr().out)["isolation"] == "none"
+    doc = json.loads(capsys.readouterr().out)
+    # one interpreter on the virtual clock, fully preemptive (the semantics whose mode
+    # changes the analysis proves)
+    assert doc["isolation"] == "process" and doc["clock"] == "virtual"

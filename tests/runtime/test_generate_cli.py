@@ -184,8 +184,10 @@ def test_run_usage_and_input_errors(capsys: pytest.CaptureFixture[str],
     assert "[MH560]" in err and "steer.detect_obstacle has no implementation" in err
     assert main(["run", goto, "--duration", "1s", "--impl", "no_such_module_x"]) == 1
     assert "[MH561]" in capsys.readouterr().err
+    # the virtual clock runs process isolation too (fully preemptive), one processor
     assert main(["run", goto, "--duration", "1s", "--synthetic", "--clock", "virtual",
-                 "--isolation", "process"]) == 2
+                 "--isolation", "process"]) == 0
+    assert "--isolation process (one OS process" not in capsys.readouterr().out
     bad = tmp_path / "bad.mh"
     bad.write_text("process p is attributes period => 1; end p;")
     assert main(["run", str(bad), "--duration", "1s", "--synthetic"]) == 1
