@@ -170,8 +170,8 @@ def _change_text(t: int, mode: str, c: ChangeRun | None) -> list[str]:
            else f"latency {fmt_ns(c.latency_ns)}")
     head = (f"  mode change {c.transition} requested at {fmt_ns(c.request_ns)}: {lat} "
             f"(analysed {fmt_ns(c.analysed_latency_ns)}, {(c.verdict or '').replace('_', ' ')})")
-    offs = ", ".join(f"{p.processor} +{fmt_ns(p.offset_ns)}" for p in c.processors)
-    out = [head, f"    new processes released at the request {offs}"]
+    offs = ", ".join(f"+ {fmt_ns(p.offset_ns)} on {p.processor}" for p in c.processors)
+    out = [head, f"    new processes first released at the request {offs}"]
     rows = [f"{x.process} ({x.role}) {fmt_ns(x.response_max_ns)} / {fmt_ns(x.analysed_ns)}"
             for x in c.processes]
     if rows:

@@ -7,7 +7,8 @@ process's worst response (per role) and the change's latency.
 
 The request is made by the runtime itself: the trigger process writes ``True`` on its
 port in one job, so the request instant is that job's deadline (its LET visibility
-instant), varied by the trigger's offset, deadline and job."""
+instant), varied by the trigger's offset, deadline and job. Fixed priority and EDF
+(where the analysed transient response is the deadline, which a feasible change meets)."""
 
 from __future__ import annotations
 
@@ -32,7 +33,7 @@ TRIG = 40
 
 
 @st.composite
-def models(draw: st.DrawFn) -> tuple[str, list[tuple[str, int, int, int, int, int, int]],
+def models(draw: st.DrawFn, edf: bool = False) -> tuple[str, list[tuple[str, int, int, int, int, int, int]],
                                      tuple[int, int, int]]:
     """A model text; per process (role, old cost, new cost, period, deadline, rank,
     offset); and the trigger's (offset, deadline, firing job)."""
@@ -64,7 +65,8 @@ def models(draw: st.DrawFn) -> tuple[str, list[tuple[str, int, int, int, int, in
     t_off = draw(st.integers(0, TRIG - 1))
     t_dead = draw(st.integers(1, TRIG))
     t_job = draw(st.integers(0, 2))
-    text = ("type T;\nprocessor cpu is\n  scheduling => fixed_priority;\nend cpu;\n"
+    sched = "edf" if edf else "fixed_priority"
+    text = (f"type T;\nprocessor cpu is\n  scheduling => {sched};\nend cpu;\n"
             f"process trig is\n  go : out data T;\nattributes\n  period => {TRIG} ns;\n"
             f"  deadline => {t_dead} ns;\n  offset => {t_off} ns;\n"
             f"  execution_time => 1 ns;\n  priority => {n + 1};\nend trig;\n"
@@ -102,11 +104,11 @@ def _impls(specs: list[tuple[str, int, int, int, int, int, int]], fire: int) -> 
 
 @settings(max_examples=EXAMPLES, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-@given(models())
+@given(st.booleans().flatmap(lambda e: st.tuples(st.just(e), models(edf=e))))
 def test_virtual_run_equals_the_simulator_and_is_within_the_analysis(
-        arg: tuple[str, list[tuple[str, int, int, int, int, int, int]],
-                   tuple[int, int, int]]) -> None:
-    text, specs, (t_off, t_dead, t_job) = arg
+        arg: tuple[bool, tuple[str, list[tuple[str, int, int, int, int, int, int]],
+                               tuple[int, int, int]]]) -> None:
+    edf, (text, specs, (t_off, t_dead, t_job)) = arg
     app = spec_of(text)
     (tr,) = app.transitions
     cpu = tr.on("cpu", "process")
@@ -115,9 +117,16 @@ def test_virtual_run_equals_the_simulator_and_is_within_the_analysis(
     assert cpu.offset_ns is not None and cpu.latency_ns is not None
     delta = cpu.offset_ns
     y = t_off + t_job * TRIG + t_dead  # the firing job's deadline
-    sim = [SimTask("unchanged", 1, TRIG, t_dead, 0, t_off)]
+    # EDF breaks ties of equal absolute deadlines by the analysis' order: give the
+    # simulator the same (fixed priority: the declared priorities, checked)
+    sim = [SimTask("unchanged", 1, TRIG, t_dead, app.process("trig").rank if edf else 0,
+                   t_off)]
     names = [("trig", "unchanged")]
     for k, (role, c_old, c_new, period, dead, rank, offset) in enumerate(specs):
+        if edf:
+            rank = app.process(f"p{k}").rank
+        else:
+            assert app.process(f"p{k}").rank == rank
         if role == "changed":
             sim.append(SimTask("old", c_old, period, dead, rank, offset))
             sim.append(SimTask("new", c_new, period, dead, rank, 0))
@@ -127,7 +136,7 @@ def test_virtual_run_equals_the_simulator_and_is_within_the_analysis(
             names.append((f"p{k}", role))
     h_all = lcm(*(t.period for t in sim))
     stop = y + delta + 2 * h_all
-    expected = simulate(sim, y, delta, stop)
+    expected = simulate(sim, y, delta, stop, edf=edf)
     try:
         res = run(app, options=RunOptions(duration_ns=stop, isolation="process",
                                           clock="virtual", impl=_impls(specs, t_job)))
