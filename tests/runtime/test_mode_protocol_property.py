@@ -33,8 +33,8 @@ TRIG = 40
 
 
 @st.composite
-def models(draw: st.DrawFn, edf: bool = False) -> tuple[str, list[tuple[str, int, int, int, int, int, int]],
-                                     tuple[int, int, int]]:
+def models(draw: st.DrawFn, edf: bool = False
+           ) -> tuple[str, list[tuple[str, int, int, int, int, int, int]], tuple[int, int, int]]:
     """A model text; per process (role, old cost, new cost, period, deadline, rank,
     offset); and the trigger's (offset, deadline, firing job)."""
     n = draw(st.integers(2, 4))
