@@ -5,14 +5,16 @@ schedule open side by side in Perfetto.
 With ``--isolation none`` each node run is a slice (the executive knows when it ran
 each one); with process isolation the kernel preempts invisibly, so a job is one slice
 from its start to its completion (preemptions inside it are not shown). Releases and
-deadline misses are instants; a missed job's slices are in the ``late`` category.
+deadline misses are instants; a missed job's slices are in the ``late`` category. Mode
+changes are process-wide ``mode_change`` instants: the request, the first new releases and
+the completion on each processor.
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from metah_py.generate.chrome import instant, slice_event, tracks
+from metah_py.generate.chrome import instant, slice_event, tracks, us
 from metah_py.runtime.records import Flag
 
 if TYPE_CHECKING:
@@ -54,5 +56,21 @@ def chrome_trace(r: RunResult) -> dict[str, Any]:
         if x.flags & Flag.MISSED:
             deadline = x.release_ns + app.processes[x.process].deadline_ns
             events.append(instant(pid, t, "miss", name, x.job, deadline))
+    marks: list[tuple[int, str]] = []
+    for c in r.changes:  # mode changes: process-wide instants, as metah simulate --modes
+        if c.protocol == "synchronous":
+            marks.append((c.request_ns, f"mode change to {c.dst}"))
+            continue
+        marks.append((c.request_ns, f"mode change {c.transition} requested"))
+        for p in c.processors:
+            marks.append((c.request_ns + p.offset_ns,
+                          f"first new releases on {p.processor} (+{p.offset_ns} ns)"))
+            if p.latency_ns is not None:
+                marks.append((c.request_ns + p.latency_ns, f"change complete on "
+                              f"{p.processor} (latency {p.latency_ns} ns)"))
+    for pid, _cpu in enumerate(app.processors, start=1):
+        for t, text in marks:
+            events.append({"name": text, "cat": "mode_change", "ph": "i", "s": "p",
+                           "pid": pid, "tid": 0, "ts": us(t), "args": {"time_ns": t}})
     return {"traceEvents": events, "displayTimeUnit": "ns",
             "otherData": {"generator": "metah run", "time_unit": "us"}}

@@ -297,9 +297,15 @@ def test_json_reports_measured_against_analysed(capsys: pytest.CaptureFixture[st
     sys.modules.pop("mpnodes", None)
     model = tmp_path / "m.mh"
     model.write_text(MODEL)
+    trace = tmp_path / "t.json"
     assert main(["run", str(model), "--duration", "80 ms", "--impl", "mpnodes",
-                 "--clock", "virtual", "--isolation", "process", "--format", "json"]) == 0
+                 "--clock", "virtual", "--isolation", "process", "--format", "json",
+                 "--trace", str(trace)]) == 0
     doc = json.loads(capsys.readouterr().out)
+    marks = [e for e in json.loads(trace.read_text())["traceEvents"]
+             if e.get("cat") == "mode_change"]
+    assert [m["args"]["time_ns"] for m in marks][:1] == [29 * MS]
+    assert any(m["name"].startswith("first new releases on cpu") for m in marks)
     import jsonschema
 
     from metah_py import schemas
