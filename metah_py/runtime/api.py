@@ -274,10 +274,13 @@ def _proven(app: ApplicationSpec, isolation: str, allowed: bool) -> None:
             continue
         why = next((c.reason for c in t.analysis
                     if c.isolation == isolation and c.verdict != "feasible"), "")
+        other = "process" if isolation == "none" else "none"
+        hint = (f"it is proven for --isolation {other}; "
+                if t.verdict(other) == "feasible" else "")
         lines.append(f"{app.model}:{t.line}:{t.col}: error: mode transition {t.label} is "
                      f"{verdict.replace('_', ' ')} for --isolation {isolation}"
                      + (f" ({why})" if why else "")
-                     + f"; run it anyway with --unproven-changes "
+                     + f"; {hint}run it anyway with --unproven-changes "
                      f"[{codes.RUN_UNPROVEN_CHANGE.code}]")
     if lines:
         raise RunError(f"{len(lines)} declared mode transition"
