@@ -193,7 +193,9 @@ class RunHandle:
         return self.clock.now()
 
     def request_mode(self, name: str) -> int:
-        """Switch to mode ``name`` at the next change point; returns that instant."""
+        """Ask for mode ``name`` from the last scheduled mode (request instant: now, plus
+        the guard with process isolation); returns the instant it takes effect, ``-1``
+        if nothing was scheduled (already there, or refused: no declared transition)."""
         return self._request(name)
 
     def stop(self) -> None:

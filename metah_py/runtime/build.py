@@ -12,6 +12,7 @@ runtime executes, with everything timing-related taken from :mod:`metah_py.analy
 
 from __future__ import annotations
 
+from fractions import Fraction
 from math import gcd
 
 from metah_py.analysis.dataflow import BufferReport
@@ -36,7 +37,7 @@ from metah_py.runtime.spec import (
     TransitionSpec,
 )
 
-__all__ = ["build_application", "find_application"]
+__all__ = ["build_application", "find_application", "settle_bound"]
 
 
 def find_application(system: System, name: str | None) -> Application:
@@ -106,29 +107,78 @@ def _analysed(report_modes: tuple[ModeReport, ...], isolation: str) -> list[Anal
     return out
 
 
-def _changes(reports: tuple[ModeChangeReport, ...], isolation: str
-             ) -> list[tuple[ModeChangeReport, tuple[ChangeProcessor, ...]]]:
+SETTLE_STEPS = 1_000_000
+"""Fixed-point steps allowed for :func:`settle_bound` (past them: ``None``)."""
+
+
+def _busy(tasks: list[Task], base: int = 0) -> int | None:
+    """The least ``w >= base`` with ``w = base + sum ceil((w + J) / T) C`` (``None``:
+    utilization of ``tasks`` at least 1, no fixed point). With utilization below 1 the
+    iteration converges (Lehoczky 1990's busy period)."""
+    if sum(Fraction(t.cost_ns, t.period_ns) for t in tasks) >= 1:
+        return None
+    w = base + sum(t.cost_ns for t in tasks)
+    for _ in range(SETTLE_STEPS):
+        nxt = base + sum(-(-(w + t.jitter_ns) // t.period_ns) * t.cost_ns for t in tasks)
+        if nxt == w:
+            return w
+        w = nxt
+    return None
+
+
+def settle_bound(old: list[Task], new: list[Task]) -> int | None:
+    """An upper bound on any busy period of a processor that contains an instant after
+    a change from the task set ``old`` to ``new`` (``None`` when a mode's utilization is
+    at least 1). A busy period starts idle; if it starts before the request, the part
+    before it holds only old-mode work, so it is an old-mode busy period prefix, at most
+    ``L_old`` long, and at most ``L_old`` of old-mode work is released in it; from then
+    on at most ``ceil((w + J) / T)`` jobs of each new-mode task (unchanged processes are
+    counted on both sides: safe). So its length is at most the least ``w = L_old + sum
+    over new ceil((w + J) / T) C``; one starting after the request is a new-mode busy
+    period, shorter."""
+    l_old = _busy(old) if old else 0
+    if l_old is None:
+        return None
+    return _busy(new, l_old) if new else l_old
+
+
+def _union(system: System, app: Application, src: str, dst: str) -> dict[str, int | None]:
+    """Per processor, :func:`settle_bound` from mode ``src``'s tasks to ``dst``'s."""
+    from metah_py.analysis.system import mode_tasksets
+
+    a, b = app.mode(src), app.mode(dst)
+    assert a is not None and b is not None
+    sets_a = {k: v[0] for k, v in mode_tasksets(system, app, a).items()}
+    sets_b = {k: v[0] for k, v in mode_tasksets(system, app, b).items()}
+    return {cpu: settle_bound(list(sets_a[cpu].tasks) if cpu in sets_a else [],
+                              list(sets_b[cpu].tasks) if cpu in sets_b else [])
+            for cpu in set(sets_a) | set(sets_b)}
+
+
+def _changes(system: System, app: Application, reports: tuple[ModeChangeReport, ...],
+             isolation: str) -> list[tuple[ModeChangeReport, tuple[ChangeProcessor, ...]]]:
     out = []
     for c in reports:
+        settle = _union(system, app, c.transition.src, c.transition.dst)
         rows = tuple(
             ChangeProcessor(p.processor, isolation, p.status.value, p.offset_ns,
                             p.latency_ns,
                             tuple(ChangeProcess(r.task.process, r.task.role.value,
                                                 r.response_ns)
                                   for r in transient_rows(p)),
-                            p.reason)
+                            p.reason, settle.get(p.processor))
             for p in c.processors)
         out.append((c, rows))
     return out
 
 
-def _transitions(full: tuple[ModeChangeReport, ...], limited: tuple[ModeChangeReport, ...]
-                 ) -> tuple[TransitionSpec, ...]:
+def _transitions(system: System, app: Application, full: tuple[ModeChangeReport, ...],
+                 limited: tuple[ModeChangeReport, ...]) -> tuple[TransitionSpec, ...]:
     """Every declared transition (model order) with its analysis for both ways of
     running it: ``process`` (fully preemptive) and ``none`` (preemption between nodes)."""
-    lim = {id_of(c): rows for c, rows in _changes(limited, "none")}
+    lim = {id_of(c): rows for c, rows in _changes(system, app, limited, "none")}
     out = []
-    for c, rows in _changes(full, "process"):
+    for c, rows in _changes(system, app, full, "process"):
         t = c.transition
         out.append(TransitionSpec(t.src, t.dst, t.process, t.port, t.span.line,
                                   t.span.col, rows + lim.get(id_of(c), ())))
@@ -219,4 +269,5 @@ def build_application(system: System, app_name: str | None = None) -> Applicatio
     analysis = tuple(_analysed(rep_full.modes, "process") + _analysed(rep_lim.modes, "none"))
     return ApplicationSpec(app.name, system.path, processors, tuple(processes),
                            tuple(connections), modes, analysis,
-                           _transitions(rep_full.mode_changes, rep_lim.mode_changes))
+                           _transitions(system, app, rep_full.mode_changes,
+                                        rep_lim.mode_changes))

@@ -138,9 +138,12 @@ class NodeContext:
         self._f().events.setdefault(port, []).append(value)
 
     def request_mode(self, name: str) -> None:
-        """Ask for a change to mode ``name``; it takes effect at the documented change
-        point (``docs/runtime.md``: the first hyperperiod boundary of the old and new
-        modes at or after this job's deadline)."""
+        """Ask for a change to mode ``name`` from the mode this job runs in; its request
+        instant is this job's deadline (``docs/runtime.md``, "Modes": with declared
+        transitions the analysed protocol, new processes at that instant + the analysed
+        offset; without, the first hyperperiod boundary of the old and new modes at or
+        after it). A request from a mode that is no longer the last scheduled one is
+        dropped; one that is no declared transition is refused."""
         self._host.request_mode(name, self)
 
     def device(self, name: str) -> object:

@@ -379,7 +379,7 @@ class Executive:
         if out.deferred:
             self.notice(f"mode change to {name} requested for {out.asked_ns} ns was "
                         f"deferred to {out.at_ns} ns: the previous change was still in "
-                        "progress")
+                        "progress (or its processors not yet idle once after it)")
         return out.at_ns
 
     def _segments(self, index: int) -> list[Segment]:

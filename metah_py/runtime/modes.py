@@ -41,7 +41,7 @@ from metah_py.runtime.spec import ApplicationSpec, ProcessSpec, TransitionSpec
 
 __all__ = ["ModeRequestError", "Outcome", "Segment", "change_offset", "completion_ns",
            "job_index", "last_release", "next_release", "request_switch", "role_of",
-           "segments"]
+           "segments", "settled_ns"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -110,6 +110,22 @@ def completion_ns(app: ApplicationSpec, t: int, mode_from: int, tag: int,
     worst = max((app.process(n).deadline_ns for n in old), default=0)
     offs = max((change_offset(tr, c.name, isolation) for c in app.processors), default=0)
     return t + max(worst, offs)
+
+
+def settled_ns(app: ApplicationSpec, t: int, mode_from: int, tag: int,
+               isolation: str) -> int:
+    """When a request after a switch at ``t`` may take effect: the change complete
+    (:func:`completion_ns`) and the processors idle once after it, which the bound
+    :attr:`~metah_py.runtime.spec.ChangeProcessor.settle_ns` of every processor
+    guarantees (the analysis of the next transition assumes busy periods that start
+    after the previous change). A processor without that bound adds nothing (the
+    completion only; said in ``docs/runtime.md``)."""
+    done = completion_ns(app, t, mode_from, tag, isolation)
+    if tag < 0:
+        return done
+    tr = app.transitions[tag]
+    return done + max((c.settle_ns or 0 for c in tr.analysis if c.isolation == isolation),
+                      default=0)
 
 
 def segments(app: ApplicationSpec, index: int, switches: Sequence[tuple[int, int, int]],
@@ -227,7 +243,7 @@ def request_switch(app: ApplicationSpec, entries: Sequence[tuple[int, int, int]]
         if tag is None:
             write(request_ns, -1 - target, cur)
             return Outcome("undeclared", None, request_ns)
-        done = completion_ns(app, last_t, prev, last_tag, isolation) if len(entries) > 1 \
+        done = settled_ns(app, last_t, prev, last_tag, isolation) if len(entries) > 1 \
             else last_t
         at = max(request_ns, done, last_t + 1)
     else:

@@ -237,6 +237,13 @@ class ChangeProcessor:
     latency_ns: int | None
     processes: tuple[ChangeProcess, ...] = ()
     reason: str = ""
+    settle_ns: int | None = None
+    """An upper bound on any busy period of this processor that contains an instant
+    after the request (:func:`~metah_py.runtime.build.settle_bound`: the old mode's
+    busy period plus the new mode's work in the window; ``None`` when a mode's
+    utilization is at least 1). So the processor is idle at least once in ``[done, done
+    + settle_ns]`` for any ``done`` after the request: a request made before the
+    change's completion plus this is deferred to it (``docs/runtime.md``, "Modes")."""
 
     def role(self, process: str) -> str | None:
         """``unchanged`` | ``old`` | ``new`` | ``changed`` (old and new) | ``None``."""

@@ -203,14 +203,20 @@ def test_requests_while_a_change_is_scheduled_are_coalesced() -> None:
 
 
 def test_request_during_a_change_is_deferred_to_its_completion() -> None:
-    """A request made while a change is in progress (before its analysed completion
-    ``Y + latency``) takes effect at the completion: the analysis of each transition
-    assumes the previous change is over."""
+    """A request made while a change is in progress, or before the processor was idle
+    once after it (before ``Y + latency + settle``), takes effect then: the analysis of
+    each transition assumes busy periods that start after the previous change."""
     from metah_py.runtime.modes import request_switch
 
     app = spec_of(THREE)
     lat = app.transitions[0].latency_ns("process")
     assert lat is not None and lat > 2
+    cpu = app.transitions[0].on("cpu", "process")
+    assert cpu is not None and cpu.settle_ns is not None
+    # a busy period after the request: cruise's busy period (a 2 + c 2 ms) + dock's work
+    # in the window (b 2 + c 2 ms; c counted twice, safe): 8 ms
+    assert cpu.settle_ns == 8 * MS
+    lat += cpu.settle_ns  # the change complete, and the processor idle once after
     names = [m.name for m in app.modes]
     y = 29 * MS
     entries = [(-(1 << 62), names.index("cruise"), -1), (y, names.index("dock"), 0)]

@@ -167,4 +167,16 @@ def test_virtual_run_equals_the_simulator_and_is_within_the_analysis(
     else:
         assert ch.latency_ns <= expected.latency
     assert ch.latency_ns <= cpu.latency_ns, (text, ch.latency_ns, cpu.latency_ns)
+    # the settle bound (requests after a change are deferred by it): from any instant
+    # the processor is idle within it; busy = some job released and not finished
+    busy = sorted((r.release_ns, r.end_ns) for r in res.records)
+    assert cpu.settle_ns is not None
+    for done in (y + ch.latency_ns, y + cpu.latency_ns):
+        if done + cpu.settle_ns > stop:
+            continue
+        t = done
+        for a, b in busy:
+            if a <= t < b:
+                t = b
+        assert t <= done + cpu.settle_ns, (text, done, t, cpu.settle_ns)
     assert res.stats.ok, (text, res.stats.findings)
