@@ -25,6 +25,7 @@ its transient bound (which is at least the steady-state bound of both modes).
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -106,6 +107,14 @@ def measure_changes(app: ApplicationSpec, records: Sequence[JobRecord],
             by_proc[r.process].append(r)
     for rs in by_proc:
         rs.sort(key=lambda r: r.release_ns)
+    starts = [[r.release_ns for r in rs] for rs in by_proc]
+
+    def window(i: int, lo: int, hi: int | None) -> list[JobRecord]:
+        """Jobs of process ``i`` released in ``[lo, hi)``."""
+        a = bisect.bisect_left(starts[i], lo)
+        b = len(starts[i]) if hi is None else bisect.bisect_left(starts[i], hi)
+        return by_proc[i][a:b]
+
     switches = [e for e in raw if e[1] >= 0]
     refused = tuple((t, app.modes[tag].name if 0 <= tag < len(app.modes) else "?",
                      app.modes[-1 - m].name) for t, m, tag in raw if m < 0)
@@ -138,7 +147,7 @@ def measure_changes(app: ApplicationSpec, records: Sequence[JobRecord],
             roles = {i: role_of(app, tr, app.processes[i], isolation) for i in members}
             for i in members:
                 role = roles[i]
-                rs = by_proc[i]
+                rs = window(i, switches[n - 1][0], nxt)
                 if role in ("new", "changed"):
                     first = next((r.release_ns for r in rs if r.release_ns >= y
                                   and r.mode == m_new), None)
@@ -164,10 +173,7 @@ def measure_changes(app: ApplicationSpec, records: Sequence[JobRecord],
                     continue
                 p = app.processes[i]
                 groups: dict[str, list[JobRecord]] = {}
-                for r in by_proc[i]:
-                    if r.release_ns < switches[n - 1][0] or (nxt is not None
-                                                             and r.release_ns >= nxt):
-                        continue
+                for r in window(i, switches[n - 1][0], nxt):
                     if 0 <= r.end_ns < y:
                         continue
                     key = role

@@ -271,7 +271,9 @@ class ModeLog:
     dispatcher sees: it is reported."""
 
     _ENTRY = struct.Struct("<qqq")
-    MAX = 256
+    MAX = 4096
+    """Entries (switches and refused requests): a long mission that loops through its
+    states changes modes often (4096 x 24 bytes of shared memory)."""
 
     def __init__(self, mem: memoryview, base: int) -> None:
         self.mem = mem

@@ -43,11 +43,11 @@ from metah_py.runtime.modes import (
     ModeRequestError,
     Outcome,
     Segment,
+    SegmentBuilder,
     job_index,
     last_release,
     next_release,
     request_switch,
-    segments,
 )
 from metah_py.runtime.plan import DataInput, EventInput, EventOutput, MemoryPlan, OutPort
 from metah_py.runtime.protocols import keeps_processor, running_rank, synthetic_sections
@@ -250,6 +250,7 @@ class Executive:
         groups and the host share)."""
         self._segs: dict[int, list[Segment]] = {}
         self._segs_version = -1
+        self._builders: dict[int, SegmentBuilder] = {}
         self._refused: set[tuple[int, int]] = set()
         self.outcomes: list[Outcome] = []
         """What became of the requests made here (in order)."""
@@ -391,8 +392,11 @@ class Executive:
             self._segs_version = v
         segs = self._segs.get(index)
         if segs is None:
-            segs = self._segs[index] = segments(self.app, index, self.log.switches(),
-                                                self.opts.analysis_isolation)
+            b = self._builders.get(index)
+            if b is None:
+                b = self._builders[index] = SegmentBuilder(self.app, index,
+                                                           self.opts.analysis_isolation)
+            segs = self._segs[index] = b.update(self.log.switches())
         return segs
 
     def lock(self, name: str, ctx: NodeContext) -> contextlib.AbstractContextManager[None]:

@@ -39,9 +39,9 @@ from dataclasses import dataclass
 
 from metah_py.runtime.spec import ApplicationSpec, ProcessSpec, TransitionSpec
 
-__all__ = ["ModeRequestError", "Outcome", "Segment", "change_offset", "completion_ns",
-           "job_index", "last_release", "next_release", "request_switch", "role_of",
-           "segments", "settled_ns"]
+__all__ = ["ModeRequestError", "Outcome", "Segment", "SegmentBuilder", "change_offset",
+           "completion_ns", "job_index", "last_release", "next_release", "request_switch",
+           "role_of", "segments", "settled_ns"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -128,48 +128,70 @@ def settled_ns(app: ApplicationSpec, t: int, mode_from: int, tag: int,
                       default=0)
 
 
+class SegmentBuilder:
+    """The release segments of one process, extended as switches are appended to the
+    mode log (the log only grows: earlier segments never change)."""
+
+    def __init__(self, app: ApplicationSpec, index: int, isolation: str) -> None:
+        self.app = app
+        self.p = app.processes[index]
+        self.isolation = isolation
+        self.done = 0
+        self.out: list[Segment] = []
+        self.cur: Segment | None = None
+        self.last_k = -1
+        self._view: list[Segment] = []
+
+    def _close(self, at: int) -> None:
+        if self.cur is None:
+            return
+        period = self.p.period_ns
+        seg = Segment(self.cur.first, at, self.cur.k0)
+        self.out.append(seg)
+        lr = seg.last(period)
+        if lr is not None:
+            self.last_k = seg.index(lr, period)
+        self.cur = None
+
+    def _open(self, first: int) -> None:
+        first = max(first, 0)
+        p = self.p
+        self.cur = Segment(first, None,
+                           max(-(-(first - p.offset_ns) // p.period_ns), self.last_k + 1))
+
+    def update(self, switches: Sequence[tuple[int, int, int]]) -> list[Segment]:
+        """The segments under ``switches`` (entry 0: the initial mode), which extend
+        the ones seen before."""
+        if self.done >= len(switches):
+            return self._view
+        app, p = self.app, self.p
+        if self.done == 0:
+            if p.name in app.modes[switches[0][1]].processes:
+                self.cur = Segment(p.offset_ns)
+            self.done = 1
+        for t, mode, tag in switches[self.done:]:
+            if tag < 0:
+                self._close(t)
+                if p.name in app.modes[mode].processes:
+                    k = -(-(max(t, p.offset_ns) - p.offset_ns) // p.period_ns)
+                    self._open(p.offset_ns + max(k, self.last_k + 1) * p.period_ns)
+                continue
+            tr = app.transitions[tag]
+            role = role_of(app, tr, p, self.isolation)
+            if role in ("old", "changed"):
+                self._close(t)
+            if role in ("new", "changed"):
+                self._open(t + change_offset(tr, p.processor, self.isolation))
+        self.done = len(switches)
+        self._view = self.out + ([self.cur] if self.cur is not None else [])
+        return self._view
+
+
 def segments(app: ApplicationSpec, index: int, switches: Sequence[tuple[int, int, int]],
              isolation: str) -> list[Segment]:
     """The release segments of process ``index`` under the switches ``(t, mode, tag)``
     (entry 0: the initial mode)."""
-    p = app.processes[index]
-    period = p.period_ns
-    out: list[Segment] = []
-    cur: Segment | None = Segment(p.offset_ns) if p.name in app.modes[switches[0][1]].processes \
-        else None
-    last_k = -1
-
-    def close(at: int) -> None:
-        nonlocal cur, last_k
-        if cur is None:
-            return
-        seg = Segment(cur.first, at, cur.k0)
-        out.append(seg)
-        lr = seg.last(period)
-        if lr is not None:
-            last_k = seg.index(lr, period)
-        cur = None
-
-    def open_at(first: int) -> None:
-        nonlocal cur
-        first = max(first, 0)
-        cur = Segment(first, None, max(-(-(first - p.offset_ns) // period), last_k + 1))
-
-    for t, mode, tag in switches[1:]:
-        if tag < 0:
-            close(t)
-            if p.name in app.modes[mode].processes:
-                k = -(-(max(t, p.offset_ns) - p.offset_ns) // period)
-                open_at(p.offset_ns + max(k, last_k + 1) * period)
-            continue
-        role = role_of(app, app.transitions[tag], p, isolation)
-        if role in ("old", "changed"):
-            close(t)
-        if role in ("new", "changed"):
-            open_at(t + change_offset(app.transitions[tag], p.processor, isolation))
-    if cur is not None:
-        out.append(cur)
-    return out
+    return SegmentBuilder(app, index, isolation).update(switches)
 
 
 def next_release(segs: Sequence[Segment], period: int, after: int) -> int | None:
@@ -185,17 +207,17 @@ def next_release(segs: Sequence[Segment], period: int, after: int) -> int | None
 
 def last_release(segs: Sequence[Segment], period: int, upto: int
                  ) -> tuple[int, int] | None:
-    """The last release ``<= upto`` and its job index."""
-    best = None
-    for s in segs:
+    """The last release ``<= upto`` and its job index (searched from the newest
+    segment: reads want recent values)."""
+    for s in reversed(segs):
         if s.first > upto:
-            break
+            continue
         hi = upto if s.stop is None else min(upto, s.stop - 1)
         if hi < s.first:
             continue
         r = s.first + (hi - s.first) // period * period
-        best = (r, s.index(r, period))
-    return best
+        return (r, s.index(r, period))
+    return None
 
 
 class ModeRequestError(ValueError):
