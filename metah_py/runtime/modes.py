@@ -27,9 +27,10 @@ period`` below ``stop``, exactly as the protocol says (a new version is released
 ``Y + delta`` even if its old version was released less than a period before: the
 analysis counts the two versions as two processes). Job indices stay distinct and
 increasing: a segment's first job takes ``ceil((first - offset) / period)`` or the
-index after the previous segment's last job, whichever is larger; on the grid these are
-the usual indices ``(release - offset) / period``, and consumers find a producer job by
-its stamp as before.
+index after the previous segment's last job, whichever is larger (the new version of a
+changed process: the index after its old version's last job, since the process never
+stopped); on the grid these are the usual indices ``(release - offset) / period``, and
+consumers find a producer job by its stamp as before.
 """
 
 from __future__ import annotations
@@ -153,11 +154,16 @@ class SegmentBuilder:
             self.last_k = seg.index(lr, period)
         self.cur = None
 
-    def _open(self, first: int) -> None:
+    def _open(self, first: int, consecutive: bool = False) -> None:
+        """A segment from ``first``; ``consecutive``: its jobs continue the previous
+        indices (the new version of a changed process: the process never stopped, so a
+        node's per-activation state must not see a gap, ``behaviors.node``)."""
         first = max(first, 0)
         p = self.p
-        self.cur = Segment(first, None,
-                           max(-(-(first - p.offset_ns) // p.period_ns), self.last_k + 1))
+        k0 = self.last_k + 1
+        if not consecutive or self.last_k < 0:
+            k0 = max(-(-(first - p.offset_ns) // p.period_ns), k0)
+        self.cur = Segment(first, None, k0)
 
     def update(self, switches: Sequence[tuple[int, int, int]]) -> list[Segment]:
         """The segments under ``switches`` (entry 0: the initial mode), which extend
@@ -181,7 +187,8 @@ class SegmentBuilder:
             if role in ("old", "changed"):
                 self._close(t)
             if role in ("new", "changed"):
-                self._open(t + change_offset(tr, p.processor, self.isolation))
+                self._open(t + change_offset(tr, p.processor, self.isolation),
+                           consecutive=role == "changed")
         self.done = len(switches)
         self._view = self.out + ([self.cur] if self.cur is not None else [])
         return self._view

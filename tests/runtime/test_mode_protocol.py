@@ -370,3 +370,33 @@ def test_process_isolation_runs_the_protocol(tmp_path: Path,
     assert releases(res, app, "c") == list(range(5 * MS, 120 * MS, 20 * MS))
     (ch,) = res.changes
     assert ch.request_ns == y and ch.verdict == "feasible"
+
+
+def test_changed_process_keeps_consecutive_job_indices() -> None:
+    """A changed process (other nodes in the new mode) never stops: its new version's
+    jobs continue its indices, so a node's per-activation state (behaviors.node: a gap
+    in job indices with another mode means "was inactive") is kept. Found by the
+    explore mission: its FSA went back to Start after a change."""
+    text = MODEL.replace('''process c is
+attributes
+  period => 20 ms;
+  offset => 5 ms;
+  deadline => 5 ms;
+  execution_time => 2 ms;''', '''process c is
+attributes
+  period => 10 ms;
+  offset => 0 ms;
+  deadline => 5 ms;
+  nodes => (n1 => 1 ms, n2 => 1 ms);''').replace(
+        "    mode dock is\n      processes b, c;\n",
+        "    mode dock is\n      processes b, c;\n      nodes c.n1;\n")
+    app = spec_of(text)
+    cpu = app.transitions[0].on("cpu", "process")
+    assert cpu is not None and cpu.role("c") == "changed" and cpu.verdict == "feasible"
+    res = _run(app, {"a": fire_at(2), "b": _noop, "c.n1": _noop, "c.n2": _noop}, 160 * MS)
+    (y, _), = res.mode_changes
+    assert cpu.offset_ns is not None and y + cpu.offset_ns > 30 * MS  # past c's grid point
+    jobs = [(r.release_ns, r.job) for r in res.records if r.process == app.index("c")]
+    assert [j for _, j in sorted(jobs)] == list(range(len(jobs)))
+    assert any(t >= y for t, _ in jobs) and any(t < y for t, _ in jobs)
+    assert res.stats.ok, res.stats.findings
