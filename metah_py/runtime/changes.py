@@ -8,7 +8,8 @@ For every switch a run executed (the mode log, :mod:`.modes`), from the job reco
   per processor, compared with the analysed latency of that processor
   (``docs/analysis.md``: ``max(delta, max R_old - 1)``);
 * the **transient responses**: the jobs from the change until the next one (released
-  before the next switch, and finished at or after ``Y`` or not at all), per process and
+  before the next switch, and finished at or after ``Y`` or not at all; one still
+  pending at the next switch belongs to that one's transient), per process and
   role (``unchanged``, ``old``, ``new``; a changed process's jobs released before ``Y``
   are its old version, the others its new one), compared with the analysed worst
   transient response of that role. The transient bound also covers the new mode's
@@ -176,6 +177,8 @@ def measure_changes(app: ApplicationSpec, records: Sequence[JobRecord],
                 for r in window(i, switches[n - 1][0], nxt):
                     if 0 <= r.end_ns < y:
                         continue
+                    if nxt is not None and (r.end_ns < 0 or r.end_ns > nxt):
+                        continue  # still pending at the next change: compared there
                     key = role
                     if role == "changed":
                         key = "old" if r.release_ns < y else "new"

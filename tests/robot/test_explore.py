@@ -118,9 +118,10 @@ def test_near_moveto_is_infeasible_where_detect_goto_is_feasible(
                  "--duration", "90s", "--format", "json", "--unproven-changes"]) == 5
     run = json.loads(capsys.readouterr().out)
     assert sum(p["misses"] for p in run["processes"]) > 0
-    assert main(["run", str(detect), "--world", str(WORLD), *VIRTUAL, "--until", "final",
-                 "--duration", "90s", "--format", "json"]) == 0
+    rc = main(["run", str(detect), "--world", str(WORLD), *VIRTUAL, "--until", "final",
+               "--duration", "90s", "--format", "json"])
     run = json.loads(capsys.readouterr().out)
+    assert rc == 0, (run["findings"], run["notices"])
     assert sum(p["misses"] for p in run["processes"]) == 0
     (robot,) = run["robots"]
     assert robot["final_state_reached"] and robot["collisions"] == 0

@@ -400,3 +400,39 @@ attributes
     assert [j for _, j in sorted(jobs)] == list(range(len(jobs)))
     assert any(t >= y for t, _ in jobs) and any(t < y for t, _ in jobs)
     assert res.stats.ok, res.stats.findings
+
+
+def test_a_job_pending_at_the_next_change_is_compared_with_that_change() -> None:
+    """Back-to-back changes: a job released before the second switch and still running at
+    it is in the second change's transient (its bound), not the first's: the first
+    change's analysis assumes no later change (found on the explore mission: a job
+    delayed by the second change's new processes exceeded the first change's bound)."""
+    from metah_py.runtime.changes import measure_changes
+    from metah_py.runtime.records import JobRecord
+
+    app = spec_of(THREE)
+    names = [m.name for m in app.modes]
+    cruise, dock, halt = (names.index(x) for x in ("cruise", "dock", "halt"))
+    c = app.index("c")
+    first = app.transitions[0].on("cpu", "process")
+    second = app.transitions[app.transition("dock", "halt") or 0].on("cpu", "process")
+    assert first is not None and second is not None
+    bound1 = next(x.response_ns for x in first.processes if x.process == "c")
+    bound2 = next(x.response_ns for x in second.processes if x.process == "c")
+    assert bound1 is not None and bound2 is not None and bound2 > bound1 - 1
+    y1, y2 = 29 * MS, 44 * MS
+
+    def rec(job: int, release: int, end: int, mode: int) -> JobRecord:
+        return JobRecord(c, job, release, release, release, end, 0, 0, mode, 0, (0,), (),
+                         0, (), 0)
+
+    # c released at 25 ms (cruise) ends 27 ms; at 45 ms... and one released at 40 ms
+    # (dock) still running at y2 = 44 ms, ending 40 + bound1 + 1 (above the first bound)
+    late = 40 * MS + bound1 + 1
+    records = [rec(1, 25 * MS, 27 * MS, cruise), rec(2, 40 * MS, late, dock)]
+    raw = [(-(1 << 62), cruise, -1), (y1, dock, 0),
+           (y2, halt, app.transition("dock", "halt") or 0)]
+    m = measure_changes(app, records, raw, "process")
+    rows1 = {(x.process, x.role) for x in m.changes[0].processes}
+    assert ("c", "unchanged") not in rows1  # job 2 belongs to the second change
+    assert not [f for f in m.findings if "cruise -> dock" in f[2] and f[1] == "c"]
