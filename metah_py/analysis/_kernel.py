@@ -15,7 +15,7 @@ from math import gcd
 from typing import Any
 
 _np: Any
-try:  # numpy comes with matplotlib; the pure-Python path is the fallback.
+try:  # numpy is a dependency; the pure-Python path is the fallback.
     import numpy
 
     _np = numpy

@@ -46,7 +46,7 @@ from metah_py.analysis._kernel import Demand
 from metah_py.analysis.taskset import TaskSet, exact_ratio_sum
 
 _np: Any
-try:  # numpy comes with matplotlib; the pure-Python path is the fallback.
+try:  # numpy is a dependency; the pure-Python path is the fallback.
     import numpy
 
     _np = numpy

@@ -64,7 +64,7 @@ _IDS = re.compile(r'(\bid=")([^"]+)(")|(url\(#)([^)]+)(\))|(href=")#([^"]+)(")')
 def inline_svg(svg: str, prefix: str) -> Markup:
     """An SVG document as an element to inline into HTML: the XML prologue, doctype,
     leading comments and RDF metadata dropped, every id (and reference to one) prefixed
-    so several SVGs can share a page. The SVG comes from Graphviz or matplotlib, which
+    so several SVGs can share a page. The SVG comes from Graphviz or the Gantt writer, which
     escape the text they draw."""
     body = _METADATA.sub("", _PROLOGUE.sub("", svg, count=1))
 
@@ -75,7 +75,7 @@ def inline_svg(svg: str, prefix: str) -> Markup:
             return f"{m.group(4)}{prefix}-{m.group(5)}{m.group(6)}"
         return f"{m.group(7)}#{prefix}-{m.group(8)}{m.group(9)}"
 
-    return Markup(_IDS.sub(fix, body))  # trusted: Graphviz/matplotlib output
+    return Markup(_IDS.sub(fix, body))  # trusted: Graphviz / Gantt writer output
 
 
 def _explanation(p: ProcessorReport) -> dict[str, list[list[str]]]:
@@ -186,6 +186,7 @@ def render_report(system: System, model_path: str, report: SystemReport,
     apps = {a.name: a for a in system.applications}
     sections = []
     drawn: dict[Hashable, dict[str, str]] = {}  # what a picture shows -> where it is drawn
+    tables: dict[str, dict[str, str]] = {}  # a processor's figures -> where they stand
     compact = sum(len(a.modes) for a in report.applications) > COMPACT_MODES
     for a in report.applications:
         app = apps[a.name]
@@ -199,7 +200,8 @@ def render_report(system: System, model_path: str, report: SystemReport,
             sections.append(_section(system, app.name, mode, mrep, mr, runs,
                                      svg if draw else None, drawn, draw=draw,
                                      model_path=model_path,
-                                     against=None if draw or initial is None else initial))
+                                     against=None if draw or initial is None else initial,
+                                     tables=tables if compact else None))
     verdict = report.verdict
     multi = len(sections) > 1 or any(m.name != "default" for a in report.applications
                                      for m in a.modes)
@@ -229,11 +231,16 @@ def _section(system: System, app_name: str, mode: Mode, mrep: ModeReport,
              mr: ModeRuns | None, runs: dict[str, ProcessorRun],
              svg: Callable[[str], str] | None,
              drawn: dict[Hashable, dict[str, str]], *, draw: bool = True,
-             model_path: str = "", against: Mode | None = None) -> dict[str, Any]:
+             model_path: str = "", against: Mode | None = None,
+             tables: dict[str, dict[str, str]] | None = None) -> dict[str, Any]:
     """One mode's section. A picture equal to one already drawn (``drawn``) is referenced
     instead of drawn again: the same active processes and nodes give the same analysed
     architecture; the same task sets over the same horizon give the same schedule
-    (translated missions have many FSA states that differ in no node)."""
+    (translated missions have many FSA states that differ in no node). With ``tables``
+    (compact reports), a processor whose figures (tables, simulated figures, verdict,
+    explanation) equal those shown in an earlier mode keeps its heading and verdict and
+    points to them: in a team model a robot's state change leaves the other robots'
+    processors as they were, and their tables were most of the page."""
     anchor = _anchor(app_name, mrep.name)
     here = {"anchor": anchor, "mode": mrep.name}
     diagram = None
@@ -269,12 +276,29 @@ def _section(system: System, app_name: str, mode: Mode, mrep: ModeReport,
         "mode": mrep.name,
         "initial": mrep.initial,
         "feasible": mrep.feasible,
-        "processors": [_processor(p, runs.get(p.name)) for p in mrep.processors],
+        "processors": [_shared(_processor(p, runs.get(p.name)), here, tables)
+                       for p in mrep.processors],
         "diagram": diagram,
         "gantt": gantt,
         "gantt_note": None if mr is None else _skipped(mr),
         "undrawn": None if draw else _undrawn(system, app_name, mode, against, model_path),
     }
+
+
+def _shared(proc: dict[str, Any], here: dict[str, str],
+            tables: dict[str, dict[str, str]] | None) -> dict[str, Any]:
+    """A processor's entry as shown: its own anchor, and (``tables`` given) a reference
+    instead of the tables when an earlier mode shows exactly the same figures."""
+    proc.update(anchor=f'{here["anchor"]}-{_anchor(proc["name"])}', same_as=None)
+    if tables is None:
+        return proc
+    key = repr(sorted((k, v) for k, v in proc.items() if k not in ("anchor", "same_as")))
+    seen = tables.get(key)
+    if seen is None:
+        tables[key] = {"anchor": proc["anchor"], "mode": here["mode"]}
+        return proc
+    return {k: proc[k] for k in ("name", "policy", "utilization", "breakdown", "verdict",
+                                 "feasible", "anchor")} | {"same_as": seen}
 
 
 def _active(system: System, app_name: str, mode: Mode) -> set[str]:

@@ -6,7 +6,7 @@
   template does. Text that is DOT syntax on purpose (attribute lists the generator
   built from constants) is wrapped in :class:`Raw`. Integers pass through.
 * HTML templates (``generators/report/``): autoescape on; SVG produced by Graphviz or
-  matplotlib is inserted as :class:`markupsafe.Markup`.
+  the Gantt writer is inserted as :class:`markupsafe.Markup`.
 * Python templates (``generators/runtime/``): every ``{{ value }}`` is emitted as a Python
   literal by ``finalize`` (a ``str`` becomes its ``repr``, so a model's text can never end
   a string or add code); identifiers go through the ``ident`` filter, which refuses

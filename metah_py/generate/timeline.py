@@ -5,12 +5,12 @@ Figure 8) and a Chrome trace (JSON, opens in Perfetto). Results in, strings out.
 
 from __future__ import annotations
 
-import io
 import itertools
 import math
 from collections.abc import Sequence
 from fractions import Fraction
 from typing import Any
+from xml.sax.saxutils import escape
 
 from metah_py.analysis.render import policy_name
 from metah_py.analysis.simulate import EventKind
@@ -176,52 +176,140 @@ def _window(run: ProcessorRun) -> int:
     return end
 
 
+_ROW = 36  # px per process row
+_PANEL_HEAD = 34  # panel title
+_AXIS = 40  # tick labels and the axis title under a panel
+_WIDTH = 1200
+
+
+def _nice_step(span: Fraction) -> Fraction:
+    """A tick step of 1, 2 or 5 times a power of ten giving 4 to 10 ticks over ``span``."""
+    step = Fraction(1)
+    while span / step > 10:
+        step *= 10
+    while span / step < 4 and step > Fraction(1, 10**9):
+        step /= 10
+    for m in (1, 2, 5, 10):
+        if span / (step * m) <= 10:
+            return step * m
+    return step * 10  # pragma: no cover - the loop above returns
+
+
+def _num(x: float) -> str:
+    return f"{x:.2f}".rstrip("0").rstrip(".")
+
+
+def _tick_label(v: Fraction) -> str:
+    if v.denominator == 1:
+        return str(v.numerator)
+    return f"{float(v):g}"
+
+
 def gantt_svg(runs: Sequence[ProcessorRun], title: str) -> str:
     """A Gantt chart of the runs (one panel per processor, one row per process, highest
     priority on top): execution slices, releases (up arrows), deadlines (down arrows),
-    the gaps of preempted jobs (dotted), late jobs and misses in red. Deterministic SVG
-    (fixed hash salt, no date, text kept as text)."""
-    from matplotlib import rc_context
-    from matplotlib.backends.backend_svg import FigureCanvasSVG
-    from matplotlib.figure import Figure
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
+    the gaps of preempted jobs (dotted), late jobs and misses in red, mode-change marks.
+    Written as SVG directly (no plotting library: a report of many modes drew its charts
+    in seconds); deterministic, text kept as text, every id local to the chart."""
+    names_all = [run.taskset.tasks[i].name for run in runs for i in run.taskset.order]
+    left = 24 + 7 * max((len(n) for n in names_all), default=4)
+    plot_w = _WIDTH - left - 30
+    y = 48
+    body: list[str] = []
+    for run in runs:
+        y = _panel(body, run, left, plot_w, y)
+    legend_y = y + 10
+    height = legend_y + 30
+    out = [
+        '<?xml version="1.0" encoding="utf-8" standalone="no"?>',
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="{_WIDTH}" height="{height}" '
+        f'viewBox="0 0 {_WIDTH} {height}" font-family="DejaVu Sans, sans-serif" '
+        'font-size="12">',
+        "<defs>",
+        '<pattern id="late" patternUnits="userSpaceOnUse" width="6" height="6">'
+        f'<rect width="6" height="6" fill="{_MISS}"/>'
+        '<path d="M0,6 L6,0" stroke="#000000" stroke-width="0.8"/></pattern>',
+        '<path id="up" d="M-4,4 L0,-3 L4,4 Z" fill="#333333"/>',
+        '<path id="down" d="M-4,-4 L0,3 L4,-4 Z" fill="#333333"/>',
+        f'<path id="miss" d="M-4,-4 L4,4 M-4,4 L4,-4" stroke="{_MISS}" '
+        'stroke-width="2.5"/>',
+        "</defs>",
+        f'<rect width="{_WIDTH}" height="{height}" fill="#ffffff"/>',
+        f'<text x="{_WIDTH // 2}" y="24" text-anchor="middle" font-size="15">'
+        f"{escape(title)}</text>",
+        *body,
+        *_legend(legend_y),
+        "</svg>",
+        "",
+    ]
+    return "\n".join(out)
 
-    rows = sum(len(r.taskset.tasks) for r in runs) or 1
-    height = 1.3 + 0.55 * rows + 1.0 * len(runs)
-    with rc_context({"svg.hashsalt": "metah-py", "svg.fonttype": "none",
-                     "font.family": "DejaVu Sans", "font.size": 9}):
-        fig = Figure(figsize=(12, height))
-        FigureCanvasSVG(fig)
-        ratios = [max(1, len(r.taskset.tasks)) for r in runs] or [1]
-        axes = fig.subplots(max(1, len(runs)), 1, squeeze=False,
-                            gridspec_kw={"height_ratios": ratios})[:, 0]
-        fig.suptitle(title, fontsize=11)
-        for ax, run in zip(axes, runs, strict=False):
-            _panel(ax, run)
-        handles = [
-            Line2D([], [], color="#333333", marker="^", linestyle="None", label="release"),
-            Line2D([], [], color="#333333", marker="v", linestyle="None", label="deadline"),
-            Line2D([], [], color="#777777", linestyle=":", label="preempted (waiting)"),
-            Patch(facecolor=_MISS, edgecolor="#000000", hatch="//", label="late job"),
-            Line2D([], [], color=_MISS, marker="X", linestyle="None", label="deadline miss"),
-        ]
-        fig.legend(handles=handles, loc="lower center", ncol=5, frameon=False)
-        fig.tight_layout(rect=(0, 0.05, 1, 0.97))
-        buf = io.StringIO()
-        fig.savefig(buf, format="svg", metadata={"Date": None})
-    return buf.getvalue()
+
+def _legend(y: int) -> list[str]:
+    x = 220
+    items = []
+    for key, label in (("release", "release"), ("deadline", "deadline"),
+                       ("gap", "preempted (waiting)"), ("late", "late job"),
+                       ("miss", "deadline miss")):
+        if key == "release":
+            mark = f'<use href="#up" x="{x}" y="{y}"/>'
+        elif key == "deadline":
+            mark = f'<use href="#down" x="{x}" y="{y}"/>'
+        elif key == "gap":
+            mark = (f'<line x1="{x - 10}" y1="{y}" x2="{x + 10}" y2="{y}" '
+                    'stroke="#777777" stroke-dasharray="2,2"/>')
+        elif key == "late":
+            mark = (f'<rect x="{x - 10}" y="{y - 6}" width="20" height="12" '
+                    'fill="url(#late)" stroke="#000000" stroke-width="0.6"/>')
+        else:
+            mark = f'<use href="#miss" x="{x}" y="{y}"/>'
+        items.append(mark)
+        items.append(f'<text x="{x + 16}" y="{y + 4}">{label}</text>')
+        x += 30 + 8 * len(label)
+    return items
 
 
-def _panel(ax: Any, run: ProcessorRun) -> None:
+def _panel(out: list[str], run: ProcessorRun, left: int, plot_w: int, top: int) -> int:
+    """Draws one processor's panel from ``top``; returns the y below it."""
     res = run.result
-    end = _window(run)
+    end = max(_window(run), 1)
     unit, size = _unit(end)
     order = list(run.taskset.order)
     names = [run.taskset.tasks[i].name for i in order]
-    row = {n: len(names) - 1 - k for k, n in enumerate(names)}  # highest priority on top
+    n_rows = max(1, len(names))
+    row_y = {n: top + _PANEL_HEAD + _ROW * k + _ROW // 2 for k, n in enumerate(names)}
     colour = {run.taskset.tasks[i].name: _TASK_COLOURS[i % len(_TASK_COLOURS)]
               for i in range(len(run.taskset.tasks))}
+    plot_top = top + _PANEL_HEAD
+    plot_h = _ROW * n_rows
+
+    def x_of(t_ns: int) -> str:
+        return _num(left + plot_w * t_ns / end)
+
+    n_miss = res.misses
+    shown = "" if end >= res.horizon_ns else f"; first {format_time(end)} shown"
+    out.append(f'<text x="{left}" y="{top + 22}" font-size="13" '
+               f'fill="{_MISS if n_miss else "#000000"}">'
+               f"{escape(f'{run.processor} ({policy_name(run.scheduling)}), {run.app} mode ')}"
+               f"{escape(f'{run.mode}: {res.jobs_simulated} jobs, ')}"
+               f"{n_miss} deadline miss{'es' if n_miss != 1 else ''}{escape(shown)}</text>")
+    out.append(f'<rect x="{left}" y="{plot_top}" width="{plot_w}" height="{plot_h}" '
+               'fill="none" stroke="#000000" stroke-width="0.8"/>')
+    span = Fraction(end, size)
+    step = _nice_step(span)
+    tick = Fraction(0)
+    while tick <= span:
+        tx = _num(left + plot_w * float(tick / span))
+        out.append(f'<line x1="{tx}" y1="{plot_top}" x2="{tx}" y2="{plot_top + plot_h}" '
+                   'stroke="#dddddd" stroke-width="0.6"/>')
+        out.append(f'<text x="{tx}" y="{plot_top + plot_h + 16}" text-anchor="middle" '
+                   f'font-size="11">{_tick_label(tick)}</text>')
+        tick += step
+    out.append(f'<text x="{left + plot_w // 2}" y="{plot_top + plot_h + 34}" '
+               f'text-anchor="middle">time ({unit})</text>')
+    for n in names:
+        out.append(f'<text x="{left - 8}" y="{row_y[n] + 4}" text-anchor="end">'
+                   f"{escape(n)}</text>")
     late = {(j.task, j.job) for j in res.jobs if j.missed}
     by_job: dict[tuple[str, int], list[tuple[int, int]]] = {}
     for s in res.slices:
@@ -229,48 +317,31 @@ def _panel(ax: Any, run: ProcessorRun) -> None:
             continue
         by_job.setdefault((s.task, s.job), []).append((s.start_ns, min(s.end_ns, end)))
     for (task, job), spans in by_job.items():
-        y = row[task]
-        bad = (task, job) in late
-        ax.broken_barh([(a / size, (b - a) / size) for a, b in spans], (y - 0.3, 0.6),
-                       facecolors=_MISS if bad else colour[task], edgecolor="#000000",
-                       linewidth=0.6, hatch="//" if bad else None)
+        ry = row_y[task]
+        fill = "url(#late)" if (task, job) in late else colour[task]
+        for a, b in spans:
+            w = _num(max(plot_w * (b - a) / end, 0.5))
+            out.append(f'<rect x="{x_of(a)}" y="{ry - 9}" width="{w}" height="18" '
+                       f'fill="{fill}" stroke="#000000" stroke-width="0.6">'
+                       f"<title>{escape(task)} #{job}: {escape(format_time(a))} .. "
+                       f"{escape(format_time(b))}</title></rect>")
         for (_, b1), (a2, _) in itertools.pairwise(spans):
-            ax.plot([b1 / size, a2 / size], [y, y], color="#777777", linestyle=":",
-                    linewidth=1)
-    rel_x: dict[str, list[float]] = {}
-    dl_x: dict[str, list[float]] = {}
+            out.append(f'<line x1="{x_of(b1)}" y1="{ry}" x2="{x_of(a2)}" y2="{ry}" '
+                       'stroke="#777777" stroke-dasharray="2,2"/>')
     for j in res.jobs:
+        ry = row_y[j.task]
         if j.release_ns <= end:
-            rel_x.setdefault(j.task, []).append(j.release_ns / size)
+            out.append(f'<use href="#up" x="{x_of(j.release_ns)}" y="{ry + 14}"/>')
         if j.deadline_ns <= end:
-            dl_x.setdefault(j.task, []).append(j.deadline_ns / size)
-    for task, xs in rel_x.items():
-        y = row[task]
-        ax.vlines(xs, y - 0.52, y - 0.34, color="#333333", linewidth=0.8)
-        ax.plot(xs, [y - 0.36] * len(xs), "^", color="#333333", markersize=4)
-    for task, xs in dl_x.items():
-        y = row[task]
-        ax.vlines(xs, y + 0.34, y + 0.52, color="#333333", linewidth=0.8)
-        ax.plot(xs, [y + 0.36] * len(xs), "v", color="#333333", markersize=4)
-    misses = [e for e in res.events if e.kind is EventKind.MISS and e.time_ns <= end]
-    if misses:
-        ax.plot([e.time_ns / size for e in misses], [row[e.task] + 0.45 for e in misses],
-                "X", color=_MISS, markersize=8)
-    ax.set_yticks(range(len(names)))
-    ax.set_yticklabels(list(reversed(names)))
-    ax.set_ylim(-0.7, len(names) - 0.3)
-    ax.set_xlim(0, end / size)
+            out.append(f'<use href="#down" x="{x_of(j.deadline_ns)}" y="{ry - 14}"/>')
+    for e in res.events:
+        if e.kind is EventKind.MISS and e.time_ns <= end:
+            out.append(f'<use href="#miss" x="{x_of(e.time_ns)}" y="{row_y[e.task] - 11}">'
+                       f"<title>deadline miss {escape(e.task)} #{e.job}</title></use>")
     for k, (t, text) in enumerate(run.marks):  # mode changes: labelled vertical lines
         if t <= end:
-            ax.axvline(t / size, color="#9467bd", linestyle="--", linewidth=1)
-            ax.text(t / size, len(names) - 0.45 - 0.3 * (k % 3), f" {text}",
-                    color="#9467bd", fontsize=7, va="bottom")
-    ax.set_xlabel(f"time ({unit})")
-    ax.grid(axis="x", color="#dddddd", linewidth=0.6)
-    ax.set_axisbelow(True)
-    shown = "" if end >= res.horizon_ns else f"; first {format_time(end)} shown"
-    n_miss = res.misses
-    ax.set_title(f"{run.processor} ({policy_name(run.scheduling)}), {run.app} mode "
-                 f"{run.mode}: {res.jobs_simulated} jobs, "
-                 f"{n_miss} deadline miss{'es' if n_miss != 1 else ''}{shown}",
-                 fontsize=10, color=_MISS if n_miss else "#000000", loc="left")
+            out.append(f'<line x1="{x_of(t)}" y1="{plot_top}" x2="{x_of(t)}" '
+                       f'y2="{plot_top + plot_h}" stroke="#9467bd" stroke-dasharray="5,3"/>')
+            out.append(f'<text x="{x_of(t)}" y="{plot_top + 10 + 10 * (k % 3)}" '
+                       f'fill="#9467bd" font-size="9"> {escape(text)}</text>')
+    return plot_top + plot_h + _AXIS + 14

@@ -164,7 +164,14 @@ def test_many_mode_report_draws_the_modes_a_reader_opens(tmp_path: Path) -> None
     infeasible = {f"many-m{m}" for m in range(n) if m % 4 == 3}
     assert drawn == {"many-m0"} | infeasible
     for anchor, body in sections:
-        assert "<table class=\"processes\">" in body  # tables for every mode
+        # every mode has its tables, or points to an earlier mode showing the same figures
+        same = re.search(r'as in mode <a href="#([^"]+)">([^<]+)</a>: its tables apply', body)
+        if same is None:
+            assert "<table class=\"processes\">" in body
+        else:
+            target = html[html.index(f'id="{same.group(1)}"'):]
+            assert target.index('<table class="processes">') < target.index("</article>")
+            assert same.group(1).startswith(f"many-{same.group(2)}-")
         if anchor in drawn:
             assert '<figure class="gantt">' in body or "simulated schedule applies" in body
             continue
@@ -175,6 +182,9 @@ def test_many_mode_report_draws_the_modes_a_reader_opens(tmp_path: Path) -> None
     assert "active here only: b;" in m1
     m4 = dict(sections)["many-m4"]
     assert "the same processes and nodes." in m4
+    # m4 runs m0's processes: its processor shows m0's figures by reference, verdict kept
+    assert 'as in mode <a href="#many-m0-cpu">m0</a>: its tables apply' in m4
+    assert '<table class="processes">' not in m4 and 'class="verdict ok"' in m4
     # the index of modes and their verdicts comes first
     assert html.index("<nav>") < html.index('<section class="mode"')
 
@@ -186,3 +196,4 @@ def test_few_modes_keep_every_picture(tmp_path: Path) -> None:
     assert metah("report", model, "-o", out) == 3
     html = out.read_text(encoding="utf-8")
     assert "Not drawn" not in html and html.count('<figure class="diagram">') == 4
+    assert "its tables apply" not in html  # a short report repeats every table

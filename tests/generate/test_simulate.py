@@ -246,3 +246,23 @@ def test_one_entry_for_every_mode_and_the_report_note() -> None:
     report = analyse_system(system, AnalysisConfig(sensitivity=False))
     html = render_report(system, "m.mh", report, skipped, None)
     assert f"Not simulated: {jobs} jobs in the hyperperiod" in html
+
+
+def test_gantt_draws_every_slice_release_deadline_and_miss(tmp_path: Path) -> None:
+    """The SVG Gantt of Figure 8: one box per execution slice (B's first job in two late,
+    hatched boxes joined by a dotted wait), an up arrow per release, a down arrow per
+    deadline inside the window, one miss marker."""
+    import re
+
+    g = tmp_path / "f8.svg"
+    assert metah("simulate", MODELS / "figure8.mh", "--gantt", g) == 3
+    svg = g.read_text()
+    boxes = re.findall(r'<rect x="[^"]+" y="[^"]+" width="[^"]+" height="18" '
+                       r'fill="([^"]+)"[^>]*><title>([^<]+)</title>', svg)
+    assert [t for f, t in boxes if f == "url(#late)"] == ["B #0: 2 ms .. 5 ms",
+                                                         "B #0: 7 ms .. 7.25 ms"]
+    assert sum(1 for _, t in boxes if t.startswith("A #")) == 7
+    assert svg.count('<use href="#up"') == 7 + 5 + 1  # A and B in [0, 35 ms), legend
+    assert svg.count('<use href="#miss"') == 1 + 1
+    assert "<title>deadline miss B #0</title>" in svg
+    assert svg.count('stroke-dasharray="2,2"') >= 2  # B #0 waits; legend
