@@ -208,10 +208,8 @@ def emit(views: dict[str, str], out_dir: Path, png: bool, who: str) -> int:
     files: dict[str, str | bytes] = {}
     try:
         with progress("drawing", len(views) if program is not None else 0) as bar:
-            for name, text in views.items():  # one view at a time: a progress count
-                bar.advance(0, name)
-                files.update(render_images({name: text}, png, program))
-                bar.advance(1 if program is not None else 0)
+            files = render_images(views, png, program,
+                                  on_done=lambda name: bar.advance(1, name))
     except DotError as exc:
         sys.stderr.write(f"{who}: error: {exc}\n")
         return EXIT_ERRORS

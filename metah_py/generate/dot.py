@@ -22,7 +22,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from metah_py.analysis.dataflow import BufferReport, Sampling
 from metah_py.analysis.render import pct, policy_name, response_cell, verdict_sentence
@@ -80,24 +80,57 @@ def architecture_views(system: System, report: SystemReport,
                        modes: Iterable[str] | None = None) -> dict[str, str]:
     """``{"<app>.<mode>.architecture.dot": text}`` for every application and mode (all
     modes, or only ``modes``) of ``system``, drawn with its analysis ``report`` (which
-    must cover those modes: :func:`metah_py.analysis.system.analyse_system`)."""
+    must cover those modes: :func:`metah_py.analysis.system.analyse_system`).
+
+    Modes whose drawings differ only in their name (the same processes, nodes and
+    figures: many FSA states of a translated mission) share one drawing, titled with
+    every mode it shows; each mode still has its file, and Graphviz lays the drawing out
+    once (:func:`metah_py.generate.dotgraph.render_images` renders equal texts once)."""
     wanted = None if modes is None else set(modes)
-    rep = report
     out: dict[str, str] = {}
-    by_app = {a.name: a for a in rep.applications}
+    by_app = {a.name: a for a in report.applications}
     for app in system.applications:
         app_rep = by_app.get(app.name)
         if app_rep is None:
             continue
         mode_decls = {m.name: m for m in app.modes}
+        groups: dict[str, list[tuple[str, Graph, bool]]] = {}  # drawing -> its modes
         for mrep in app_rep.modes:
             if wanted is not None and mrep.name not in wanted:
                 continue
             mode = mode_decls.get(mrep.name, Mode(mrep.name, initial=True))
             graph = architecture_graph(system, app, mode, mrep)
-            name = f"{file_part(app.name)}.{file_part(mrep.name)}.architecture.dot"
-            out[name] = render_graph(graph, "architecture.dot.j2")
-    return out
+            neutral = replace(graph, name="", comment=[],
+                              attrs={**graph.attrs, "label": ""})
+            key = repr(neutral)  # dataclasses of str/int/dict: equal repr, equal drawing
+            groups.setdefault(key, []).append((mrep.name, graph, mrep.initial))
+        for members in groups.values():
+            graph = members[0][1] if len(members) == 1 else _shared_view(app, members)
+            text = render_graph(graph, "architecture.dot.j2")
+            for name, _, _ in members:
+                out[f"{file_part(app.name)}.{file_part(name)}.architecture.dot"] = text
+    return dict(sorted(out.items()))
+
+
+SHARED_TITLE_MODES = 4
+"""A shared drawing's title names up to this many modes (its comment names them all)."""
+
+
+def _shared_view(app: Application, members: list[tuple[str, Graph, bool]]) -> Graph:
+    """The drawing of several modes that show the same thing: the first one's graph,
+    titled and commented with every mode."""
+    names = [n for n, _, _ in members]
+    first = members[0][1]
+    shown = ", ".join(n + (" (initial)" if initial else "")
+                      for n, _, initial in members[:SHARED_TITLE_MODES])
+    if len(names) > SHARED_TITLE_MODES:
+        shown += f" and {len(names) - SHARED_TITLE_MODES} more"
+    verdict = str(first.attrs["label"]).split(": ", 1)[-1]
+    title = f"{app.name}, modes {shown} (the same processes and nodes): {verdict}"
+    return replace(first, name=f"{app.name}.{names[0]}",
+                   comment=[f"metah gen dot: application {app.name}, modes "
+                            + ", ".join(names)],
+                   attrs={**first.attrs, "label": title})
 
 
 def _process_label(p: Process, pr: ProcessReport | None) -> str:

@@ -10,8 +10,11 @@ labels stay plain ``str`` until the template environment quotes them
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 from metah_py.generate.templates import dot_environment
@@ -95,16 +98,37 @@ def run_dot(text: str, fmt: str, program: str | None = None, timeout_s: float = 
     return proc.stdout
 
 
-def render_images(views: dict[str, str], png: bool, program: str | None
-                  ) -> dict[str, str | bytes]:
-    """The ``.dot`` texts plus their SVG (and PNG) renderings (``program`` = ``dot``)."""
-    files: dict[str, str | bytes] = {}
+def render_images(views: dict[str, str], png: bool, program: str | None,
+                  on_done: Callable[[str], None] | None = None) -> dict[str, str | bytes]:
+    """The ``.dot`` texts plus their SVG (and PNG) renderings (``program`` = ``dot``).
+
+    Graphviz runs in parallel (one ``dot`` process per core: the layout is the cost, and
+    each is a separate process) and once per distinct text: views that are the same
+    drawing (modes with the same processes and nodes) share one rendering. The result
+    does not depend on the order the renderings finish in. ``on_done(name)`` is called
+    (from this thread) as each view's images are ready."""
+    files: dict[str, str | bytes] = dict(views)
+    if program is None:
+        return files
+    fmts = ("svg", "png") if png else ("svg",)
+    texts = list(dict.fromkeys(views.values()))
+    workers = max(1, min(len(texts) * len(fmts), os.cpu_count() or 1))
+    rendered: dict[tuple[str, str], bytes] = {}
+    pool = ThreadPoolExecutor(max_workers=workers)
+    try:
+        futures = {(t, f): pool.submit(run_dot, t, f, program) for t in texts for f in fmts}
+        for name, text in views.items():
+            for fmt in fmts:
+                key = (text, fmt)
+                if key not in rendered:
+                    rendered[key] = futures[key].result()  # raises DotError
+            if on_done is not None:
+                on_done(name)
+    finally:  # a failure (or ^C) does not wait for the renderings still queued
+        pool.shutdown(wait=True, cancel_futures=True)
     for name, text in views.items():
-        files[name] = text
-        if program is None:
-            continue
         stem = name[: -len(".dot")] if name.endswith(".dot") else name
-        files[stem + ".svg"] = run_dot(text, "svg", program).decode("utf-8")
+        files[stem + ".svg"] = rendered[(text, "svg")].decode("utf-8")
         if png:
-            files[stem + ".png"] = run_dot(text, "png", program)
+            files[stem + ".png"] = rendered[(text, "png")]
     return files

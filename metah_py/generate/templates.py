@@ -52,28 +52,23 @@ def html_text(text: str) -> str:
             .replace('"', "&quot;"))
 
 
+_PLAIN = re.compile(r'[^\x00-\x1f\x7f\\"]*')
+_DOT_QUOTE = {**{c: None for c in range(0x20)}, 0x7F: None,
+              ord("\\"): "\\\\", ord('"'): '\\"', ord("\n"): "\\n"}
+
+
 def dot_quote(text: str) -> str:
     """``text`` as a DOT double-quoted string.
 
     Backslashes are doubled (so ``\\N`` or ``\\G`` in a name stay literal instead of
     becoming Graphviz label escapes), double quotes escaped, and line breaks become
     DOT's centred ``\\n``; other control characters are dropped. The result is a single
-    token that ends where it should.
+    token that ends where it should. (One ``str.translate``: a per-character loop here
+    was most of ``gen dot``'s time on a big team model.)
     """
-    out = ['"']
-    for ch in text:
-        if ch == "\\":
-            out.append("\\\\")
-        elif ch == '"':
-            out.append('\\"')
-        elif ch == "\n":
-            out.append("\\n")
-        elif ord(ch) < 0x20 or ch == "\x7f":
-            continue
-        else:
-            out.append(ch)
-    out.append('"')
-    return "".join(out)
+    if _PLAIN.fullmatch(text):
+        return '"' + text + '"'
+    return '"' + text.translate(_DOT_QUOTE) + '"'
 
 
 def dot_attrs(**attrs: str | int | float | None) -> Raw:

@@ -10,6 +10,8 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from metah_py.analysis.system import AnalysisConfig, analyse_system
 from metah_py.commands.gen import network_diagrams
@@ -95,6 +97,87 @@ def test_dot_quote_escapes() -> None:
     assert dot_quote("x\ny\x00z") == '"x\\nyz"'
     assert file_part("$AN_7*a/b") == "_AN_7_a_b"
     assert file_part("..x") == "x"
+
+
+def _quote_by_character(text: str) -> str:
+    """The rule of dot_quote, one character at a time (the reference)."""
+    out = ['"']
+    for ch in text:
+        if ch == "\\":
+            out.append("\\\\")
+        elif ch == '"':
+            out.append('\\"')
+        elif ch == "\n":
+            out.append("\\n")
+        elif ord(ch) < 0x20 or ch == "\x7f":
+            continue
+        else:
+            out.append(ch)
+    return "".join(out) + '"'
+
+
+@given(st.text(alphabet=st.characters(max_codepoint=0x2FF)) | st.text())
+def test_dot_quote_is_the_per_character_rule(text: str) -> None:
+    assert dot_quote(text) == _quote_by_character(text)
+
+
+def test_modes_with_the_same_drawing_share_one(tmp_path: Path,
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    """Two modes with the same processes and nodes get the same file text, titled with
+    both; Graphviz renders it once; a mode that differs keeps its own drawing."""
+    need("dot")
+    from metah_py.generate import dotgraph
+
+    model = tmp_path / "m.mh"
+    model.write_text("""\
+processor cpu is
+  scheduling => rate_monotonic;
+end cpu;
+process a is
+attributes
+  period => 10 ms;
+  nodes => (fast => 1 ms, slow => 3 ms);
+end a;
+application app is
+  processes a;
+  on cpu;
+  modes
+    initial mode m0 is
+      nodes a.fast;
+    end m0;
+    mode m1 is
+      nodes a.fast;
+    end m1;
+    mode m2 is
+      nodes a.slow;
+    end m2;
+end app;
+""", encoding="utf-8")
+    d = Diagnostics()
+    system = load_file(model, d)
+    assert system is not None and not d.has_errors
+    views = architecture_views(system, analyse_system(system, AnalysisConfig(
+        sensitivity=False)))
+    m0, m1, m2 = (views[f"app.{m}.architecture.dot"] for m in ("m0", "m1", "m2"))
+    assert m0 == m1 != m2
+    assert "modes m0 (initial), m1 (the same processes and nodes)" in m0
+    assert "mode m2:" in m2
+    calls: list[str] = []
+    real = dotgraph.run_dot
+
+    def counting(text: str, fmt: str, program: str | None = None) -> bytes:
+        calls.append(fmt)
+        return real(text, fmt, program)
+
+    done: list[str] = []
+    monkeypatch.setattr(dotgraph, "run_dot", counting)
+    files = dotgraph.render_images(views, True, dotgraph.dot_program(), on_done=done.append)
+    monkeypatch.undo()
+    assert sorted(calls) == ["png", "png", "svg", "svg"]  # two drawings, not three
+    assert done == list(views)
+    assert files["app.m0.architecture.svg"] == files["app.m1.architecture.svg"]
+    assert files["app.m0.architecture.svg"] != files["app.m2.architecture.svg"]
+    assert files["app.m2.architecture.svg"] == real(m2, "svg").decode("utf-8")
 
 
 def test_mlab2mh_and_gen_dot_name_a_robot_alike() -> None:
