@@ -18,6 +18,7 @@ from textx import TextXError, get_model, metamodel_from_str
 
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span, decode_source
+from metah_py.lang.metamodel_cache import load_or_build
 from metah_py.lang.source import COMMENT_OR_STRING
 from metah_py.lang.textx_boundary import error_position, parse_located, textx_message
 from metah_py.resources import grammar
@@ -38,12 +39,9 @@ def metamodel(*, comments: bool = True) -> Any:
     text = path.read_text(encoding="utf-8")
     if not comments:
         text = _COMMENT_RULE.sub("", text)
-    return metamodel_from_str(
-        text,
-        autokwd=True,
-        auto_init_attributes=False,
-        memoization=False,
-    )
+    options = {"autokwd": True, "auto_init_attributes": False, "memoization": False}
+    return load_or_build("metah" if comments else "metah-nocomments", text, options,
+                         lambda: metamodel_from_str(text, **options))
 
 
 _GRAMMAR_COMMENT = re.compile(r"/\*.*?\*/|//[^\n]*", re.DOTALL)

@@ -1,0 +1,90 @@
+"""The per-user cache directory: blobs that are expensive to rebuild, stored by key.
+
+Where: ``$METAH_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/metah-py``, else
+``~/.cache/metah-py`` (never inside the installed package). ``METAH_NO_CACHE=1`` turns
+the cache off (nothing read, nothing written). Deleting the directory clears it.
+
+Every entry is one file that starts with a header naming what it holds (its full key)
+and the SHA-256 of its payload, so a stale entry (another key), a truncated or corrupted
+file is detected and reported as missing: the caller rebuilds and stores it again. A
+file is written to a temporary name in the same directory and renamed into place, so a
+concurrent reader (two pytest-xdist workers, two editors) sees either the old complete
+entry or the new complete one, never half a file. A cache that cannot be read or written
+(read-only home, full disk, a file owned by another user) never fails a command: it
+simply does not cache.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+__all__ = ["cache_dir", "disabled", "read", "write"]
+
+_MAGIC = b"metah-py cache 1\n"
+
+
+def disabled() -> bool:
+    """Is the cache turned off (``METAH_NO_CACHE`` set to anything but ``""``/``0``)?"""
+    return os.environ.get("METAH_NO_CACHE", "") not in ("", "0")
+
+
+def cache_dir() -> Path:
+    """The directory of the per-user cache (see the module's documentation)."""
+    explicit = os.environ.get("METAH_CACHE_DIR")
+    if explicit:
+        return Path(explicit)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "metah-py"
+
+
+def _header(key: str, payload: bytes) -> bytes:
+    return _MAGIC + key.encode() + b"\n" + hashlib.sha256(payload).hexdigest().encode() + b"\n"
+
+
+def read(name: str, key: str) -> bytes | None:
+    """The payload stored as ``name`` for ``key``, or ``None`` when there is none, it was
+    stored for another key, it is damaged, it belongs to another user, or the cache is
+    off or unreadable."""
+    if disabled():
+        return None
+    try:
+        with open(cache_dir() / name, "rb") as f:
+            if hasattr(os, "geteuid") and os.fstat(f.fileno()).st_uid != os.geteuid():
+                return None  # never load what another user could have written
+            data = f.read()
+    except (OSError, ValueError):
+        return None
+    if not data.startswith(_MAGIC):
+        return None
+    lines = data[len(_MAGIC):].split(b"\n", 2)
+    if len(lines) != 3 or lines[0] != key.encode():
+        return None
+    payload = lines[2]
+    if hashlib.sha256(payload).hexdigest().encode() != lines[1]:
+        return None
+    return payload
+
+
+def write(name: str, key: str, payload: bytes) -> bool:
+    """Store ``payload`` as ``name`` for ``key``, atomically (a temporary file renamed
+    into place). ``False`` when the cache is off or cannot be written; never raises."""
+    if disabled():
+        return False
+    d = cache_dir()
+    tmp = d / f".{name}.{os.getpid()}.{os.urandom(4).hex()}.tmp"
+    try:
+        d.mkdir(mode=0o700, parents=True, exist_ok=True)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(_header(key, payload))
+                f.write(payload)
+            os.replace(tmp, d / name)
+        finally:
+            if tmp.exists():
+                tmp.unlink()
+    except OSError:
+        return False
+    return True
