@@ -2,9 +2,11 @@
 
 Parsing the 676 KB library with textX takes a few seconds, so the loaded (and
 reference-resolved) :class:`World` is pickled, keyed by a hash of the library files'
-contents and of this package's grammar, in memory and in
-``$XDG_CACHE_HOME/metah-py`` (default ``~/.cache/metah-py``). An unwritable or corrupt
-cache is ignored: the library is then simply parsed again.
+contents and of this package's grammar, in memory and in the per-user cache directory
+(:func:`metah_py.cache.cache_dir`: ``$METAH_CACHE_DIR``, else
+``$XDG_CACHE_HOME/metah-py``, default ``~/.cache/metah-py``; ``METAH_NO_CACHE=1`` keeps
+it off the disk). An unwritable or corrupt cache is ignored: the library is then simply
+parsed again.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import pickle
 import sys
 from pathlib import Path
 
-from metah_py import codes
+from metah_py import cache, codes
 from metah_py.diagnostics import Diagnostics, Span
 from metah_py.resources import grammar
 
@@ -59,8 +61,7 @@ def check_library(library: Path, diags: Diagnostics) -> bool:
 
 
 def _cache_dir() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "metah-py"
+    return cache.cache_dir()
 
 
 def _key(files: list[Path]) -> str:
@@ -138,6 +139,8 @@ def _dumps(world: World) -> bytes | None:
 
 
 def _read_disk(key: str) -> bytes | None:
+    if cache.disabled():
+        return None
     try:
         return (_cache_dir() / f"{key}.pickle").read_bytes()
     except OSError:
@@ -145,6 +148,8 @@ def _read_disk(key: str) -> bytes | None:
 
 
 def _write_disk(key: str, blob: bytes) -> None:
+    if cache.disabled():
+        return
     try:
         d = _cache_dir()
         d.mkdir(parents=True, exist_ok=True)
