@@ -4,9 +4,13 @@ Where: ``$METAH_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/metah-py``, else
 ``~/.cache/metah-py`` (never inside the installed package). ``METAH_NO_CACHE=1`` turns
 the cache off (nothing read, nothing written). Deleting the directory clears it.
 
-Every entry is one file that starts with a header naming what it holds (its full key)
-and the SHA-256 of its payload, so a stale entry (another key), a truncated or corrupted
-file is detected and reported as missing: the caller rebuilds and stores it again. A
+Every entry is one file that starts with a header giving the lengths and the CRC-32 of
+its payload, then its full key (every byte of what the entry depends on, e.g. the
+grammar text itself: compared, not hashed), so a stale entry (another key), a truncated
+or corrupted file is detected and reported as missing: the caller rebuilds and stores it
+again. (``zlib`` rather than ``hashlib``: it is imported anyway, and importing
+``hashlib``, which loads OpenSSL, was ~5 ms of a 0.3 s start; the CRC guards against
+accidental damage, the owner check below against other users.) A
 file is written to a temporary name in the same directory and renamed into place, so a
 concurrent reader (two pytest-xdist workers, two editors) sees either the old complete
 entry or the new complete one, never half a file. A cache that cannot be read or written
@@ -16,13 +20,13 @@ simply does not cache.
 
 from __future__ import annotations
 
-import hashlib
 import os
+import zlib
 from pathlib import Path
 
-__all__ = ["cache_dir", "disabled", "read", "write"]
+__all__ = ["cache_dir", "disabled", "entry_name", "read", "write"]
 
-_MAGIC = b"metah-py cache 1\n"
+_MAGIC = b"metah-py cache 2\n"
 
 
 def disabled() -> bool:
@@ -39,11 +43,18 @@ def cache_dir() -> Path:
     return Path(base) / "metah-py"
 
 
-def _header(key: str, payload: bytes) -> bytes:
-    return _MAGIC + key.encode() + b"\n" + hashlib.sha256(payload).hexdigest().encode() + b"\n"
+def entry_name(prefix: str, key: bytes) -> str:
+    """A file name for ``key`` (``prefix-<CRC-32 of key>.pickle``): entries of different
+    keys (another textX, another grammar) live side by side instead of replacing each
+    other; a clash of names only costs a rebuild, since the full key is compared."""
+    return f"{prefix}-{zlib.crc32(key):08x}.pickle"
 
 
-def read(name: str, key: str) -> bytes | None:
+def _header(key: bytes, payload: bytes) -> bytes:
+    return _MAGIC + f"{len(key)} {len(payload)} {zlib.crc32(payload):08x}\n".encode() + key
+
+
+def read(name: str, key: bytes) -> bytes | None:
     """The payload stored as ``name`` for ``key``, or ``None`` when there is none, it was
     stored for another key, it is damaged, it belongs to another user, or the cache is
     off or unreadable."""
@@ -58,16 +69,23 @@ def read(name: str, key: str) -> bytes | None:
         return None
     if not data.startswith(_MAGIC):
         return None
-    lines = data[len(_MAGIC):].split(b"\n", 2)
-    if len(lines) != 3 or lines[0] != key.encode():
+    line, sep, rest = data[len(_MAGIC):].partition(b"\n")
+    fields = line.split(b" ")
+    if not sep or len(fields) != 3:
         return None
-    payload = lines[2]
-    if hashlib.sha256(payload).hexdigest().encode() != lines[1]:
+    try:
+        n_key, n_payload, crc = int(fields[0]), int(fields[1]), int(fields[2], 16)
+    except ValueError:
+        return None
+    if n_key != len(key) or len(rest) != n_key + n_payload or rest[:n_key] != key:
+        return None
+    payload = rest[n_key:]
+    if zlib.crc32(payload) != crc:
         return None
     return payload
 
 
-def write(name: str, key: str, payload: bytes) -> bool:
+def write(name: str, key: bytes, payload: bytes) -> bool:
     """Store ``payload`` as ``name`` for ``key``, atomically (a temporary file renamed
     into place). ``False`` when the cache is off or cannot be written; never raises."""
     if disabled():

@@ -14,7 +14,6 @@ import argparse
 import importlib
 import os
 import sys
-import traceback
 from collections.abc import Callable, Sequence
 
 from metah_py import __version__, exit_status
@@ -128,6 +127,8 @@ def _run(prog: str, make_parser: Callable[[], argparse.ArgumentParser], raw: lis
         return EXIT_OK
     except Exception as exc:  # last resort: a traceback only when asked for
         if show_traceback:
+            import traceback
+
             traceback.print_exc(file=sys.stderr)
         sys.stderr.write(
             f"{prog}: internal error: {type(exc).__name__}: {exc}\n"

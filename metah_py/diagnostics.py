@@ -8,8 +8,6 @@ The single rendering is ``path:line:col: severity: message [CODE]``.
 
 from __future__ import annotations
 
-import difflib
-import json
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -139,6 +137,8 @@ def decode_source(data: bytes, path: str, diags: Diagnostics, code: Code,
 def did_you_mean(word: str, candidates: Iterable[str]) -> str:
     """``"; did you mean 'period'?"`` for the candidate closest to a misspelt ``word``
     (``""`` when none is close): appended to messages about unknown names."""
+    import difflib  # imported here: most runs never suggest a name
+
     close = difflib.get_close_matches(word, sorted(set(candidates)), n=1, cutoff=0.75)
     return f"; did you mean '{close[0]}'?" if close else ""
 
@@ -148,4 +148,6 @@ def render_text(diags: Iterable[Diagnostic]) -> str:
 
 
 def render_json(diags: Iterable[Diagnostic]) -> str:
+    import json
+
     return json.dumps([d.to_json() for d in diags], indent=2)

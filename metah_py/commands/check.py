@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from typing import Any
 
@@ -22,6 +21,8 @@ def run(args: argparse.Namespace) -> int:
     n_err = sum(1 for r in results for d in r.diagnostics if d.severity.value == "error")
     n_warn = sum(1 for r in results for d in r.diagnostics if d.severity.value == "warning")
     if args.format == "json":
+        import json
+
         doc = {
             "schema": "metah-check/1",
             "files": [

@@ -19,17 +19,16 @@ with ``is``, the base-type rules, ``sys.stdout`` the debug printer holds) are st
 name and resolved on load, so identity comparisons behave as in a metamodel built in the
 process.
 
-The cache key is everything the metamodel depends on: the grammar text and the build
-options, the textX and Arpeggio versions (and their installed files' sizes and times),
-the Python version and :data:`FORMAT`. Anything that fails (pickling an unexpected
-object, an unreadable or damaged entry, unpickling) falls back to building: the cache
-can make a command faster, never wrong or failing. Where the cache lives and how to
-turn it off: :mod:`metah_py.cache`; ``docs/architecture.md``.
+The cache key is everything the metamodel depends on (compared whole, not hashed): the
+grammar text and the build options, the textX and Arpeggio versions (and their installed
+files' sizes and times), the Python version and :data:`FORMAT`. Anything that fails
+(pickling an unexpected object, an unreadable or damaged entry, unpickling) falls back
+to building: the cache can make a command faster, never wrong or failing. Where the
+cache lives and how to turn it off: :mod:`metah_py.cache`; ``docs/architecture.md``.
 """
 
 from __future__ import annotations
 
-import hashlib
 import importlib
 import io
 import os
@@ -55,16 +54,16 @@ def _modules() -> list[ModuleType]:
             if m is not None and name.split(".")[0] in ("textx", "arpeggio")]
 
 
-def cache_key(grammar_text: str, options: Mapping[str, Any]) -> str:
-    """The key of the metamodel of ``grammar_text`` built with ``options``."""
+def cache_key(grammar_text: str, options: Mapping[str, Any]) -> bytes:
+    """The key of the metamodel of ``grammar_text`` built with ``options``: every byte
+    of what it depends on (the entry stores it whole and it is compared on load)."""
     import arpeggio
     import textx
 
-    h = hashlib.sha256()
-    for part in (FORMAT, sys.version, sys.implementation.cache_tag or "",
-                 getattr(textx, "__version__", ""), getattr(arpeggio, "__version__", ""),
-                 repr(sorted(options.items()))):
-        h.update(part.encode() + b"\0")
+    parts = [FORMAT, sys.version, sys.implementation.cache_tag or "",
+             "textX " + str(getattr(textx, "__version__", "")),
+             "Arpeggio " + str(getattr(arpeggio, "__version__", "")),
+             repr(sorted(options.items()))]
     for module in (textx, arpeggio):
         # an edited or reinstalled textX of the same version number is another textX
         for name in ("metamodel", "model", "lang", "const", "__init__"):
@@ -73,9 +72,9 @@ def cache_key(grammar_text: str, options: Mapping[str, Any]) -> str:
                 st = os.stat(path)
             except OSError:
                 continue
-            h.update(f"{path}:{st.st_size}:{st.st_mtime_ns}\0".encode())
-    h.update(grammar_text.encode("utf-8"))
-    return h.hexdigest()
+            parts.append(f"{path}:{st.st_size}:{st.st_mtime_ns}")
+    parts.append(grammar_text)
+    return "\0".join(parts).encode("utf-8")
 
 
 def load_or_build(name: str, grammar_text: str, options: Mapping[str, Any],
@@ -86,9 +85,7 @@ def load_or_build(name: str, grammar_text: str, options: Mapping[str, Any],
     if cache.disabled():
         return build()
     key = cache_key(grammar_text, options)
-    # one entry per key: installations with different textX versions (or grammars) that
-    # share the cache directory do not overwrite each other's entry at every start
-    entry = f"metamodel-{name}-{key[:16]}.pickle"
+    entry = cache.entry_name(f"metamodel-{name}", key)
     payload = cache.read(entry, key)
     if payload is not None:
         try:

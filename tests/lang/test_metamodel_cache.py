@@ -184,7 +184,8 @@ def _damage_cases(payload_of: bytes) -> Iterator[tuple[str, bytes]]:
 
 
 @pytest.mark.parametrize("case", ["truncated", "empty", "payload byte flipped",
-                                  "not a cache file", "stale key", "valid digest, bad pickle"])
+                                  "not a cache file", "stale key", "stale key, same length",
+                                  "valid digest, bad pickle"])
 def test_a_damaged_or_stale_entry_is_rebuilt(_own_cache: Path, case: str) -> None:
     build = _Builds()
     mc.load_or_build("t", _grammar_text(), OPTIONS, build)
@@ -192,9 +193,13 @@ def test_a_damaged_or_stale_entry_is_rebuilt(_own_cache: Path, case: str) -> Non
     good = entry.read_bytes()
     key = mc.cache_key(_grammar_text(), OPTIONS)
     if case == "stale key":  # an entry written for another grammar, under this name
-        other = "0" * len(key)
-        payload = good.split(b"\n", 3)[3]
-        cache.write(entry.name, other, payload)
+        other = key.replace(b"Model:", b"Model :", 1)
+        assert other != key
+        cache.write(entry.name, other, _blob)
+    elif case == "stale key, same length":
+        other = key.replace(b"Model:", b"Modem:", 1)
+        assert other != key and len(other) == len(key)
+        cache.write(entry.name, other, _blob)
     elif case == "valid digest, bad pickle":
         cache.write(entry.name, key, b"\x80\x05not a metamodel")
     else:
@@ -219,7 +224,7 @@ def test_an_unwritable_cache_only_builds(tmp_path: Path, monkeypatch: pytest.Mon
         mm = mc.load_or_build("t", _grammar_text(), OPTIONS, build)
         assert mm is not None
     assert build.count == 2
-    assert not cache.write("x", "k", b"data")
+    assert not cache.write("x", b"k", b"data")
     diags = Diagnostics()
     assert load_file(ROOT / "models" / "goto_xy.mh", diags) is not None
 
@@ -235,10 +240,10 @@ def test_the_cache_can_be_turned_off(_own_cache: Path, monkeypatch: pytest.Monke
 @pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0,
                     reason="needs root to give a file to another user")
 def test_an_entry_of_another_user_is_not_loaded(_own_cache: Path) -> None:
-    assert cache.write("x", "k", b"payload")
-    assert cache.read("x", "k") == b"payload"
+    assert cache.write("x", b"k", b"payload")
+    assert cache.read("x", b"k") == b"payload"
     os.chown(_own_cache / "x", 12345, -1)
-    assert cache.read("x", "k") is None
+    assert cache.read("x", b"k") is None
 
 
 def test_where_the_cache_lives(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -261,14 +266,14 @@ def test_a_reader_never_sees_half_an_entry(_own_cache: Path) -> None:
 
     def reader() -> None:
         while not stop.is_set():
-            seen.append(cache.read("e", "k"))
+            seen.append(cache.read("e", b"k"))
 
     t = threading.Thread(target=reader)
     t.start()
     try:
         for _ in range(6):
             for p in payloads:
-                assert cache.write("e", "k", p)
+                assert cache.write("e", b"k", p)
     finally:
         stop.set()
         t.join()
