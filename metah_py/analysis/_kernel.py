@@ -10,6 +10,7 @@ Both paths are exact integer arithmetic; numpy only makes long priority levels f
 
 from __future__ import annotations
 
+from bisect import bisect_left
 from collections.abc import Sequence
 from math import gcd
 from typing import Any
@@ -34,6 +35,14 @@ class BudgetExhausted(Exception):
     analysis that set the budget, which then reports "not computed")."""
 
 
+def _sorted_prefix(periods: Sequence[int]) -> int:
+    """Length of the longest prefix of ``periods`` in non-decreasing order."""
+    for i in range(1, len(periods)):
+        if periods[i] < periods[i - 1]:
+            return i
+    return len(periods)
+
+
 class Budget:
     """A deterministic allowance of demand evaluations for one advisory computation.
 
@@ -56,7 +65,7 @@ class Demand:
     """Request-bound function of a priority-ordered list of ``(period, cost)`` pairs."""
 
     __slots__ = ("_c_max", "_costs", "_j_max", "_jit", "_np_c", "_np_j", "_np_t", "_pairs",
-                 "_periods", "_prefix", "_t_min", "_u_hi", "_u_lo")
+                 "_periods", "_prefix", "_sorted", "_t_min", "_u_hi", "_u_lo")
 
     def __init__(self, pairs: Sequence[tuple[int, int]],
                  jitters: Sequence[int] | None = None) -> None:
@@ -76,6 +85,7 @@ class Demand:
         self._u_lo: list[int] | None = None
         self._u_hi: list[int] | None = None
         self._prefix: list[int] | None = None
+        self._sorted = _sorted_prefix(self._periods)
         if _np is not None and len(self._pairs) >= _NUMPY_MIN and \
                 self._t_min > 0 and max(self._periods) < _LIMIT and self._c_max < _LIMIT:
             self._np_t = _np.array(self._periods, dtype=_np.int64)
@@ -96,6 +106,7 @@ class Demand:
         new._pairs = list(self._pairs)
         new._pairs[k] = (self._periods[k], cost)
         new._periods = self._periods
+        new._sorted = self._sorted
         new._costs = list(self._costs)
         new._costs[k] = cost
         new._t_min = self._t_min
@@ -168,7 +179,17 @@ class Demand:
         return k * ((w + self._j_max) // self._t_min + 1) * self._c_max < _LIMIT
 
     def __call__(self, w: int, k: int) -> int:
-        """``sum_{j<k} ceil((w + J_j) / T_j) C_j`` (exact)."""
+        """``sum_{j<k} ceil((w + J_j) / T_j) C_j`` (exact).
+
+        Without jitter, over a prefix whose periods are non-decreasing (rate monotonic,
+        deadline monotonic with implicit deadlines): the entries with ``T_j >= w > 0``
+        release exactly one job in the window, so they add ``sum C_j`` (prefix sums,
+        found by bisection) and only the entries with shorter periods are divided."""
+        if self._jit is None and w > 0 and k <= self._sorted and k >= _NUMPY_MIN:
+            idx = bisect_left(self._periods, w, 0, k)
+            if idx < k:
+                tail = self.cost_sum(k) - self.cost_sum(idx)
+                return tail + (self(w, idx) if idx else 0)
         if self._np_t is not None and k >= _NUMPY_MIN and 0 <= w < _LIMIT - self._j_max \
                 and self._fits(w, k):
             t = self._np_t[:k]

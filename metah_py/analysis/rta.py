@@ -105,7 +105,7 @@ class Interference:
         return self.jobs * self.cost_ns
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, eq=False, repr=False)
 class ResponseTime:
     """Worst-case response time of one task under fixed priorities, with its explanation."""
 
@@ -127,14 +127,17 @@ class ResponseTime:
     busy_period_ns: int | None
     """Length of the level-i busy period starting at the synchronous release."""
     jobs_in_busy_period: int | None
-    hp_tasks: tuple[str, ...]
-    """Higher-priority task names, highest first."""
-    hp_periods: tuple[int, ...]
-    hp_costs: tuple[int, ...]
+    level_names: tuple[str, ...]
+    """Names of the task set's tasks in priority order, highest first: the first
+    :attr:`rank` are the higher-priority tasks (:attr:`hp_tasks`). One tuple shared by
+    every response of a :class:`RtaResult`, so a set of ``n`` tasks holds ``O(n)``
+    explanation data instead of ``O(n^2)`` copies of its prefixes."""
+    level_periods: tuple[int, ...]
+    level_costs: tuple[int, ...]
     jitter_ns: int = 0
     """The task's own release jitter (included in :attr:`response_ns`)."""
-    hp_jitters: tuple[int, ...] = ()
-    """Release jitters of the higher-priority tasks (empty: none)."""
+    level_jitters: tuple[int, ...] = ()
+    """Release jitters in priority order (empty: none), shared like :attr:`level_names`."""
     blocking_ns: int = 0
     """Blocking term ``B_i``: the longest critical section of a lower-priority task on
     shared data whose ceiling is at least this task's priority (:mod:`.blocking`)."""
@@ -144,6 +147,45 @@ class ResponseTime:
     """The lower-priority task holding it."""
 
     @property
+    def hp_tasks(self) -> tuple[str, ...]:
+        """Higher-priority task names, highest first."""
+        return self.level_names[:self.rank]
+
+    @property
+    def hp_periods(self) -> tuple[int, ...]:
+        return self.level_periods[:self.rank]
+
+    @property
+    def hp_costs(self) -> tuple[int, ...]:
+        return self.level_costs[:self.rank]
+
+    @property
+    def hp_jitters(self) -> tuple[int, ...]:
+        """Release jitters of the higher-priority tasks (empty: none)."""
+        return self.level_jitters[:self.rank]
+
+    def _key(self) -> tuple[object, ...]:
+        return (self.task, self.index, self.rank, self.deadline_ns, self.period_ns,
+                self.cost_ns, self.status, self.response_ns, self.critical_job,
+                self.completion_ns, self.busy_period_ns, self.jobs_in_busy_period,
+                self.hp_tasks, self.hp_periods, self.hp_costs, self.jitter_ns,
+                self.hp_jitters, self.blocking_ns, self.blocking_resource, self.blocker)
+
+    def __eq__(self, other: object) -> bool:
+        """Equal when every figure and the higher-priority tasks are (the lower-priority
+        tail of the shared level tuples is not part of this response)."""
+        if not isinstance(other, ResponseTime):
+            return NotImplemented
+        return self._key() == other._key()
+
+    def __hash__(self) -> int:
+        return hash(self._key())
+
+    def __repr__(self) -> str:
+        return "ResponseTime(" + ", ".join(
+            f"{n}={v!r}" for n, v in zip(_REPR_FIELDS, self._key(), strict=True)) + ")"
+
+    @property
     def interference(self) -> tuple[Interference, ...]:
         """Per higher-priority task, in priority order, over the critical job's window
         ``[0, completion)``: ``ceil((completion + J_j) / T_j)`` jobs of cost ``C_j`` each.
@@ -151,10 +193,11 @@ class ResponseTime:
         w = self.completion_ns
         if w is None:
             return ()
-        jit = self.hp_jitters or (0,) * len(self.hp_tasks)
+        k = self.rank
+        jit = self.level_jitters[:k] or (0,) * k
         return tuple(Interference(n, -(-(w + j) // t), c)
-                     for n, t, c, j in zip(self.hp_tasks, self.hp_periods, self.hp_costs,
-                                           jit, strict=True))
+                     for n, t, c, j in zip(self.level_names[:k], self.level_periods[:k],
+                                           self.level_costs[:k], jit, strict=True))
 
     @property
     def schedulable(self) -> bool:
@@ -165,6 +208,12 @@ class ResponseTime:
     def lateness_ns(self) -> int | None:
         """``response - deadline`` (positive = miss), ``None`` if unbounded."""
         return None if self.response_ns is None else self.response_ns - self.deadline_ns
+
+
+_REPR_FIELDS = ("task", "index", "rank", "deadline_ns", "period_ns", "cost_ns", "status",
+                "response_ns", "critical_job", "completion_ns", "busy_period_ns",
+                "jobs_in_busy_period", "hp_tasks", "hp_periods", "hp_costs", "jitter_ns",
+                "hp_jitters", "blocking_ns", "blocking_resource", "blocker")
 
 
 @dataclass(frozen=True, slots=True)
@@ -397,8 +446,8 @@ def response_times(ts: TaskSet, order: Sequence[int] | None = None, *,
         status, worst, q, w, busy, jobs, w0 = _busy_window(
             t.cost_ns, t.period_ns, demand, rank, start, max_iterations, max_jobs,
             t.jitter_ns, b, None, None)
-        hp = (names[:rank], periods[:rank], costs[:rank])
-        jit = (t.jitter_ns, jitters[:rank] if has_jitter else ())
+        hp = (names, periods, costs)  # shared; each response reads its first `rank`
+        jit = (t.jitter_ns, jitters if has_jitter else ())
         if status is ResponseStatus.BOUNDED:
             out[idx] = ResponseTime(t.name, idx, rank, t.deadline_ns, t.period_ns, t.cost_ns,
                                     status, worst, q, w, busy, jobs, *hp, *jit,

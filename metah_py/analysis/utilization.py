@@ -29,18 +29,24 @@ def total_utilization(tasks: tuple[Task, ...] | list[Task]) -> Fraction:
 
 @lru_cache(maxsize=32)
 def _root2_bracket(n: int, bits: int = 48) -> tuple[Fraction, Fraction]:
-    """Dyadic ``lo < 2^(1/n) <= hi`` with ``hi - lo = 2^-bits`` (bisection, exact).
-    Remembered: the test and the displayed bound ask for the same ``n``, and at 5,000
-    processes each bisection raises 240,000-bit numbers to the 5,000th power 48 times."""
-    lo_num, hi_num = 1 << bits, 2 << bits  # in units of 2^-bits
-    two = 2 << (bits * n)  # 2 * (2^bits)^n
-    while hi_num - lo_num > 1:
-        mid = (lo_num + hi_num) // 2
-        if mid**n <= two:
-            lo_num = mid
-        else:
-            hi_num = mid
-    return Fraction(lo_num, 1 << bits), Fraction(hi_num, 1 << bits)
+    """Dyadic ``lo < 2^(1/n) <= hi`` with ``hi - lo = 2^-bits`` (``lo`` the largest
+    multiple of ``2^-bits`` below 2 whose ``n``-th power is at most 2; exact integers).
+    Remembered: the test and the displayed bound ask for the same ``n``.
+
+    ``lo`` is the integer ``n``-th root of ``2^(bits n + 1)`` by Newton's iteration from
+    above (``x -> ((n - 1) x + A // x^(n-1)) // n`` decreases to ``floor(A^(1/n))``):
+    about ten powers of a ``bits n``-bit number instead of the bisection's ``bits``
+    (5,000 processes: 240,000-bit numbers, 0.3 s -> 0.05 s)."""
+    unit = 1 << bits
+    big = 2 << (bits * n)  # 2 * (2^bits)^n
+    x = -(-unit * (n + 1) // n)  # (1 + 1/n)^n >= 2: at least the root
+    while True:
+        y = ((n - 1) * x + big // x ** (n - 1)) // n
+        if y >= x:
+            break
+        x = y
+    lo_num = min(x, 2 * unit - 1)  # n = 1: the root 2 itself is the upper end
+    return Fraction(lo_num, unit), Fraction(lo_num + 1, unit)
 
 
 def _liu_layland_ok(u: Fraction, n: int) -> bool:
