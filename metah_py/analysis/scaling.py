@@ -66,9 +66,15 @@ pure Python 134 s; bench/bench_commands.py). The reduced set's sums are vectoris
 (:func:`level_sums`) for the levels that still need it."""
 PRUNED_MAX_POINTS = 200_000
 VECTOR_ABOVE_POINTS = 20_000
-"""Constrained levels with more releases than this (and at most
-:data:`PRUNE_ABOVE_POINTS`) get their scheduling-point sums built at once
-(:func:`_fp_level_limit_points`) instead of one heap step per point."""
+"""Constrained levels with more releases than this get their scheduling-point sums
+built with numpy (:func:`_fp_level_limit_points`) instead of one heap step per point
+(above :data:`PRUNE_ABOVE_POINTS`: when the reduced point set does not answer)."""
+VECTOR_CHUNK = 1 << 20
+"""Releases per window of :func:`_fp_level_limit_points` (a few int64 arrays of this
+length at a time)."""
+VECTOR_MAX_POINTS = 100_000_000
+"""Releases :func:`_fp_level_limit_points` may build for one level (tens of seconds at
+most; windows it can skip are not counted): past it the sweep decides, up to its cap."""
 
 
 class LimitStatus(enum.Enum):
@@ -115,7 +121,8 @@ def fp_level_limit(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
                    lower: Fraction = Fraction(0), max_points: int = DEFAULT_MAX_POINTS,
                    max_jobs: int = DEFAULT_MAX_JOBS,
                    prune_above: int = PRUNE_ABOVE_POINTS,
-                   vector_above: int = VECTOR_ABOVE_POINTS) -> ParamLimit:
+                   vector_above: int = VECTOR_ABOVE_POINTS,
+                   vector_chunk: int | None = None) -> ParamLimit:
     """Largest ``lam`` for which the task at ``rank`` meets its deadline (see module doc).
 
     ``a``, ``b``, ``periods`` are in priority order (index = rank).  ``cap``, if given, is
@@ -125,8 +132,9 @@ def fp_level_limit(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
 
     Constrained levels whose sweep would visit more than ``prune_above`` points use the
     reduced point set (:func:`fp_level_limit_pruned`) when its premise is verified at the
-    answer; those with more than ``vector_above`` releases the same points as the sweep,
-    with the sums built at once (:func:`_fp_level_limit_points`); otherwise (and always
+    answer; those with more than ``vector_above`` releases (and big ones the reduced set
+    does not answer) the same points as the sweep, with the sums built in windows of
+    about ``vector_chunk`` releases (:func:`_fp_level_limit_points`); otherwise (and always
     when those do not apply) the exact sweep.  The result is the sweep's in every case.
     """
     if a[rank] == 0 and b[rank] == 0:
@@ -140,9 +148,10 @@ def fp_level_limit(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
             res = fp_level_limit_pruned(a, b, periods, deadline, rank, cap=cap, lower=lower)
             if res is not None and not _pruned_is_exact(res, a, b, periods, rank, cap,
                                                             lower):
-                res = None  # premise not verified: the exact sweep decides
-        elif releases > vector_above:
-            res = _fp_level_limit_points(a, b, periods, deadline, rank, hp, cap, lower)
+                res = None  # premise not verified: the points decide
+        if res is None and releases > vector_above:
+            res = _fp_level_limit_points(a, b, periods, deadline, rank, hp, cap, lower,
+                                         vector_chunk)
     if res is None:
         res = _fp_level_limit(a, b, periods, deadline, rank, cap, lower, max_points, max_jobs)
     if res.status is LimitStatus.INFEASIBLE and b[rank] == 0 and lower <= 0:
@@ -153,18 +162,33 @@ def fp_level_limit(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
 
 def _fp_level_limit_points(a: Sequence[int], b: Sequence[int], periods: Sequence[int],
                            deadline: int, r: int, hp: Sequence[int], cap: Fraction | None,
-                           lower: Fraction) -> ParamLimit | None:
+                           lower: Fraction, chunk: int | None = None,
+                           max_points: int | None = None) -> ParamLimit | None:
     """The sweep's answer for a constrained level (``D_r <= T_r``, ``a_r > 0``: the first
     job decides, and meeting its deadline implies a level utilization ``<= 1``), over
-    the same scheduling points, with ``A(t)`` and ``B(t)`` built at once: every release
-    before ``D_r`` sorted, running sums (numpy ``int64``, only when every sum provably
-    fits), and one exact integer pass for the first point of largest ``(t - B) / A``.
-    The sweep visits the points one heap step at a time; for a 1,000-task level with
-    ~150,000 points this is the difference between ~1 s and ~0.1 s. Ties and the
-    utilization bound are treated as the sweep treats them (same value, point and job).
-    ``None`` when numpy is missing or a sum might not fit (the caller sweeps)."""
+    the same scheduling points (every release before ``D_r``, and ``D_r``), with ``A(t)``
+    and ``B(t)`` built with numpy ``int64`` (only when every sum provably fits) instead of
+    one heap step per point: for a 1,000-task level with ~150,000 points ~1 s -> ~0.1 s.
+
+    The points are taken in windows of time holding about ``chunk`` releases each
+    (:data:`VECTOR_CHUNK`), from the last window to the first, so a level of tens of
+    millions of releases (a period ratio of ``10^6``: 1 us next to 1 s) needs neither
+    the memory of all of them nor a Python step per point. Each window starts from the
+    sums of the releases before it (``A(s) = a_r + sum_j ceil(s / T_j) a_j``), and is
+    skipped when even ``(e - B(s)) / A(s)`` (its end over its starting sums: ``A`` and
+    ``B`` only grow) cannot beat the best value found so far; the walk stops as soon as
+    that best value reaches the bound ``min(lam_u, cap)``, the answer then. Within a
+    window the candidates for its largest ``(t - B) / A`` are the points of largest
+    ``floor((t - B) 2^S / A)`` (``int64``; non-decreasing in the exact value), compared
+    exactly. Ties and the utilization bound are treated as the sweep treats them (same
+    value, point and job: the first point attaining the maximum).
+
+    ``None`` when numpy is missing, a sum might not fit, or more than ``max_points``
+    releases (:data:`VECTOR_MAX_POINTS`) would have to be built (the caller sweeps)."""
     if _np is None or not hp:
         return None
+    chunk = VECTOR_CHUNK if chunk is None else max(1, chunk)
+    max_points = VECTOR_MAX_POINTS if max_points is None else max_points
     counts = [-(-deadline // periods[j]) for j in hp]
     bound = max(a[r] + sum(c * a[j] for c, j in zip(counts, hp, strict=True)),
                 b[r] + sum(c * b[j] for c, j in zip(counts, hp, strict=True)), deadline)
@@ -173,21 +197,6 @@ def _fp_level_limit_points(a: Sequence[int], b: Sequence[int], periods: Sequence
     ok, lam_u = _lam_u(a[: r + 1], b[: r + 1], periods[: r + 1])
     if not ok or (lam_u is not None and lam_u < lower):
         return ParamLimit(LimitStatus.INFEASIBLE, None, None, None)
-    times = _np.concatenate([_np.arange(c, dtype=_np.int64) * periods[j]
-                             for c, j in zip(counts, hp, strict=True)])
-    reps = _np.array(counts, dtype=_np.int64)
-    wa = _np.repeat(_np.array([a[j] for j in hp], dtype=_np.int64), reps)
-    wb = _np.repeat(_np.array([b[j] for j in hp], dtype=_np.int64), reps)
-    order = _np.argsort(times, kind="stable")
-    times, wa, wb = times[order], wa[order], wb[order]
-    zero = _np.zeros(1, dtype=_np.int64)
-    sum_a = _np.concatenate((zero, _np.cumsum(wa)))
-    sum_b = _np.concatenate((zero, _np.cumsum(wb)))
-    points = _np.append(times[times > 0], _np.int64(deadline))  # sorted: every time < D
-    points = points[_np.concatenate((points[1:] != points[:-1], [True]))]
-    before = _np.searchsorted(times, points, side="left")  # releases strictly before t
-    big_as = (sum_a[before] + a[r]).tolist()
-    big_bs = (sum_b[before] + b[r]).tolist()
     # running bound as (num, den), den 0 = +inf: min(lam_u, cap), as the sweep starts
     if lam_u is None:
         cn, cd = 1, 0
@@ -195,14 +204,70 @@ def _fp_level_limit_points(a: Sequence[int], b: Sequence[int], periods: Sequence
         cn, cd = lam_u.numerator, lam_u.denominator
     if cap is not None and (cd == 0 or cap.numerator * cd < cn * cap.denominator):
         cn, cd = cap.numerator, cap.denominator
-    bn, bd, best_t = 0, 1, None
-    for t, big_a, big_b in zip(points.tolist(), big_as, big_bs, strict=True):
-        gn = t - big_b
-        if best_t is None or gn * bd > bn * big_a:
-            bn, bd, best_t = gn, big_a, t
+    tp = _np.array([periods[j] for j in hp], dtype=_np.int64)
+    ta = _np.array([a[j] for j in hp], dtype=_np.int64)
+    tb = _np.array([b[j] for j in hp], dtype=_np.int64)
+    shift = max(0, 61 - deadline.bit_length())  # (t - B) 2^S fits: |t - B| <= bound
+    shift = min(shift, max(0, 61 - bound.bit_length()))
+    total = sum(counts)
+    windows = max(1, -(-total // chunk))
+    edges = [deadline * i // windows for i in range(windows + 1)]
+    bn, bd, best_t = 0, 1, None  # the first point of largest (t - B) / A
+    built = 0
+    for w in range(windows - 1, -1, -1):
+        s, e = edges[w], edges[w + 1]
+        last = w == windows - 1
+        if s == e and not last:
+            continue
+        if best_t is not None and cd != 0 and not _gt(cn, cd, bn, bd):
+            break  # the bound binds: no point can lower the answer below it
+        first = -(-s // tp)  # releases before s, per interferer
+        a0 = a[r] + int(first @ ta)
+        b0 = b[r] + int(first @ tb)
+        if best_t is not None and _gt(bn, bd, max(e - b0, 0), a0):
+            continue  # no point of [s, e] can reach the best value
+        stop = -(-e // tp)  # releases before e (e <= D: at most the counts)
+        cnt = stop - first
+        n_rel = int(cnt.sum())
+        built += n_rel
+        if built > max_points:
+            return None
+        if n_rel:
+            offs = _np.repeat(_np.cumsum(cnt) - cnt, cnt)
+            times = (_np.repeat(first, cnt) + _np.arange(n_rel, dtype=_np.int64) - offs
+                     ) * _np.repeat(tp, cnt)
+            order = _np.argsort(times, kind="stable")
+            times = times[order]
+            wa = _np.repeat(ta, cnt)[order]
+            wb = _np.repeat(tb, cnt)[order]
+        else:
+            times = wa = wb = _np.zeros(0, dtype=_np.int64)
+        zero = _np.zeros(1, dtype=_np.int64)
+        sum_a = _np.concatenate((zero, _np.cumsum(wa)))
+        sum_b = _np.concatenate((zero, _np.cumsum(wb)))
+        points = times[times > 0]
+        if last:
+            points = _np.append(points, _np.int64(deadline))  # sorted: every time < D
+        if points.size == 0:
+            continue
+        points = points[_np.concatenate((points[1:] != points[:-1], [True]))]
+        before = _np.searchsorted(times, points, side="left")  # releases before t
+        big_a = sum_a[before] + a0
+        big_b = sum_b[before] + b0
+        num = points - big_b
+        key = num * _np.int64(1 << shift) // big_a  # floor: non-decreasing in (t - B) / A
+        cand = _np.flatnonzero(key == key.max())
+        wn, wd, wt = 0, 1, None
+        for t, ga, gn in zip(points[cand].tolist(), big_a[cand].tolist(),
+                             num[cand].tolist(), strict=True):
+            if wt is None or gn * wd > wn * ga:
+                wn, wd, wt = gn, ga, t
+        # this window's points come before every point seen so far: a tie moves back
+        if best_t is None or not _gt(bn, bd, wn, wd):
+            bn, bd, best_t = wn, wd, wt
     src_t: int | None = None
     src_q: int | None = None
-    if _gt(cn, cd, bn, bd):
+    if best_t is not None and _gt(cn, cd, bn, bd):
         cn, cd, src_t, src_q = bn, bd, best_t, 0
     if cd != 0 and cn * lower.denominator < lower.numerator * cd:
         return ParamLimit(LimitStatus.INFEASIBLE, None, src_t, src_q)
