@@ -64,8 +64,8 @@ class Budget:
 class Demand:
     """Request-bound function of a priority-ordered list of ``(period, cost)`` pairs."""
 
-    __slots__ = ("_c_max", "_costs", "_j_max", "_jit", "_np_c", "_np_j", "_np_t", "_pairs",
-                 "_periods", "_prefix", "_sorted", "_t_min", "_u_hi", "_u_lo")
+    __slots__ = ("_c_max", "_costs", "_delta", "_j_max", "_jit", "_np_c", "_np_j", "_np_t",
+                 "_pairs", "_periods", "_prefix", "_sorted", "_t_min", "_u_hi", "_u_lo")
 
     def __init__(self, pairs: Sequence[tuple[int, int]],
                  jitters: Sequence[int] | None = None) -> None:
@@ -85,6 +85,7 @@ class Demand:
         self._u_lo: list[int] | None = None
         self._u_hi: list[int] | None = None
         self._prefix: list[int] | None = None
+        self._delta: tuple[int, int] | None = None  # (k, change of C_k) against _prefix
         self._sorted = _sorted_prefix(self._periods)
         if _np is not None and len(self._pairs) >= _NUMPY_MIN and \
                 self._t_min > 0 and max(self._periods) < _LIMIT and self._c_max < _LIMIT:
@@ -111,7 +112,16 @@ class Demand:
         new._costs[k] = cost
         new._t_min = self._t_min
         new._u_lo = new._u_hi = None
-        new._prefix = None
+        # share this demand's prefix sums, corrected by the one changed cost (a copy per
+        # task of a sensitivity analysis: rebuilding them was O(n) each)
+        if self._delta is None:
+            if self._prefix is None:
+                self.cost_sum(0)
+            new._prefix = self._prefix
+            new._delta = (k, cost - self._costs[k])
+        else:
+            new._prefix = None
+            new._delta = None
         new._c_max = max(self._c_max, cost)
         new._jit = self._jit
         new._j_max = self._j_max
@@ -173,7 +183,10 @@ class Demand:
                 acc.append(acc[-1] + c)
             self._prefix = acc
         n = len(self._costs)
-        return self._prefix[min(k if k >= 0 else max(n + k, 0), n)]  # as costs[:k]
+        m = min(k if k >= 0 else max(n + k, 0), n)  # as costs[:k]
+        if self._delta is not None and m > self._delta[0]:
+            return self._prefix[m] + self._delta[1]
+        return self._prefix[m]
 
     def _fits(self, w: int, k: int) -> bool:
         return k * ((w + self._j_max) // self._t_min + 1) * self._c_max < _LIMIT

@@ -152,3 +152,34 @@ def _sequential_sum(pairs: list[tuple[int, int]]) -> tuple[int, int]:
 
 def _bisect_root2_default(n: int, bits: int = 48) -> tuple[Fraction, Fraction]:
     return _bisect_root2(n, bits)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(st.integers(1, 10**6), st.integers(0, 10**4)), min_size=1,
+                max_size=60),
+       st.booleans(), st.data())
+def test_demand_copies_with_one_cost_changed(pairs: list[tuple[int, int]], sort: bool,
+                                             data: st.DataObject) -> None:
+    """``with_cost`` shares the prefix sums of the original (corrected by the one changed
+    cost); a copy of a copy rebuilds its own. Both against the plain sum."""
+    if sort:
+        pairs = sorted(pairs)
+    base = Demand(pairs)
+    k1 = data.draw(st.integers(0, len(pairs) - 1))
+    c1 = data.draw(st.integers(0, 10**5))
+    one = base.with_cost(k1, c1)
+    p1 = list(pairs)
+    p1[k1] = (p1[k1][0], c1)
+    k2 = data.draw(st.integers(0, len(pairs) - 1))
+    c2 = data.draw(st.integers(0, 10**5))
+    two = one.with_cost(k2, c2)
+    p2 = list(p1)
+    p2[k2] = (p2[k2][0], c2)
+    for _ in range(4):
+        w = data.draw(st.integers(0, 3 * 10**6))
+        k = data.draw(st.integers(0, len(pairs)))
+        assert base(w, k) == _plain_demand(pairs, w, k)
+        assert one(w, k) == _plain_demand(p1, w, k)
+        assert two(w, k) == _plain_demand(p2, w, k)
+        assert one.cost_sum(k) == sum(c for _, c in p1[:k])
+        assert two.cost_sum(k) == sum(c for _, c in p2[:k])
