@@ -34,9 +34,21 @@ from metah_py.lang.times import format_time
 from metah_py.lang.times import format_time_or as _t  # the one optional-time formatter
 from metah_py.model import PortKind, Scheduling
 
-__all__ = ["breakdown_cell", "max_exec_cell", "pct", "policy_name", "render_text",
-           "render_verdict", "response_cell", "response_note", "slack_cell", "text_table",
-           "verdict_sentence", "work_cap_note"]
+__all__ = [
+    "breakdown_cell",
+    "max_exec_cell",
+    "pct",
+    "policy_name",
+    "render_text",
+    "render_verdict",
+    "response_cell",
+    "response_note",
+    "sensitivity_note",
+    "slack_cell",
+    "text_table",
+    "verdict_sentence",
+    "work_cap_note",
+]
 
 def policy_name(s: Scheduling) -> str:
     """The policy in prose (``rate monotonic`` ... ``earliest deadline first``)."""
@@ -85,6 +97,16 @@ def work_cap_note(p: ProcessorReport) -> str | None:
             "(deadlines beyond the periods at high utilization make busy periods long). "
             "The verdict and the response times are exact; use --no-sensitivity to skip "
             "the per-process search.")
+
+
+def sensitivity_note(p: ProcessorReport) -> str | None:
+    """When the per-process sensitivity was left for a request (processor above the
+    default size): say so and how to ask for it."""
+    if p.sensitivity_reason != "size":
+        return None
+    return (f"Max exec not computed: {len(p.processes):,} processes on this processor, "
+            f"above the {p.sensitivity_max_processes:,} for which it is computed by "
+            "default; run with --sensitivity to compute it (with progress on a terminal).")
 
 
 def response_note(p: ProcessorReport) -> str | None:
@@ -381,7 +403,7 @@ def render_processor(p: ProcessorReport) -> list[str]:
         "",
     ]
     lines += _table(p)
-    for note in (response_note(p), work_cap_note(p)):
+    for note in (response_note(p), work_cap_note(p), sensitivity_note(p)):
         if note is not None:
             lines.append(f"  {note}")
     if p.breakdown.scaling_factor is not None:

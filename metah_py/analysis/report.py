@@ -80,7 +80,9 @@ class ProcessReport:
     sensitivity_status: str = "exact"
     """``max_execution_time_ns`` is ``exact``, a verified ``lower_bound``, ``none`` (no
     execution time makes the processor feasible), ``not_computed`` (the search reached
-    its work cap) or ``skipped`` (``--no-sensitivity``)."""
+    its work cap) or ``skipped`` (not asked for: ``--no-sensitivity``, or the processor
+    is above the default size; its :attr:`ProcessorReport.sensitivity_reason` says
+    which)."""
     blocking_ns: int = 0
     """Blocking ``B_i`` (included in :attr:`response_time_ns`): the longest critical
     section on shared data of a lower-priority (later-deadline) process that can block,
@@ -126,6 +128,14 @@ class ProcessorReport:
         default_factory=lambda: OffsetAnalysis(OffsetMethod.SYNCHRONOUS))
     """How the responses treat release offsets: exact by simulating the offset pattern,
     or the synchronous analysis (exact without offsets, a safe bound with them)."""
+    sensitivity_reason: str | None = None
+    """Why the per-process sensitivity was not computed on this processor: ``None`` (it
+    was), ``skipped`` (``--no-sensitivity``), ``size`` (more processes than
+    :attr:`sensitivity_max_processes`, the default limit of ``metah analyze``: computed
+    on request, ``--sensitivity``) or ``preemption`` (preemption between nodes only:
+    the fully preemptive search would be optimistic)."""
+    sensitivity_max_processes: int | None = None
+    """The size limit the analysis was run with (``None``: none)."""
 
     def _repr_html_(self) -> str:
         """Jupyter: the processor's table (as in ``metah report``)."""
@@ -425,6 +435,13 @@ def _processor(p: ProcessorReport) -> dict[str, Any]:
                                 {"period_ns": g.period_ns, "processes": list(g.tasks)}
                                 for g in p.offsets.transactions]},
         "limited_preemption": _limited(p),
+        "sensitivity": {
+            "status": "computed" if p.sensitivity_reason is None else "not_computed",
+            "reason": p.sensitivity_reason,
+            "processes": len(p.processes),
+            "max_processes": p.sensitivity_max_processes,
+            "request": "--sensitivity" if p.sensitivity_reason == "size" else None,
+        },
     }
 
 

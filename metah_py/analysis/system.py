@@ -56,8 +56,8 @@ from metah_py.analysis.sensitivity import MAX_EVALUATIONS, sensitivity
 from metah_py.analysis.taskset import Resource, Task, TaskSet
 from metah_py.model import Application, Connection, Mode, Process, System, Timing
 
-__all__ = ["AnalysisConfig", "analyse_system", "chunks_of", "mode_tasksets", "node_layout",
-           "regions_of"]
+__all__ = ["SENSITIVITY_DEFAULT_MAX_PROCESSES", "AnalysisConfig", "analyse_system", "chunks_of",
+           "mode_tasksets", "node_layout", "regions_of"]
 
 @dataclass(frozen=True, slots=True)
 class AnalysisConfig:
@@ -75,6 +75,12 @@ class AnalysisConfig:
     (one interpreter, ``--isolation none``), analysed with :mod:`.limited` (blocking by the
     longest lower-priority node). Sensitivity is not computed for ``nodes``; the breakdown
     is a verified lower bound."""
+    sensitivity_max_processes: int | None = None
+    """Compute the sensitivity only on processors with at most this many processes
+    (``None``: on every processor). ``metah analyze`` passes
+    :data:`SENSITIVITY_DEFAULT_MAX_PROCESSES` unless ``--sensitivity`` is given; a
+    processor above it reports its sensitivity as not computed, with the reason
+    (:attr:`ProcessorReport.sensitivity_reason`)."""
     sensitivity_evaluations: int = MAX_EVALUATIONS
     """Work cap of the fixed-priority sensitivity search per processor (demand
     evaluations; deterministic). Past it the remaining processes' max exec is "not
@@ -89,6 +95,14 @@ class AnalysisConfig:
 
 
 DEFAULT_MODE = Mode("default", initial=True)
+
+SENSITIVITY_DEFAULT_MAX_PROCESSES = 300
+"""``metah analyze`` computes the per-process sensitivity by default on processors of at
+most this many processes; above, on request (``--sensitivity``, with progress). Where
+the cost stops being "a few times the analysis": measured in-process (RM, periods
+1 ms - 1 s, U = 0.7; ``bench/bench_sensitivity.py``) 200 processes 0.3 s, 300 0.6 s, 500
+1.7 s, 1,000 5 s, 2,000 16 s, against a command without it of ~0.8 s at 300 processes
+(start-up, parse, analysis)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -372,9 +386,14 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
         def on_task(done: int, total: int) -> None:
             report_to(cpu_name, done, total)
 
+    too_big = cfg.sensitivity_max_processes is not None and \
+        len(ts.tasks) > cfg.sensitivity_max_processes
+    wanted = cfg.sensitivity and chunks is None and not too_big
+    sens_reason = (None if wanted else "skipped" if not cfg.sensitivity else
+                   "preemption" if chunks is not None else "size")
     sens_all = (sensitivity(ts, max_evaluations=cfg.sensitivity_evaluations,
                             on_task=on_task)
-                if cfg.sensitivity and chunks is None else None)
+                if wanted else None)
     # Offsets: the exact responses of the offset pattern where it can be simulated
     # exactly (fixed priority, fully preemptive, no jitter or shared data), else the
     # synchronous analysis stands (a safe bound); the report says which. Breakdown and
@@ -400,7 +419,7 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
         if sens_all is not None:
             sens_all = tuple(replace(x, exact=False) for x in sens_all)
     sens = {s.task: s for s in sens_all} if sens_all is not None else {}
-    why = sched.explain(ts, advice=cfg.advice, cuts=cfg.sensitivity and chunks is None,
+    why = sched.explain(ts, advice=cfg.advice, cuts=wanted,
                         scaling=bd if chunks is None and cfg.breakdown else None,
                         sensitivities=sens_all)
     responses = sched.responses(ts, why)
@@ -478,5 +497,7 @@ def _processor(system: System, cpu_name: str, ts: TaskSet, members: list[Member]
         limited=limited,
         protocol=cpu.protocol,
         offsets=offsets,
+        sensitivity_reason=sens_reason,
+        sensitivity_max_processes=cfg.sensitivity_max_processes,
     )
 

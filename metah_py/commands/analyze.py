@@ -19,7 +19,7 @@ from typing import Any
 
 from metah_py import codes
 from metah_py.analysis.report import to_json
-from metah_py.analysis.system import AnalysisConfig
+from metah_py.analysis.system import SENSITIVITY_DEFAULT_MAX_PROCESSES, AnalysisConfig
 from metah_py.commands.common import EXIT_OK, EXIT_VERDICT_FALSE, check_modes, load_model
 from metah_py.commands.summary import analyse_with_progress, render
 from metah_py.synth.determine import free_items, worst_case
@@ -41,8 +41,14 @@ def add_parser(sub: Any) -> None:
     view.add_argument("-v", "--verbose", dest="view", action="store_const",
                       const="verbose", help="text: every mode in full (the default "
                       "for models with few modes; with many: the summary and what fails)")
-    p.add_argument("--no-sensitivity", action="store_true",
-                   help="skip the per-process sensitivity analysis")
+    sens = p.add_mutually_exclusive_group()
+    sens.add_argument("--no-sensitivity", action="store_true",
+                      help="skip the per-process sensitivity analysis")
+    sens.add_argument("--sensitivity", action="store_true",
+                      help="compute the per-process sensitivity on every processor (by "
+                      f"default only on processors of at most "
+                      f"{SENSITIVITY_DEFAULT_MAX_PROCESSES} processes); progress on a "
+                      "terminal")
     p.add_argument("--isolation", choices=("process", "none"), default="process",
                    help="how 'metah run' executes the model: 'process' (one OS process per "
                    "rate group, fully preemptive; default) or 'none' (one interpreter, "
@@ -73,6 +79,8 @@ def run(args: argparse.Namespace) -> int:
     report = analyse_with_progress(system, AnalysisConfig(
         modes=tuple(args.modes) if args.modes else None,
         sensitivity=not args.no_sensitivity,
+        sensitivity_max_processes=None if args.sensitivity else
+        SENSITIVITY_DEFAULT_MAX_PROCESSES,
         preemption="nodes" if args.isolation == "none" else "full",
     ))
     reqs = check_requirements(system, report)
