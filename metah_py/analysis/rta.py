@@ -306,9 +306,12 @@ def _busy_window(cost: int, period: int, demand: Demand, k: int, start: int,
             checked = True
         if q >= max_jobs:
             return ResponseStatus.ITERATION_CAP, 0, 0, 0, 0, 0, 0
-        if not verdict and q == _SATURATION_PROBE and \
+        if q == _SATURATION_PROBE and (not verdict or budget is None) and \
                 _saturated_jobs(demand, k, cost, period) > max_jobs:
             # The walk would reach the job cap: answer now what it would answer then.
+            # For the verdict alone that is "no" either way (a miss before the cap says
+            # no too); with a budget the walk could instead end early on a miss or run
+            # the budget out, two different answers, so it goes on then.
             return ResponseStatus.ITERATION_CAP, 0, 0, 0, 0, 0, 0
         w = r + cost
 
