@@ -5,12 +5,14 @@ Generates single-processor models of N processes without connections (periods
 log-uniform in 1 ms .. 1 s, UUniFast utilizations for U = 0.7, rate monotonic) and
 the 79-mode translated MissionLab robot when the corpus is there, then times in fresh
 interpreters: ``metah check`` (the baseline: parse + validate), ``metah analyze
---no-sensitivity``, ``metah analyze`` (with sensitivity) and, in process, the analysis
-core alone (``analyse_system``). Prints best wall and CPU seconds of ``--repeat`` runs
-and the analyze/check ratio (target <= 2).
+--no-sensitivity``, ``metah analyze`` (the default: sensitivity only on processors of at
+most 300 processes), ``metah analyze --sensitivity`` (forced) and, in process, the
+analysis core alone (``analyse_system``). Prints best wall and CPU seconds of
+``--repeat`` runs and the analyze/check ratio (target <= 2).
 
     .venv/bin/python bench/bench_commands.py [--sizes 1000,5000] [--repeat N] [--skip-sensitivity]
         [--robot ROBOT.mh]   (also times ``metah report`` of the robot and prints its size)
+    .venv/bin/python bench/bench_commands.py --quick    (300 processes, seconds)
 """
 
 from __future__ import annotations
@@ -83,8 +85,10 @@ def bench(label: str, path: Path, repeat: int, sensitivity: bool,
     rows = [("check", check)]
     rows.append(("analyze --no-sensitivity",
                  timed(["analyze", "--no-sensitivity", str(path)], repeat)))
+    rows.append(("analyze (default)", timed(["analyze", str(path)], repeat)))
     if sensitivity:
-        rows.append(("analyze", timed(["analyze", str(path)], repeat)))
+        rows.append(("analyze --sensitivity", timed(["analyze", "--sensitivity", str(path)],
+                                                    repeat)))
     out = path.with_suffix(".report.html")
     if report:
         rows.append(("report", timed(["report", str(path), "-o", str(out)], repeat)))
@@ -102,9 +106,13 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="1000,5000")
     ap.add_argument("--repeat", type=int, default=1)
-    ap.add_argument("--skip-sensitivity", action="store_true")
+    ap.add_argument("--skip-sensitivity", action="store_true",
+                    help="do not time analyze --sensitivity (minutes at 5,000)")
     ap.add_argument("--robot", type=Path, help="a translated robot .mh (e.g. the 79-mode one)")
+    ap.add_argument("--quick", action="store_true", help="300 processes only")
     args = ap.parse_args(argv)
+    if args.quick:
+        args.sizes = "300"
     with tempfile.TemporaryDirectory() as tmp:
         for n in (int(x) for x in args.sizes.split(",") if x):
             path = Path(tmp) / f"p{n}.mh"

@@ -258,7 +258,8 @@ def test_bash_completion(tmp_path: Path, bash_script: str) -> None:
 
     assert {"analyze", "check", "watch", "lsp"} <= complete("metah", "")
     assert complete("metah", "ana") == {"analyze"}
-    assert complete("metah", "analyze", "--s") == {"--summary"}
+    assert complete("metah", "analyze", "--su") == {"--summary"}
+    assert complete("metah", "analyze", "--s") == {"--summary", "--sensitivity"}
     assert complete("metah", "analyze", "--format", "") == {"text", "json"}
     assert complete("metah", "gen", "") >= {"dot", "runtime"}
     me = str(tmp_path / "metah")
