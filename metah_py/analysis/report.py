@@ -132,8 +132,8 @@ class ProcessorReport:
     """Why the per-process sensitivity was not computed on this processor: ``None`` (it
     was), ``skipped`` (``--no-sensitivity``), ``size`` (more processes than
     :attr:`sensitivity_max_processes`, the default limit of ``metah analyze``: computed
-    on request, ``--sensitivity``) or ``preemption`` (preemption between nodes only:
-    the fully preemptive search would be optimistic)."""
+    on request, ``--sensitivity``) or ``preemption`` (limited preemption: between nodes
+    only, or non-preemptive regions; the fully preemptive search would be optimistic)."""
     sensitivity_max_processes: int | None = None
     """The size limit the analysis was run with (``None``: none)."""
 
