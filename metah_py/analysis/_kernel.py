@@ -28,6 +28,7 @@ __all__ = ["Budget", "BudgetExhausted", "Demand"]
 _LIMIT = 1 << 62
 _SHIFT = 96  # fixed-point bits of the utilization filter
 _NUMPY_MIN = 24  # below this many terms a Python loop is as fast
+_RUNS = 8  # job counts summed run by run over sorted periods (the rest is divided)
 
 
 class BudgetExhausted(Exception):
@@ -197,12 +198,26 @@ class Demand:
         Without jitter, over a prefix whose periods are non-decreasing (rate monotonic,
         deadline monotonic with implicit deadlines): the entries with ``T_j >= w > 0``
         release exactly one job in the window, so they add ``sum C_j`` (prefix sums,
-        found by bisection) and only the entries with shorter periods are divided."""
+        found by bisection), those with ``ceil(w / T_j) = m`` for ``m <= 8`` likewise run
+        by run, and only the entries with shorter periods are divided."""
         if self._jit is None and w > 0 and k <= self._sorted and k >= _NUMPY_MIN:
-            idx = bisect_left(self._periods, w, 0, k)
-            if idx < k:
-                tail = self.cost_sum(k) - self.cost_sum(idx)
-                return tail + (self(w, idx) if idx else 0)
+            # ceil(w / T_j) <= m  <=>  T_j >= ceil(w / m): over sorted periods the entries
+            # releasing exactly m jobs are one run, summed from the prefix sums
+            tail = 0
+            hi = k
+            for m in range(1, _RUNS + 1):
+                lo = bisect_left(self._periods, -(-w // m), 0, hi)
+                if lo < hi:
+                    tail += m * (self.cost_sum(hi) - self.cost_sum(lo))
+                    hi = lo
+                if hi == 0:
+                    return tail
+            if hi < k:
+                return tail + self._divided(w, hi)
+        return self._divided(w, k)
+
+    def _divided(self, w: int, k: int) -> int:
+        """:meth:`__call__` term by term (numpy ``int64`` when the sum provably fits)."""
         if self._np_t is not None and k >= _NUMPY_MIN and 0 <= w < _LIMIT - self._j_max \
                 and self._fits(w, k):
             t = self._np_t[:k]
