@@ -48,6 +48,22 @@ def test_demand_equals_the_plain_sum(pairs: list[tuple[int, int]], sort: bool, w
     assert Demand(pairs)(w, k) == _plain_demand(pairs, w, k)
 
 
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.integers(1, 2000), st.integers(0, 1000)), min_size=24,
+                max_size=150),
+       st.integers(0, 20000), st.data())
+def test_demand_over_long_sorted_prefixes(pairs: list[tuple[int, int]], w: int,
+                                          data: st.DataObject) -> None:
+    """Long enough for the shortcuts (>= 24 entries), with job counts from 1 to
+    thousands: the runs of 1..8 jobs, the divided rest, and unsorted tails."""
+    pairs = sorted(pairs)
+    if data.draw(st.booleans()):  # break the order somewhere: shortcuts only before it
+        i = data.draw(st.integers(1, len(pairs) - 1))
+        pairs[i:] = sorted(pairs[i:], reverse=True)
+    k = data.draw(st.integers(0, len(pairs)))
+    assert Demand(pairs)(w, k) == _plain_demand(pairs, w, k)
+
+
 def _bisect_root2(n: int, bits: int) -> tuple[Fraction, Fraction]:
     """The bracket as it was computed before (bisection), the reference."""
     lo_num, hi_num = 1 << bits, 2 << bits
