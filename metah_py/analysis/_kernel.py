@@ -203,15 +203,23 @@ class Demand:
         if self._jit is None and w > 0 and k <= self._sorted and k >= _NUMPY_MIN:
             # ceil(w / T_j) <= m  <=>  T_j >= ceil(w / m): over sorted periods the entries
             # releasing exactly m jobs are one run, summed from the prefix sums
+            if self._prefix is None:
+                self.cost_sum(0)
+            pre = self._prefix
+            assert pre is not None
+            dk, dv = self._delta if self._delta is not None else (k, 0)  # see cost_sum
+            periods = self._periods
             tail = 0
             hi = k
+            p_hi = pre[hi] + (dv if hi > dk else 0)
             for m in range(1, _RUNS + 1):
-                lo = bisect_left(self._periods, -(-w // m), 0, hi)
+                lo = bisect_left(periods, -(-w // m), 0, hi)
                 if lo < hi:
-                    tail += m * (self.cost_sum(hi) - self.cost_sum(lo))
-                    hi = lo
-                if hi == 0:
-                    return tail
+                    p_lo = pre[lo] + (dv if lo > dk else 0)
+                    tail += m * (p_hi - p_lo)
+                    hi, p_hi = lo, p_lo
+                    if hi == 0:
+                        return tail
             if hi < k:
                 return tail + self._divided(w, hi)
         return self._divided(w, k)
