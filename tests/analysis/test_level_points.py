@@ -114,13 +114,11 @@ def test_windows_of_releases_equal_sweep_and_every_instant(
 def test_level_past_the_reduced_set_is_answered_in_windows(
         level: tuple[list[int], list[int], list[int], int, int], chunk: int) -> None:
     """The route of a 10^6 period ratio, with the thresholds made small: more releases
-    than ``prune_above``, a reduced set that gives up (``PRUNED_MAX_POINTS`` = 1), and
+    than ``prune_above``, a reduced set that gives up (past its points: ``None``), and
     the windows answer what the sweep answers."""
     a, b, periods, deadline, r = level
     with pytest.MonkeyPatch.context() as mp:
-        pruned = scaling.fp_level_limit_pruned
-        mp.setattr(scaling, "fp_level_limit_pruned",
-                   lambda *args, **kw: pruned(*args, **kw, max_points=1))
+        mp.setattr(scaling, "fp_level_limit_pruned", lambda *args, **kw: None)
         got = scaling.fp_level_limit(a, b, periods, deadline, r, prune_above=0,
                                      vector_above=0, vector_chunk=chunk)
     sweep = scaling.fp_level_limit(a, b, periods, deadline, r, prune_above=10**12,
