@@ -66,8 +66,12 @@ def test_two_processors_for_10_s(capsys: pytest.CaptureFixture[str]) -> None:
     remote = {c["connection"]: c for c in by["control"]["connections"]}
     # LET across processors: pilot (40 ms) reads localizer (20 ms) at exactly 20 ms
     pose = remote["localizer.pose -> pilot.pose"]
-    assert pose["reads"] >= 240 and pose["min_age_ns"] == pose["max_age_ns"] == 20_000_000
-    assert remote["localizer.alarm -> pilot.alarm"]["reads"] >= 490
+    assert pose["min_age_ns"] == pose["max_age_ns"] == 20_000_000  # every read: semantics
+    # how many jobs ran to read is a timing figure (a loaded machine skips late jobs):
+    # nearly all 250 / 500 where the timing claim holds, some in any case
+    full = timing and within
+    assert pose["reads"] >= (240 if full else 1), pose
+    assert remote["localizer.alarm -> pilot.alarm"]["reads"] >= (490 if full else 1)
     assert "zenoh (control): 0 values sent" in cap.err
     assert rc in (0, 5)  # 5 only for timing figures of a loaded machine, checked above
 
