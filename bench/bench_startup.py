@@ -5,11 +5,14 @@ Runs each command in a fresh interpreter ``--repeat`` times and prints the best 
 time and the best CPU time (user + system of the child: what load on a shared machine
 disturbs least). Each command that parses a model runs three ways in the same run:
 
-- ``no cache``: ``METAH_NO_CACHE=1``, the textX metamodel built at every start: the
-  baseline, what every start cost before the metamodel cache;
+- ``no cache``: ``METAH_NO_CACHE=1``, the textX metamodel built and the file parsed at
+  every start: the baseline, what every start cost before the caches;
 - ``cold``: an empty cache directory at every start (the first run after an install or
-  a grammar change: builds the metamodel and writes the entry);
-- ``warm``: the entry in place (every later start).
+  a grammar change: builds the metamodel, parses, writes both entries);
+- ``edited``: the metamodel cached, the file changed since the last run (a comment
+  line appended each time): what a run after an edit costs (textX imported, the file
+  parsed);
+- ``warm``: both entries in place: the file unchanged since the last run (no textX).
 
 Also the bare interpreter (``python -c pass``, the floor) and the eager parser the CLI
 used to build (every command module imported), as before. The interpreter runs with
@@ -47,11 +50,14 @@ def _metah(*args: str) -> list[str]:
 
 
 def measure(args: list[str], repeat: int, env: dict[str, str],
-            cold_dir: Path | None = None) -> tuple[float, float]:
+            cold_dir: Path | None = None, edit: Path | None = None) -> tuple[float, float]:
     best_wall = best_cpu = float("inf")
-    for _ in range(repeat):
+    for i in range(repeat):
         if cold_dir is not None:
             shutil.rmtree(cold_dir, ignore_errors=True)
+        if edit is not None:
+            with edit.open("a", encoding="utf-8") as f:
+                f.write(f"-- edit {i} {time.time_ns()}\n")
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         subprocess.run([sys.executable, *args], stdout=subprocess.DEVNULL,
@@ -112,19 +118,28 @@ def main(argv: list[str] | None = None) -> int:
         row("eager parser: every command imported", "", *measure(
             ["-c", "from metah_py.cli import build_parser; build_parser()"], repeat, env_warm))
         row("metah --version", "", *measure(_metah("--version"), repeat, env_warm))
-        commands = []
+        commands: list[tuple[str, str, Path]] = []
         for model, name in ((SMALL, "goto_xy.mh"), (robot, "24-mode robot")):
             if model is None:
                 print(f"(no {name}: MissionLab corpus not found; give --robot)")
                 continue
-            commands += [(f"metah check {name}", _metah("check", str(model))),
-                         (f"metah fmt {name}", _metah("fmt", str(model)))]
+            commands += [(f"metah check {name}", "check", model),
+                         (f"metah fmt {name}", "fmt", model)]
         if not args.quick:
-            commands.append(("metah analyze figure8.mh", _metah("analyze", str(ANALYZED))))
-        for label, cmd in commands:
-            row(label, "no cache", *measure(cmd, repeat, env_off))
-            row(label, "cold", *measure(cmd, repeat, env_cold, cold_dir=cold))
-            row(label, "warm", *measure(cmd, repeat, env_warm))
+            commands.append(("metah analyze figure8.mh", "analyze", ANALYZED))
+        for label, command, model in commands:
+            # a copy of the model (same folder, for its imports) that "edited" may change
+            copy = model.with_name(f".bench-startup-{os.getpid()}-{model.name}")
+            shutil.copyfile(model, copy)
+            try:
+                cmd = _metah(command, str(copy))
+                row(label, "no cache", *measure(cmd, repeat, env_off))
+                row(label, "cold", *measure(cmd, repeat, env_cold, cold_dir=cold))
+                row(label, "edited", *measure(cmd, repeat, env_warm, edit=copy))
+                measure(cmd, 1, env_warm)
+                row(label, "warm", *measure(cmd, repeat, env_warm))
+            finally:
+                copy.unlink()
     return 0
 
 

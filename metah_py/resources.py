@@ -3,14 +3,14 @@
 
 In a wheel they live in ``metah_py/_bundled/`` (hatchling ``sources`` mapping); in a
 checkout, and in an editable install (which copies nothing), they are the top-level
-folders next to the package. ``importlib.resources`` is tried first so an installed
-wheel never reads from a stray checkout.
+folders next to the package. The bundled folder is tried first (directly, and through
+``importlib.resources`` for other loaders) so an installed wheel never reads from a
+stray checkout.
 """
 
 from __future__ import annotations
 
 from functools import cache
-from importlib import resources
 from pathlib import Path
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
@@ -18,9 +18,17 @@ _PACKAGE_DIR = Path(__file__).resolve().parent
 
 @cache
 def _root(kind: str) -> Path:
-    bundled = resources.files("metah_py") / "_bundled" / kind
-    if bundled.is_dir():
-        return Path(str(bundled))
+    bundled_dir = _PACKAGE_DIR / "_bundled" / kind
+    if bundled_dir.is_dir():  # an installed wheel: what importlib.resources would find
+        return bundled_dir
+    if not _PACKAGE_DIR.is_dir():
+        # a package not imported from a folder: ask its loader (importing
+        # importlib.resources costs ~10 ms of a start, so only here)
+        from importlib import resources
+
+        bundled = resources.files("metah_py") / "_bundled" / kind
+        if bundled.is_dir():
+            return Path(str(bundled))
     checkout = _PACKAGE_DIR.parent / kind
     if checkout.is_dir():
         return checkout

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span
+from metah_py.lang import parse_cache
 from metah_py.lang.lower import Lowered, lower
 from metah_py.lang.parser import blank_comments, decode, parse_blanked
 from metah_py.lang.source import Layout, add_extents, scan
@@ -25,7 +26,7 @@ def load_file(path: Path | str, diags: Diagnostics) -> System | None:
     """Parse ``path`` and, recursively, the files it imports."""
     p = Path(path)
     data = _read(p, diags)
-    return None if data is None else _load(data, str(path), p.parent, diags)
+    return None if data is None else _load(data, str(path), p.parent, diags, remember=True)
 
 
 def _read(p: Path, diags: Diagnostics) -> bytes | None:
@@ -47,7 +48,7 @@ def load_with_layout(path: Path | str, diags: Diagnostics, text: str | None = No
     if data is None:
         return None
     layouts: list[Layout] = []
-    system = _load(data, str(path), p.parent, diags, layouts)
+    system = _load(data, str(path), p.parent, diags, layouts, remember=text is None)
     if system is None or not layouts:
         return None
     return system, layouts[0]
@@ -61,8 +62,8 @@ def load_text(text: str, path: str = "<string>", diags: Diagnostics | None = Non
 
 
 def _load(data: bytes, path: str, base: Path, diags: Diagnostics,
-          layouts: list[Layout] | None = None) -> System | None:
-    loader = _Loader(diags, layouts)
+          layouts: list[Layout] | None = None, *, remember: bool = False) -> System | None:
+    loader = _Loader(diags, layouts, remember)
     with gc_paused():
         root = loader.file(data, path, base)
     if root is None:
@@ -82,28 +83,31 @@ def _load(data: bytes, path: str, base: Path, diags: Diagnostics,
 
 
 class _Loader:
-    """Loads a file and its imports depth first; each file once (diamonds are fine)."""
+    """Loads a file and its imports depth first; each file once (diamonds are fine).
 
-    def __init__(self, diags: Diagnostics, layouts: list[Layout] | None = None) -> None:
+    ``remember``: the root file was read from disk (not given as a text), so it and its
+    imports may be taken from, and are stored in, the parse cache
+    (:mod:`metah_py.lang.parse_cache`); imported files are always read from disk."""
+
+    def __init__(self, diags: Diagnostics, layouts: list[Layout] | None = None,
+                 remember: bool = False) -> None:
         self.diags = diags
         self.layouts = layouts  # when given: receives the root file's layout
+        self.remember = remember
         self.order: list[Lowered] = []
         self.done: set[Path] = set()
         self.active: list[Path] = []
 
-    def file(self, data: bytes, path: str, base: Path) -> Lowered | None:
+    def file(self, data: bytes, path: str, base: Path, *, imported: bool = False
+             ) -> Lowered | None:
         text = decode(data, path, self.diags)
         if text is None:
             return None
-        blanked = blank_comments(text)
-        tree = parse_blanked(blanked, path, self.diags)
-        if tree is None:
+        remember = (self.remember or imported) and not path.startswith("<")
+        want_layout = self.layouts is not None and not self.layouts
+        lowered = self.parsed(text, path, want_layout, remember)
+        if lowered is None:
             return None
-        lowered = lower(tree, path, blanked, self.diags)
-        if self.layouts is not None and not self.layouts:
-            layout = scan(text, path)
-            add_extents(layout, tree, text)
-            self.layouts.append(layout)
         key = Path(path).resolve() if not path.startswith("<") else None
         if key is not None:
             self.active.append(key)
@@ -137,7 +141,35 @@ class _Loader:
             self.diags.error(span, codes.IO_ERROR,
                              f"cannot read imported file '{imp}': {exc.strerror} ({target})")
             return
-        self.file(data, _display(target), target.parent)
+        self.file(data, _display(target), target.parent, imported=True)
+
+    def parsed(self, text: str, path: str, want_layout: bool, remember: bool
+               ) -> Lowered | None:
+        """The declarations of ``text`` (parsed, or remembered from an earlier run), its
+        diagnostics added to the collector in the order parsing reports them, and its
+        layout appended when ``want_layout``."""
+        hit = parse_cache.load(path, text, layout=want_layout) if remember else None
+        if hit is not None:
+            lowered, found, layout = hit
+            self.diags.extend(found)
+        else:
+            own = Diagnostics()
+            blanked = blank_comments(text)
+            tree = parse_blanked(blanked, path, own)
+            if tree is None:
+                self.diags.extend(own)
+                return None
+            lowered = lower(tree, path, blanked, own)
+            layout = None
+            if want_layout:
+                layout = scan(text, path)
+                add_extents(layout, tree, text)
+            self.diags.extend(own)
+            if remember:
+                parse_cache.store(path, text, lowered, list(own), layout)
+        if want_layout and self.layouts is not None and layout is not None:
+            self.layouts.append(layout)
+        return lowered
 
 
 def _display(p: Path) -> str:

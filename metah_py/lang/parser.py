@@ -12,9 +12,7 @@ from __future__ import annotations
 
 import re
 from functools import cache
-from typing import Any
-
-from textx import TextXError, get_model, metamodel_from_str
+from typing import TYPE_CHECKING, Any
 
 from metah_py import codes
 from metah_py.diagnostics import Diagnostics, Span, decode_source
@@ -22,6 +20,13 @@ from metah_py.lang.metamodel_cache import load_or_build
 from metah_py.lang.source import COMMENT_OR_STRING
 from metah_py.lang.textx_boundary import error_position, parse_located, textx_message
 from metah_py.resources import grammar
+
+if TYPE_CHECKING:
+    from textx import TextXError
+
+# textX itself is imported where a text is parsed (in :func:`metamodel`), not with this
+# module: a model loaded from the parse cache (metah_py/lang/parse_cache.py) never needs
+# it, and importing textX (with importlib.metadata) is ~0.05 s of a start.
 
 _COMMENT_RULE = re.compile(r"^Comment:.*$", re.MULTILINE)
 
@@ -39,6 +44,8 @@ def metamodel(*, comments: bool = True) -> Any:
     text = path.read_text(encoding="utf-8")
     if not comments:
         text = _COMMENT_RULE.sub("", text)
+    from textx import metamodel_from_str
+
     options = {"autokwd": True, "auto_init_attributes": False, "memoization": False}
     return load_or_build("metah" if comments else "metah-nocomments", text, options,
                          lambda: metamodel_from_str(text, **options))
@@ -176,6 +183,8 @@ _REGEX_NAMES = {
 
 
 def _parser_of(obj: Any) -> Any:
+    from textx import get_model
+
     return getattr(get_model(obj), "_tx_parser", None)
 
 

@@ -11,12 +11,13 @@ and input nested too deeply for the parser is an error, not a traceback. What di
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from typing import Any, Generic, TypeVar
-
-from textx import TextXError
+from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
 from metah_py.codes import Code
 from metah_py.diagnostics import Diagnostics, Span
+
+if TYPE_CHECKING:
+    from textx import TextXError
 
 __all__ = ["RULE_TABLES", "RuleTable", "error_position", "parse_located", "rule_name",
            "textx_message"]
@@ -40,6 +41,8 @@ def parse_located(metamodel: Any, text: str, path: str, diags: Diagnostics, code
     """``metamodel.model_from_str(text)`` reported as ``path``, or ``None`` with one
     ``code`` diagnostic at the error's position (``message(exc)`` says what is wrong;
     ``too_deep`` when the input is nested beyond the parser's recursion limit)."""
+    from textx import TextXError  # here: importing the front ends must not import textX
+
     try:
         return metamodel.model_from_str(text or "\n", file_name=path)
     except TextXError as exc:

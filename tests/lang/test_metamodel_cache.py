@@ -75,12 +75,14 @@ def _tree(obj: Any, depth: int = 0) -> Any:
     return (type(obj).__name__, obj._tx_position, obj._tx_position_end, tuple(out))
 
 
-def _parse_with(mm: Any, text: str) -> tuple[Any, System | None, list[str]]:
+def _parse_with(mm: Any, text: str) -> tuple[Any, System | None, str, list[str]]:
+    """The textX tree, the model (and its repr: equality leaves spans out), the
+    diagnostics."""
     diags = Diagnostics()
     with mock.patch.object(parser, "metamodel", lambda comments=True: mm):
         tree = parser.parse_text(text, "<t>", Diagnostics())
         system = load_text(text, "<t>", diags)
-    return (None if tree is None else _tree(tree), system,
+    return (None if tree is None else _tree(tree), system, repr(system),
             [d.render() for d in diags.sorted()])
 
 
@@ -89,7 +91,7 @@ def _parse_with(mm: Any, text: str) -> tuple[Any, System | None, list[str]]:
 def test_cached_metamodel_parses_like_a_built_one(system: System) -> None:
     text = format_system(system)
     built = _parse_with(_BUILT, text)
-    assert built[1] is not None, built[2]
+    assert built[1] is not None, built[3]
     assert _parse_with(_LOADED, text) == built
 
 
@@ -116,7 +118,7 @@ def test_syntax_errors_are_worded_alike() -> None:
                  "process p is period => ; end p;"):
         built, loaded = _parse_with(_BUILT, text), _parse_with(_LOADED, text)
         assert loaded == built
-        assert built[2], text
+        assert built[3], text
 
 
 # --------------------------------------------------------------------------- the store

@@ -21,7 +21,7 @@ from tests.conftest import ROOT
 PACKAGE = ROOT / "metah_py"
 CHAIN = ("model", "lang", "validate", "analysis", "generate", "commands")
 BESIDE = ("translate", "synth", "runtime", "behaviors", "sim")
-BASE = ("diagnostics", "codes", "exit_status", "resources", "perf", "output")
+BASE = ("diagnostics", "codes", "exit_status", "resources", "perf", "output", "cache")
 """Leaf modules (no stage imports) that every layer may use."""
 
 
