@@ -16,7 +16,9 @@ size and modification time of every module of ``metah_py/lang/`` and
 ``metah_py/model/``, of ``diagnostics.py`` and ``codes.py``), the installed textX and
 Arpeggio (their files and distribution names) and the Python version. Entries live in
 the per-user cache directory (:mod:`metah_py.cache`, ``METAH_NO_CACHE=1`` turns them
-off); at most :data:`KEEP` are kept, the least recently written go first. Only files
+off); at most :data:`KEEP` files and :data:`KEEP_BYTES` are kept, the least recently
+written go first, and a file whose entry would exceed :data:`MAX_ENTRY_BYTES` is not
+remembered. Only files
 read from disk are remembered (not standard input, not texts an editor passes in).
 """
 
@@ -43,6 +45,10 @@ __all__ = ["KEEP", "load", "store"]
 FORMAT = "mh-parse-1"
 KEEP = 256
 """How many parsed files the cache keeps (the oldest entries are removed beyond)."""
+KEEP_BYTES = 256 * 2**20
+"""How many bytes of parsed files the cache keeps (the oldest entries go first)."""
+MAX_ENTRY_BYTES = 32 * 2**20
+"""A parsed file bigger than this is not remembered."""
 
 _PREFIX = "parse"
 _PACKAGE = Path(__file__).resolve().parent.parent
@@ -121,25 +127,30 @@ def store(path: str, text: str, lowered: Lowered, diags: list[Diagnostic],
         payload = pickle.dumps((lowered, diags, layout), protocol=pickle.HIGHEST_PROTOCOL)
     except Exception:  # something that does not pickle: do not remember the file
         return
+    if len(payload) > MAX_ENTRY_BYTES:
+        return
     if cache.write(_name(path), _key(path, text), payload):
         _prune()
 
 
 def _prune() -> None:
-    """Keep the :data:`KEEP` most recently written entries."""
-    entries: list[tuple[int, str]] = []
+    """Keep the most recently written entries: at most :data:`KEEP` of them, and at most
+    :data:`KEEP_BYTES` in all."""
+    entries: list[tuple[int, int, str]] = []
     try:
         for e in os.scandir(cache.cache_dir()):
             if e.name.startswith(_PREFIX + "-") and e.name.endswith(".pickle"):
                 try:
-                    entries.append((e.stat().st_mtime_ns, e.path))
+                    st = e.stat()
                 except OSError:  # removed meanwhile by another process
                     continue
+                entries.append((st.st_mtime_ns, st.st_size, e.path))
     except OSError:
         return
-    if len(entries) <= KEEP:
-        return
-    entries.sort()
-    for _, p in entries[: len(entries) - KEEP]:
-        with contextlib.suppress(OSError):  # another process removed it first
-            os.unlink(p)
+    entries.sort(reverse=True)  # newest first
+    kept = total = 0
+    for _, size, p in entries:
+        kept, total = kept + 1, total + size
+        if kept > KEEP or total > KEEP_BYTES:
+            with contextlib.suppress(OSError):  # another process removed it first
+                os.unlink(p)

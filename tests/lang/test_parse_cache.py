@@ -152,6 +152,15 @@ def test_the_cache_keeps_a_bounded_number_of_files(tmp_path: Path, _own_cache: P
     assert len(_entries(_own_cache)) == 5
     last = tmp_path / "m11.mh"
     assert parse_cache.load(str(last), "type T11;\n", layout=False) is not None
+    size = _entries(_own_cache)[0].stat().st_size
+    monkeypatch.setattr(parse_cache, "KEEP_BYTES", 3 * size + size // 2)
+    _load(tmp_path / "m0.mh")
+    assert len(_entries(_own_cache)) == 3
+    monkeypatch.setattr(parse_cache, "MAX_ENTRY_BYTES", 10)
+    big = tmp_path / "big.mh"
+    big.write_text("type Big;\n", encoding="utf-8")
+    _load(big)
+    assert parse_cache.load(str(big), "type Big;\n", layout=False) is None
 
 
 def test_texts_not_read_from_disk_are_not_remembered(_own_cache: Path) -> None:
