@@ -9,6 +9,12 @@ interpreters: ``metah check`` (the baseline: parse + validate), ``metah analyze
 core alone (``analyse_system``). Prints best wall and CPU seconds of ``--repeat`` runs
 and the analyze/check ratio (target <= 2).
 
+The commands run with ``METAH_NO_CACHE=1`` (every run parses its model, as when these
+figures were first taken): with the parse cache, the second ``check`` of an unchanged
+file only loads it (~0.15 s at 5,000 processes instead of ~2.6 s), which would turn the
+ratio into a comparison of a cache hit with an analysis. ``--cache`` measures with the
+caches on (the best of ``--repeat`` runs is then a warm run).
+
     .venv/bin/python bench/bench_commands.py [--sizes 1000,5000] [--repeat N] [--skip-sensitivity]
         [--robot ROBOT.mh]   (also times ``metah report`` of the robot and prints its size)
 """
@@ -48,6 +54,10 @@ def generate(n: int, u: float = 0.7, seed: int = 1) -> str:
     return "\n".join(lines) + "\n"
 
 
+CACHE_ENV = {"METAH_NO_CACHE": "1"}
+"""The environment the commands run in (``--cache`` empties it)."""
+
+
 def timed(argv: list[str], repeat: int) -> tuple[float, float, int]:
     best_wall = best_cpu = float("inf")
     rc = 0
@@ -55,8 +65,8 @@ def timed(argv: list[str], repeat: int) -> tuple[float, float, int]:
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         rc = subprocess.run([sys.executable, "-c", ENTRY, *argv], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, env=dict(os.environ,
-                                                                PYTHONPATH=str(REPO)),
+                            stderr=subprocess.DEVNULL,
+                            env=dict(os.environ, PYTHONPATH=str(REPO), **CACHE_ENV),
                             check=False).returncode
         wall = time.perf_counter() - t0
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -104,7 +114,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--skip-sensitivity", action="store_true")
     ap.add_argument("--robot", type=Path, help="a translated robot .mh (e.g. the 79-mode one)")
+    ap.add_argument("--cache", action="store_true",
+                    help="run with the metamodel and parse caches on (default: off)")
     args = ap.parse_args(argv)
+    if args.cache:
+        CACHE_ENV.clear()
     with tempfile.TemporaryDirectory() as tmp:
         for n in (int(x) for x in args.sizes.split(",") if x):
             path = Path(tmp) / f"p{n}.mh"
