@@ -35,12 +35,20 @@ def disabled() -> bool:
 
 
 def cache_dir() -> Path:
-    """The directory of the per-user cache (see the module's documentation)."""
+    """The directory of the per-user cache (see the module's documentation); raises
+    ``RuntimeError`` when there is no home directory to put it in."""
     explicit = os.environ.get("METAH_CACHE_DIR")
     if explicit:
         return Path(explicit)
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "metah-py"
+
+
+def _dir() -> Path | None:
+    try:
+        return cache_dir()
+    except (RuntimeError, KeyError):  # no HOME and no password entry: no cache
+        return None
 
 
 def entry_name(prefix: str, key: bytes) -> str:
@@ -58,10 +66,11 @@ def read(name: str, key: bytes) -> bytes | None:
     """The payload stored as ``name`` for ``key``, or ``None`` when there is none, it was
     stored for another key, it is damaged, it belongs to another user, or the cache is
     off or unreadable."""
-    if disabled():
+    d = None if disabled() else _dir()
+    if d is None:
         return None
     try:
-        with open(cache_dir() / name, "rb") as f:
+        with open(d / name, "rb") as f:
             if hasattr(os, "geteuid") and os.fstat(f.fileno()).st_uid != os.geteuid():
                 return None  # never load what another user could have written
             data = f.read()
@@ -88,9 +97,9 @@ def read(name: str, key: bytes) -> bytes | None:
 def write(name: str, key: bytes, payload: bytes) -> bool:
     """Store ``payload`` as ``name`` for ``key``, atomically (a temporary file renamed
     into place). ``False`` when the cache is off or cannot be written; never raises."""
-    if disabled():
+    d = None if disabled() else _dir()
+    if d is None:
         return False
-    d = cache_dir()
     tmp = d / f".{name}.{os.getpid()}.{os.urandom(4).hex()}.tmp"
     try:
         d.mkdir(mode=0o700, parents=True, exist_ok=True)

@@ -138,14 +138,14 @@ def _prune() -> None:
     :data:`KEEP_BYTES` in all."""
     entries: list[tuple[int, int, str]] = []
     try:
-        for e in os.scandir(cache.cache_dir()):
+        for e in os.scandir(cache.cache_dir()):  # written just now: there is a directory
             if e.name.startswith(_PREFIX + "-") and e.name.endswith(".pickle"):
                 try:
                     st = e.stat()
                 except OSError:  # removed meanwhile by another process
                     continue
                 entries.append((st.st_mtime_ns, st.st_size, e.path))
-    except OSError:
+    except (OSError, RuntimeError):
         return
     entries.sort(reverse=True)  # newest first
     kept = total = 0

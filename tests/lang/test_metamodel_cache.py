@@ -248,6 +248,22 @@ def test_an_entry_of_another_user_is_not_loaded(_own_cache: Path) -> None:
     assert cache.read("x", b"k") is None
 
 
+def test_no_home_directory_means_no_cache(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("METAH_CACHE_DIR")
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+
+    def no_home() -> Path:
+        raise RuntimeError("Could not determine home directory.")
+
+    monkeypatch.setattr(Path, "home", staticmethod(no_home))
+    assert not cache.write("x", b"k", b"data")
+    assert cache.read("x", b"k") is None
+    build = _Builds()
+    assert mc.load_or_build("t", _grammar_text(), OPTIONS, build) is not None
+    assert build.count == 1
+    assert load_file(ROOT / "models" / "goto_xy.mh", Diagnostics()) is not None
+
+
 def test_where_the_cache_lives(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("METAH_CACHE_DIR", str(tmp_path / "explicit"))
     assert cache.cache_dir() == tmp_path / "explicit"

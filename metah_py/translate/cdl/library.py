@@ -143,7 +143,7 @@ def _read_disk(key: str) -> bytes | None:
         return None
     try:
         return (_cache_dir() / f"{key}.pickle").read_bytes()
-    except OSError:
+    except (OSError, RuntimeError):  # RuntimeError: no home directory
         return None
 
 
@@ -156,7 +156,7 @@ def _write_disk(key: str, blob: bytes) -> None:
         tmp = d / f"{key}.{os.getpid()}.tmp"
         tmp.write_bytes(blob)
         tmp.replace(d / f"{key}.pickle")
-    except OSError:
+    except (OSError, RuntimeError):
         pass
 
 
