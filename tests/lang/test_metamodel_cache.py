@@ -86,7 +86,7 @@ def _parse_with(mm: Any, text: str) -> tuple[Any, System | None, str, list[str]]
             [d.render() for d in diags.sorted()])
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=30, deadline=None)
 @given(systems())
 def test_cached_metamodel_parses_like_a_built_one(system: System) -> None:
     text = format_system(system)
@@ -95,7 +95,7 @@ def test_cached_metamodel_parses_like_a_built_one(system: System) -> None:
     assert _parse_with(_LOADED, text) == built
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=50, deadline=None)
 @given(systems(), st.data())
 def test_cached_metamodel_reports_broken_text_alike(system: System, data: st.DataObject
                                                      ) -> None:

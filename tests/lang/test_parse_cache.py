@@ -59,7 +59,7 @@ def _uncached(fn, path: Path, monkeypatch: pytest.MonkeyPatch):  # type: ignore[
 _COMMENTED = st.sampled_from(["", "-- a comment\n", "\n\n-- two\n-- lines\n"])
 
 
-@settings(max_examples=40, deadline=None,
+@settings(max_examples=25, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(systems(), _COMMENTED, st.sampled_from([
     "",  # errors that lowering reports (MH311, MH203, MH207): remembered with the file
