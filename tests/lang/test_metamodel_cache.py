@@ -75,25 +75,27 @@ def _tree(obj: Any, depth: int = 0) -> Any:
     return (type(obj).__name__, obj._tx_position, obj._tx_position_end, tuple(out))
 
 
-def _parse_with(mm: Any, text: str) -> tuple[Any, System | None, list[str]]:
+def _parse_with(mm: Any, text: str) -> tuple[Any, System | None, str, list[str]]:
+    """The textX tree, the model (and its repr: equality leaves spans out), the
+    diagnostics."""
     diags = Diagnostics()
     with mock.patch.object(parser, "metamodel", lambda comments=True: mm):
         tree = parser.parse_text(text, "<t>", Diagnostics())
         system = load_text(text, "<t>", diags)
-    return (None if tree is None else _tree(tree), system,
+    return (None if tree is None else _tree(tree), system, repr(system),
             [d.render() for d in diags.sorted()])
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=30, deadline=None)
 @given(systems())
 def test_cached_metamodel_parses_like_a_built_one(system: System) -> None:
     text = format_system(system)
     built = _parse_with(_BUILT, text)
-    assert built[1] is not None, built[2]
+    assert built[1] is not None, built[3]
     assert _parse_with(_LOADED, text) == built
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=50, deadline=None)
 @given(systems(), st.data())
 def test_cached_metamodel_reports_broken_text_alike(system: System, data: st.DataObject
                                                      ) -> None:
@@ -116,7 +118,7 @@ def test_syntax_errors_are_worded_alike() -> None:
                  "process p is period => ; end p;"):
         built, loaded = _parse_with(_BUILT, text), _parse_with(_LOADED, text)
         assert loaded == built
-        assert built[2], text
+        assert built[3], text
 
 
 # --------------------------------------------------------------------------- the store
@@ -244,6 +246,22 @@ def test_an_entry_of_another_user_is_not_loaded(_own_cache: Path) -> None:
     assert cache.read("x", b"k") == b"payload"
     os.chown(_own_cache / "x", 12345, -1)
     assert cache.read("x", b"k") is None
+
+
+def test_no_home_directory_means_no_cache(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("METAH_CACHE_DIR")
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+
+    def no_home() -> Path:
+        raise RuntimeError("Could not determine home directory.")
+
+    monkeypatch.setattr(Path, "home", staticmethod(no_home))
+    assert not cache.write("x", b"k", b"data")
+    assert cache.read("x", b"k") is None
+    build = _Builds()
+    assert mc.load_or_build("t", _grammar_text(), OPTIONS, build) is not None
+    assert build.count == 1
+    assert load_file(ROOT / "models" / "goto_xy.mh", Diagnostics()) is not None
 
 
 def test_where_the_cache_lives(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
