@@ -302,10 +302,16 @@ def fp_sensitivity(ts: TaskSet, order: Sequence[int] | None = None,
                         continue
                     # second sufficient point: the last release of k before D_r (one job of k
                     # fewer than at D_r); f(t) <= t there proves w <= t <= D_r.
+                    # Bracketed first without a demand evaluation: for w0 <= t* <= D_r,
+                    # w0 = C_r + base(w0) <= C_r + base(t*) <= C_r + base(D_r).
                     t_star = ti.deadline_ns // tk.period_ns * tk.period_ns
-                    if t_star >= base_w0[r] > 0 and base(t_star, r) + ti.cost_ns + (
-                            x - tk.wcet_ns) * (t_star // tk.period_ns) <= t_star:
-                        continue
+                    if t_star >= base_w0[r] > 0:
+                        extra = (x - tk.wcet_ns) * (t_star // tk.period_ns)
+                        if base_w0[r] + extra > t_star:
+                            pass  # fails at t*: the exact level test below decides
+                        elif dem_at_d[r] + extra <= t_star or \
+                                base(t_star, r) + ti.cost_ns + extra <= t_star:
+                            continue
                 table = tables.get(r)
                 if table is None and r not in tables:
                     checked[r] = checked.get(r, 0) + 1
