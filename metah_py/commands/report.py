@@ -4,7 +4,11 @@ chart per application and mode).
 
 ::
 
-    metah report MODEL -o report.html [--mode M]... [--horizon T]
+    metah report MODEL -o report.html [--mode M]... [--horizon T] [--sensitivity]
+
+The per-process sensitivity (max exec) follows ``metah analyze``'s rule: computed on
+processors of at most ``SENSITIVITY_DEFAULT_MAX_PROCESSES`` processes, on the others only
+with ``--sensitivity`` (the processor's note says so).
 
 Exit status: 0 written and every requirement holds; 3 written, some requirement does not
 hold (as ``metah analyze``: the verdict leads the report); 4 written, but a simulation
@@ -20,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from metah_py.analysis.simulation import all_modes, simulate_system
-from metah_py.analysis.system import AnalysisConfig
+from metah_py.analysis.system import SENSITIVITY_DEFAULT_MAX_PROCESSES, AnalysisConfig
 from metah_py.commands.common import (
     EXIT_ERRORS,
     EXIT_MISMATCH,
@@ -48,6 +52,10 @@ def add_parser(sub: Any) -> None:
                    help="report only this mode (repeatable)")
     p.add_argument("--horizon", metavar="TIME",
                    help="simulated time of the Gantt charts (default: the hyperperiod)")
+    p.add_argument("--sensitivity", action="store_true",
+                   help="compute the per-process sensitivity on every processor (by "
+                   f"default only on processors of at most "
+                   f"{SENSITIVITY_DEFAULT_MAX_PROCESSES} processes, as analyze)")
     p.set_defaults(run=run)
 
 
@@ -67,7 +75,10 @@ def run(args: argparse.Namespace) -> int:
     modes = tuple(args.modes) if args.modes else None
     from metah_py.commands.summary import analyse_with_progress
 
-    report = analyse_with_progress(system, AnalysisConfig(modes=modes, sensitivity=True))
+    report = analyse_with_progress(system, AnalysisConfig(
+        modes=modes, sensitivity=True,
+        sensitivity_max_processes=None if args.sensitivity else
+        SENSITIVITY_DEFAULT_MAX_PROCESSES))
     from metah_py.progress import progress
 
     selected = all_modes(system, modes)

@@ -24,6 +24,7 @@ from metah_py.analysis.render import (
     render_processor,
     response_cell,
     response_note,
+    sensitivity_note,
     slack_cell,
     verdict_sentence,
     work_cap_note,
@@ -164,7 +165,8 @@ def _processor(p: ProcessorReport, run: ProcessorRun | None) -> dict[str, Any]:
         "verdict": verdict_sentence(p),
         "feasible": p.feasible,
         "rows": rows,
-        "response_note": " ".join(n for n in (response_note(p), work_cap_note(p)) if n)
+        "response_note": " ".join(n for n in (response_note(p), work_cap_note(p),
+                                              sensitivity_note(p)) if n)
         or None,
         "explanation": None if p.feasible else _explanation(p),
         "connections": conns,

@@ -31,7 +31,7 @@ processor small is
 end small;
 """ + "".join(f"""process p{i} is
 attributes
-  period => {4 + 3 * i} ms;
+  period => {(5, 10, 20, 20, 40, 40)[i]} ms;
   execution_time => {500 + 250 * i} us;
 end p{i};
 """ for i in range(6)) + """application two is
@@ -131,3 +131,19 @@ def test_requested_sensitivity_shows_progress(
     err = capsys.readouterr().err
     for done in range(5):
         assert f"cpu: sensitivity {done}/5" in err
+
+
+def test_report_follows_the_same_rule(model: Path, tmp_path: Path,
+                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """``metah report`` agrees with ``analyze``: the big processor's note says the max
+    exec was not computed and how to ask; ``--sensitivity`` computes it (no note)."""
+    import metah_py.commands.report as report_command
+
+    monkeypatch.setattr(report_command, "SENSITIVITY_DEFAULT_MAX_PROCESSES", 3)
+    out = tmp_path / "r.html"
+    assert main(["report", str(model), "-o", str(out), "--horizon", "100 ms"]) == 0
+    html = out.read_text(encoding="utf-8")
+    assert html.count("Max exec not computed: 5 processes on this processor") == 1
+    assert main(["report", str(model), "-o", str(out), "--horizon", "100 ms",
+                 "--sensitivity"]) == 0
+    assert "Max exec not computed" not in out.read_text(encoding="utf-8")
