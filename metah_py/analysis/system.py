@@ -101,7 +101,7 @@ SENSITIVITY_DEFAULT_MAX_PROCESSES = 300
 most this many processes; above, on request (``--sensitivity``, with progress). Where
 the cost stops being "a few times the analysis": measured in-process (RM, periods
 1 ms - 1 s, U = 0.7; ``bench/bench_sensitivity.py``) 200 processes 0.3 s, 300 0.6 s, 500
-1.7 s, 1,000 5 s, 2,000 16 s, against a command without it of ~0.8 s at 300 processes
+1.7 s, 1,000 ~4.5 s, 2,000 ~11 s, against a command without it of ~0.8 s at 300 processes
 (start-up, parse, analysis)."""
 
 
