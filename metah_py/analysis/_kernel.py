@@ -10,12 +10,13 @@ Both paths are exact integer arithmetic; numpy only makes long priority levels f
 
 from __future__ import annotations
 
+from bisect import bisect_left
 from collections.abc import Sequence
 from math import gcd
 from typing import Any
 
 _np: Any
-try:  # numpy comes with matplotlib; the pure-Python path is the fallback.
+try:  # numpy is a dependency; the pure-Python path is the fallback.
     import numpy
 
     _np = numpy
@@ -27,11 +28,20 @@ __all__ = ["Budget", "BudgetExhausted", "Demand"]
 _LIMIT = 1 << 62
 _SHIFT = 96  # fixed-point bits of the utilization filter
 _NUMPY_MIN = 24  # below this many terms a Python loop is as fast
+_RUNS = 8  # job counts summed run by run over sorted periods (the rest is divided)
 
 
 class BudgetExhausted(Exception):
     """Raised by :meth:`Budget.spend` when the allowance is used up (caught by the
     analysis that set the budget, which then reports "not computed")."""
+
+
+def _sorted_prefix(periods: Sequence[int]) -> int:
+    """Length of the longest prefix of ``periods`` in non-decreasing order."""
+    for i in range(1, len(periods)):
+        if periods[i] < periods[i - 1]:
+            return i
+    return len(periods)
 
 
 class Budget:
@@ -55,8 +65,8 @@ class Budget:
 class Demand:
     """Request-bound function of a priority-ordered list of ``(period, cost)`` pairs."""
 
-    __slots__ = ("_c_max", "_costs", "_j_max", "_jit", "_np_c", "_np_j", "_np_t", "_pairs",
-                 "_periods", "_prefix", "_t_min", "_u_hi", "_u_lo")
+    __slots__ = ("_c_max", "_costs", "_delta", "_j_max", "_jit", "_np_c", "_np_j", "_np_t",
+                 "_pairs", "_periods", "_prefix", "_sorted", "_t_min", "_u_hi", "_u_lo")
 
     def __init__(self, pairs: Sequence[tuple[int, int]],
                  jitters: Sequence[int] | None = None) -> None:
@@ -76,6 +86,8 @@ class Demand:
         self._u_lo: list[int] | None = None
         self._u_hi: list[int] | None = None
         self._prefix: list[int] | None = None
+        self._delta: tuple[int, int] | None = None  # (k, change of C_k) against _prefix
+        self._sorted = _sorted_prefix(self._periods)
         if _np is not None and len(self._pairs) >= _NUMPY_MIN and \
                 self._t_min > 0 and max(self._periods) < _LIMIT and self._c_max < _LIMIT:
             self._np_t = _np.array(self._periods, dtype=_np.int64)
@@ -96,11 +108,21 @@ class Demand:
         new._pairs = list(self._pairs)
         new._pairs[k] = (self._periods[k], cost)
         new._periods = self._periods
+        new._sorted = self._sorted
         new._costs = list(self._costs)
         new._costs[k] = cost
         new._t_min = self._t_min
         new._u_lo = new._u_hi = None
-        new._prefix = None
+        # share this demand's prefix sums, corrected by the one changed cost (a copy per
+        # task of a sensitivity analysis: rebuilding them was O(n) each)
+        if self._delta is None:
+            if self._prefix is None:
+                self.cost_sum(0)
+            new._prefix = self._prefix
+            new._delta = (k, cost - self._costs[k])
+        else:
+            new._prefix = None
+            new._delta = None
         new._c_max = max(self._c_max, cost)
         new._jit = self._jit
         new._j_max = self._j_max
@@ -162,13 +184,48 @@ class Demand:
                 acc.append(acc[-1] + c)
             self._prefix = acc
         n = len(self._costs)
-        return self._prefix[min(k if k >= 0 else max(n + k, 0), n)]  # as costs[:k]
+        m = min(k if k >= 0 else max(n + k, 0), n)  # as costs[:k]
+        if self._delta is not None and m > self._delta[0]:
+            return self._prefix[m] + self._delta[1]
+        return self._prefix[m]
 
     def _fits(self, w: int, k: int) -> bool:
         return k * ((w + self._j_max) // self._t_min + 1) * self._c_max < _LIMIT
 
     def __call__(self, w: int, k: int) -> int:
-        """``sum_{j<k} ceil((w + J_j) / T_j) C_j`` (exact)."""
+        """``sum_{j<k} ceil((w + J_j) / T_j) C_j`` (exact).
+
+        Without jitter, over a prefix whose periods are non-decreasing (rate monotonic,
+        deadline monotonic with implicit deadlines): the entries with ``T_j >= w > 0``
+        release exactly one job in the window, so they add ``sum C_j`` (prefix sums,
+        found by bisection), those with ``ceil(w / T_j) = m`` for ``m <= 8`` likewise run
+        by run, and only the entries with shorter periods are divided."""
+        if self._jit is None and w > 0 and k <= self._sorted and k >= _NUMPY_MIN:
+            # ceil(w / T_j) <= m  <=>  T_j >= ceil(w / m): over sorted periods the entries
+            # releasing exactly m jobs are one run, summed from the prefix sums
+            if self._prefix is None:
+                self.cost_sum(0)
+            pre = self._prefix
+            assert pre is not None
+            dk, dv = self._delta if self._delta is not None else (k, 0)  # see cost_sum
+            periods = self._periods
+            tail = 0
+            hi = k
+            p_hi = pre[hi] + (dv if hi > dk else 0)
+            for m in range(1, _RUNS + 1):
+                lo = bisect_left(periods, -(-w // m), 0, hi)
+                if lo < hi:
+                    p_lo = pre[lo] + (dv if lo > dk else 0)
+                    tail += m * (p_hi - p_lo)
+                    hi, p_hi = lo, p_lo
+                    if hi == 0:
+                        return tail
+            if hi < k:
+                return tail + self._divided(w, hi)
+        return self._divided(w, k)
+
+    def _divided(self, w: int, k: int) -> int:
+        """:meth:`__call__` term by term (numpy ``int64`` when the sum provably fits)."""
         if self._np_t is not None and k >= _NUMPY_MIN and 0 <= w < _LIMIT - self._j_max \
                 and self._fits(w, k):
             t = self._np_t[:k]
