@@ -18,7 +18,7 @@ import types
 from math import lcm
 from typing import Any
 
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
 from metah_py.runtime import RunError, RunOptions, run
@@ -180,3 +180,49 @@ def test_virtual_run_equals_the_simulator_and_is_within_the_analysis(
                 t = b
         assert t <= done + cpu.settle_ns, (text, done, t, cpu.settle_ns)
     assert res.stats.ok, (text, res.stats.findings)
+
+
+@settings(max_examples=EXAMPLES, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+@given(st.booleans().flatmap(lambda e: st.tuples(st.just(e), models(edf=e))),
+       st.integers(1, 3))
+def test_back_and_forth_stays_within_the_analysis(
+        arg: tuple[bool, tuple[str, list[tuple[str, int, int, int, int, int, int]],
+                               tuple[int, int, int]]], later: int) -> None:
+    """m1 -> m2, then m2 -> m1 asked ``later`` trigger jobs after: the second request is
+    deferred while the first change is in progress or the processor has not idled once
+    after it, and then every job and both changes stay within their analysed bounds
+    (no finding), on the fully preemptive virtual clock."""
+    _edf, (text, specs, (t_off, t_dead, t_job)) = arg
+    text = text.replace("  go : out data T;\n", "  go : out data T;\n  back : out data T;\n")
+    text = text.replace("    mode m1 -> m2 when trig.go;\n",
+                        "    mode m1 -> m2 when trig.go;\n    mode m2 -> m1 when trig.back;\n")
+    app = spec_of(text)
+    assume(all(t.verdict("process") == "feasible" for t in app.transitions))
+    back = t_job + later
+
+    def trig(ctx: Any) -> None:
+        ctx.outputs["go"] = ctx.job == t_job
+        ctx.outputs["back"] = ctx.job == back and ctx.mode == "m2"
+
+    def noop(ctx: Any) -> None:
+        return None
+
+    table: dict[str, Any] = {"trig": trig}
+    for k, s in enumerate(specs):
+        if s[0] == "changed":
+            table[f"p{k}.n1"] = table[f"p{k}.n2"] = noop
+        else:
+            table[f"p{k}"] = noop
+    mod = types.ModuleType("mode_protocol_back_impl")
+    mod.IMPLEMENTATIONS = table  # type: ignore[attr-defined]
+    sys.modules["mode_protocol_back_impl"] = mod
+    h = lcm(TRIG, *(s[3] for s in specs))
+    res = run(app, options=RunOptions(duration_ns=t_off + (back + 2) * TRIG + 4 * h,
+                                      isolation="process", clock="virtual",
+                                      impl="mode_protocol_back_impl"))
+    assert [m for _, m in res.mode_changes][:1] == ["m2"], (text, res.mode_changes)
+    event(f"{len(res.mode_changes)} changes")
+    for r in res.records:
+        assert not r.flags & (Flag.MISSED | Flag.UNFINISHED), (text, r)
+    assert res.stats.ok, (text, res.mode_changes, res.stats.findings)
