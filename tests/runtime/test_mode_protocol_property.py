@@ -193,7 +193,7 @@ def test_back_and_forth_stays_within_the_analysis(
     deferred while the first change is in progress or the processor has not idled once
     after it, and then every job and both changes stay within their analysed bounds
     (no finding), on the fully preemptive virtual clock."""
-    _edf, (text, specs, (t_off, t_dead, t_job)) = arg
+    _edf, (text, specs, (t_off, _t_dead, t_job)) = arg
     text = text.replace("  go : out data T;\n", "  go : out data T;\n  back : out data T;\n")
     text = text.replace("    mode m1 -> m2 when trig.go;\n",
                         "    mode m1 -> m2 when trig.go;\n    mode m2 -> m1 when trig.back;\n")
