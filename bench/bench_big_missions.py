@@ -8,7 +8,7 @@ robot state), and times in fresh interpreters ``metah report`` (wall, CPU, size)
 drawings: every view laid out by Graphviz one after the other, one per mode, which is
 what ``gen dot`` did before drawings were shared and rendered in parallel.
 
-    .venv/bin/python bench/bench_big_missions.py [--top 3] [--no-baseline]
+    .venv/bin/python bench/bench_big_missions.py [--top 3] [--repeat 2] [--no-baseline]
 """
 
 from __future__ import annotations
@@ -29,15 +29,24 @@ ENTRY = "import sys; from metah_py.cli import main; sys.exit(main(sys.argv[1:]))
 MODE = re.compile(r"^\s*(?:initial\s+)?mode\s+\S+\s+is\b", re.M)
 
 
+REPEAT = 2
+
+
 def timed(argv: list[str], entry: str = ENTRY) -> tuple[float, float, int]:
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    rc = subprocess.run([sys.executable, "-c", entry, *argv], stdout=subprocess.DEVNULL,
-                        stderr=subprocess.DEVNULL, check=False,
-                        env=dict(os.environ, PYTHONPATH=str(REPO))).returncode
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return wall, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime, rc
+    """Best wall and CPU seconds of ``REPEAT`` runs in fresh interpreters."""
+    best_wall = best_cpu = float("inf")
+    rc = 0
+    for _ in range(REPEAT):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        rc = subprocess.run([sys.executable, "-c", entry, *argv], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, check=False,
+                            env=dict(os.environ, PYTHONPATH=str(REPO))).returncode
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+        best_wall, best_cpu = min(best_wall, wall), min(best_cpu, cpu)
+    return best_wall, best_cpu, rc
 
 
 def translate_all(out: Path) -> list[Path]:
@@ -78,7 +87,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--top", type=int, default=3, help="how many of the biggest models")
     ap.add_argument("--no-baseline", action="store_true")
+    ap.add_argument("--repeat", type=int, default=REPEAT, help="best of N runs (default 2)")
     args = ap.parse_args(argv)
+    globals()["REPEAT"] = max(1, args.repeat)
     if not (MLAB / "cdl").is_dir():
         print(f"no MissionLab corpus at {MLAB} (set METAH_MLAB_DIR)")
         return 0
