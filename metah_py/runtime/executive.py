@@ -755,13 +755,9 @@ class Executive:
         started = clock.now() if self.opts.slices is not None else 0
         if clock.virtual and self.opts.preempt:
             if job.rem < 0:  # the node starts: its function runs at its start instant
-                if fn is not None and self.opts.synthetic is None:
-                    try:
-                        fn(ctx)
-                    except Exception:
-                        self._fault(job, self._trace(p, n, job))
-                        ctx._frame = None
-                        return True
+                if (fn is not None and self.opts.synthetic is None
+                        and self._raised(p, n, job, fn, ctx)):
+                    return True
                 job.rem = cost + (p.spec.overhead_ns if job.pos == 0 else 0)
             if not p.spec.preemptible or not p.spec.nodes[n].preemptible:
                 limit = None
@@ -777,11 +773,7 @@ class Executive:
             took = cost
         elif clock.virtual:
             if fn is not None and self.opts.synthetic is None:
-                try:
-                    fn(ctx)
-                except Exception:
-                    self._fault(job, self._trace(p, n, job))
-                    ctx._frame = None
+                if self._raised(p, n, job, fn, ctx):
                     return True
                 clock.advance(cost)
             else:
@@ -852,6 +844,18 @@ class Executive:
         self._current = None
         if self._use_timer:
             signal.setitimer(signal.ITIMER_REAL, 0)
+
+    def _raised(self, p: _Proc, n: int, job: _Job, fn: NodeFunction,
+                ctx: NodeContext) -> bool:
+        """Runs a node's function on the virtual clock (its time is the declared one); an
+        exception is the job's fault (``True``: the job ended)."""
+        try:
+            fn(ctx)
+        except Exception:
+            self._fault(job, self._trace(p, n, job))
+            ctx._frame = None
+            return True
+        return False
 
     def _trace(self, p: _Proc, n: int, job: _Job) -> str:
         tb = traceback.format_exc(limit=6)
