@@ -127,32 +127,10 @@ def test_modes_with_the_same_drawing_share_one(tmp_path: Path,
     both; Graphviz renders it once; a mode that differs keeps its own drawing."""
     need("dot")
     from metah_py.generate import dotgraph
+    from tests.daily.test_report_dedup import MODEL  # m0 and m1 run a.fast, m2 a.slow
 
     model = tmp_path / "m.mh"
-    model.write_text("""\
-processor cpu is
-  scheduling => rate_monotonic;
-end cpu;
-process a is
-attributes
-  period => 10 ms;
-  nodes => (fast => 1 ms, slow => 3 ms);
-end a;
-application app is
-  processes a;
-  on cpu;
-  modes
-    initial mode m0 is
-      nodes a.fast;
-    end m0;
-    mode m1 is
-      nodes a.fast;
-    end m1;
-    mode m2 is
-      nodes a.slow;
-    end m2;
-end app;
-""", encoding="utf-8")
+    model.write_text(MODEL, encoding="utf-8")
     d = Diagnostics()
     system = load_file(model, d)
     assert system is not None and not d.has_errors
